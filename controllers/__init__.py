@@ -1,0 +1,8 @@
+"""Controllers: the PID law, waypoint tracking and offline gain tuning (pure numerical code)."""
+
+from controllers.gains import ControllerGains, GainsError, load_gains, save_gains
+from controllers.pid import PID, PIDGains
+from controllers.tracking import LanePath, SpeedReference, WaypointTracker
+
+__all__ = ["PID", "PIDGains", "ControllerGains", "GainsError", "load_gains", "save_gains",
+           "LanePath", "SpeedReference", "WaypointTracker"]

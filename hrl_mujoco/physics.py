@@ -1,0 +1,143 @@
+"""The one accessor layer between the environment and MuJoCo.
+
+Every MuJoCo id is looked up by name once, here; the rest of the package reads and writes the
+physics state through this class's methods (scalars and small tuples, cheap in the step loop).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from mjcf_scenes import SceneSpec, TrafficCarSpec, build_model
+
+CAR_HALF_LENGTH = 2.25  # m, both car models (mjcf_scenes/*_car.xml)
+CAR_HALF_WIDTH = 0.9  # m
+WHEELBASE = 2.7  # m, ego car (mjcf_scenes/ego_car.xml)
+TRAFFIC_NAMES = ("obstacle", "car_a", "car_b")
+
+
+@dataclass
+class EgoState:
+    x: float  # m, centre along the road
+    y: float  # m, lateral position (0 = ego lane centre)
+    yaw: float  # rad, heading (0 = along the road)
+    speed: float  # m/s, forward speed in the car frame
+    lateral_speed: float  # m/s, sideways speed in the car frame
+    yaw_rate: float  # rad/s
+
+
+class ScenePhysics:
+    """MjModel + MjData of the lane-change scene, read and written by name."""
+
+    def __init__(self, lane_width: float, road_length: float, road_start: float,
+                 physics_dt: float):
+        self.spec = SceneSpec(road_length=road_length, road_start=road_start,
+                              lane_width=lane_width, timestep=physics_dt,
+                              traffic=(TrafficCarSpec("obstacle", 0, parked=True),
+                                       TrafficCarSpec("car_a", 1), TrafficCarSpec("car_b", 1)))
+        self.model = build_model(self.spec)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        ego_joint = m.joint("ego/ego_root/")
+        self._ego_qpos = int(ego_joint.qposadr[0])
+        self._ego_qvel = int(ego_joint.dofadr[0])
+        self._steer = int(m.actuator("ego/steer").id)
+        self._throttle = int(m.actuator("ego/throttle").id)
+        self._brake = int(m.actuator("ego/brake").id)
+        self._traffic_qpos = [int(m.joint(f"{n}/drive").qposadr[0]) for n in TRAFFIC_NAMES]
+        self._traffic_qvel = [int(m.joint(f"{n}/drive").dofadr[0]) for n in TRAFFIC_NAMES]
+        self._traffic_act = [int(m.actuator(f"{n}/speed").id) for n in TRAFFIC_NAMES]
+        self.traffic_lane_y = [self.spec.lane_center(c.lane) for c in self.spec.traffic]
+        ego_root = m.body("ego/").id
+        self._ego_geoms = frozenset(
+            g for g in range(m.ngeom) if m.body_rootid[m.geom_bodyid[g]] == ego_root)
+        self._car_geoms = frozenset(
+            int(m.geom(f"{n}/chassis").id) for n in TRAFFIC_NAMES)
+        self.steer_limit = float(m.actuator_ctrlrange[self._steer, 1])
+        self._qpos = self.data.qpos
+        self._qvel = self.data.qvel
+        self._ctrl = self.data.ctrl
+
+    # --- episode set-up ---------------------------------------------------------------------
+    def reset(self, ego_speed: float, traffic_x: list[float], traffic_speed: list[float]) -> None:
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        q, v = self._ego_qpos, self._ego_qvel
+        d.qpos[q:q + 3] = (0.0, 0.0, 0.0)
+        d.qpos[q + 3:q + 7] = (1.0, 0.0, 0.0, 0.0)
+        d.qvel[v] = ego_speed
+        radius = float(m.geom_size[m.geom("ego/rear_left_tyre").id, 0])
+        for name in ("front_left", "front_right", "rear_left", "rear_right"):
+            d.qvel[m.joint(f"ego/{name}_spin").dofadr[0]] = ego_speed / radius
+        for i, (x, s) in enumerate(zip(traffic_x, traffic_speed)):
+            d.qpos[self._traffic_qpos[i]] = x
+            d.qvel[self._traffic_qvel[i]] = s
+            d.ctrl[self._traffic_act[i]] = s
+        mujoco.mj_forward(m, d)
+
+    # --- reading ----------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def ego(self) -> EgoState:
+        q, v, qp, qv = self._ego_qpos, self._ego_qvel, self._qpos, self._qvel
+        w, x, y, z = qp[q + 3], qp[q + 4], qp[q + 5], qp[q + 6]
+        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        c, s = math.cos(yaw), math.sin(yaw)
+        vx, vy = qv[v], qv[v + 1]
+        # The free joint's angular velocity is in the body frame; for a car on flat ground its
+        # z component is the yaw rate.
+        return EgoState(x=float(qp[q]), y=float(qp[q + 1]), yaw=yaw,
+                        speed=float(c * vx + s * vy), lateral_speed=float(-s * vx + c * vy),
+                        yaw_rate=float(qv[v + 5]))
+
+    def ego_height(self) -> float:
+        return float(self._qpos[self._ego_qpos + 2])
+
+    def traffic_x(self, i: int) -> float:
+        return float(self._qpos[self._traffic_qpos[i]])
+
+    def traffic_speed(self, i: int) -> float:
+        return float(self._qvel[self._traffic_qvel[i]])
+
+    def ego_car_contact(self) -> bool:
+        """True if any ego geom touches any traffic-car geom (a MuJoCo contact)."""
+        d = self.data
+        if d.ncon == 0:
+            return False
+        geoms = d.contact.geom
+        ego, cars = self._ego_geoms, self._car_geoms
+        for g1, g2 in geoms:
+            if (g1 in ego and g2 in cars) or (g2 in ego and g1 in cars):
+                return True
+        return False
+
+    def diverged(self) -> bool:
+        """NaN/inf state or a MuJoCo warning (instability, bad contact) since the last reset."""
+        d = self.data
+        if not np.isfinite(d.qpos).all() or not np.isfinite(d.qvel).all():
+            return True
+        for kind in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
+                     mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_CONTACTFULL,
+                     mujoco.mjtWarning.mjWARN_CNSTRFULL):
+            if d.warning[kind].number > 0:
+                return True
+        return False
+
+    # --- writing ----------------------------------------------------------------------------
+    def set_ego_controls(self, steer: float, throttle: float, brake: float) -> None:
+        c = self._ctrl
+        c[self._steer] = steer
+        c[self._throttle] = throttle
+        c[self._brake] = brake
+
+    def set_traffic_speed(self, i: int, speed: float) -> None:
+        self._ctrl[self._traffic_act[i]] = speed
+
+    def step(self, nstep: int) -> None:
+        mujoco.mj_step(self.model, self.data, nstep=nstep)

@@ -1,0 +1,125 @@
+"""Composes the lane-change scene from the model files with dm_control.mjcf.
+
+The builder takes plain numbers (lengths, lane count, positions) and knows nothing of the
+environment or the agent. Every element of the result is named: the ego car's elements are
+prefixed ``ego/``, traffic cars ``<name>/`` (for example ``obstacle/chassis``, ``car_a/drive``).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from pathlib import Path
+
+import mujoco
+from dm_control import mjcf
+
+MODEL_DIR = Path(__file__).resolve().parent
+EGO_CAR_XML = MODEL_DIR / "ego_car.xml"
+TRAFFIC_CAR_XML = MODEL_DIR / "traffic_car.xml"
+ROAD_XML = MODEL_DIR / "road.xml"
+
+# Body colours of the scripted cars, so a video tells them apart.
+_OBSTACLE_RGBA = (0.15, 0.35, 0.85, 1.0)
+_TRAFFIC_RGBA = (0.9, 0.75, 0.1, 1.0)
+
+MARKING_WIDTH = 0.15  # m, a common lane-line width
+DASH_LENGTH = 3.0  # m, dashed centre line: 3 m dash, 6 m gap (urban pattern)
+DASH_GAP = 6.0  # m
+
+
+@dataclasses.dataclass(frozen=True)
+class TrafficCarSpec:
+    """A scripted car placed at ``(x, lane)`` at the start; ``x`` is its slide-joint origin."""
+
+    name: str
+    lane: int
+    parked: bool = False
+
+
+@dataclasses.dataclass(frozen=True)
+class SceneSpec:
+    """Plain parameters of the scene geometry (units in the field names' comments)."""
+
+    road_length: float = 160.0  # m, from x = -20 m (behind the ego start) forwards
+    road_start: float = -30.0  # m, x of the road's rear end
+    lane_width: float = 3.5  # m
+    num_lanes: int = 2
+    timestep: float = 0.005  # s, physics step
+    traffic: tuple[TrafficCarSpec, ...] = (
+        TrafficCarSpec("obstacle", lane=0, parked=True),
+        TrafficCarSpec("car_a", lane=1),
+        TrafficCarSpec("car_b", lane=1),
+    )
+
+    def lane_center(self, lane: int) -> float:
+        """y of a lane's centre line [m]; lane 0 is the ego lane, lanes count to the left (+y)."""
+        return lane * self.lane_width
+
+    @property
+    def road_right_edge(self) -> float:
+        return -0.5 * self.lane_width
+
+    @property
+    def road_left_edge(self) -> float:
+        return (self.num_lanes - 0.5) * self.lane_width
+
+
+def _add_markings(root: mjcf.RootElement, spec: SceneSpec) -> None:
+    """Asphalt strip, solid edge lines and dashed lane dividers: visual only (no collisions)."""
+    wb = root.worldbody
+    half_len = 0.5 * spec.road_length
+    x_mid = spec.road_start + half_len
+    y_mid = 0.5 * (spec.road_left_edge + spec.road_right_edge)
+    half_width = 0.5 * spec.num_lanes * spec.lane_width
+    visual = dict(contype=0, conaffinity=0, group=1)
+    wb.add("geom", name="asphalt", type="box", size=[half_len, half_width, 0.001],
+           pos=[x_mid, y_mid, 0.001], material="asphalt", **visual)
+    for side, y in (("right", spec.road_right_edge), ("left", spec.road_left_edge)):
+        wb.add("geom", name=f"edge_line_{side}", type="box",
+               size=[half_len, 0.5 * MARKING_WIDTH, 0.001], pos=[x_mid, y, 0.003],
+               material="marking", **visual)
+    for lane in range(spec.num_lanes - 1):
+        y = spec.lane_center(lane) + 0.5 * spec.lane_width
+        x, i = spec.road_start, 0
+        while x + DASH_LENGTH <= spec.road_start + spec.road_length:
+            wb.add("geom", name=f"lane_line_{lane}_{i}", type="box",
+                   size=[0.5 * DASH_LENGTH, 0.5 * MARKING_WIDTH, 0.001],
+                   pos=[x + 0.5 * DASH_LENGTH, y, 0.003], material="marking", **visual)
+            x += DASH_LENGTH + DASH_GAP
+            i += 1
+
+
+def build_mjcf(spec: SceneSpec = SceneSpec()) -> mjcf.RootElement:
+    """The scene as an MJCF tree: road, ego car on a free joint, traffic cars on slide joints."""
+    if spec.timestep <= 0:
+        raise ValueError(f"timestep must be > 0 s, got {spec.timestep}")
+    root = mjcf.from_path(str(ROAD_XML))
+    root.option.timestep = spec.timestep
+    ground = root.find("geom", "ground")
+    ground.size = [spec.road_length, spec.num_lanes * spec.lane_width + 20.0, 0.1]
+    ground.pos = [spec.road_start + 0.5 * spec.road_length, 0, 0]
+    _add_markings(root, spec)
+
+    ego = mjcf.from_path(str(EGO_CAR_XML))
+    frame = root.worldbody.attach(ego)
+    frame.add("freejoint", name="ego_root")
+
+    traffic_template = mjcf.from_path(str(TRAFFIC_CAR_XML))
+    for car in spec.traffic:
+        model = copy.deepcopy(traffic_template)  # one RootElement cannot be attached twice
+        model.model = car.name
+        model.find("geom", "chassis").rgba = _OBSTACLE_RGBA if car.parked else _TRAFFIC_RGBA
+        root.worldbody.attach(model).pos = [0.0, spec.lane_center(car.lane), 0.0]
+
+    x_mid = spec.road_start + 0.5 * spec.road_length
+    y_mid = 0.5 * (spec.road_left_edge + spec.road_right_edge)
+    root.worldbody.add("camera", name="top", pos=[x_mid, y_mid, 0.6 * spec.road_length],
+                       xyaxes=[1, 0, 0, 0, 1, 0], fovy=60)
+    return root
+
+
+def build_model(spec: SceneSpec = SceneSpec()) -> mujoco.MjModel:
+    """Compiles the scene to an MjModel (assets come from the model files themselves)."""
+    root = build_mjcf(spec)
+    return mujoco.MjModel.from_xml_string(root.to_xml_string(), root.get_assets())

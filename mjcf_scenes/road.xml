@@ -1,0 +1,27 @@
+<!-- Road world: physics options, ground with tyre friction, light, top-down camera.
+     The builder (mjcf_scenes/builder.py) sizes the ground, adds the lane markings for the chosen
+     road length and lane count, and attaches the cars. Units: SI, angles in radians. -->
+<mujoco model="lane_change">
+  <compiler angle="radian" autolimits="true"/>
+  <!-- dt 0.005 s, implicitfast, Newton, pyramidal cone: the settings that matched the kinematic
+       bicycle on these machines (DESIGN.md 6). -->
+  <option timestep="0.005" integrator="implicitfast" solver="Newton" cone="pyramidal"
+          iterations="50" tolerance="1e-8"/>
+  <visual>
+    <global offwidth="1280" offheight="720"/>
+    <quality shadowsize="0"/>
+    <headlight ambient="0.5 0.5 0.5" diffuse="0.5 0.5 0.5"/>
+  </visual>
+  <asset>
+    <texture name="asphalt" type="2d" builtin="flat" rgb1="0.25 0.25 0.27" width="64" height="64"/>
+    <material name="asphalt" texture="asphalt" texrepeat="1 1"/>
+    <material name="marking" rgba="0.95 0.95 0.95 1"/>
+    <material name="grass" rgba="0.25 0.45 0.2 1"/>
+  </asset>
+  <worldbody>
+    <light name="sun" pos="0 0 50" dir="0 0 -1" directional="true" castshadow="false"/>
+    <!-- Ground plane: tyre-road friction 1.0 (dry asphalt); it touches only the wheels (bit 1). -->
+    <geom name="ground" type="plane" size="200 20 0.1" material="grass" contype="1"
+          conaffinity="1" condim="3" friction="1.0 0.005 0.0001"/>
+  </worldbody>
+</mujoco>
