@@ -32,6 +32,7 @@ from hrl_mujoco.physics import CAR_HALF_LENGTH, CAR_HALF_WIDTH, EgoState, SceneP
 from hrl_mujoco.traffic import SpeedProfile, traffic_commands
 
 OBS_SIZE = 14
+OBS_BOUND = 1000.0
 NUM_CARS = 3  # obstacle, car A, car B
 MAX_HEIGHT_CHANGE = 0.5  # m; the chassis leaving its ride height by more means a flip or a jump
 
@@ -75,7 +76,8 @@ class LaneChangeEnv(gym.Env):
         self.tracker = WaypointTracker(self.gains, cfg.control_period, cfg.max_accel,
                                        cfg.max_decel, cfg.lookahead_time, cfg.lookahead_min)
         self.action_space = gym.spaces.MultiDiscrete([2, 3])
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_SIZE,),
+        # Finite bounds far outside anything the scene produces (m, m/s, ratios, lane ids).
+        self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(OBS_SIZE,),
                                                 dtype=np.float32)
         self.render_mode = render_mode
         self._renderer = None
@@ -150,7 +152,7 @@ class LaneChangeEnv(gym.Env):
                 controls = self.tracker(ego.x, ego.y, ego.yaw, ego.speed)
             else:
                 controls = held
-            ego = self._control_step(controls, events)
+            ego = self._control_step(ego, controls, events)
             if follow_lane >= 0 and ego.x >= follow_from:
                 inside = self._footprint_inside(ego, follow_lane)
                 if inside_lane and not inside:
@@ -198,10 +200,10 @@ class LaneChangeEnv(gym.Env):
             raise ValueError(f"action must be (option in 0..1, choice in 0..2), got {action!r}")
         return int(a[0]), int(a[1])
 
-    def _control_step(self, controls: tuple[float, float, float], events: StepEvents) -> EgoState:
+    def _control_step(self, ego: EgoState, controls: tuple[float, float, float],
+                      events: StepEvents) -> EgoState:
         """Traffic commands, ego commands, ``substeps`` physics steps, then the events."""
         cfg, phys = self.config, self.physics
-        ego = phys.ego()
         xs = [phys.traffic_x(i) for i in range(NUM_CARS)]
         commands = traffic_commands(phys.time, xs, self._lanes, self._profiles, ego.x,
                                     self._lane_of(ego.y), ego.speed, cfg.traffic_min_gap,
@@ -242,7 +244,9 @@ class LaneChangeEnv(gym.Env):
             if self._lanes[i] == ego_lane:
                 unsafe += math.exp(-max(dx, 0.0) / self._unsafe_scale[i])
         events.unsafe_integral += unsafe * cfg.control_period
-        if events.min_gap < cfg.collision_gap or phys.ego_car_contact():
+        # Contacts are only possible where the bounding boxes touch (gap 0): skip the search else.
+        if events.min_gap < cfg.collision_gap or (events.min_gap <= 0.05
+                                                   and phys.ego_car_contact()):
             events.collision = True
         if ego.y - half_y < phys.spec.road_right_edge - 0.5 or (
                 ego.y + half_y > phys.spec.road_left_edge + 0.5) or ego.x > self._road_end - 5.0:
@@ -318,7 +322,7 @@ class LaneChangeEnv(gym.Env):
         obs = np.array(values, dtype=np.float64)
         if self.config.noise_std > 0.0:
             obs += self.np_random.normal(0.0, 1.0, OBS_SIZE) * self.config.noise_std * self._obs_scale
-        self._last_obs = obs.astype(np.float32)
+        self._last_obs = np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32)
         return self._last_obs
 
     def _info(self, ego: EgoState, events: StepEvents | None, option_terms: dict[str, float],

@@ -58,6 +58,10 @@ class ScenePhysics:
         self._car_geoms = frozenset(
             int(m.geom(f"{n}/chassis").id) for n in TRAFFIC_NAMES)
         self.steer_limit = float(m.actuator_ctrlrange[self._steer, 1])
+        self._fault_warnings = np.array([
+            mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
+            mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_CONTACTFULL,
+            mujoco.mjtWarning.mjWARN_CNSTRFULL], dtype=int)
         self._qpos = self.data.qpos
         self._qvel = self.data.qvel
         self._ctrl = self.data.ctrl
@@ -118,16 +122,10 @@ class ScenePhysics:
         return False
 
     def diverged(self) -> bool:
-        """NaN/inf state or a MuJoCo warning (instability, bad contact) since the last reset."""
-        d = self.data
-        if not np.isfinite(d.qpos).all() or not np.isfinite(d.qvel).all():
-            return True
-        for kind in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
-                     mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_CONTACTFULL,
-                     mujoco.mjtWarning.mjWARN_CNSTRFULL):
-            if d.warning[kind].number > 0:
-                return True
-        return False
+        """A MuJoCo instability warning since the last reset (NaN/inf or huge qpos, qvel, qacc;
+        full contact or constraint buffers). MuJoCo resets the state when it raises the first
+        three, so the caller must stop trusting the state at once."""
+        return bool(self.data.warning.number[self._fault_warnings].any())
 
     # --- writing ----------------------------------------------------------------------------
     def set_ego_controls(self, steer: float, throttle: float, brake: float) -> None:

@@ -1,0 +1,1 @@
+"""Evaluation: episode metrics, evaluation runs (and later videos and tables)."""

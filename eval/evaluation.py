@@ -1,0 +1,61 @@
+"""Evaluation runs: a policy over seeded episodes, with a progress bar, to the metrics dict."""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Callable, Protocol
+
+import numpy as np
+from tqdm import tqdm
+
+from eval.metrics import EpisodeResult, aggregate
+from hrl_mujoco.env import LaneChangeEnv
+
+
+class Policy(Protocol):
+    def reset(self) -> None: ...
+
+    def __call__(self, obs: np.ndarray) -> tuple[int, int]: ...
+
+
+def run_episode(env: LaneChangeEnv, policy: Policy, seed: int) -> EpisodeResult:
+    obs, _ = env.reset(seed=seed)
+    policy.reset()
+    total = option = plan = 0.0
+    invaded = collided = False
+    steps = 0
+    while True:
+        obs, reward, terminated, truncated, info = env.step(policy(obs))
+        total += reward
+        option += info["reward_option"]
+        plan += info["reward_planner"]
+        invaded |= info["lane_invasion"]
+        collided |= info["collision"]
+        steps += 1
+        if terminated or truncated:
+            break
+    return EpisodeResult(success=info["success"], collision=collided, lane_invasion=invaded,
+                         total_reward=total, option_reward=option, planner_reward=plan,
+                         sim_seconds=info["sim_time"], steps=steps,
+                         termination=info["termination"])
+
+
+def evaluate(make_env: Callable[[], LaneChangeEnv], policy: Policy, episodes: int, seed: int,
+             progress: bool = True, desc: str = "evaluate") -> dict[str, Any]:
+    """Episode k uses seed ``seed + k``: the same seeds give the same episodes for every method."""
+    if episodes <= 0:
+        raise ValueError(f"episodes must be > 0, got {episodes}")
+    env = make_env()
+    results: list[EpisodeResult] = []
+    start = time.perf_counter()
+    bar = tqdm(range(episodes), desc=desc, unit="ep", disable=not progress, dynamic_ncols=True)
+    for k in bar:
+        results.append(run_episode(env, policy, seed + k))
+        n = len(results)
+        bar.set_postfix(success=f"{100 * sum(r.success for r in results) / n:.0f}%",
+                        collision=f"{100 * sum(r.collision for r in results) / n:.0f}%",
+                        ret=f"{sum(r.total_reward for r in results) / n:.0f}")
+    env.close()
+    metrics = aggregate(results, time.perf_counter() - start)
+    metrics["seed"] = seed
+    return metrics

@@ -1,0 +1,45 @@
+"""Episode outcomes and their aggregation into the paper's Table I figures."""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+from typing import Any, Iterable
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    success: bool
+    collision: bool
+    lane_invasion: bool  # at least one lane invasion during the episode
+    total_reward: float  # option + planner reward, summed over the episode
+    option_reward: float
+    planner_reward: float
+    sim_seconds: float  # simulated duration
+    steps: int  # decisions (environment steps)
+    termination: str
+
+
+def aggregate(results: Iterable[EpisodeResult], wall_seconds: float) -> dict[str, Any]:
+    """The DESIGN.md section 4 metrics keys; rates in percent, as in the paper."""
+    results = list(results)
+    n = len(results)
+    if n == 0:
+        raise ValueError("no episodes to aggregate")
+
+    def rate(flag: str) -> float:
+        return 100.0 * sum(getattr(r, flag) for r in results) / n
+
+    return {
+        "success_rate": rate("success"),
+        "collision_rate": rate("collision"),
+        "lane_invasion_rate": rate("lane_invasion"),
+        "total_average_reward": sum(r.total_reward for r in results) / n,
+        "option_average_reward": sum(r.option_reward for r in results) / n,
+        "planner_average_reward": sum(r.planner_reward for r in results) / n,
+        "episodes": n,
+        "mean_episode_seconds": sum(r.sim_seconds for r in results) / n,
+        "mean_decisions": sum(r.steps for r in results) / n,
+        "terminations": dict(sorted(Counter(r.termination for r in results).items())),
+        "wall_seconds": wall_seconds,
+    }

@@ -1,0 +1,177 @@
+"""The ``hrl-mujoco`` command line: one entry point, one verb per job.
+
+Each verb's arguments are one dataclass with a line of help per field (CleanRL style); the
+parser is built from it. Any user mistake (a bad argument, config value or file) ends with one
+line on stderr and exit code 2; nothing already written is touched.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any, Callable, Literal, get_args, get_origin, get_type_hints
+
+METHODS = ("slot-pid",)
+NOISE_STD = 0.1  # the observation noise that --noise switches on (fraction of each value's scale)
+
+
+def arg(default: Any, help: str, **extra: Any) -> Any:
+    """A dataclass field carrying its command-line help."""
+    return dataclasses.field(default=default, metadata={"help": help, **extra})
+
+
+@dataclasses.dataclass
+class EvaluateArgs:
+    """Evaluate a policy over seeded episodes and print the Table I metrics."""
+
+    method: Literal["slot-pid"] = arg("slot-pid", "policy to evaluate")
+    noise: bool = arg(False, f"add Gaussian observation noise (noise_std={NOISE_STD})")
+    episodes: int = arg(200, "number of evaluation episodes")
+    seed: int = arg(0, "seed of the first episode (episode k uses seed + k)")
+    json: str | None = arg(None, "also write the metrics to this JSON file")
+    gains: str | None = arg(None, "PID gains file (default: controllers/default_gains.json)")
+    quiet: bool = arg(False, "no progress bar")
+
+
+@dataclasses.dataclass
+class BenchArgs:
+    """Measure simulated seconds per wall second: env, bare mj_step, highway-env."""
+
+    episodes: int = arg(20, "slot-policy episodes to time")
+    json: str | None = arg(None, "also write the figures to this JSON file")
+
+
+class UserError(Exception):
+    """A mistake in the user's input: reported as one line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, no usage dump
+        raise UserError(message)
+
+
+def _add_dataclass_args(parser: argparse.ArgumentParser, cls: type) -> None:
+    hints = get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        flag = "--" + f.name.replace("_", "-")
+        kind, help_text = hints[f.name], f.metadata.get("help", "")
+        if kind is bool:
+            parser.add_argument(flag, action="store_true", help=help_text)
+            continue
+        kwargs: dict[str, Any] = {"default": f.default, "help": f"{help_text} (default: "
+                                  f"{f.default})", "dest": f.name}
+        if get_origin(kind) is Literal:
+            kwargs["choices"] = get_args(kind)
+        elif kind in (int, float, str):
+            kwargs["type"] = kind
+        else:  # Optional[str] and the like
+            inner = [a for a in get_args(kind) if a is not type(None)]
+            kwargs["type"] = inner[0] if inner else str
+        parser.add_argument(flag, **kwargs)
+
+
+def check_writable(path: str | os.PathLike | None) -> None:
+    """Fail before any work when an output file could not be written."""
+    if path is None:
+        return
+    folder = Path(path).parent
+    if not folder.is_dir():
+        raise UserError(f"cannot write {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise UserError(f"cannot write {path}: folder {folder} is not writable")
+
+
+def write_json_atomic(path: str | os.PathLike, data: dict[str, Any]) -> None:
+    path = Path(path)
+    check_writable(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(data, f, indent=2)
+            f.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _check_positive(name: str, value: int) -> None:
+    if value <= 0:
+        raise UserError(f"--{name} must be > 0, got {value}")
+
+
+def cmd_evaluate(a: EvaluateArgs) -> int:
+    from eval.evaluation import evaluate
+    from hrl_mujoco.env import LaneChangeEnv
+    from hrl_mujoco.policies import SlotPolicy
+
+    _check_positive("episodes", a.episodes)
+    check_writable(a.json)
+    overrides: dict[str, Any] = {"noise_std": NOISE_STD if a.noise else 0.0}
+    if a.gains is not None:
+        overrides["gains"] = a.gains
+    env = LaneChangeEnv(**overrides)  # validates config and gains before any work
+    env.close()
+    policy = SlotPolicy(env.config)
+    metrics = evaluate(lambda: LaneChangeEnv(**overrides), policy, a.episodes, a.seed,
+                       progress=not a.quiet, desc=a.method)
+    metrics.update(method=a.method, noise_std=overrides["noise_std"])
+    print(json.dumps(metrics, indent=2))
+    if a.json:
+        write_json_atomic(a.json, metrics)
+    return 0
+
+
+def cmd_bench(a: BenchArgs) -> int:
+    from hrl_mujoco.bench import run_bench
+
+    _check_positive("episodes", a.episodes)
+    check_writable(a.json)
+    figures = run_bench(a.episodes)
+    print(json.dumps(figures, indent=2))
+    if a.json:
+        write_json_atomic(a.json, figures)
+    return 0
+
+
+VERBS: dict[str, tuple[type, Callable[[Any], int]]] = {
+    "evaluate": (EvaluateArgs, cmd_evaluate),
+    "bench": (BenchArgs, cmd_bench),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="hrl-mujoco", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="verb", required=True, parser_class=_Parser)
+    for name, (cls, _) in VERBS.items():
+        p = sub.add_parser(name, help=cls.__doc__, description=cls.__doc__)
+        _add_dataclass_args(p, cls)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from controllers.gains import GainsError
+
+    try:
+        ns = build_parser().parse_args(argv)
+        cls, run = VERBS[ns.verb]
+        args = cls(**{f.name: getattr(ns, f.name) for f in dataclasses.fields(cls)})
+        return run(args)
+    except (UserError, GainsError, ValueError) as exc:
+        print(f"hrl-mujoco: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("hrl-mujoco: interrupted", file=sys.stderr)
+        return 130
+    except OSError as exc:
+        print(f"hrl-mujoco: error: {exc.filename or ''}: {exc.strerror}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

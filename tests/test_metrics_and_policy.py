@@ -1,0 +1,33 @@
+"""Episode metrics against known answers, and the slot-based rule policy's performance."""
+
+import pytest
+
+from eval.evaluation import evaluate
+from eval.metrics import EpisodeResult, aggregate
+from hrl_mujoco.env import LaneChangeEnv
+from hrl_mujoco.policies import SlotPolicy
+
+
+def result(success=False, collision=False, invasion=False, reward=0.0, seconds=20.0):
+    return EpisodeResult(success, collision, invasion, reward, reward, 0.0, seconds, 5,
+                         "success" if success else "collision" if collision else "timeout")
+
+
+def test_aggregate_rates_are_percent():
+    results = [result(success=True, reward=100.0), result(collision=True, reward=-100.0),
+               result(invasion=True, success=True, reward=30.0), result(seconds=40.0)]
+    m = aggregate(results, wall_seconds=1.5)
+    assert m["success_rate"] == 50.0 and m["collision_rate"] == 25.0
+    assert m["lane_invasion_rate"] == 25.0
+    assert m["total_average_reward"] == pytest.approx(7.5)
+    assert m["mean_episode_seconds"] == pytest.approx(25.0)
+    assert m["episodes"] == 4 and m["wall_seconds"] == 1.5
+    assert m["terminations"] == {"collision": 1, "success": 2, "timeout": 1}
+
+
+def test_slot_policy_succeeds_without_noise():
+    # The 200-episode figure is in the issue notes; 40 seeded episodes keep the test short.
+    m = evaluate(LaneChangeEnv, SlotPolicy(), episodes=40, seed=1000, progress=False)
+    assert m["success_rate"] >= 95.0
+    assert m["lane_invasion_rate"] == 0.0
+    assert 15.0 < m["mean_episode_seconds"] < 30.0  # the authors' episodes ran 20 to 25 s
