@@ -17,7 +17,9 @@ from pathlib import Path
 from typing import Any, Callable, Literal, get_args, get_origin, get_type_hints
 
 METHODS = ("slot-pid",)
-NOISE_STD = 0.1  # the observation noise that --noise switches on (fraction of each value's scale)
+# The observation noise that --noise switches on (std as a fraction of each value's scale). The
+# paper gives no level; at 0.25 the slot rule loses about as much as the paper's (99% -> 81%).
+NOISE_STD = 0.25
 
 
 def arg(default: Any, help: str, **extra: Any) -> Any:
@@ -31,6 +33,7 @@ class EvaluateArgs:
 
     method: Literal["slot-pid"] = arg("slot-pid", "policy to evaluate")
     noise: bool = arg(False, f"add Gaussian observation noise (noise_std={NOISE_STD})")
+    noise_std: float | None = arg(None, "noise level to use instead of --noise's")
     episodes: int = arg(200, "number of evaluation episodes")
     seed: int = arg(0, "seed of the first episode (episode k uses seed + k)")
     json: str | None = arg(None, "also write the metrics to this JSON file")
@@ -112,7 +115,8 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
 
     _check_positive("episodes", a.episodes)
     check_writable(a.json)
-    overrides: dict[str, Any] = {"noise_std": NOISE_STD if a.noise else 0.0}
+    noise_std = a.noise_std if a.noise_std is not None else NOISE_STD if a.noise else 0.0
+    overrides: dict[str, Any] = {"noise_std": noise_std}
     if a.gains is not None:
         overrides["gains"] = a.gains
     env = LaneChangeEnv(**overrides)  # validates config and gains before any work

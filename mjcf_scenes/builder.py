@@ -24,8 +24,7 @@ _OBSTACLE_RGBA = (0.15, 0.35, 0.85, 1.0)
 _TRAFFIC_RGBA = (0.9, 0.75, 0.1, 1.0)
 
 MARKING_WIDTH = 0.15  # m, a common lane-line width
-DASH_LENGTH = 3.0  # m, dashed centre line: 3 m dash, 6 m gap (urban pattern)
-DASH_GAP = 6.0  # m
+DASH_LENGTH = 3.0  # m, dashed lane divider: 3 m paint, 3 m gap
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,13 +80,13 @@ def _add_markings(root: mjcf.RootElement, spec: SceneSpec) -> None:
                material="marking", **visual)
     for lane in range(spec.num_lanes - 1):
         y = spec.lane_center(lane) + 0.5 * spec.lane_width
-        x, i = spec.road_start, 0
-        while x + DASH_LENGTH <= spec.road_start + spec.road_length:
-            wb.add("geom", name=f"lane_line_{lane}_{i}", type="box",
-                   size=[0.5 * DASH_LENGTH, 0.5 * MARKING_WIDTH, 0.001],
-                   pos=[x + 0.5 * DASH_LENGTH, y, 0.003], material="marking", **visual)
-            x += DASH_LENGTH + DASH_GAP
-            i += 1
+        # One checker period (white + asphalt cell) per 2 * DASH_LENGTH of road; half a period
+        # across, so a single row of cells shows: dashes and gaps of DASH_LENGTH.
+        root.asset.add("material", name=f"lane_line_{lane}_paint", texture="dashes",
+                       texrepeat=[spec.road_length / (2.0 * DASH_LENGTH), 0.5])
+        wb.add("geom", name=f"lane_line_{lane}", type="box",
+               size=[half_len, 0.5 * MARKING_WIDTH, 0.001], pos=[x_mid, y, 0.003],
+               material=f"lane_line_{lane}_paint", **visual)
 
 
 def build_mjcf(spec: SceneSpec = SceneSpec()) -> mjcf.RootElement:
@@ -97,7 +96,7 @@ def build_mjcf(spec: SceneSpec = SceneSpec()) -> mjcf.RootElement:
     root = mjcf.from_path(str(ROAD_XML))
     root.option.timestep = spec.timestep
     ground = root.find("geom", "ground")
-    ground.size = [spec.road_length, spec.num_lanes * spec.lane_width + 20.0, 0.1]
+    ground.size = [spec.road_length, 80.0, 0.1]  # m; wide enough to fill the top camera
     ground.pos = [spec.road_start + 0.5 * spec.road_length, 0, 0]
     _add_markings(root, spec)
 

@@ -122,9 +122,10 @@
              biastype="none" ctrlrange="0 1"/>
   </actuator>
 
+  <!-- No accelerometer: it forces an extra dynamics pass every step (~15% of the step time);
+       accelerations and jerk are differenced from velocities at the control rate instead. -->
   <sensor>
     <velocimeter name="chassis_velocity" site="chassis_imu"/>
-    <accelerometer name="chassis_accelerometer" site="chassis_imu"/>
     <gyro name="chassis_gyro" site="chassis_imu"/>
   </sensor>
 </mujoco>

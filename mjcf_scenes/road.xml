@@ -16,6 +16,11 @@
     <texture name="asphalt" type="2d" builtin="flat" rgb1="0.25 0.25 0.27" width="64" height="64"/>
     <material name="asphalt" texture="asphalt" texrepeat="1 1"/>
     <material name="marking" rgba="0.95 0.95 0.95 1"/>
+    <!-- Dashed lane divider as one textured geom (a geom per dash cost ~10% of the step time):
+         a checker texture whose cells alternate white paint and asphalt along the road. -->
+    <texture name="dashes" type="2d" builtin="checker" rgb1="0.95 0.95 0.95"
+             rgb2="0.25 0.25 0.27" width="64" height="64"/>
+
     <material name="grass" rgba="0.25 0.45 0.2 1"/>
   </asset>
   <worldbody>
