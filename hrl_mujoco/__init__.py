@@ -9,9 +9,9 @@ import os
 # Headless rendering by default; a user's own MUJOCO_GL setting wins.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import gymnasium as gym  # noqa: E402
+import gymnasium as gym
 
-from hrl_mujoco.config import ScenarioConfig  # noqa: E402
+from hrl_mujoco.config import ScenarioConfig
 
 ENV_ID = "hrl_mujoco/LaneChange-v0"
 FLAT_ENV_ID = "hrl_mujoco/LaneChangeFlat-v0"

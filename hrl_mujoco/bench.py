@@ -44,7 +44,7 @@ def raw_mj_step_realtime_factor(episode_seconds: list[float], seed: int = 0) -> 
         phys.set_ego_controls(0.0, 0.0, 1.0)
         for i in range(3):
             phys.set_traffic_speed(i, phys.traffic_speed(i))
-        nstep = int(round(seconds / env.config.physics_dt))
+        nstep = round(seconds / env.config.physics_dt)
         start = time.perf_counter()
         mujoco.mj_step(phys.model, phys.data, nstep=nstep)
         wall += time.perf_counter() - start

@@ -84,10 +84,10 @@ class ScenarioConfig:
     @property
     def substeps(self) -> int:
         """Physics steps per control period."""
-        return int(round(self.control_period / self.physics_dt))
+        return round(self.control_period / self.physics_dt)
 
     @classmethod
-    def from_overrides(cls, **overrides: Any) -> "ScenarioConfig":
+    def from_overrides(cls, **overrides: Any) -> ScenarioConfig:
         """The default scenario with some fields replaced; unknown fields raise ValueError."""
         known = {f.name for f in dataclasses.fields(cls)}
         for name in overrides:
@@ -95,7 +95,7 @@ class ScenarioConfig:
                 raise ValueError(f"unknown scenario field '{name}'")
         return cls(**overrides)
 
-    def replace(self, **overrides: Any) -> "ScenarioConfig":
+    def replace(self, **overrides: Any) -> ScenarioConfig:
         return dataclasses.replace(self, **overrides)
 
     def to_dict(self) -> dict[str, Any]:

@@ -18,8 +18,9 @@ seeded generator.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -65,7 +66,7 @@ TRACE_FIELDS = ("t", "x", "y", "yaw", "speed", "lateral_speed", "yaw_rate", "ste
 class LaneChangeEnv(gym.Env):
     """Urban lane change around a parked car with traffic in the target lane (MultiDiscrete)."""
 
-    metadata = {"render_modes": ["rgb_array"]}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"]}
 
     def __init__(self, render_mode: str | None = None, **overrides: Any):
         self.config = ScenarioConfig.from_overrides(**overrides)
@@ -239,8 +240,7 @@ class LaneChangeEnv(gym.Env):
             dx = abs(phys.traffic_x(i) - ego.x) - half_x - CAR_HALF_LENGTH
             dy = abs(phys.traffic_lane_y[i] - ego.y) - half_y - CAR_HALF_WIDTH
             gap = math.hypot(max(dx, 0.0), max(dy, 0.0))
-            if gap < events.min_gap:
-                events.min_gap = gap
+            events.min_gap = min(events.min_gap, gap)
             if self._lanes[i] == ego_lane:
                 unsafe += math.exp(-max(dx, 0.0) / self._unsafe_scale[i])
         events.unsafe_integral += unsafe * cfg.control_period
@@ -298,7 +298,7 @@ class LaneChangeEnv(gym.Env):
                 "speed_fit_choice": fit}
 
     def _lane_of(self, y: float) -> int:
-        lane = int(math.floor(y / self.config.lane_width + 0.5))
+        lane = math.floor(y / self.config.lane_width + 0.5)
         return min(max(lane, 0), self.config.target_lane)
 
     def _footprint_inside(self, ego: EgoState, lane: int) -> bool:

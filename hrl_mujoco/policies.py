@@ -25,7 +25,8 @@ LANE_CHANGE_CLEAR_FRACTION = 0.7
 class SlotPolicy:
     """Change lanes when the slot beside the ego is free and there is a reason to; else follow."""
 
-    def __init__(self, config: ScenarioConfig = ScenarioConfig()):
+    def __init__(self, config: ScenarioConfig | None = None):
+        config = config or ScenarioConfig()
         self.safe_moving = config.safe_distance_moving
         self.safe_stopped = config.safe_distance_stopped
         self.target_lane = config.target_lane

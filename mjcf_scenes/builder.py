@@ -71,7 +71,7 @@ def _add_markings(root: mjcf.RootElement, spec: SceneSpec) -> None:
     x_mid = spec.road_start + half_len
     y_mid = 0.5 * (spec.road_left_edge + spec.road_right_edge)
     half_width = 0.5 * spec.num_lanes * spec.lane_width
-    visual = dict(contype=0, conaffinity=0, group=1)
+    visual = {"contype": 0, "conaffinity": 0, "group": 1}
     wb.add("geom", name="asphalt", type="box", size=[half_len, half_width, 0.001],
            pos=[x_mid, y_mid, 0.001], material="asphalt", **visual)
     for side, y in (("right", spec.road_right_edge), ("left", spec.road_left_edge)):

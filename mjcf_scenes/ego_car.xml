@@ -15,7 +15,9 @@
            ellipsoids matched the kinematic bicycle within 1%. Bit 1 touches only the ground. -->
       <geom type="ellipsoid" size="0.33 0.12 0.33" contype="1" conaffinity="1" condim="3"
             friction="1.0 0.005 0.0001" mass="20" rgba="0.1 0.1 0.1 1"/>
-      <joint type="hinge" axis="0 1 0" damping="0.5" armature="0.05"/>
+      <!-- frictionloss 18 N m per wheel is rolling resistance: 0.015 * 1520 kg * g * 0.33 m / 4.
+           armature stands in for the rotating driveline inertia. -->
+      <joint type="hinge" axis="0 1 0" damping="0.5" frictionloss="18" armature="0.05"/>
     </default>
     <default class="suspension">
       <!-- Slide joint: 1500 kg on four springs of 60 kN/m gives ~1.4 Hz body bounce, a normal car;

@@ -30,7 +30,8 @@ def test_evaluate_writes_the_metrics_json(tmp_path, capsys):
     (["teleport"], "invalid choice: 'teleport'"),
 ])
 def test_bad_input_gives_one_line_and_exit_2(argv, fragment):
-    proc = subprocess.run([sys.executable, "-m", "hrl_mujoco.cli", *argv], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "hrl_mujoco.cli", *argv], check=False,
+                          capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()

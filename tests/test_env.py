@@ -69,7 +69,7 @@ def test_driving_into_the_parked_car_is_a_collision_from_the_contact():
     env = LaneChangeEnv(collision_gap=0.0, obstacle_distance_min=30.0, obstacle_distance_max=30.0)
     env.reset(seed=0)
     for _ in range(10):
-        _, reward, terminated, _, info = env.step((0, 0))  # keep following the lane, fast
+        _, _, terminated, _, info = env.step((0, 0))  # keep following the lane, fast
         if terminated:
             break
     assert info["collision"] and info["termination"] == "collision"
