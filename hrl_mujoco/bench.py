@@ -1,11 +1,14 @@
 """``hrl-mujoco bench``: simulated seconds per wall second, ours against bare MuJoCo and highway-env.
 
 A benchmark, not a test: it measures and prints. Everything runs in this one process on one core
-(MuJoCo and the env are single-threaded; highway-env is pure Python).
+(MuJoCo and the env are single-threaded; highway-env is pure Python). The machines are shared
+and noisy, so the three measurements are interleaved in rounds and the ratios are the medians
+of the per-round ratios: a slow patch of the machine then hits all three alike.
 """
 
 from __future__ import annotations
 
+import statistics
 import time
 from typing import Any
 
@@ -15,75 +18,94 @@ from hrl_mujoco.env import LaneChangeEnv
 from hrl_mujoco.policies import SlotPolicy
 
 
-def env_realtime_factor(episodes: int, seed: int = 0) -> tuple[float, list[float]]:
-    """(realtime factor, simulated seconds per episode) of the env driven by the slot policy."""
-    env = LaneChangeEnv()
+def env_episodes(env: LaneChangeEnv, seeds: list[int]) -> tuple[float, list[float]]:
+    """(wall seconds, simulated seconds per episode) of the env driven by the slot policy."""
     policy = SlotPolicy(env.config)
     seconds = []
     start = time.perf_counter()
-    for ep in range(episodes):
-        obs, _ = env.reset(seed=seed + ep)
+    for seed in seeds:
+        obs, _ = env.reset(seed=seed)
         done = False
         while not done:
             obs, _, terminated, truncated, info = env.step(policy(obs))
             done = terminated or truncated
         seconds.append(info["sim_time"])
-    return sum(seconds) / (time.perf_counter() - start), seconds
+    return time.perf_counter() - start, seconds
 
 
-def raw_mj_step_realtime_factor(episode_seconds: list[float], seed: int = 0) -> float:
-    """The same model stepped bare: per episode, the same reset, then mj_step for as long as the
-    env episode lasted, with fixed controls (ego held on the brake, traffic at its start speed).
-    The physics load is the same (four tyre contacts, three moving cars); no Python runs between
+def raw_episodes(env: LaneChangeEnv, seeds: list[int], seconds: list[float]) -> float:
+    """Wall seconds of the same model stepped bare: per episode the same reset, then mj_step for
+    as long as the env episode lasted, with fixed controls (ego held on the brake, traffic at its
+    start speed). Same physics load (four tyre contacts, three moving cars), no Python between
     steps."""
-    env = LaneChangeEnv()
     phys = env.physics
     wall = 0.0
-    for ep, seconds in enumerate(episode_seconds):
-        env.reset(seed=seed + ep)
+    for seed, duration in zip(seeds, seconds):
+        env.reset(seed=seed)
         phys.set_ego_controls(0.0, 0.0, 1.0)
         for i in range(3):
             phys.set_traffic_speed(i, phys.traffic_speed(i))
-        nstep = round(seconds / env.config.physics_dt)
+        nstep = round(duration / env.config.physics_dt)
         start = time.perf_counter()
         mujoco.mj_step(phys.model, phys.data, nstep=nstep)
         wall += time.perf_counter() - start
-    return sum(episode_seconds) / wall
+    return wall
 
 
-def highway_env_realtime_factor(episodes: int) -> float | None:
+def make_highway_env():
     """highway-env in a matched set-up: 2 lanes, 3 other cars, 30 Hz simulation (None if absent)."""
     try:
         import gymnasium as gym
         import highway_env  # noqa: F401  (registers highway-v0)
     except ImportError:
         return None
-    env = gym.make("highway-v0", config={
+    return gym.make("highway-v0", config={
         "lanes_count": 2, "vehicles_count": 3, "simulation_frequency": 30,
         "policy_frequency": 1, "duration": 40, "offscreen_rendering": True})
+
+
+def highway_episodes(env, seeds: list[int]) -> tuple[float, float]:
+    """(wall seconds, simulated seconds) of highway-env episodes with the IDLE action."""
     sim = 0.0
     start = time.perf_counter()
-    for ep in range(episodes):
-        env.reset(seed=ep)
+    for seed in seeds:
+        env.reset(seed=seed)
         done = False
         while not done:
             _, _, terminated, truncated, _ = env.step(1)  # IDLE
             done = terminated or truncated
             sim += 1.0 / env.unwrapped.config["policy_frequency"]
-    env.close()
-    return sim / (time.perf_counter() - start)
+    return time.perf_counter() - start, sim
 
 
-def run_bench(episodes: int = 20) -> dict[str, Any]:
-    env_rtf, seconds = env_realtime_factor(episodes)
-    raw = raw_mj_step_realtime_factor(seconds)
-    highway = highway_env_realtime_factor(max(2, episodes // 4))
+def run_bench(episodes: int = 20, rounds: int = 3) -> dict[str, Any]:
+    env = LaneChangeEnv()
+    highway = make_highway_env()
+    per_round = max(1, episodes // rounds)
+    totals = {"env_wall": 0.0, "raw_wall": 0.0, "sim": 0.0, "hw_wall": 0.0, "hw_sim": 0.0}
+    raw_ratios, hw_ratios = [], []
+    for r in range(rounds):
+        seeds = list(range(r * per_round, (r + 1) * per_round))
+        env_wall, seconds = env_episodes(env, seeds)
+        raw_wall = raw_episodes(env, seeds, seconds)
+        sim = sum(seconds)
+        totals["env_wall"] += env_wall
+        totals["raw_wall"] += raw_wall
+        totals["sim"] += sim
+        raw_ratios.append(raw_wall / env_wall)
+        if highway is not None:
+            hw_wall, hw_sim = highway_episodes(highway, seeds[: max(1, len(seeds) // 3)])
+            totals["hw_wall"] += hw_wall
+            totals["hw_sim"] += hw_sim
+            hw_ratios.append((sim / env_wall) / (hw_sim / hw_wall))
     return {
-        "realtime_factor": env_rtf,
-        "raw_mj_step_realtime_factor": raw,
-        "highway_env_realtime_factor": highway,
-        "env_over_raw": env_rtf / raw,
-        "env_over_highway_env": env_rtf / highway if highway else None,
-        "episodes": episodes,
-        "simulated_seconds": sum(seconds),
+        "realtime_factor": totals["sim"] / totals["env_wall"],
+        "raw_mj_step_realtime_factor": totals["sim"] / totals["raw_wall"],
+        "highway_env_realtime_factor": (totals["hw_sim"] / totals["hw_wall"]
+                                        if highway is not None else None),
+        "env_over_raw": statistics.median(raw_ratios),
+        "env_over_highway_env": statistics.median(hw_ratios) if hw_ratios else None,
+        "episodes": per_round * rounds,
+        "rounds": rounds,
+        "simulated_seconds": totals["sim"],
     }

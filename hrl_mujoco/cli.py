@@ -46,7 +46,7 @@ class EvaluateArgs:
 class BenchArgs:
     """Measure simulated seconds per wall second: env, bare mj_step, highway-env."""
 
-    episodes: int = arg(20, "slot-policy episodes to time")
+    episodes: int = arg(30, "slot-policy episodes to time (in 3 interleaved rounds)")
     json: str | None = arg(None, "also write the figures to this JSON file")
 
 
