@@ -117,10 +117,12 @@
          driven axle (~0.5 * 1500 kg * g * mu = 7.3 kN), so the car does not hop (DESIGN.md 6). -->
     <motor name="throttle" tendon="rear_axle" gear="1200" ctrlrange="0 1"/>
     <!-- brake: fraction 0..1 of a viscous wheel brake on the sum of the four spin rates: with equal
-         wheel speeds each wheel sees -4000 N m s/rad * brake * spin
-         rate (affine gain on velocity). Stiff enough to lock the wheels at full brake;
-         integrated implicitly (implicitfast), so it is stable at dt 0.005. -->
-    <general name="brake" tendon="all_wheels" gaintype="affine" gainprm="0 0 -1000"
+         wheel speeds each wheel sees -66 N m s/rad * brake * spin rate (affine gain on velocity,
+         -16.5 per unit of the summed rate). Full brake then decelerates 1520 kg at about
+         1.6 1/s * speed: 8 m/s^2 at 5 m/s (near the tyre limit), 3.2 m/s^2 at 2 m/s. At standstill
+         the rolling resistance (frictionloss) holds the car. Integrated implicitly
+         (implicitfast), so it is stable at dt 0.005. -->
+    <general name="brake" tendon="all_wheels" gaintype="affine" gainprm="0 0 -16.5"
              biastype="none" ctrlrange="0 1"/>
   </actuator>
 
