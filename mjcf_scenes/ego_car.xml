@@ -112,10 +112,11 @@
     <!-- steer: target front-wheel angle [rad]; a stiff servo, the steering rate limit lives in the
          lateral controller. kp 20000 N m/rad with the knuckle damping settles in ~0.05 s. -->
     <position name="steer" tendon="steering" kp="20000" dampratio="1" ctrlrange="-0.6 0.6"/>
-    <!-- throttle: fraction 0..1 of the peak drive torque 1200 N m at the rear axle (sum of both
-         wheels). 1200 N m / 0.33 m / 1500 kg = 2.4 m/s^2 peak: below the traction limit of the
-         driven axle (~0.5 * 1500 kg * g * mu = 7.3 kN), so the car does not hop (DESIGN.md 6). -->
-    <motor name="throttle" tendon="rear_axle" gear="1200" ctrlrange="0 1"/>
+    <!-- throttle: fraction 0..1 of the peak drive torque, 1200 N m at the rear axle: the tendon
+         applies the motor force to each wheel, so gear 600 N m per wheel. 1200 N m / 0.33 m /
+         1520 kg = 2.4 m/s^2 peak: half the traction limit of the driven axle (~0.5 * 1520 kg *
+         g * mu = 7.5 kN, 4.9 m/s^2), so the car does not spin its wheels or hop (DESIGN.md 6). -->
+    <motor name="throttle" tendon="rear_axle" gear="600" ctrlrange="0 1"/>
     <!-- brake: fraction 0..1 of a viscous wheel brake on the sum of the four spin rates: with equal
          wheel speeds each wheel sees -66 N m s/rad * brake * spin rate (affine gain on velocity,
          -16.5 per unit of the summed rate). Full brake then decelerates 1520 kg at about

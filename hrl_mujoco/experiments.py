@@ -1,0 +1,177 @@
+"""Open- and closed-loop experiments in the MuJoCo scene, for PID identification and validation.
+
+The simulator side of ``hrl-mujoco tune-pid``: these functions drive the ego car on an empty
+road (traffic parked far away) and hand back plain arrays, sampled at the control period; the
+fitting and the gain design on those arrays live in controllers/ (pure numerical code).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.gains import ControllerGains
+from controllers.pid import PID
+from controllers.tracking import LanePath, WaypointTracker
+from hrl_mujoco.config import ScenarioConfig
+from hrl_mujoco.physics import ScenePhysics
+
+SETTLE_TIME = 8.0  # s driven at the operating speed before an open-loop step
+HOLD_WINDOW = 2.0  # s at the end of settling whose mean pedal holds the speed
+
+
+@dataclass(frozen=True)
+class Record:
+    """Signals at the control period: time [s] from the step, input, output (units per use)."""
+
+    t: np.ndarray
+    u: np.ndarray
+    y: np.ndarray
+    speed: np.ndarray  # m/s
+    lateral: np.ndarray  # m, y of the ego
+
+
+class EmptyRoad:
+    """The scene with the traffic parked out of the way; the ego on the ego lane centre."""
+
+    def __init__(self, config: ScenarioConfig | None = None):
+        self.config = config or ScenarioConfig()
+        cfg = self.config
+        # A long road: experiments drive several hundred metres.
+        self.physics = ScenePhysics(cfg.lane_width, 1000.0, -30.0, cfg.physics_dt)
+        self.dt = cfg.control_period
+        self.substeps = cfg.substeps
+
+    def reset(self, speed: float) -> None:
+        self.physics.reset(speed, [950.0, -25.0, -20.0], [0.0, 0.0, 0.0])
+
+    def step(self, steer: float, pedal: float) -> None:
+        self.physics.set_ego_controls(steer, max(pedal, 0.0), max(-pedal, 0.0))
+        self.physics.step(self.substeps)
+
+
+def _settle(road: EmptyRoad, gains: ControllerGains, speed: float) -> float:
+    """Drives at ``speed`` with the speed PID; returns the mean pedal that holds it."""
+    road.reset(speed)
+    pid = PID(gains.longitudinal, road.dt)
+    n = round(SETTLE_TIME / road.dt)
+    pedals = []
+    for _ in range(n):
+        pedal = pid(speed, road.physics.ego().speed)
+        road.step(0.0, pedal)
+        pedals.append(pedal)
+    return float(np.mean(pedals[-round(HOLD_WINDOW / road.dt):]))
+
+
+def speed_step(road: EmptyRoad, gains: ControllerGains, speed: float, pedal_step: float,
+               duration: float) -> Record:
+    """Open loop: hold the pedal that keeps ``speed``, then step it by ``pedal_step``."""
+    hold = _settle(road, gains, speed)
+    n_pre = round(1.0 / road.dt)
+    n = n_pre + round(duration / road.dt)
+    t, u, v, y = [], [], [], []
+    for k in range(n):
+        pedal = hold if k < n_pre else hold + pedal_step
+        ego = road.physics.ego()
+        t.append((k - n_pre) * road.dt)
+        u.append(pedal)
+        v.append(ego.speed)
+        y.append(ego.y)
+        road.step(0.0, pedal)
+    v_arr = np.array(v)
+    return Record(np.array(t), np.array(u), v_arr, v_arr, np.array(y))
+
+
+def steering_step(road: EmptyRoad, gains: ControllerGains, speed: float, steer_step: float,
+                  duration: float) -> Record:
+    """Open loop in steering (speed held by the PID): a steering step, yaw rate recorded."""
+    _settle(road, gains, speed)
+    pid = PID(gains.longitudinal, road.dt)
+    n_pre = round(1.0 / road.dt)
+    n = n_pre + round(duration / road.dt)
+    t, u, r, v, y = [], [], [], [], []
+    for k in range(n):
+        steer = 0.0 if k < n_pre else steer_step
+        ego = road.physics.ego()
+        t.append((k - n_pre) * road.dt)
+        u.append(steer)
+        r.append(ego.yaw_rate)
+        v.append(ego.speed)
+        y.append(ego.y)
+        road.step(steer, pid(speed, ego.speed))
+    return Record(np.array(t), np.array(u), np.array(r), np.array(v), np.array(y))
+
+
+def closed_loop_speed_step(road: EmptyRoad, gains: ControllerGains, v_from: float, v_to: float,
+                           duration: float) -> Record:
+    """Closed loop: the speed PID's set point steps from ``v_from`` to ``v_to`` (no ramp).
+    ``u`` is the pedal, ``y`` the speed."""
+    _settle(road, gains, v_from)
+    pid = PID(gains.longitudinal, road.dt)
+    # Start the new loop where the settled one was (integral holds the pedal), as in the env.
+    pid.integral = _settle(road, gains, v_from) - gains.longitudinal.feedforward
+    n_pre = round(1.0 / road.dt)
+    n = n_pre + round(duration / road.dt)
+    t, u, v, y = [], [], [], []
+    for k in range(n):
+        ego = road.physics.ego()
+        pedal = pid(v_from if k < n_pre else v_to, ego.speed)
+        t.append((k - n_pre) * road.dt)
+        u.append(pedal)
+        v.append(ego.speed)
+        y.append(ego.y)
+        road.step(0.0, pedal)
+    v_arr = np.array(v)
+    return Record(np.array(t), np.array(u), v_arr, v_arr, np.array(y))
+
+
+def closed_loop_lane_change(road: EmptyRoad, gains: ControllerGains, speed: float,
+                            distance: float, follow: float) -> Record:
+    """The env's tracker: a lane change to the next lane over ``distance`` m at ``speed``, then
+    ``follow`` m of lane following. ``u`` is the steering angle, ``y`` the lateral position."""
+    cfg = road.config
+    road.reset(speed)
+    tracker = WaypointTracker(gains, road.dt, cfg.max_accel, cfg.max_decel, cfg.lookahead_time,
+                              cfg.lookahead_min)
+    tracker.reset(speed)
+    # Settle the speed loop on the ego lane first (the car starts at speed, straight).
+    tracker.set_target(LanePath(0.0, 0.0, 0.0, 0.0), speed)
+    ego = road.physics.ego()
+    while ego.x < 20.0:
+        steer, throttle, brake = tracker(ego.x, ego.y, ego.yaw, ego.speed)
+        road.step(steer, throttle - brake)
+        ego = road.physics.ego()
+    x0 = ego.x
+    tracker.set_target(LanePath(x0, 0.0, x0 + distance, cfg.lane_width), speed)
+    t, u, y, v = [], [], [], []
+    while ego.x < x0 + distance + follow:
+        steer, throttle, brake = tracker(ego.x, ego.y, ego.yaw, ego.speed)
+        t.append(len(t) * road.dt)
+        u.append(steer)
+        y.append(ego.y)
+        v.append(ego.speed)
+        road.step(steer, throttle - brake)
+        ego = road.physics.ego()
+        if len(t) > 2000:  # 100 s: the tracker is not converging
+            break
+    return Record(np.array(t), np.array(u), np.array(y), np.array(v), np.array(y))
+
+
+def step_figures(t: np.ndarray, y: np.ndarray, y_from: float, y_to: float,
+                 band: float = 0.02) -> dict[str, float]:
+    """Overshoot [%] and settling time [s] into +-band of the step, from t = 0."""
+    after = t >= 0.0
+    tt, yy = t[after], y[after]
+    size = y_to - y_from
+    excess = (yy - y_to) * math.copysign(1.0, size)
+    overshoot = max(0.0, float(excess.max())) / abs(size) * 100.0
+    outside = np.abs(yy - y_to) > band * abs(size)
+    if outside[-1]:
+        settling = math.inf
+    elif outside.any():
+        settling = float(tt[np.nonzero(outside)[0][-1] + 1])
+    else:
+        settling = 0.0
+    return {"overshoot_pct": overshoot, "settling_time_s": settling}
