@@ -6,7 +6,9 @@ Importing the package registers the environments ``hrl_mujoco/LaneChange-v0`` (M
 
 import os
 
-# Headless rendering by default; a user's own MUJOCO_GL setting wins.
+# Headless rendering by default; a user's own MUJOCO_GL setting wins (remembered here, so the
+# render command knows whether to probe for a working backend).
+USER_MUJOCO_GL = os.environ.get("MUJOCO_GL")
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import gymnasium as gym

@@ -96,6 +96,7 @@ class LaneChangeEnv(gym.Env):
         self._controls = (0.0, 0.0, 0.0)
         self._current = (0, 0)
         self.subtrajectory: planner.SubTrajectory | None = None
+        self.step_events = StepEvents()
         self._done = True
 
     # --- gymnasium API ----------------------------------------------------------------------
@@ -116,6 +117,7 @@ class LaneChangeEnv(gym.Env):
         self._controls = (0.0, 0.0, 0.0)
         self._current = (0, 0)
         self.subtrajectory = None
+        self.step_events = StepEvents()
         self._done = False
         self._episode = {"collision": False, "lane_invasion": False}
         ego = self.physics.ego()
@@ -132,6 +134,7 @@ class LaneChangeEnv(gym.Env):
         x_start = ego.x
         context = self._decision_context(ego, ego_lane)
         events = StepEvents()
+        self.step_events = events  # readable by control_callback (videos mark events)
         if cfg.control == "pid":
             sub = planner.plan(option, choice, ego.x, ego.y, ego.speed, ego_lane,
                                cfg.target_lane, cfg.lane_width, cfg.max_accel, cfg.max_decel,

@@ -108,12 +108,14 @@ def build_mjcf(spec: SceneSpec = SceneSpec()) -> mjcf.RootElement:
     for car in spec.traffic:
         model = copy.deepcopy(traffic_template)  # one RootElement cannot be attached twice
         model.model = car.name
-        model.find("geom", "chassis").rgba = _OBSTACLE_RGBA if car.parked else _TRAFFIC_RGBA
+        body_rgba = _OBSTACLE_RGBA if car.parked else _TRAFFIC_RGBA
+        model.find("geom", "chassis").rgba = body_rgba
+        model.find("geom", "cabin").rgba = [min(1.0, 1.15 * c) for c in body_rgba[:3]] + [1.0]
         root.worldbody.attach(model).pos = [0.0, spec.lane_center(car.lane), 0.0]
 
     x_mid = spec.road_start + 0.5 * spec.road_length
     y_mid = 0.5 * (spec.road_left_edge + spec.road_right_edge)
-    root.worldbody.add("camera", name="top", pos=[x_mid, y_mid, 0.6 * spec.road_length],
+    root.worldbody.add("camera", name="overview", pos=[x_mid, y_mid, 0.6 * spec.road_length],
                        xyaxes=[1, 0, 0, 0, 1, 0], fovy=60)
     return root
 

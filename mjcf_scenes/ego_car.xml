@@ -44,6 +44,9 @@
       <site name="chassis_imu" pos="0 0 0.7"/>
       <camera name="chase" mode="trackcom" pos="-12 0 5" xyaxes="0 -1 0 0.38 0 0.92"/>
       <camera name="driver" pos="0.3 0 1.5" xyaxes="0 -1 0 0 0 1"/>
+      <!-- Top-down view that follows the ego: 12 m ahead of it and 1.75 m to the left (the lane
+           line, when the ego is in the right lane), 45 m up: about 50 m of road in view. -->
+      <camera name="top" mode="trackcom" pos="12 1.75 45" xyaxes="1 0 0 0 1 0" fovy="55"/>
 
       <!-- Wheelbase 2.7 m (x = +-1.35), track 1.6 m (y = +-0.8). -->
       <body name="front_left_knuckle" pos="1.35 0.8 0.33">

@@ -30,7 +30,8 @@ def test_every_element_is_named(model, kind):
 
 
 def test_cameras_and_actuators(model):
-    assert model.camera("ego/chase").id >= 0 and model.camera("top").id >= 0
+    for camera in ("ego/chase", "ego/top", "ego/driver", "overview"):
+        assert model.camera(camera).id >= 0
     limits = {model.actuator(i).name: tuple(model.actuator_ctrlrange[i]) for i in range(model.nu)}
     assert limits["ego/steer"] == (-0.6, 0.6)  # rad (compiler angle="radian")
     assert limits["ego/throttle"] == (0.0, 1.0) and limits["ego/brake"] == (0.0, 1.0)
