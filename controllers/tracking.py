@@ -42,25 +42,42 @@ class LanePath:
         return self.y_start + (self.y_end - self.y_start) * smoothstep5((x - self.x_start) / span)
 
 
-class SpeedReference:
-    """Speed reference that moves towards the target at most at the comfort accel/decel."""
+SNAP_SPEED = 0.005  # m/s; closer than this the reference takes the target exactly
 
-    def __init__(self, max_accel: float, max_decel: float, dt: float):
-        self.up = max_accel * dt
-        self.down = max_decel * dt
+
+class SpeedReference:
+    """Speed reference towards the target within the accel/decel limits and a jerk limit.
+
+    The reference's acceleration heads for (target - v) / settle_time, clipped to
+    [-max_decel, max_accel], and changes by at most max_jerk per second: an S-curve, so a new
+    target speed never asks the car for a step in acceleration.
+    """
+
+    SETTLE_TIME = 0.7  # s, time constant of the final approach to the target speed
+
+    def __init__(self, max_accel: float, max_decel: float, dt: float,
+                 max_jerk: float = math.inf):
+        self.max_accel = max_accel
+        self.max_decel = max_decel
+        self.jerk_step = max_jerk * dt
+        self.dt = dt
         self.value = 0.0
+        self.accel = 0.0
 
     def reset(self, speed: float) -> None:
         self.value = speed
+        self.accel = 0.0
 
     def __call__(self, target: float) -> float:
-        v = self.value
-        if target > v:
-            v = min(target, v + self.up)
-        else:
-            v = max(target, v - self.down)
-        self.value = v
-        return v
+        error = target - self.value
+        wanted = min(max(error / self.SETTLE_TIME, -self.max_decel), self.max_accel)
+        a = self.accel
+        a = min(wanted, a + self.jerk_step) if wanted > a else max(wanted, a - self.jerk_step)
+        v = self.value + a * self.dt
+        if (target - v) * error <= 0.0 or abs(target - v) < SNAP_SPEED:  # reached: settle on it
+            v, a = target, 0.0
+        self.value, self.accel = max(v, 0.0), a
+        return self.value
 
 
 # Below this speed with a zero target the car is held with full brake (a parked car does not
@@ -72,10 +89,10 @@ class WaypointTracker:
     """Longitudinal PID (speed -> pedal) and lateral PID (heading to look-ahead point -> steer)."""
 
     def __init__(self, gains: ControllerGains, dt: float, max_accel: float, max_decel: float,
-                 lookahead_time: float, lookahead_min: float):
+                 lookahead_time: float, lookahead_min: float, max_jerk: float = math.inf):
         self.speed_pid = PID(gains.longitudinal, dt)
         self.heading_pid = PID(gains.lateral, dt)
-        self.speed_ref = SpeedReference(max_accel, max_decel, dt)
+        self.speed_ref = SpeedReference(max_accel, max_decel, dt, max_jerk)
         self.lookahead_time = lookahead_time
         self.lookahead_min = lookahead_min
         self.path = LanePath(0.0, 0.0, 0.0, 0.0)

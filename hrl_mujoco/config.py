@@ -36,6 +36,7 @@ class ScenarioConfig:
     ego_start_speed: float = 0.0  # m/s; the ego starts at rest at x = 0 in lane 0
     max_accel: float = 1.5  # m/s^2, speed-reference ramp up (comfortable urban driving)
     max_decel: float = 3.0  # m/s^2, speed-reference ramp down (below the 4.9 m/s^2 comfort bound)
+    max_jerk: float = 2.5  # m/s^3, jerk limit of the speed reference (comfort bound: 4.13); ours
     lookahead_time: float = 0.8  # s, look-ahead point distance per m/s of speed (lateral tracking)
     lookahead_min: float = 4.0  # m, shortest look-ahead distance
     waypoint_tolerance: float = 1.0  # m, a waypoint counts as reached this far before its x
@@ -129,6 +130,7 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "ego_start_speed": (0.0, 20.0, False),
     "max_accel": (0.0, 5.0, True),
     "max_decel": (0.0, 8.0, True),
+    "max_jerk": (0.0, 100.0, True),
     "lookahead_time": (0.0, 5.0, False),
     "lookahead_min": (0.5, 50.0, False),
     "waypoint_tolerance": (0.0, 5.0, False),

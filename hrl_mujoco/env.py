@@ -75,7 +75,8 @@ class LaneChangeEnv(gym.Env):
                                     cfg.physics_dt)
         self.gains = load_gains(cfg.gains)
         self.tracker = WaypointTracker(self.gains, cfg.control_period, cfg.max_accel,
-                                       cfg.max_decel, cfg.lookahead_time, cfg.lookahead_min)
+                                       cfg.max_decel, cfg.lookahead_time, cfg.lookahead_min,
+                                       cfg.max_jerk)
         self.action_space = gym.spaces.MultiDiscrete([2, 3])
         # Finite bounds far outside anything the scene produces (m, m/s, ratios, lane ids).
         self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(OBS_SIZE,),

@@ -31,6 +31,7 @@ class SlotPolicy:
         self.safe_stopped = config.safe_distance_stopped
         self.target_lane = config.target_lane
         self.max_decel = config.max_decel
+        self.max_jerk = config.max_jerk
 
     def reset(self) -> None:
         """Stateless; kept so every policy has the same interface."""
@@ -53,7 +54,10 @@ class SlotPolicy:
             distance, speed = planner.FOLLOW_CHOICES[choice]
             duration = distance / max(0.5 * (v_e + speed), 0.5)
             gap_after = leader_d + leader_v * duration - distance
-            stopping = speed * speed / (2.0 * self.max_decel) if leader_v < 0.5 else 0.0
+            # Braking distance with the jerk-limited reference: the ramp into full deceleration
+            # (max_decel / max_jerk seconds) costs about half that time at speed.
+            stopping = (speed * speed / (2.0 * self.max_decel)
+                        + 0.5 * speed * self.max_decel / self.max_jerk) if leader_v < 0.5 else 0.0
             if gap_after - stopping >= safe + SLOT_MARGIN:
                 return choice
         return planner.WAIT

@@ -38,11 +38,19 @@ def test_rate_limit_bounds_output_change_per_period():
     assert pid(1.0, 0.0) == pytest.approx(0.2)
 
 
-def test_speed_reference_respects_accel_and_decel_limits():
-    ref = SpeedReference(max_accel=2.0, max_decel=4.0, dt=0.5)
+def test_speed_reference_respects_accel_decel_and_jerk_limits():
+    dt = 0.05
+    ref = SpeedReference(max_accel=2.0, max_decel=3.0, dt=dt, max_jerk=2.5)
     ref.reset(0.0)
-    assert [ref(3.0) for _ in range(3)] == [1.0, 2.0, 3.0]
-    assert ref(0.0) == 1.0
+    up = [ref(5.0) for _ in range(200)]
+    down = [ref(0.0) for _ in range(200)]
+    v = [0.0, *up, *down]
+    a = [(v2 - v1) / dt for v1, v2 in zip(v, v[1:])]
+    jerk = [(a2 - a1) / dt for a1, a2 in zip(a, a[1:])]
+    assert max(a) <= 2.0 + 1e-9 and min(a) >= -3.0 - 1e-9
+    # The jerk limit holds except for the final snap onto the target (tiny accel there).
+    assert sorted(abs(j) for j in jerk)[-3] <= 2.5 + 1e-6
+    assert up[-1] == 5.0 and down[-1] == 0.0 and max(up) <= 5.0
 
 
 def test_lane_change_path_is_a_smooth_blend():

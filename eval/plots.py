@@ -1,0 +1,80 @@
+"""Episode plots (PNG): speed, accelerations, jerks, lateral offset and the decision timeline."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from eval.smoothness import COMFORT_LATERAL_ACCEL, COMFORT_LONGITUDINAL_JERK  # noqa: E402
+
+PANEL_TITLES = ("speed", "acceleration", "jerk", "lateral position", "decision")
+
+
+def _save_atomic(fig, path: Path) -> None:
+    tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
+    try:
+        fig.savefig(tmp, dpi=110)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    finally:
+        plt.close(fig)
+
+
+def plot_episode(signals: dict[str, Any], path: str | os.PathLike, title: str = "",
+                 lane_width: float = 3.5) -> list[str]:
+    """Writes the five-panel episode plot; returns the panels' titles (for tests)."""
+    from hrl_mujoco.planner import CHOICE_NAMES, OPTION_NAMES
+
+    t = signals["t"]
+    fig, axes = plt.subplots(5, 1, figsize=(9, 11), sharex=True)
+    ax = axes[0]
+    ax.plot(t, signals["speed"] * 3.6, color="k")
+    ax.set_ylabel("speed [km/h]")
+    ax = axes[1]
+    ax.plot(t, signals["accel_long"], label="longitudinal")
+    ax.plot(t, signals["accel_lat"], label="lateral")
+    for sign in (1, -1):
+        ax.axhline(sign * COMFORT_LATERAL_ACCEL, color="grey", ls=":", lw=0.8)
+    ax.set_ylabel("accel [m/s²]")
+    ax.legend(loc="upper right", fontsize=8)
+    ax = axes[2]
+    ax.plot(t, signals["jerk_long"], label="longitudinal")
+    ax.plot(t, signals["jerk_lat"], label="lateral")
+    for sign in (1, -1):
+        ax.axhline(sign * COMFORT_LONGITUDINAL_JERK, color="grey", ls=":", lw=0.8)
+    ax.set_ylabel("jerk [m/s³]")
+    ax.legend(loc="upper right", fontsize=8)
+    ax = axes[3]
+    ax.plot(t, signals["y"], color="tab:green")
+    for k in range(3):  # lane boundaries of the two lanes
+        ax.axhline((k - 0.5) * lane_width, color="grey", ls="--" if k == 1 else "-", lw=0.8)
+    ax.set_ylabel("lateral y [m]")
+    ax = axes[4]
+    code = signals["option"] * 3 + signals["choice"]
+    ax.step(t, code, where="post", color="tab:purple")
+    ax.set_yticks(range(6))
+    ax.set_yticklabels([f"{OPTION_NAMES[o]}/{CHOICE_NAMES[o][c]}" for o in (0, 1)
+                        for c in range(3)], fontsize=7)
+    ax.set_ylim(-0.5, 5.5)
+    ax.set_xlabel("simulated time [s]")
+    for ax, name in zip(axes, PANEL_TITLES):
+        ax.set_title(name, fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    _save_atomic(fig, Path(path))
+    return [a.get_title(loc="left") for a in axes]
+
+
+def finite(x: np.ndarray) -> bool:
+    return bool(np.isfinite(x).all())
