@@ -43,6 +43,23 @@ class EvaluateArgs:
 
 
 @dataclasses.dataclass
+class RenderArgs:
+    """Render rollout videos headless (MP4) with an episode plot (PNG) beside each."""
+
+    out: str | None = arg(None, "output video, FILE.mp4 (required)")
+    method: Literal["slot-pid"] = arg("slot-pid", "policy to render")
+    camera: Literal["chase", "top"] = arg("chase", "camera: chase (behind the ego) or top")
+    seed: int = arg(0, "seed of the first episode (episode k uses seed + k)")
+    episodes: int = arg(1, "episodes, one after the other in the video")
+    width: int = arg(640, "frame width in pixels")
+    height: int = arg(480, "frame height in pixels")
+    noise: bool = arg(False, f"add Gaussian observation noise (noise_std={NOISE_STD})")
+    compare: str | None = arg(None, "comma-separated policies rendered side by side on the "
+                                    "same seed (e.g. slot-pid,slot-pid)")
+    gains: str | None = arg(None, "PID gains file (default: controllers/default_gains.json)")
+
+
+@dataclasses.dataclass
 class BenchArgs:
     """Measure simulated seconds per wall second: env, bare mj_step, highway-env."""
 
@@ -132,6 +149,79 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
     return 0
 
 
+def _policy(spec: str, config):
+    from hrl_mujoco.policies import SlotPolicy
+
+    if spec == "slot-pid":
+        return SlotPolicy(config)
+    raise UserError(f"unknown policy '{spec}' (known: {', '.join(METHODS)})")
+
+
+def cmd_render(a: RenderArgs) -> int:
+    from eval.video import RenderError, select_gl_backend
+
+    import hrl_mujoco
+
+    if a.out is None:
+        raise UserError("--out FILE.mp4 is required")
+    out = Path(a.out)
+    if out.suffix.lower() != ".mp4":
+        raise UserError(f"--out must end in .mp4, got '{a.out}'")
+    check_writable(out)
+    _check_positive("episodes", a.episodes)
+    specs = [s.strip() for s in a.compare.split(",")] if a.compare else [a.method]
+    if any(not s for s in specs):
+        raise UserError(f"--compare has an empty entry: '{a.compare}'")
+    try:
+        backend = select_gl_backend(hrl_mujoco.USER_MUJOCO_GL)
+        return _render(a, out, specs, backend)
+    except RenderError as exc:
+        raise UserError(str(exc)) from None
+
+
+def _render(a: RenderArgs, out: Path, specs: list[str], backend: str) -> int:
+    from eval.plots import plot_episode
+    from eval.smoothness import smoothness_figures, trace_signals
+    from eval.video import EpisodeRenderer, find_ffmpeg, rollout, side_by_side, write_video
+    from hrl_mujoco.env import TRACE_FIELDS, LaneChangeEnv
+
+    find_ffmpeg()  # fail before rendering when no ffmpeg
+    overrides: dict[str, Any] = {"noise_std": NOISE_STD if a.noise else 0.0}
+    if a.gains is not None:
+        overrides["gains"] = a.gains
+    lanes = []
+    for spec in specs:
+        env = LaneChangeEnv(**overrides)
+        lanes.append((spec, env, _policy(spec, env.config),
+                      EpisodeRenderer(env, a.camera, a.width, a.height, label=spec)))
+    frames: list = []
+    written, summary = [], []
+    for k in range(a.episodes):
+        seed = a.seed + k
+        videos = []
+        for spec, env, policy, renderer in lanes:
+            result = rollout(env, policy, seed, renderer)
+            videos.append(result["frames"])
+            signals = trace_signals(result["trace"], TRACE_FIELDS)
+            tag = f"_{spec.replace('/', '_')}" if len(lanes) > 1 else ""
+            plot = out.with_name(f"{out.stem}{tag}_episode{k}.png")
+            plot_episode(signals, plot, f"{spec}, seed {seed}: {result['termination']}",
+                         env.config.lane_width)
+            written.append(str(plot))
+            summary.append({"policy": spec, "seed": seed, "termination": result["termination"],
+                            "sim_seconds": result["sim_time"],
+                            "total_reward": result["total_reward"],
+                            **smoothness_figures(signals)})
+        frames.extend(side_by_side(videos) if len(videos) > 1 else videos[0])
+    fps = 1.0 / lanes[0][1].config.control_period
+    write_video(out, frames, fps)
+    for *_, renderer in lanes:
+        renderer.close()
+    print(json.dumps({"video": str(out), "plots": written, "frames": len(frames), "fps": fps,
+                      "backend": backend, "episodes": summary}, indent=2))
+    return 0
+
+
 def cmd_bench(a: BenchArgs) -> int:
     from hrl_mujoco.bench import run_bench
 
@@ -146,6 +236,7 @@ def cmd_bench(a: BenchArgs) -> int:
 
 VERBS: dict[str, tuple[type, Callable[[Any], int]]] = {
     "evaluate": (EvaluateArgs, cmd_evaluate),
+    "render": (RenderArgs, cmd_render),
     "bench": (BenchArgs, cmd_bench),
 }
 

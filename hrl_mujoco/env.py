@@ -167,7 +167,8 @@ class LaneChangeEnv(gym.Env):
                     or self._success(ego, events)):
                 break
             elapsed = self.physics.time - t0
-            if ego.x >= end_x or elapsed >= bound - 1e-9 or self.physics.time >= cfg.time_limit:
+            if (ego.x >= end_x or elapsed >= bound - 1e-9
+                    or self.physics.time >= cfg.time_limit - 1e-9):
                 break
         events.duration = self.physics.time - t0
         success = self._success(ego, events)

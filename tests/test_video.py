@@ -1,0 +1,74 @@
+"""Headless videos and episode plots: decodable MP4 with the right frames, size and rate."""
+
+import json
+
+import imageio_ffmpeg
+import numpy as np
+import pytest
+
+from eval.plots import PANEL_TITLES, plot_episode
+from eval.smoothness import trace_signals
+from eval.video import EpisodeRenderer, RenderError, rollout, select_gl_backend, write_video
+from hrl_mujoco.cli import main
+from hrl_mujoco.env import TRACE_FIELDS, LaneChangeEnv
+from hrl_mujoco.policies import SlotPolicy
+
+
+@pytest.fixture(scope="module")
+def backend():
+    try:
+        return select_gl_backend(None)
+    except RenderError as exc:
+        pytest.skip(f"no OpenGL backend on this machine: {exc}")
+
+
+def decode(path):
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    frames = [np.frombuffer(f, np.uint8).reshape(meta["size"][1], meta["size"][0], 3)
+              for f in reader]
+    return meta, frames
+
+
+def test_short_render_decodes_with_expected_frames_size_and_rate(tmp_path, backend):
+    env = LaneChangeEnv(time_limit=3.0)  # 60 control periods
+    renderer = EpisodeRenderer(env, "chase", 160, 120)
+    result = rollout(env, SlotPolicy(), seed=0, renderer=renderer)
+    assert result["termination"] == "timeout"
+    assert len(result["frames"]) == 61  # the reset frame plus one per control period
+    path = tmp_path / "clip.mp4"
+    write_video(path, result["frames"], fps=20.0)
+    meta, frames = decode(path)
+    assert meta["size"] == (160, 120) and meta["fps"] == pytest.approx(20.0)
+    assert len(frames) == 61
+    for frame in (frames[0], frames[-1]):
+        assert frame.std() > 10.0  # not blank: road, grass and cars differ
+    assert not list(tmp_path.glob(".*partial*"))  # no temporary file left
+
+
+def test_render_command_writes_video_and_plot(tmp_path, backend, capsys):
+    out = tmp_path / "run.mp4"
+    assert main(["render", "--out", str(out), "--camera", "top", "--width", "128",
+                 "--height", "96", "--seed", "1"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    meta, frames = decode(out)
+    assert len(frames) == report["frames"] and meta["size"] == (128, 96)
+    # Video time is simulated time.
+    assert report["frames"] / report["fps"] == pytest.approx(
+        report["episodes"][0]["sim_seconds"] + 0.05, abs=0.06)
+    assert (tmp_path / "run_episode0.png").stat().st_size > 10_000
+
+
+def test_bad_camera_leaves_no_video(tmp_path, backend):
+    out = tmp_path / "x.mp4"
+    assert main(["render", "--out", str(out), "--camera", "side"]) == 2
+    assert not out.exists()
+
+
+def test_episode_plot_has_the_expected_panels(tmp_path):
+    env = LaneChangeEnv(time_limit=5.0)
+    result = rollout(env, SlotPolicy(), seed=0, renderer=None)
+    signals = trace_signals(result["trace"], TRACE_FIELDS)
+    titles = plot_episode(signals, tmp_path / "ep.png", "test")
+    assert titles == list(PANEL_TITLES)
+    assert (tmp_path / "ep.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
