@@ -9,10 +9,10 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")  # headless
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from eval.smoothness import COMFORT_LATERAL_ACCEL, COMFORT_LONGITUDINAL_JERK  # noqa: E402
+from eval.smoothness import COMFORT_LATERAL_ACCEL, COMFORT_LONGITUDINAL_JERK
 
 PANEL_TITLES = ("speed", "acceleration", "jerk", "lateral position", "decision")
 

@@ -11,7 +11,8 @@ bounds of the Bench2Drive smoothness metric (from the nuPlan comfort limits).
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 

@@ -158,9 +158,8 @@ def _policy(spec: str, config):
 
 
 def cmd_render(a: RenderArgs) -> int:
-    from eval.video import RenderError, select_gl_backend
-
     import hrl_mujoco
+    from eval.video import RenderError, select_gl_backend
 
     if a.out is None:
         raise UserError("--out FILE.mp4 is required")
