@@ -78,6 +78,40 @@ def highway_episodes(env, seeds: list[int]) -> tuple[float, float]:
     return time.perf_counter() - start, sim
 
 
+def render_fps(width: int = 640, height: int = 480, frames: int = 200) -> dict[str, float]:
+    """Frames per second of the video renderer (scene update, markers, text, render), with and
+    without the physics between frames; shadows off (road.xml), 640x480 by default."""
+    from eval.video import EpisodeRenderer
+
+    env = LaneChangeEnv()
+    obs, _ = env.reset(seed=0)
+    renderer = EpisodeRenderer(env, "chase", width, height)
+    policy = SlotPolicy(env.config)
+    env.step(policy(obs))
+    renderer.frame()  # warm-up: first frame uploads the textures
+    start = time.perf_counter()
+    for _ in range(frames):
+        renderer.frame()
+    render_only = frames / (time.perf_counter() - start)
+    count = [0]
+
+    def on_control(_env) -> None:
+        renderer.frame()
+        count[0] += 1
+
+    env.control_callback = on_control
+    obs, _ = env.reset(seed=1)
+    start = time.perf_counter()
+    done = False
+    while not done and count[0] < frames:
+        obs, _, terminated, truncated, _ = env.step(policy(obs))
+        done = terminated or truncated
+    with_physics = count[0] / (time.perf_counter() - start)
+    renderer.close()
+    return {"render_fps": render_only, "render_fps_with_physics": with_physics,
+            "render_size": f"{width}x{height}"}
+
+
 def run_bench(episodes: int = 20, rounds: int = 3) -> dict[str, Any]:
     env = LaneChangeEnv()
     highway = make_highway_env()

@@ -64,6 +64,7 @@ class BenchArgs:
     """Measure simulated seconds per wall second: env, bare mj_step, highway-env."""
 
     episodes: int = arg(30, "slot-policy episodes to time (in 3 interleaved rounds)")
+    render: bool = arg(False, "also time the video renderer at 640x480 (needs EGL or OSMesa)")
     json: str | None = arg(None, "also write the figures to this JSON file")
 
 
@@ -227,6 +228,16 @@ def cmd_bench(a: BenchArgs) -> int:
     _check_positive("episodes", a.episodes)
     check_writable(a.json)
     figures = run_bench(a.episodes)
+    if a.render:
+        import hrl_mujoco
+        from eval.video import RenderError, select_gl_backend
+        from hrl_mujoco.bench import render_fps
+
+        try:
+            select_gl_backend(hrl_mujoco.USER_MUJOCO_GL)
+        except RenderError as exc:
+            raise UserError(str(exc)) from None
+        figures.update(render_fps())
     print(json.dumps(figures, indent=2))
     if a.json:
         write_json_atomic(a.json, figures)

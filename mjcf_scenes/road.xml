@@ -9,7 +9,9 @@
           iterations="50" tolerance="1e-8"/>
   <visual>
     <global offwidth="1280" offheight="720"/>
-    <quality shadowsize="0"/>
+    <!-- No shadows and no multisampling: on a software renderer (Mesa llvmpipe) these two give
+         ~25 fps at 640x480 instead of ~10 (DESIGN.md 6; measured by the render option of hrl-mujoco bench). -->
+    <quality shadowsize="0" offsamples="0"/>
     <!-- Soft, shadowless light: shadows halve the software-rendering frame rate (DESIGN.md 6). -->
     <headlight ambient="0.45 0.45 0.45" diffuse="0.35 0.35 0.35" specular="0 0 0"/>
   </visual>
