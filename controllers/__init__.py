@@ -4,5 +4,14 @@ from controllers.gains import ControllerGains, GainsError, load_gains, save_gain
 from controllers.pid import PID, PIDGains
 from controllers.tracking import LanePath, SpeedReference, WaypointTracker
 
-__all__ = ["PID", "PIDGains", "ControllerGains", "GainsError", "load_gains", "save_gains",
-           "LanePath", "SpeedReference", "WaypointTracker"]
+__all__ = [
+           "PID",
+           "ControllerGains",
+           "GainsError",
+           "LanePath",
+           "PIDGains",
+           "SpeedReference",
+           "WaypointTracker",
+           "load_gains",
+           "save_gains",
+]

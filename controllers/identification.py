@@ -195,6 +195,27 @@ def _final_mean(y: np.ndarray) -> float:
     return float(np.mean(y[-n:]))
 
 
+def _first_step_guess(
+    t: np.ndarray, u: np.ndarray, y: np.ndarray, y0: float
+) -> tuple[float, float]:
+    """tau, theta [s] guessed from the response to the first input change, while it holds
+    (the input may step again later, e.g. up and back down)."""
+    t_change, _ = _input_changes(t, u)
+    span = float(t[-1] - t[0])
+    end = t_change[1] if t_change.size > 1 else np.inf
+    held = (t >= t_change[0]) & (t < end)
+    dy = _final_mean(y[held]) - y0
+    if dy == 0.0:
+        return 0.1 * span, 0.0
+    return _smith_guess(t[held], (y[held] - y0) / dy, float(t_change[0]), span)
+
+
+def _linear_gain(basis: np.ndarray, target: np.ndarray) -> float:
+    """Least-squares gain g of target = g * basis (the gain enters the model linearly)."""
+    norm = float(basis @ basis)
+    return float(basis @ target) / norm if norm > 0 else 0.0
+
+
 def _least_squares_best(
     residual, starts: list[np.ndarray], lower: np.ndarray, upper: np.ndarray
 ) -> np.ndarray:
@@ -239,15 +260,12 @@ def fit_fopdt(t: np.ndarray, u: np.ndarray, y: np.ndarray) -> FOPDTFit:
     t_change, _ = _input_changes(t, u)
     if t_change.size == 0:
         raise ValueError("the input never changes: no step response to fit")
-    t_step, span = float(t_change[0]), float(t[-1] - t[0])
-    y0 = _pre_step_mean(t, y, t_step)
-    du_final = u[-1] - u[0]
-    dy_final = _final_mean(y) - y0
-    if du_final == 0.0 or dy_final == 0.0:
-        raise ValueError("input or output ends where it started: not a step response")
-
-    k0 = dy_final / du_final
-    tau0, theta0 = _smith_guess(t, (y - y0) / dy_final, t_step, span)
+    span = float(t[-1] - t[0])
+    y0 = _pre_step_mean(t, y, float(t_change[0]))
+    tau0, theta0 = _first_step_guess(t, u, y, y0)
+    k0 = _linear_gain(_lag_of_input(t, u, tau0, theta0) - u[0], y - y0)
+    if k0 == 0.0:
+        raise ValueError("the output does not respond to the input")
 
     def residual(p: np.ndarray) -> np.ndarray:
         k, tau, theta = p
@@ -293,20 +311,16 @@ def fit_steering_model(
     moving = np.abs(v) > 0.5
     if not np.any(moving):
         raise ValueError("speed never exceeds 0.5 m/s: the yaw rate carries no steering response")
-    t_step, span = float(t_change[0]), float(t[-1] - t[0])
+    span = float(t[-1] - t[0])
 
-    # Guess from the curvature yaw_rate / speed = delta_eff / L, where the car moves.
-    z = np.where(moving, r / np.where(moving, v, 1.0), np.nan)
-    z_valid = z[moving]
-    z0 = _pre_step_mean(t[moving], z_valid, t_step)
-    dz = _final_mean(z_valid) - z0
-    d_delta = delta[-1] - delta[0]
-    if d_delta == 0.0 or dz == 0.0:
-        raise ValueError("steering or yaw rate ends where it started: not a step response")
-    inv_l0 = dz / d_delta
+    # Guess from the curvature yaw_rate / speed = delta_eff / L, where the car moves; then
+    # 1/L, which enters linearly, by least squares.
+    curvature = r[moving] / v[moving]
+    z0 = _pre_step_mean(t[moving], curvature, float(t_change[0]))
+    tau0, theta0 = _first_step_guess(t[moving], delta[moving], curvature, z0)
+    inv_l0 = _linear_gain(v * _lag_of_input(t, delta, tau0, theta0), r)
     if inv_l0 <= 0:
-        raise ValueError("yaw rate turns against the steering: check the signs of the signals")
-    tau0, theta0 = _smith_guess(t[moving], (z_valid - z0) / dz, t_step, span)
+        raise ValueError("yaw rate does not follow the steering (check the signals' signs)")
 
     def residual(p: np.ndarray) -> np.ndarray:
         wheelbase, tau, theta = p

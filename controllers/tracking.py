@@ -13,6 +13,13 @@ from controllers.gains import ControllerGains
 from controllers.pid import PID
 
 
+def smoothstep5_slope(s: float) -> float:
+    """d smoothstep5 / ds."""
+    if s <= 0.0 or s >= 1.0:
+        return 0.0
+    return 30.0 * s * s * (1.0 - s) * (1.0 - s)
+
+
 def smoothstep5(s: float) -> float:
     """Quintic blend 0 -> 1 with zero slope and curvature at both ends (minimum-jerk shape)."""
     if s <= 0.0:
@@ -40,6 +47,13 @@ class LanePath:
         if span <= 0.0:
             return self.y_end
         return self.y_start + (self.y_end - self.y_start) * smoothstep5((x - self.x_start) / span)
+
+    def slope_at(self, x: float) -> float:
+        """dy/dx of the path at x."""
+        span = self.x_end - self.x_start
+        if span <= 0.0:
+            return 0.0
+        return (self.y_end - self.y_start) / span * smoothstep5_slope((x - self.x_start) / span)
 
 
 SNAP_SPEED = 0.005  # m/s; closer than this the reference takes the target exactly
@@ -85,6 +99,9 @@ class SpeedReference:
 HOLD_SPEED = 0.2  # m/s
 
 
+PREVIEW_TIME = 0.3  # s; the path heading is read this far ahead, for the steering lag
+
+
 class WaypointTracker:
     """Longitudinal PID (speed -> pedal) and lateral PID (heading to look-ahead point -> steer)."""
 
@@ -115,9 +132,12 @@ class WaypointTracker:
             pedal = -1.0
         else:
             pedal = self.speed_pid(v_ref, speed)
+        # Heading reference: the path's own heading a little ahead (feedforward, so a lane
+        # change starts and ends with zero steering), plus a correction of the cross-track
+        # error that closes it over the look-ahead distance.
         lookahead = max(self.lookahead_min, self.lookahead_time * speed)
-        y_target = self.path.y_at(x + lookahead)
-        heading_ref = math.atan2(y_target - y, lookahead)
+        path_heading = math.atan(self.path.slope_at(x + PREVIEW_TIME * speed))
+        heading_ref = path_heading + math.atan2(self.path.y_at(x) - y, lookahead)
         steer = self.heading_pid(heading_ref, yaw)
         if pedal >= 0.0:
             return steer, pedal, 0.0

@@ -60,6 +60,18 @@ class RenderArgs:
 
 
 @dataclasses.dataclass
+class TunePidArgs:
+    """Identify plants in MuJoCo, design PID gains with python-control, validate, write them."""
+
+    out: str | None = arg(None, "gains file to write (default: controllers/default_gains.json,"
+                                " the file the environment reads)")
+    plots: str | None = arg(None, "folder for the PNG plots (identification, closed loop, "
+                                  "lane change)")
+    report: str | None = arg(None, "JSON report: fits, designs, margins, validation figures")
+    seed: int = arg(0, "seed of the operating points (same seed, same gains)")
+
+
+@dataclasses.dataclass
 class BenchArgs:
     """Measure simulated seconds per wall second: env, bare mj_step, highway-env."""
 
@@ -222,6 +234,34 @@ def _render(a: RenderArgs, out: Path, specs: list[str], backend: str) -> int:
     return 0
 
 
+def cmd_tune_pid(a: TunePidArgs) -> int:
+    from controllers.gains import DEFAULT_GAINS_PATH, save_gains
+    from hrl_mujoco.tuning import tune, write_plots
+
+    out = Path(a.out) if a.out else DEFAULT_GAINS_PATH
+    check_writable(out)
+    check_writable(a.report)
+    if a.plots is not None and Path(a.plots).exists() and not Path(a.plots).is_dir():
+        raise UserError(f"--plots {a.plots} exists and is not a folder")
+    result = tune(seed=a.seed)
+    if a.report:
+        write_json_atomic(a.report, result.report)
+    plots = write_plots(result, Path(a.plots)) if a.plots else []
+    summary = {"gains": result.report["gains"], "checks": result.report["checks"],
+               "wall_seconds": result.report["wall_seconds"]["total"], "plots": plots}
+    print(json.dumps(summary, indent=2))
+    if not result.meets_spec:
+        failed = [k for k, ok in result.report["checks"].items() if not ok]
+        failed += result.report["design"]["speed"]["failures"]
+        failed += result.report["design"]["heading"]["failures"]
+        print(f"hrl-mujoco: error: the specification is not met ({'; '.join(failed)}); best "
+              f"design printed above, {out} left unchanged", file=sys.stderr)
+        return 1
+    save_gains(result.gains, out)
+    print(f"wrote {out}", file=sys.stderr)
+    return 0
+
+
 def cmd_bench(a: BenchArgs) -> int:
     from hrl_mujoco.bench import run_bench
 
@@ -247,6 +287,7 @@ def cmd_bench(a: BenchArgs) -> int:
 VERBS: dict[str, tuple[type, Callable[[Any], int]]] = {
     "evaluate": (EvaluateArgs, cmd_evaluate),
     "render": (RenderArgs, cmd_render),
+    "tune-pid": (TunePidArgs, cmd_tune_pid),
     "bench": (BenchArgs, cmd_bench),
 }
 

@@ -25,7 +25,7 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 
-from controllers.gains import load_gains
+from controllers.gains import ControllerGains, load_gains
 from controllers.tracking import WaypointTracker
 from hrl_mujoco import planner
 from hrl_mujoco.config import OPTION_REWARD_TERMS, PLANNER_REWARD_TERMS, ScenarioConfig
@@ -73,10 +73,7 @@ class LaneChangeEnv(gym.Env):
         cfg = self.config
         self.physics = ScenePhysics(cfg.lane_width, cfg.road_length, cfg.road_start,
                                     cfg.physics_dt)
-        self.gains = load_gains(cfg.gains)
-        self.tracker = WaypointTracker(self.gains, cfg.control_period, cfg.max_accel,
-                                       cfg.max_decel, cfg.lookahead_time, cfg.lookahead_min,
-                                       cfg.max_jerk)
+        self.set_gains(load_gains(cfg.gains))
         self.action_space = gym.spaces.MultiDiscrete([2, 3])
         # Finite bounds far outside anything the scene produces (m, m/s, ratios, lane ids).
         self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(OBS_SIZE,),
@@ -99,6 +96,13 @@ class LaneChangeEnv(gym.Env):
         self.subtrajectory: planner.SubTrajectory | None = None
         self.step_events = StepEvents()
         self._done = True
+
+    def set_gains(self, gains: ControllerGains) -> None:
+        """Use these PID gains from the next step on (the config's ``gains`` file by default)."""
+        cfg = self.config
+        self.gains = gains
+        self.tracker = WaypointTracker(gains, cfg.control_period, cfg.max_accel, cfg.max_decel,
+                                       cfg.lookahead_time, cfg.lookahead_min, cfg.max_jerk)
 
     # --- gymnasium API ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):

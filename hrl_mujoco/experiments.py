@@ -13,13 +13,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.gains import ControllerGains
-from controllers.pid import PID
+from controllers.pid import PID, PIDGains
 from controllers.tracking import LanePath, WaypointTracker
 from hrl_mujoco.config import ScenarioConfig
 from hrl_mujoco.physics import ScenePhysics
 
 SETTLE_TIME = 8.0  # s driven at the operating speed before an open-loop step
 HOLD_WINDOW = 2.0  # s at the end of settling whose mean pedal holds the speed
+# A fixed, gentle speed loop that only brings the car to an operating point before an
+# open-loop experiment: the identification then does not depend on the gains being tuned.
+SETTLE_GAINS = PIDGains(kp=0.5, ki=0.2, output_min=-1.0, output_max=1.0)
 
 
 @dataclass(frozen=True)
@@ -52,10 +55,10 @@ class EmptyRoad:
         self.physics.step(self.substeps)
 
 
-def _settle(road: EmptyRoad, gains: ControllerGains, speed: float) -> float:
-    """Drives at ``speed`` with the speed PID; returns the mean pedal that holds it."""
+def _settle(road: EmptyRoad, speed: float) -> float:
+    """Drives at ``speed`` with the settling loop; returns the mean pedal that holds it."""
     road.reset(speed)
-    pid = PID(gains.longitudinal, road.dt)
+    pid = PID(SETTLE_GAINS, road.dt)
     n = round(SETTLE_TIME / road.dt)
     pedals = []
     for _ in range(n):
@@ -65,10 +68,10 @@ def _settle(road: EmptyRoad, gains: ControllerGains, speed: float) -> float:
     return float(np.mean(pedals[-round(HOLD_WINDOW / road.dt):]))
 
 
-def speed_step(road: EmptyRoad, gains: ControllerGains, speed: float, pedal_step: float,
+def speed_step(road: EmptyRoad, speed: float, pedal_step: float,
                duration: float) -> Record:
     """Open loop: hold the pedal that keeps ``speed``, then step it by ``pedal_step``."""
-    hold = _settle(road, gains, speed)
+    hold = _settle(road, speed)
     n_pre = round(1.0 / road.dt)
     n = n_pre + round(duration / road.dt)
     t, u, v, y = [], [], [], []
@@ -84,11 +87,12 @@ def speed_step(road: EmptyRoad, gains: ControllerGains, speed: float, pedal_step
     return Record(np.array(t), np.array(u), v_arr, v_arr, np.array(y))
 
 
-def steering_step(road: EmptyRoad, gains: ControllerGains, speed: float, steer_step: float,
+def steering_step(road: EmptyRoad, speed: float, steer_step: float,
                   duration: float) -> Record:
     """Open loop in steering (speed held by the PID): a steering step, yaw rate recorded."""
-    _settle(road, gains, speed)
-    pid = PID(gains.longitudinal, road.dt)
+    hold = _settle(road, speed)
+    pid = PID(SETTLE_GAINS, road.dt)
+    pid.integral = hold
     n_pre = round(1.0 / road.dt)
     n = n_pre + round(duration / road.dt)
     t, u, r, v, y = [], [], [], [], []
@@ -108,10 +112,10 @@ def closed_loop_speed_step(road: EmptyRoad, gains: ControllerGains, v_from: floa
                            duration: float) -> Record:
     """Closed loop: the speed PID's set point steps from ``v_from`` to ``v_to`` (no ramp).
     ``u`` is the pedal, ``y`` the speed."""
-    _settle(road, gains, v_from)
+    hold = _settle(road, v_from)
     pid = PID(gains.longitudinal, road.dt)
-    # Start the new loop where the settled one was (integral holds the pedal), as in the env.
-    pid.integral = _settle(road, gains, v_from) - gains.longitudinal.feedforward
+    # Start the loop under test where the settled one was (its integral holds the pedal).
+    pid.integral = hold - gains.longitudinal.feedforward
     n_pre = round(1.0 / road.dt)
     n = n_pre + round(duration / road.dt)
     t, u, v, y = [], [], [], []
@@ -175,3 +179,26 @@ def step_figures(t: np.ndarray, y: np.ndarray, y_from: float, y_to: float,
     else:
         settling = 0.0
     return {"overshoot_pct": overshoot, "settling_time_s": settling}
+
+
+def closed_loop_heading_step(road: EmptyRoad, gains: ControllerGains, speed: float,
+                             heading_step: float, duration: float) -> Record:
+    """Closed loop: the heading PID's reference steps by ``heading_step`` [rad] (speed held).
+    ``u`` is the steering angle, ``y`` the heading (yaw)."""
+    hold = _settle(road, speed)
+    speed_pid = PID(gains.longitudinal, road.dt)
+    speed_pid.integral = hold - gains.longitudinal.feedforward
+    heading_pid = PID(gains.lateral, road.dt)
+    n_pre = round(1.0 / road.dt)
+    n = n_pre + round(duration / road.dt)
+    t, u, yaw, v, y = [], [], [], [], []
+    for k in range(n):
+        ego = road.physics.ego()
+        steer = heading_pid(0.0 if k < n_pre else heading_step, ego.yaw)
+        t.append((k - n_pre) * road.dt)
+        u.append(steer)
+        yaw.append(ego.yaw)
+        v.append(ego.speed)
+        y.append(ego.y)
+        road.step(steer, speed_pid(speed, ego.speed))
+    return Record(np.array(t), np.array(u), np.array(yaw), np.array(v), np.array(y))

@@ -63,6 +63,18 @@ def test_fopdt_fit_of_a_brake_step_and_of_an_unsettled_record():
     assert (fit.K, fit.tau) == (pytest.approx(2.0, rel=0.05), pytest.approx(8.0, rel=0.05))
 
 
+def test_fopdt_fit_of_a_pulse_up_and_back_down():
+    # Superposition of a step up at 1 s and a step down at 7 s: the record ends where it began.
+    K, tau, theta = 3.0, 2.0, 0.15
+    t = np.arange(0.0, 14.0, DT)
+    u_up, y_up = fopdt_step(t, 1.0, 0.0, 0.4, 5.0, K, tau, theta)
+    u_down, y_down = fopdt_step(t, 7.0, 0.0, -0.4, 0.0, K, tau, theta)
+    noise = np.random.default_rng(5).normal(0.0, 0.01, t.size)
+    fit = fit_fopdt(t, u_up + u_down, y_up + y_down + noise)
+    assert (fit.K, fit.tau) == (pytest.approx(K, rel=0.05), pytest.approx(tau, rel=0.05))
+    assert fit.theta == pytest.approx(theta, abs=0.03)
+
+
 def test_fopdt_simulate_reproduces_the_closed_form_step_exactly():
     fit = FOPDTFit(K=2.0, tau=1.2, theta=0.17, rms_error=0.0, normalized_rms=0.0, y0=5.0)
     t = np.arange(0.0, 6.0, DT)
