@@ -316,7 +316,8 @@ def main(argv: list[str] | None = None) -> int:
         print("hrl-mujoco: interrupted", file=sys.stderr)
         return 130
     except OSError as exc:
-        print(f"hrl-mujoco: error: {exc.filename or ''}: {exc.strerror}", file=sys.stderr)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"hrl-mujoco: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 1
 
 

@@ -174,6 +174,8 @@ class LaneChangeEnv(gym.Env):
             if (ego.x >= end_x or elapsed >= bound - 1e-9
                     or self.physics.time >= cfg.time_limit - 1e-9):
                 break
+        if self.physics.diverged():
+            events.physics_fault = True
         events.duration = self.physics.time - t0
         success = self._success(ego, events)
         termination = ("physics" if events.physics_fault else "collision" if events.collision
@@ -214,8 +216,9 @@ class LaneChangeEnv(gym.Env):
                       events: StepEvents) -> EgoState:
         """Traffic commands, ego commands, ``substeps`` physics steps, then the events."""
         cfg, phys = self.config, self.physics
+        t_before = phys.time
         xs = [phys.traffic_x(i) for i in range(NUM_CARS)]
-        commands = traffic_commands(phys.time, xs, self._lanes, self._profiles, ego.x,
+        commands = traffic_commands(t_before, xs, self._lanes, self._profiles, ego.x,
                                     self._lane_of(ego.y), ego.speed, cfg.traffic_min_gap,
                                     cfg.traffic_time_gap)
         for i, v in enumerate(commands):
@@ -224,12 +227,13 @@ class LaneChangeEnv(gym.Env):
         phys.set_ego_controls(steer, throttle, brake)
         self._controls = controls
         phys.step(cfg.substeps)
-        if phys.diverged():
+        # MuJoCo resets the state (time back to 0) when it meets NaN or huge values; the cheap
+        # checks here catch that and a flip, the full warning check runs once per env step.
+        ego = phys.ego()
+        if (phys.time < t_before or not math.isfinite(ego.x + ego.y + ego.speed + ego.yaw_rate)
+                or abs(phys.ego_height() - self._ride_height) > MAX_HEIGHT_CHANGE):
             events.physics_fault = True
             return ego
-        ego = phys.ego()
-        if abs(phys.ego_height() - self._ride_height) > MAX_HEIGHT_CHANGE:
-            events.physics_fault = True
         self._events(ego, events)
         if self.record_trace:
             events.trace.append((phys.time, ego.x, ego.y, ego.yaw, ego.speed, ego.lateral_speed,

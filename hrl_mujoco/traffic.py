@@ -37,14 +37,15 @@ def traffic_commands(t: float, xs: list[float], lanes: list[int], profiles: list
                      time_gap: float) -> list[float]:
     """Speed command per car: its profile, slowed to keep its gap to the nearest car ahead in
     its lane (another traffic car, or the ego car once the ego's centre is in that lane)."""
+    speeds = [profile(t) for profile in profiles]
     commands = []
-    for i, (x, lane, profile) in enumerate(zip(xs, lanes, profiles)):
-        v = profile(t)
+    for i, (x, lane) in enumerate(zip(xs, lanes)):
+        v = speeds[i]
         if v > 0.0:
             leader_x, leader_v = math.inf, 0.0
             for j, (xj, lane_j) in enumerate(zip(xs, lanes)):
                 if j != i and lane_j == lane and x < xj < leader_x:
-                    leader_x, leader_v = xj, profiles[j](t)
+                    leader_x, leader_v = xj, speeds[j]
             if ego_lane == lane and x < ego_x < leader_x:
                 leader_x, leader_v = ego_x, ego_speed
             if leader_x < math.inf:
