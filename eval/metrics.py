@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 
@@ -19,6 +20,9 @@ class EpisodeResult:
     sim_seconds: float  # simulated duration
     steps: int  # decisions (environment steps)
     termination: str
+    # Per-episode figures averaged over the episodes that have them (smoothness, min gap, time
+    # to goal); NaN or absent where not measured.
+    extra: dict[str, float] = field(default_factory=dict)
 
 
 def aggregate(results: Iterable[EpisodeResult], wall_seconds: float) -> dict[str, Any]:
@@ -31,6 +35,11 @@ def aggregate(results: Iterable[EpisodeResult], wall_seconds: float) -> dict[str
     def rate(flag: str) -> float:
         return 100.0 * sum(getattr(r, flag) for r in results) / n
 
+    extra_keys = sorted({k for r in results for k in r.extra})
+    extras = {}
+    for key in extra_keys:
+        values = [r.extra[key] for r in results if key in r.extra and math.isfinite(r.extra[key])]
+        extras[key] = sum(values) / len(values) if values else None
     return {
         "success_rate": rate("success"),
         "collision_rate": rate("collision"),
@@ -43,4 +52,5 @@ def aggregate(results: Iterable[EpisodeResult], wall_seconds: float) -> dict[str
         "mean_decisions": sum(r.steps for r in results) / n,
         "terminations": dict(sorted(Counter(r.termination for r in results).items())),
         "wall_seconds": wall_seconds,
+        **extras,
     }
