@@ -14,6 +14,7 @@ import math
 import os
 import sys
 import tempfile
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal, get_args, get_origin, get_type_hints
@@ -70,6 +71,22 @@ class TunePidArgs:
                                   "lane change)")
     report: str | None = arg(None, "JSON report: fits, designs, margins, validation figures")
     seed: int = arg(0, "seed of the operating points (same seed, same gains)")
+
+
+@dataclasses.dataclass
+class TableArgs:
+    """Train and evaluate every (method, noise, seed) in parallel: Table I and Figure 5."""
+
+    out: str | None = arg(None, "results folder (required); finished cells are kept and skipped")
+    seeds: int = arg(3, "seeds per method and noise setting")
+    episodes: int = arg(2000, "training episodes per cell (paper: 2000)")
+    eval_episodes: int = arg(200, "evaluation episodes per cell (paper: 200)")
+    methods: str = arg("ddqn-pid,hddqn,slot-pid,hddqn-pid,hddqn-pid-lstm",
+                       "comma-separated methods (the paper's five by default)")
+    runner: Literal["local", "ray"] = arg("local", "local process pool, or Ray tasks")
+    address: str | None = arg(None, "Ray cluster address (default: a local Ray runtime)")
+    workers: int = arg(0, "parallel cells (default: all cores)")
+    quiet: bool = arg(False, "no progress bar")
 
 
 @dataclasses.dataclass
@@ -274,6 +291,57 @@ def cmd_tune_pid(a: TunePidArgs) -> int:
     return 0
 
 
+def cmd_table(a: TableArgs) -> int:
+    from eval import table
+
+    if a.out is None:
+        raise UserError("--out DIR is required")
+    for name in ("seeds", "episodes", "eval_episodes"):
+        _check_positive(name.replace("_", "-"), getattr(a, name))
+    if a.workers < 0:
+        raise UserError(f"--workers must be >= 0, got {a.workers}")
+    methods = [m.strip() for m in a.methods.split(",") if m.strip()]
+    unknown = [m for m in methods if m not in table.METHODS]
+    if unknown or not methods:
+        raise UserError(f"--methods: unknown method '{(unknown or [a.methods])[0]}' (known: "
+                        f"{', '.join(table.METHODS)})")
+    if a.address and a.runner != "ray":
+        raise UserError("--address needs --runner ray")
+    out = Path(a.out)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {out} is a file, not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    settings = table.GridSettings(episodes=a.episodes, eval_episodes=a.eval_episodes,
+                                  noise_std=NOISE_STD)
+    saved = out / "grid.json"
+    if saved.exists():  # a rerun must not mix cells made with other settings
+        before = json.loads(saved.read_text())
+        if before != dataclasses.asdict(settings):
+            raise UserError(f"{out} holds a grid with other settings {before}; use another "
+                            f"--out")
+    else:
+        write_json_atomic(saved, dataclasses.asdict(settings))
+    cells = table.grid(methods, a.seeds)
+    workers = a.workers or os.cpu_count() or 1
+    start = time.perf_counter()
+    if a.runner == "ray":
+        try:
+            results = table.run_ray(cells, settings, str(out), workers, a.address,
+                                    not a.quiet)
+        except RuntimeError as exc:
+            raise UserError(str(exc)) from None
+    else:
+        results = table.run_local(cells, settings, str(out), workers, not a.quiet)
+    command = "hrl-mujoco table " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["table"] else (
+        f"hrl-mujoco table --seeds {a.seeds} --episodes {a.episodes} --eval-episodes "
+        f"{a.eval_episodes} --methods {a.methods} --runner {a.runner} --out {a.out}")
+    written = table.write_outputs(results, out, command)
+    print(json.dumps({"cells": len(results), "wall_seconds": time.perf_counter() - start,
+                      "files": written}, indent=2))
+    print((out / "table.md").read_text())
+    return 0
+
+
 def cmd_bench(a: BenchArgs) -> int:
     from hrl_mujoco.bench import run_bench
 
@@ -300,6 +368,7 @@ VERBS: dict[str, tuple[type, Callable[[Any], int]]] = {
     "evaluate": (EvaluateArgs, cmd_evaluate),
     "render": (RenderArgs, cmd_render),
     "tune-pid": (TunePidArgs, cmd_tune_pid),
+    "table": (TableArgs, cmd_table),
     "bench": (BenchArgs, cmd_bench),
 }
 
