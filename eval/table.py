@@ -274,8 +274,8 @@ def check_claims(rows: list[dict[str, Any]]) -> list[tuple[str, str, str]]:
         ok = worst_pid == 0.0 and direct_lo > 0.0
         claims.append(("PID rows show no lane invasions while direct control does",
                        "holds" if ok else "does not hold",
-                       f"PID upper bound {worst_pid:.1f}%, direct control lower bound "
-                       f"{direct_lo:.1f}%"))
+                       (f"PID upper bound {worst_pid:.1f}%, direct control lower bound "
+                       f"{direct_lo:.1f}%")))
     h, f = _row(rows, "hddqn-pid", False), _row(rows, "ddqn-pid", False)
     if h and f:
         h_lo, _ = interval(h, "success_rate")
@@ -283,16 +283,16 @@ def check_claims(rows: list[dict[str, Any]]) -> list[tuple[str, str, str]]:
         verdict = ("holds" if h_lo > f_hi else "does not hold"
                    if h["success_rate"][0] <= f["success_rate"][0] else "not significant")
         claims.append(("the hierarchy beats flat DDQN on success (no noise)", verdict,
-                       f"hddqn-pid {_fmt(h['success_rate'], 1)}%, ddqn-pid "
-                       f"{_fmt(f['success_rate'], 1)}%"))
+                       (f"hddqn-pid {_fmt(h['success_rate'], 1)}%, ddqn-pid "
+                       f"{_fmt(f['success_rate'], 1)}%")))
         hc, fc = h["convergence_episode"][0], f["convergence_episode"][0]
         if math.isfinite(hc) and math.isfinite(fc):
             verdict = "holds" if hc < fc else "does not hold"
         else:
             verdict = "undecided (a method never reached 90%)"
         claims.append(("the hierarchy converges in fewer episodes than flat DDQN", verdict,
-                       f"episodes to 90%: hddqn-pid {_fmt(h['convergence_episode'], 0)}, "
-                       f"ddqn-pid {_fmt(f['convergence_episode'], 0)}"))
+                       (f"episodes to 90%: hddqn-pid {_fmt(h['convergence_episode'], 0)}, "
+                       f"ddqn-pid {_fmt(f['convergence_episode'], 0)}")))
     lstm = _row(rows, "hddqn-pid-lstm", True)
     for other in ("hddqn-pid", "slot-pid"):
         o = _row(rows, other, True)
@@ -302,8 +302,8 @@ def check_claims(rows: list[dict[str, Any]]) -> list[tuple[str, str, str]]:
             verdict = ("holds" if l_lo > o_hi else "does not hold"
                        if lstm["success_rate"][0] <= o["success_rate"][0] else "not significant")
             claims.append((f"under noise the LSTM variant beats {other} on success", verdict,
-                           f"hddqn-pid-lstm {_fmt(lstm['success_rate'], 1)}%, {other} "
-                           f"{_fmt(o['success_rate'], 1)}%"))
+                           (f"hddqn-pid-lstm {_fmt(lstm['success_rate'], 1)}%, {other} "
+                           f"{_fmt(o['success_rate'], 1)}%")))
     return claims
 
 
@@ -314,10 +314,10 @@ def write_outputs(results: list[dict[str, Any]], out: Path, command: str) -> lis
     settings = results[0]["settings"]
     lines = ["# Table I, reproduced in MuJoCo\n",
              f"Command: `{command}`\n",
-             f"{settings['episodes']} training episodes and {settings['eval_episodes']} "
+             (f"{settings['episodes']} training episodes and {settings['eval_episodes']} "
              f"evaluation episodes per cell; mean ± 95% confidence interval over seeds "
              f"(Student t); noise_std {settings['noise_std']} on the noisy rows. Paper: one run "
-             f"each, in CARLA.\n",
+             f"each, in CARLA.\n"),
              "| Method | Noise | Seeds | " + " | ".join(t for _, t, _ in COLUMNS)
              + " | Paper: reward / invasion / collision / success |",
              "|" + " --- |" * (len(COLUMNS) + 4)]

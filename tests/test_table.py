@@ -46,7 +46,7 @@ ARGS = ["--seeds", "1", "--episodes", "6", "--eval-episodes", "3",
 
 def table_rows(folder):
     return [line for line in (folder / "table.md").read_text().splitlines()
-            if line.startswith("| slot-pid") or line.startswith("| hddqn-pid")]
+            if line.startswith(("| slot-pid", "| hddqn-pid"))]
 
 
 def test_small_grid_on_both_runners_gives_the_same_table_and_resumes(tmp_path):
