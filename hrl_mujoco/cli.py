@@ -19,7 +19,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal, get_args, get_origin, get_type_hints
 
-METHODS = ("slot-pid",)
 # The observation noise that --noise switches on (std as a fraction of each value's scale). The
 # paper gives no level; at 0.25 the slot rule loses about as much as the paper's (99% -> 81%).
 NOISE_STD = 0.25
@@ -34,7 +33,8 @@ def arg(default: Any, help: str, **extra: Any) -> Any:
 class EvaluateArgs:
     """Evaluate a policy over seeded episodes and print the Table I metrics."""
 
-    method: Literal["slot-pid"] = arg("slot-pid", "policy to evaluate")
+    method: Literal["slot-pid"] = arg("slot-pid", "rule policy to evaluate (without --checkpoint)")
+    checkpoint: str | None = arg(None, "a trained run folder (hrl-mujoco train --out DIR)")
     noise: bool = arg(False, f"add Gaussian observation noise (noise_std={NOISE_STD})")
     noise_std: float | None = arg(None, "noise level to use instead of --noise's")
     episodes: int = arg(200, "number of evaluation episodes")
@@ -49,15 +49,16 @@ class RenderArgs:
     """Render rollout videos headless (MP4) with an episode plot (PNG) beside each."""
 
     out: str | None = arg(None, "output video, FILE.mp4 (required)")
-    method: Literal["slot-pid"] = arg("slot-pid", "policy to render")
+    method: Literal["slot-pid"] = arg("slot-pid", "rule policy to render (without --checkpoint)")
+    checkpoint: str | None = arg(None, "a trained run folder (hrl-mujoco train --out DIR)")
     camera: Literal["chase", "top"] = arg("chase", "camera: chase (behind the ego) or top")
     seed: int = arg(0, "seed of the first episode (episode k uses seed + k)")
     episodes: int = arg(1, "episodes, one after the other in the video")
     width: int = arg(640, "frame width in pixels")
     height: int = arg(480, "frame height in pixels")
     noise: bool = arg(False, f"add Gaussian observation noise (noise_std={NOISE_STD})")
-    compare: str | None = arg(None, "comma-separated policies rendered side by side on the "
-                                    "same seed (e.g. slot-pid,slot-pid)")
+    compare: str | None = arg(None, "comma-separated policies (slot-pid or run folders) "
+                                    "rendered side by side on the same seed")
     gains: str | None = arg(None, "PID gains file (default: controllers/default_gains.json)")
 
 
@@ -168,35 +169,46 @@ def _check_positive(name: str, value: int) -> None:
         raise UserError(f"--{name} must be > 0, got {value}")
 
 
-def cmd_evaluate(a: EvaluateArgs) -> int:
-    from eval.evaluation import evaluate
-    from hrl_mujoco.env import LaneChangeEnv
-    from hrl_mujoco.policies import SlotPolicy
-
-    _check_positive("episodes", a.episodes)
-    check_writable(a.json)
-    noise_std = a.noise_std if a.noise_std is not None else NOISE_STD if a.noise else 0.0
-    overrides: dict[str, Any] = {"noise_std": noise_std}
-    if a.gains is not None:
-        overrides["gains"] = a.gains
-    env = LaneChangeEnv(**overrides)  # validates config and gains before any work
-    env.close()
-    policy = SlotPolicy(env.config)
-    metrics = evaluate(lambda: LaneChangeEnv(**overrides), policy, a.episodes, a.seed,
-                       progress=not a.quiet, desc=a.method)
-    metrics.update(method=a.method, noise_std=overrides["noise_std"])
-    print(json.dumps(metrics, indent=2))
-    if a.json:
-        write_json_atomic(a.json, metrics)
-    return 0
-
-
-def _policy(spec: str, config):
+def load_policy(spec: str) -> tuple[str, Any, dict[str, Any]]:
+    """'slot-pid' or a trained run folder -> (label, policy, the scenario fields it runs in)."""
     from hrl_mujoco.policies import SlotPolicy
 
     if spec == "slot-pid":
-        return SlotPolicy(config)
-    raise UserError(f"unknown policy '{spec}' (known: {', '.join(METHODS)})")
+        return spec, SlotPolicy(), {}
+    from hrl_mujoco.training import load_checkpoint_policy
+
+    policy = load_checkpoint_policy(spec)  # a UserError names a bad or missing checkpoint
+    overrides = {k: v for k, v in policy.env_overrides.items() if k != "noise_std"}
+    return f"{policy.method} ({Path(spec).name})", policy, overrides
+
+
+def _scenario(a: Any, policy_overrides: dict[str, Any]) -> dict[str, Any]:
+    noise_std = getattr(a, "noise_std", None)
+    if noise_std is None:
+        noise_std = NOISE_STD if a.noise else 0.0
+    overrides = {**policy_overrides, "noise_std": noise_std}
+    if a.gains is not None:
+        overrides["gains"] = a.gains
+    return overrides
+
+
+def cmd_evaluate(a: EvaluateArgs) -> int:
+    from eval.evaluation import evaluate
+    from hrl_mujoco.env import LaneChangeEnv
+
+    _check_positive("episodes", a.episodes)
+    check_writable(a.json)
+    label, policy, policy_overrides = load_policy(a.checkpoint or a.method)
+    overrides = _scenario(a, policy_overrides)
+    LaneChangeEnv(**overrides).close()  # validates config and gains before any work
+    metrics = evaluate(lambda: LaneChangeEnv(**overrides), policy, a.episodes, a.seed,
+                       progress=not a.quiet, desc=label, detailed=True)
+    metrics.update(method=getattr(policy, "method", a.method), policy=label,
+                   checkpoint=a.checkpoint, noise_std=overrides["noise_std"])
+    print(json.dumps(json_safe(metrics), indent=2))
+    if a.json:
+        write_json_atomic(a.json, metrics)
+    return 0
 
 
 def cmd_render(a: RenderArgs) -> int:
@@ -210,7 +222,8 @@ def cmd_render(a: RenderArgs) -> int:
         raise UserError(f"--out must end in .mp4, got '{a.out}'")
     check_writable(out)
     _check_positive("episodes", a.episodes)
-    specs = [s.strip() for s in a.compare.split(",")] if a.compare else [a.method]
+    specs = ([s.strip() for s in a.compare.split(",")] if a.compare
+             else [a.checkpoint or a.method])
     if any(not s for s in specs):
         raise UserError(f"--compare has an empty entry: '{a.compare}'")
     try:
@@ -227,24 +240,22 @@ def _render(a: RenderArgs, out: Path, specs: list[str], backend: str) -> int:
     from hrl_mujoco.env import TRACE_FIELDS, LaneChangeEnv
 
     find_ffmpeg()  # fail before rendering when no ffmpeg
-    overrides: dict[str, Any] = {"noise_std": NOISE_STD if a.noise else 0.0}
-    if a.gains is not None:
-        overrides["gains"] = a.gains
     lanes = []
     for spec in specs:
-        env = LaneChangeEnv(**overrides)
-        lanes.append((spec, env, _policy(spec, env.config),
-                      EpisodeRenderer(env, a.camera, a.width, a.height, label=spec)))
+        label, policy, policy_overrides = load_policy(spec)
+        env = LaneChangeEnv(**_scenario(a, policy_overrides))
+        lanes.append((label, env, policy,
+                      EpisodeRenderer(env, a.camera, a.width, a.height, label=label)))
     frames: list = []
     written, summary = [], []
     for k in range(a.episodes):
         seed = a.seed + k
         videos = []
-        for spec, env, policy, renderer in lanes:
+        for k_lane, (spec, env, policy, renderer) in enumerate(lanes):
             result = rollout(env, policy, seed, renderer)
             videos.append(result["frames"])
             signals = trace_signals(result["trace"], TRACE_FIELDS)
-            tag = f"_{spec.replace('/', '_')}" if len(lanes) > 1 else ""
+            tag = f"_{k_lane}" if len(lanes) > 1 else ""
             plot = out.with_name(f"{out.stem}{tag}_episode{k}.png")
             plot_episode(signals, plot, f"{spec}, seed {seed}: {result['termination']}",
                          env.config.lane_width)
@@ -364,7 +375,20 @@ def cmd_bench(a: BenchArgs) -> int:
     return 0
 
 
+def cmd_train(a: Any) -> int:
+    from hrl_mujoco.training import cmd_train as run_train
+
+    return run_train(a)
+
+
+def _train_args() -> type:
+    from hrl_mujoco.training import TrainArgs
+
+    return TrainArgs
+
+
 VERBS: dict[str, tuple[type, Callable[[Any], int]]] = {
+    "train": (_train_args(), cmd_train),
     "evaluate": (EvaluateArgs, cmd_evaluate),
     "render": (RenderArgs, cmd_render),
     "tune-pid": (TunePidArgs, cmd_tune_pid),
