@@ -91,6 +91,22 @@ class TableArgs:
 
 
 @dataclasses.dataclass
+class PipelineArgs:
+    """The main job on the default scenario: gains, train, evaluate, render, in one folder."""
+
+    out: str = arg("runs/default", "folder for everything the job writes")
+    method: Literal["hddqn-pid-lstm", "hddqn-pid", "ddqn-pid", "hddqn"] = arg(
+        "hddqn-pid-lstm", "method to train (the paper's)")
+    episodes: int = arg(600, "training episodes (a few minutes here; the paper used 2000)")
+    eval_episodes: int = arg(200, "evaluation episodes, for the agent and for slot-pid")
+    seed: int = arg(0, "training seed")
+    tune: bool = arg(False, "re-tune the PID gains into DIR/gains.json first (else the "
+                            "committed gains)")
+    camera: Literal["chase", "top"] = arg("chase", "video camera")
+    quiet: bool = arg(False, "no progress bars")
+
+
+@dataclasses.dataclass
 class BenchArgs:
     """Measure simulated seconds per wall second: env, bare mj_step, highway-env."""
 
@@ -353,6 +369,51 @@ def cmd_table(a: TableArgs) -> int:
     return 0
 
 
+def cmd_pipeline(a: PipelineArgs) -> int:
+    from hrl_mujoco.training import TrainArgs, load_checkpoint_policy
+    from hrl_mujoco.training import train as run_train
+
+    for name in ("episodes", "eval_episodes"):
+        _check_positive(name.replace("_", "-"), getattr(a, name))
+    out = Path(a.out)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {out} is a file, not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    gains = None
+    if a.tune:
+        gains = str(out / "gains.json")
+        code = cmd_tune_pid(TunePidArgs(out=gains, plots=str(out / "pid"),
+                                        report=str(out / "pid_report.json"), seed=a.seed))
+        if code:
+            return code
+    run = out / "train"
+    done = (run / "checkpoint.pt").exists() and (
+        load_checkpoint_policy(run).meta["episode"] >= a.episodes)
+    if not done:
+        run_train(TrainArgs(method=a.method, episodes=a.episodes, seed=a.seed, out=str(run),
+                            resume=(run / "checkpoint.pt").exists(), gains=gains,
+                            quiet=a.quiet))
+    files = {"run": str(run)}
+    for label, spec in (("agent", str(run)), ("slot_pid", "slot-pid")):
+        path = out / f"eval_{label}.json"
+        kwargs = {"checkpoint": spec} if spec != "slot-pid" else {"method": "slot-pid"}
+        cmd_evaluate(EvaluateArgs(episodes=a.eval_episodes, json=str(path), gains=gains,
+                                  quiet=a.quiet, **kwargs))
+        files[f"eval_{label}"] = str(path)
+    video = out / "rollout.mp4"
+    cmd_render(RenderArgs(out=str(video), checkpoint=str(run), camera=a.camera,
+                          gains=gains, seed=a.seed))
+    files["video"] = str(video)
+    files["plot"] = str(out / "rollout_episode0.png")
+    summary = {"wall_seconds": time.perf_counter() - start, "files": files}
+    write_json_atomic(out / "summary.json", summary)
+    print(f"done in {summary['wall_seconds']:.0f} s; files in {out}:")
+    for key, path in files.items():
+        print(f"  {key}: {path}")
+    return 0
+
+
 def cmd_bench(a: BenchArgs) -> int:
     from hrl_mujoco.bench import run_bench
 
@@ -393,6 +454,7 @@ VERBS: dict[str, tuple[type, Callable[[Any], int]]] = {
     "render": (RenderArgs, cmd_render),
     "tune-pid": (TunePidArgs, cmd_tune_pid),
     "table": (TableArgs, cmd_table),
+    "pipeline": (PipelineArgs, cmd_pipeline),
     "bench": (BenchArgs, cmd_bench),
 }
 
