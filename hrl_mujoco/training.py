@@ -15,6 +15,19 @@ Run folder (--out): config.json (arguments + scenario), progress.csv (one row pe
 checkpoint.pt (every --checkpoint-every episodes, at the end, and on Ctrl-C), tb/ (TensorBoard
 scalars charts/* and losses/*, when tensorboard is installed).
 
+Defaults that are ours, by measurement (2000 episodes, seed 0 unless said, greedy evaluation on
+200 held-out seeds; 2-core machine shared with other work, so timings are noisy):
+- networks LSTM(64) + FC 64,64: one update of both levels costs about 6.5 ms on one thread,
+  against 115 ms for the authors' LSTM(512) + 256,64 (about 7,700 updates per run: 15 minutes
+  of updates alone, over the 10-minute budget) and 10 ms for LSTM(128) + 128,64, which did no
+  better (99% vs 100% success, per-episode epsilon).
+- epsilon decays by 0.999 per learning episode (to 0.15 at episode 2000), not per step: per
+  step (floor 0.01 by episode ~1100) the greedy policy reached 96-99.5% success over 4 runs,
+  per episode 99-100% over 3; the price is a training curve that passes 90% running success
+  later (episode ~1100-1250 instead of ~400-520) because it keeps exploring.
+- reward_scale 100: rewards reach +1000, and at RMSprop's 2.5e-4 unscaled targets learn slower
+  (96.5% vs 100% success with reward_scale 1).
+
 Heavy modules (torch, the env) are imported inside the functions: ``hrl_mujoco.cli`` imports
 this module for ``TrainArgs``, and every command would otherwise pay for torch's import.
 """
@@ -32,8 +45,9 @@ import sys
 import threading
 import time
 from collections import deque
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Iterator, Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -71,14 +85,14 @@ class TrainArgs:
     batch_size: int = arg(64, "sequences per update (authors)")
     epsilon_start: float = arg(1.0, "exploration rate of the first learning episode (authors)")
     epsilon_decay: float = arg(0.999, "epsilon factor per decay (authors: 0.999)")
-    epsilon_schedule: Literal["step", "episode"] = arg(
-        "step", "decay epsilon after every learning env step, or after every learning episode")
+    epsilon_schedule: Literal["episode", "step"] = arg(
+        "episode", "decay epsilon after every learning episode (ours, measured), or every step")
     epsilon_min: float = arg(0.01, "epsilon floor")
     updates_per_step: float = arg(1.0, "gradient updates per env step collected, run after "
                                        "each episode (fractions carry over)")
     target_update_every: int = arg(100, "updates between target-network syncs")
     tau: float = arg(1.0, "sync: target <- tau * online + (1 - tau) * target (1: hard copy)")
-    lstm_size: int = arg(64, "LSTM units, hddqn-pid-lstm only (authors: 512)")
+    lstm_size: int = arg(64, "LSTM units, hddqn-pid-lstm only (authors: 512; 64 measured)")
     hidden: str = arg("64,64", "widths of the fully-connected ReLU layers (authors: 256,64)")
     reward_scale: float = arg(100.0, "rewards are divided by this for learning (Q in its units)")
     max_grad_norm: float = arg(10.0, "clip each update's gradient norm to this (0: no clip)")
@@ -212,9 +226,11 @@ class RunLog:
             if lines and lines[0].split(",") == columns:
                 kept = [ln for ln in lines[1:] if ln.split(",", 1)[0].isdigit()
                         and int(ln.split(",", 1)[0]) < start_episode][:start_episode]
-        self.file = open(path, "w", newline="")
-        self.file.write(",".join(columns) + "\n" + "".join(ln + "\n" for ln in kept))
-        self.file.flush()
+        # Rewritten atomically (a kill now keeps the old log), then appended row by row.
+        tmp = path.with_name(f".{path.name}.tmp")
+        tmp.write_text(",".join(columns) + "\n" + "".join(ln + "\n" for ln in kept))
+        os.replace(tmp, path)
+        self.file = open(path, "a", newline="")  # noqa: SIM115 - open for the run, see close()
         self.writer = csv.writer(self.file, lineterminator="\n")
         self.tb = None
         try:
@@ -328,14 +344,18 @@ def train(a: TrainArgs) -> dict[str, Any]:
     epsilon, env_steps, credit, start = a.epsilon_start, 0, 0.0, 0
     recent: deque[tuple[bool, bool, float]] = deque(maxlen=WINDOW)  # success, collision, return
     if ckpt is not None:
-        agent.load_state_dict(ckpt["agent"])
-        buffer.load_state_dict(ckpt["replay"])
-        p = ckpt["progress"]
-        epsilon, env_steps, credit, start = (p["epsilon"], p["env_steps"], p["update_credit"],
-                                             ckpt["episode"])
-        recent.extend(zip(p["recent_success"], p["recent_collision"], p["recent_return"]))
-        torch.set_rng_state(ckpt["rng"]["torch"])
-        rng.bit_generator.state = ckpt["rng"]["numpy"]
+        try:
+            agent.load_state_dict(ckpt["agent"])
+            buffer.load_state_dict(ckpt["replay"])
+            p = ckpt["progress"]
+            epsilon, env_steps, credit, start = (p["epsilon"], p["env_steps"],
+                                                 p["update_credit"], ckpt["episode"])
+            recent.extend(zip(p["recent_success"], p["recent_collision"], p["recent_return"]))
+            torch.set_rng_state(ckpt["rng"]["torch"])
+            rng.bit_generator.state = ckpt["rng"]["numpy"]
+        except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+            raise user_error(f"{out / FILENAME} cannot be resumed: "
+                             f"{str(exc).strip().splitlines()[0][:160]}") from None
 
     config = run_config(a, scenario, env_overrides)
     write_json_atomic(out / CONFIG_NAME, config)
@@ -367,6 +387,7 @@ def train(a: TrainArgs) -> dict[str, Any]:
     bar = tqdm(range(start, a.episodes), initial=start, total=a.episodes, desc=a.method,
                unit="ep", disable=a.quiet, dynamic_ncols=True)
     wall0, episode, completed = time.perf_counter(), start, start
+    update_seconds = 0.0  # wall time in gradient updates (the rest: env, logging, checkpoints)
     rng_at_start = rng.bit_generator.state
     try:
         for episode in bar:
@@ -411,8 +432,10 @@ def train(a: TrainArgs) -> dict[str, Any]:
                     credit += len(steps) * a.updates_per_step
                     n_updates = int(credit)
                     credit -= n_updates
+                    t_update = time.perf_counter()
                     for _ in range(n_updates):
                         losses.append(agent.update(buffer.sample(a.batch_size, rng)))
+                    update_seconds += time.perf_counter() - t_update
                     if a.epsilon_schedule == "episode":
                         eps = max(a.epsilon_min, eps * a.epsilon_decay)
                 epsilon = eps
@@ -452,17 +475,16 @@ def train(a: TrainArgs) -> dict[str, Any]:
             rng.bit_generator.state = rng_at_start
         save(completed)
         bar.close()
-        log.close()
-        env.close()
-        print(f"\ninterrupted: checkpoint at episode {completed} in {out / FILENAME}; continue "
+        print(f"interrupted: checkpoint at episode {completed} in {out / FILENAME}; continue "
               f"with --resume", file=sys.stderr)
         raise
-    bar.close()
-    log.close()
-    env.close()
+    finally:
+        bar.close()
+        log.close()
+        env.close()
     return {"out": str(out), "method": a.method, "episodes": a.episodes,
             "resumed_from": start, "updates": agent.updates, "epsilon": epsilon,
-            "wall_seconds": time.perf_counter() - wall0,
+            "wall_seconds": time.perf_counter() - wall0, "update_seconds": update_seconds,
             "running_success_rate": 100.0 * sum(r[0] for r in recent) / max(len(recent), 1),
             "checkpoint": str(out / FILENAME)}
 

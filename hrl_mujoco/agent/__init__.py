@@ -3,11 +3,26 @@
 The training loop that uses them (Algorithm 1) is ``hrl_mujoco/training.py``.
 """
 
-from hrl_mujoco.agent.dqn import (DQNConfig, FlatDDQN, HierarchicalDDQN, double_dqn_target,
-                                  make_agent)
+from hrl_mujoco.agent.dqn import (
+    DQNConfig,
+    FlatDDQN,
+    HierarchicalDDQN,
+    double_dqn_target,
+    make_agent,
+)
 from hrl_mujoco.agent.methods import METHODS, MethodSpec
 from hrl_mujoco.agent.networks import QNetwork
 from hrl_mujoco.agent.replay import EpisodicReplayBuffer, ReplaySamples
 
-__all__ = ["DQNConfig", "EpisodicReplayBuffer", "FlatDDQN", "HierarchicalDDQN", "METHODS",
-           "MethodSpec", "QNetwork", "ReplaySamples", "double_dqn_target", "make_agent"]
+__all__ = [
+    "METHODS",
+    "DQNConfig",
+    "EpisodicReplayBuffer",
+    "FlatDDQN",
+    "HierarchicalDDQN",
+    "MethodSpec",
+    "QNetwork",
+    "ReplaySamples",
+    "double_dqn_target",
+    "make_agent",
+]

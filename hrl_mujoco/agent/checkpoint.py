@@ -11,6 +11,7 @@ observation size) is one ``UserError`` line.
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -23,6 +24,12 @@ FILENAME = "checkpoint.pt"
 
 
 def user_error(message: str) -> Exception:
+    """hrl_mujoco.cli.UserError(message): the one-line, exit-code-2 error of the command line."""
+    # Under ``python -m hrl_mujoco.cli`` the running module is __main__, and importing
+    # hrl_mujoco.cli would make a second copy whose UserError the running main() does not catch.
+    main = sys.modules.get("__main__")
+    if getattr(getattr(main, "__spec__", None), "name", None) == "hrl_mujoco.cli":
+        return main.UserError(message)  # type: ignore[union-attr]
     # Imported here, not at the top: hrl_mujoco.cli imports hrl_mujoco.training, which uses this.
     from hrl_mujoco.cli import UserError
 
@@ -63,7 +70,7 @@ def load_checkpoint(path: str | os.PathLike, method: str | None = None,
         raise user_error(f"checkpoint not found: {where}")
     try:
         ckpt = torch.load(file, map_location="cpu", weights_only=True)
-    except Exception as exc:  # truncated zip, bad pickle, foreign objects, unreadable file
+    except Exception as exc:  # noqa: BLE001 - truncated zip, bad pickle, foreign objects...
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise user_error(f"{file} is not a readable checkpoint (truncated or corrupted?): "
                          f"{reason[:160]}") from None

@@ -9,7 +9,7 @@ layer is linear: the action values.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import torch

@@ -45,6 +45,7 @@ class EpisodicReplayBuffer:
         self.pos = 0  # next slot to write
         self.size = 0  # transitions stored
         self.episodes: list[tuple[int, int]] = []  # (start slot, length), oldest first
+        self._table: np.ndarray | None = None  # self.episodes as an array, rebuilt after adds
 
     def __len__(self) -> int:
         return self.size
@@ -66,13 +67,16 @@ class EpisodicReplayBuffer:
                                               reward_planner, terminated)):
             getattr(self, name)[slots] = values
         self.episodes.append((self.pos, n))
+        self._table = None
         self.pos = (self.pos + n) % self.capacity
         self.size += n
 
     def sample(self, batch: int, rng: np.random.Generator) -> ReplaySamples:
         if not self.episodes:
             raise ValueError("cannot sample from an empty buffer")
-        table = np.asarray(self.episodes, dtype=np.int64)
+        if self._table is None:
+            self._table = np.asarray(self.episodes, dtype=np.int64)
+        table = self._table
         pick = table[rng.integers(len(table), size=batch)]
         start, length = pick[:, 0], pick[:, 1]
         t = (rng.random(batch) * length).astype(np.int64)  # a step inside each episode
@@ -113,6 +117,7 @@ class EpisodicReplayBuffer:
                 raise ValueError(f"replay array '{name}' has shape {array.shape} {array.dtype}")
             target[...] = array
         self.episodes = [(int(s), int(n)) for s, n in state["episodes"].tolist()]
+        self._table = None
         self.pos, self.size = int(state["pos"]), int(state["size"])
         if self.size != sum(n for _, n in self.episodes) or not 0 <= self.pos < self.capacity:
             raise ValueError("replay bookkeeping is inconsistent")

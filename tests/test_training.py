@@ -1,0 +1,288 @@
+"""Training runs: reproducibility, checkpoint/resume, Ctrl-C, evaluation and bad input."""
+
+import argparse
+import dataclasses
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from eval.evaluation import evaluate
+from hrl_mujoco.agent.checkpoint import FILENAME
+from hrl_mujoco.cli import UserError, _add_dataclass_args
+from hrl_mujoco.env import LaneChangeEnv
+from hrl_mujoco.training import (
+    CSV_NAME,
+    TrainArgs,
+    cmd_train,
+    episode_seed,
+    load_checkpoint_policy,
+    train,
+)
+
+KEYS = {"success_rate", "collision_rate", "lane_invasion_rate", "total_average_reward",
+        "episodes", "mean_episode_seconds", "wall_seconds"}
+# Small and quick: a handful of warm-start episodes, tiny networks, several updates per step so
+# that the weights really move in a short run.
+SMALL = {"episodes": 16, "warmup_episodes": 4, "lstm_size": 8, "hidden": "8", "batch_size": 16,
+         "buffer_size": 200, "updates_per_step": 2.0, "target_update_every": 5,
+         "epsilon_decay": 0.9, "checkpoint_every": 5, "quiet": True}
+
+
+def small(out: Path, **kw) -> TrainArgs:
+    return TrainArgs(out=str(out), **{**SMALL, **kw})
+
+
+def weights(run: Path) -> dict[str, torch.Tensor]:
+    ckpt = torch.load(run / FILENAME, weights_only=True)
+    return {f"{lv}.{kind}.{k}": v for lv, level in ckpt["agent"]["levels"].items()
+            for kind in ("online", "target") for k, v in level[kind].items()}
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory) -> Path:
+    """One short run shared by the read-only tests below."""
+    out = tmp_path_factory.mktemp("run") / "r"
+    train(small(out))
+    return out
+
+
+def test_same_seed_gives_the_same_curve_number_by_number(trained, tmp_path):
+    train(small(tmp_path / "again"))
+    assert (tmp_path / "again" / CSV_NAME).read_text() == (trained / CSV_NAME).read_text()
+    a, b = weights(trained), weights(tmp_path / "again")
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    rows = (trained / CSV_NAME).read_text().splitlines()
+    assert len(rows) == 1 + SMALL["episodes"]
+    # ... and the run really learned something: updates happened and losses were logged.
+    last = dict(zip(rows[0].split(","), rows[-1].split(",")))
+    assert int(last["updates"]) > 20 and float(last["option_td_loss"]) > 0.0
+    train(small(tmp_path / "other", seed=1))
+    assert (tmp_path / "other" / CSV_NAME).read_text() != (trained / CSV_NAME).read_text()
+
+
+def test_resume_equals_an_uninterrupted_run(trained, tmp_path):
+    out = tmp_path / "r"
+    train(small(out, episodes=7))  # stops at 7: not a multiple of checkpoint_every
+    assert torch.load(out / FILENAME, weights_only=True)["episode"] == 7
+    summary = train(small(out, resume=True))
+    assert summary["resumed_from"] == 7
+    assert (out / CSV_NAME).read_text() == (trained / CSV_NAME).read_text()
+    a, b = weights(trained), weights(out)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_keyboard_interrupt_mid_episode_saves_the_last_episode_and_resumes_exactly(
+        trained, tmp_path, monkeypatch):
+    out = tmp_path / "r"
+    real_step, calls = LaneChangeEnv.step, {"n": 0}
+
+    def step(self, action):
+        calls["n"] += 1
+        if calls["n"] == 40:  # somewhere inside a learning episode
+            raise KeyboardInterrupt
+        return real_step(self, action)
+
+    monkeypatch.setattr(LaneChangeEnv, "step", step)
+    assert cmd_train(small(out)) == 130
+    monkeypatch.setattr(LaneChangeEnv, "step", real_step)
+    done = torch.load(out / FILENAME, weights_only=True)["episode"]
+    rows = (out / CSV_NAME).read_text().splitlines()
+    assert 0 < done < SMALL["episodes"] and len(rows) == 1 + done
+    assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]
+    train(small(out, resume=True))
+    assert (out / CSV_NAME).read_text() == (trained / CSV_NAME).read_text()
+    a, b = weights(trained), weights(out)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_ctrl_c_on_the_command_process_saves_a_checkpoint(tmp_path):
+    """A real SIGINT to a training process: it exits 130 with a checkpoint at a whole episode."""
+    out = tmp_path / "r"
+    code = ("import sys; from hrl_mujoco.training import TrainArgs, cmd_train; "
+            f"sys.exit(cmd_train(TrainArgs(out={str(out)!r}, episodes=100000, warmup_episodes=2,"
+            " lstm_size=8, hidden='8', checkpoint_every=100000, quiet=True)))")
+    proc = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline:  # wait for a few episodes in the log
+        csv = out / CSV_NAME
+        if csv.exists() and len(csv.read_text().splitlines()) > 6:
+            break
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    ckpt = torch.load(out / FILENAME, weights_only=True)
+    assert ckpt["episode"] >= 6 and "continue with --resume" in err and "Traceback" not in err
+    assert len((out / CSV_NAME).read_text().splitlines()) >= 1 + ckpt["episode"]
+
+
+def test_checkpoint_is_plain_data_with_run_metadata(trained):
+    ckpt = torch.load(trained / FILENAME, weights_only=True)  # no code runs on load
+    assert ckpt["method"] == "hddqn-pid-lstm" and ckpt["obs_size"] == 14
+    assert ckpt["noise_std"] == 0.0 and ckpt["episode"] == SMALL["episodes"]
+    config = json.loads((trained / "config.json").read_text())
+    assert config["args"]["seed"] == 0 and config["scenario"]["noise_std"] == 0.0
+    assert config["scenario"]["goal_distance"] == 90.0
+    try:  # TensorBoard scalars only when tensorboard is installed
+        import tensorboard  # noqa: F401
+    except ImportError:
+        return
+    events = list((trained / "tb").glob("events.out.tfevents.*"))
+    assert events and events[0].stat().st_size > 0
+
+
+def test_evaluate_a_checkpoint_writes_the_metric_keys(trained):
+    policy = load_checkpoint_policy(trained)
+    assert policy.method == "hddqn-pid-lstm" and policy.env_overrides["noise_std"] == 0.0
+    metrics = evaluate(lambda: LaneChangeEnv(**policy.env_overrides), policy, 3, 5,
+                       progress=False)
+    assert KEYS <= set(metrics) and metrics["episodes"] == 3
+    again = evaluate(lambda: LaneChangeEnv(**policy.env_overrides), policy, 3, 5,
+                     progress=False)
+    assert again["total_average_reward"] == metrics["total_average_reward"]  # greedy, reset
+
+
+def test_policy_history_is_three_steps_and_reset_clears_it(trained):
+    policy = load_checkpoint_policy(trained / FILENAME)
+    env = LaneChangeEnv()
+    obs, _ = env.reset(seed=3)
+    policy.reset()
+    policy(obs)
+    assert policy.history.steps.shape == (3, 14)
+    assert all((row == obs).all() for row in policy.history.steps)  # padded with the first
+    policy(obs + 1)
+    assert (policy.history.steps[-1] == obs + 1).all() and (policy.history.steps[0] == obs).all()
+    policy.reset()
+    assert policy.history.steps is None
+
+
+def test_the_other_methods_train_and_evaluate(tmp_path):
+    for method, control in (("hddqn-pid", "pid"), ("ddqn-pid", "pid"), ("hddqn", "direct")):
+        out = tmp_path / method
+        train(small(out, method=method, episodes=4, warmup_episodes=2))
+        policy = load_checkpoint_policy(out, method=method)
+        assert policy.env_overrides.get("control", "pid") == control
+        overrides = policy.env_overrides
+        metrics = evaluate(lambda o=overrides: LaneChangeEnv(**o), policy, 2, 0, progress=False)
+        assert metrics["episodes"] == 2
+
+
+def test_noise_run_records_its_noise_level(tmp_path):
+    from hrl_mujoco.cli import NOISE_STD
+
+    train(small(tmp_path / "n", noise=True, episodes=3))
+    policy = load_checkpoint_policy(tmp_path / "n")
+    assert policy.noise_std == NOISE_STD and policy.env_overrides["noise_std"] == NOISE_STD
+
+
+# --- bad input: one UserError, nothing in the folder touched --------------------------------
+def test_missing_truncated_and_corrupted_checkpoints(trained, tmp_path):
+    with pytest.raises(UserError, match="not found"):
+        load_checkpoint_policy(tmp_path / "nowhere")
+    with pytest.raises(UserError, match="holds no checkpoint.pt"):
+        load_checkpoint_policy(tmp_path)
+    data = (trained / FILENAME).read_bytes()
+    (tmp_path / "half.pt").write_bytes(data[: len(data) // 2])
+    with pytest.raises(UserError, match="truncated or corrupted"):
+        load_checkpoint_policy(tmp_path / "half.pt")
+    (tmp_path / "junk.pt").write_bytes(os.urandom(4096))
+    with pytest.raises(UserError, match="truncated or corrupted"):
+        load_checkpoint_policy(tmp_path / "junk.pt")
+    torch.save({"hello": 1}, tmp_path / "foreign.pt")
+    with pytest.raises(UserError, match="not an hrl-mujoco checkpoint"):
+        load_checkpoint_policy(tmp_path / "foreign.pt")
+
+
+def test_checkpoint_of_another_method_or_observation_size(trained, tmp_path):
+    with pytest.raises(UserError, match="trained with method hddqn-pid-lstm, not hddqn-pid"):
+        load_checkpoint_policy(trained, method="hddqn-pid")
+    ckpt = torch.load(trained / FILENAME, weights_only=True)
+    torch.save({**ckpt, "obs_size": 12}, tmp_path / "obs12.pt")
+    with pytest.raises(UserError, match="observations of size 12"):
+        load_checkpoint_policy(tmp_path / "obs12.pt")
+    # A method label that does not match the weights inside (here: flat label, hierarchical
+    # weights) is caught when the networks are built.
+    torch.save({**ckpt, "method": "ddqn-pid", "network": {**ckpt["network"],
+                                                         "hierarchical": False}},
+               tmp_path / "mixed.pt")
+    with pytest.raises(UserError, match="does not match"):
+        load_checkpoint_policy(tmp_path / "mixed.pt")
+
+
+def test_resume_refuses_another_method_or_settings_and_touches_nothing(trained):
+    before = snapshot(trained)
+    with pytest.raises(UserError, match="trained with method hddqn-pid-lstm, not hddqn-pid"):
+        train(small(trained, method="hddqn-pid", resume=True, episodes=20))
+    with pytest.raises(UserError, match="--learning-rate"):
+        train(small(trained, learning_rate=1e-3, resume=True, episodes=20))
+    with pytest.raises(UserError, match="already holds a run"):
+        train(small(trained))
+    assert snapshot(trained) == before
+
+
+def test_resume_from_a_truncated_checkpoint_touches_nothing(trained, tmp_path):
+    out = tmp_path / "r"
+    out.mkdir()
+    data = (trained / FILENAME).read_bytes()
+    (out / FILENAME).write_bytes(data[:1000])
+    (out / CSV_NAME).write_text("keep\n")
+    before = snapshot(out)
+    with pytest.raises(UserError, match="truncated or corrupted"):
+        train(small(out, resume=True))
+    with pytest.raises(UserError, match="not found"):
+        train(small(tmp_path / "absent", resume=True))
+    assert snapshot(out) == before and not (tmp_path / "absent").exists()
+
+
+@pytest.mark.parametrize("field, value, fragment", [
+    ("learning_rate", -1e-3, "--learning-rate must be > 0"),
+    ("batch_size", 0, "--batch-size must be > 0"),
+    ("gamma", 1.5, "--gamma must be in [0, 1]"),
+    ("epsilon_decay", 0.0, "--epsilon-decay must be in (0, 1]"),
+    ("episodes", 0, "--episodes must be > 0"),
+    ("hidden", "64,x", "--hidden must be"),
+    ("buffer_size", -5, "--buffer-size must be > 0"),
+])
+def test_invalid_hyperparameters_are_refused_up_front(tmp_path, field, value, fragment):
+    out = tmp_path / "r"
+    with pytest.raises(UserError, match=fragment.replace("[", r"\[").replace("(", r"\(")):
+        train(small(out, **{field: value}))
+    assert not out.exists()
+
+
+def test_all_bad_hyperparameters_named_at_once_and_out_required(tmp_path):
+    with pytest.raises(UserError) as err:
+        train(small(tmp_path / "r", learning_rate=-1.0, batch_size=0))
+    assert "--learning-rate" in str(err.value) and "--batch-size" in str(err.value)
+    with pytest.raises(UserError, match="--out DIR is required"):
+        train(TrainArgs())
+
+
+def test_train_args_build_a_command_line_parser():
+    parser = argparse.ArgumentParser()
+    _add_dataclass_args(parser, TrainArgs)
+    ns = parser.parse_args(["--method", "hddqn-pid", "--noise", "--episodes", "50", "--seed",
+                            "3", "--out", "d", "--resume", "--learning-rate", "0.001",
+                            "--epsilon-schedule", "episode"])
+    a = TrainArgs(**{f.name: getattr(ns, f.name) for f in dataclasses.fields(TrainArgs)})
+    assert (a.method, a.noise, a.episodes, a.seed, a.out, a.resume) == ("hddqn-pid", True, 50,
+                                                                        3, "d", True)
+    assert a.learning_rate == 0.001 and a.epsilon_schedule == "episode" and a.gains is None
+
+
+def test_training_episode_seeds_never_meet_evaluation_seeds():
+    seeds = [episode_seed(0, k) for k in range(2000)]
+    assert len(set(seeds)) == 2000 and min(seeds) >= 2 ** 31 and max(seeds) < 2 ** 32
+    assert episode_seed(0, 5) == episode_seed(0, 5) != episode_seed(1, 5)
