@@ -78,9 +78,13 @@ def warmup_episodes(episodes: int) -> int:
 
 
 def convergence_episode(progress: list[dict[str, str]], warmup: int) -> float:
-    """First training episode whose running success rate reached 90% (NaN: never)."""
+    """First training episode whose running success rate (over a full window of learning
+    episodes, the warm start not counted) reached 90% (NaN: never)."""
+    from hrl_mujoco.training import WINDOW
+
     for row in progress:
-        if int(row["episode"]) >= warmup + 1 and float(row["success_rate"]) >= CONVERGENCE_RATE:
+        if (int(row["episode"]) >= warmup + WINDOW - 1
+                and float(row["success_rate"]) >= CONVERGENCE_RATE):
             return float(row["episode"])
     return math.nan
 

@@ -19,6 +19,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal, get_args, get_origin, get_type_hints
 
+if __name__ == "__main__":  # one module object, so `python -m` and imports share UserError
+    sys.modules.setdefault("hrl_mujoco.cli", sys.modules[__name__])
+
 # The observation noise that --noise switches on (std as a fraction of each value's scale). The
 # paper gives no level; at 0.25 the slot rule loses about as much as the paper's (99% -> 81%).
 NOISE_STD = 0.25
@@ -87,6 +90,7 @@ class TableArgs:
     runner: Literal["local", "ray"] = arg("local", "local process pool, or Ray tasks")
     address: str | None = arg(None, "Ray cluster address (default: a local Ray runtime)")
     workers: int = arg(0, "parallel cells (default: all cores)")
+    report_only: bool = arg(False, "only summarise the cells already finished in --out")
     quiet: bool = arg(False, "no progress bar")
 
 
@@ -351,7 +355,12 @@ def cmd_table(a: TableArgs) -> int:
     cells = table.grid(methods, a.seeds)
     workers = a.workers or os.cpu_count() or 1
     start = time.perf_counter()
-    if a.runner == "ray":
+    if a.report_only:
+        finished = [c for c in cells if (out / "cells" / c.name / "cell.json").exists()]
+        if not finished:
+            raise UserError(f"--report-only: no finished cells in {out}")
+        results = [table.run_cell(c, settings, str(out)) for c in finished]
+    elif a.runner == "ray":
         try:
             results = table.run_ray(cells, settings, str(out), workers, a.address,
                                     not a.quiet)
