@@ -11,6 +11,12 @@ import dataclasses
 import math
 from typing import Any
 
+# Scenario fields that can change between episodes without rebuilding the model
+# (``LaneChangeEnv.set_conditions``): what sweeps and randomised training vary.
+CONDITION_FIELDS = ("tyre_friction", "ego_mass_scale", "actuator_delay", "obs_dropout",
+                    "noise_std", "traffic_speed_min", "traffic_speed_max",
+                    "obstacle_distance_min", "obstacle_distance_max")
+
 # Named reward terms, each with a weight in the config (``reward_<term>``), split between the
 # option (high-level) reward and the planner (low-level) reward as in the paper, section IV-E.
 OPTION_REWARD_TERMS = ("progress", "collision", "success", "option_not_required")
@@ -61,6 +67,15 @@ class ScenarioConfig:
     goal_tolerance: float = 12.0  # m, the goal counts as reached this far before it (authors)
     collision_gap: float = 0.3  # m; a footprint gap below this counts as a collision (ours)
 
+    # --- physics and sensing conditions (the sweeps of issue 7) ------------------------------
+    tyre_friction: float = 1.0  # tyre-road friction coefficient: dry asphalt ~1.0, wet ~0.7,
+    #                             snow ~0.3 (MuJoCo takes the larger of the two geoms' values,
+    #                             so the road and the tyres are both set to it)
+    ego_mass_scale: float = 1.0  # factor on the ego chassis mass and inertia (1520 kg car)
+    actuator_delay: float = 0.0  # s, steering and pedal commands reach the car this late; a
+    #                              whole number of control periods
+    obs_dropout: float = 0.0  # probability that an observation is missing (the last one is kept)
+
     # --- observation ------------------------------------------------------------------------
     safe_distance_stopped: float = 16.0  # m, safe range to a stopped car (paper)
     safe_distance_moving: float = 9.0  # m, safe range to a moving car (paper)
@@ -81,6 +96,11 @@ class ScenarioConfig:
 
     def __post_init__(self) -> None:
         _validate(self)
+
+    @property
+    def delay_periods(self) -> int:
+        """Control periods of actuator delay."""
+        return round(self.actuator_delay / self.control_period)
 
     @property
     def substeps(self) -> int:
@@ -151,6 +171,10 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "safe_distance_stopped": (0.0, 200.0, True),
     "safe_distance_moving": (0.0, 200.0, True),
     "noise_std": (0.0, 10.0, False),
+    "tyre_friction": (0.1, 1.5, False),
+    "ego_mass_scale": (0.5, 2.0, False),
+    "actuator_delay": (0.0, 0.5, False),
+    "obs_dropout": (0.0, 0.9, False),
     "unsafe_scale_stopped": (0.0, 200.0, True),
     "unsafe_scale_moving": (0.0, 200.0, True),
 }
@@ -172,6 +196,10 @@ def _validate(cfg: ScenarioConfig) -> None:
     if abs(ratio - round(ratio)) > 1e-9 * ratio:
         raise ValueError(f"scenario field 'control_period' = {cfg.control_period} s must be a whole "
                          f"number of physics steps (physics_dt = {cfg.physics_dt} s)")
+    delay_periods = cfg.actuator_delay / cfg.control_period
+    if abs(delay_periods - round(delay_periods)) > 1e-9 * max(delay_periods, 1.0):
+        raise ValueError(f"scenario field 'actuator_delay' = {cfg.actuator_delay} s must be a "
+                         f"whole number of control periods ({cfg.control_period} s)")
     if cfg.obstacle_distance_min > cfg.obstacle_distance_max:
         raise ValueError("scenario field 'obstacle_distance_min' must be <= 'obstacle_distance_max'")
     if cfg.traffic_speed_min > cfg.traffic_speed_max:

@@ -18,6 +18,7 @@ seeded generator.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -28,7 +29,8 @@ import numpy as np
 from controllers.gains import ControllerGains, load_gains
 from controllers.tracking import WaypointTracker
 from hrl_mujoco import planner
-from hrl_mujoco.config import OPTION_REWARD_TERMS, PLANNER_REWARD_TERMS, ScenarioConfig
+from hrl_mujoco.config import (CONDITION_FIELDS, OPTION_REWARD_TERMS, PLANNER_REWARD_TERMS,
+                               ScenarioConfig)
 from hrl_mujoco.physics import CAR_HALF_LENGTH, CAR_HALF_WIDTH, EgoState, ScenePhysics
 from hrl_mujoco.traffic import SpeedProfile, traffic_commands
 
@@ -74,6 +76,7 @@ class LaneChangeEnv(gym.Env):
         self.physics = ScenePhysics(cfg.lane_width, cfg.road_length, cfg.road_start,
                                     cfg.physics_dt)
         self.set_gains(load_gains(cfg.gains))
+        self.physics.set_conditions(cfg.tyre_friction, cfg.ego_mass_scale)
         self.action_space = gym.spaces.MultiDiscrete([2, 3])
         # Finite bounds far outside anything the scene produces (m, m/s, ratios, lane ids).
         self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(OBS_SIZE,),
@@ -104,6 +107,15 @@ class LaneChangeEnv(gym.Env):
         self.tracker = WaypointTracker(gains, cfg.control_period, cfg.max_accel, cfg.max_decel,
                                        cfg.lookahead_time, cfg.lookahead_min, cfg.max_jerk)
 
+    def set_conditions(self, **fields: Any) -> None:
+        """Change physics and sensing conditions (CONDITION_FIELDS) for the next episode."""
+        bad = [k for k in fields if k not in CONDITION_FIELDS]
+        if bad:
+            raise ValueError(f"'{bad[0]}' is not a condition field (known: "
+                             f"{', '.join(CONDITION_FIELDS)})")
+        self.config = self.config.replace(**fields)
+        self.physics.set_conditions(self.config.tyre_friction, self.config.ego_mass_scale)
+
     # --- gymnasium API ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -125,6 +137,8 @@ class LaneChangeEnv(gym.Env):
         self.step_events = StepEvents()
         self._done = False
         self._episode = {"collision": False, "lane_invasion": False}
+        self._delayed = deque([(0.0, 0.0, 1.0)] * cfg.delay_periods)  # braked until it arrives
+        self._last_obs = None
         ego = self.physics.ego()
         return self._observe(ego), self._info(ego, None, {}, {}, None)
 
@@ -224,7 +238,11 @@ class LaneChangeEnv(gym.Env):
         for i, v in enumerate(commands):
             phys.set_traffic_speed(i, v)
         steer, throttle, brake = controls
-        phys.set_ego_controls(steer, throttle, brake)
+        if self._delayed:  # actuator delay: the command sent now arrives delay_periods later
+            self._delayed.append(controls)
+            phys.set_ego_controls(*self._delayed.popleft())
+        else:
+            phys.set_ego_controls(steer, throttle, brake)
         self._controls = controls
         phys.step(cfg.substeps)
         # MuJoCo resets the state (time back to 0) when it meets NaN or huge values; the cheap
@@ -327,6 +345,10 @@ class LaneChangeEnv(gym.Env):
                 and ego.x >= self._goal_x - self.config.goal_tolerance)
 
     def _observe(self, ego: EgoState) -> np.ndarray:
+        cfg = self.config
+        if (cfg.obs_dropout > 0.0 and self._last_obs is not None
+                and self.np_random.random() < cfg.obs_dropout):
+            return self._last_obs  # the observation is missing: the last one is kept
         phys = self.physics
         values = [ego.speed, float(self._lane_of(ego.y))]
         for i in range(NUM_CARS):

@@ -62,9 +62,25 @@ class ScenePhysics:
             mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
             mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_CONTACTFULL,
             mujoco.mjtWarning.mjWARN_CNSTRFULL], dtype=int)
+        self._tyre_geoms = [int(m.geom(f"ego/{w}_tyre").id) for w in
+                            ("front_left", "front_right", "rear_left", "rear_right")]
+        self._ground = int(m.geom("ground").id)
+        self._chassis = int(m.body("ego/chassis").id)
+        self._chassis_mass = float(m.body_mass[self._chassis])
+        self._chassis_inertia = m.body_inertia[self._chassis].copy()
         self._qpos = self.data.qpos
         self._qvel = self.data.qvel
         self._ctrl = self.data.ctrl
+
+    # --- conditions -------------------------------------------------------------------------
+    def set_conditions(self, tyre_friction: float, ego_mass_scale: float) -> None:
+        """Road-tyre friction (both geoms: MuJoCo uses the larger value) and ego chassis mass
+        and inertia as a factor of the model's. Takes effect at the next step."""
+        m = self.model
+        for g in (self._ground, *self._tyre_geoms):
+            m.geom_friction[g, 0] = tyre_friction
+        m.body_mass[self._chassis] = self._chassis_mass * ego_mass_scale
+        m.body_inertia[self._chassis] = self._chassis_inertia * ego_mass_scale
 
     # --- episode set-up ---------------------------------------------------------------------
     def reset(self, ego_speed: float, traffic_x: list[float], traffic_speed: list[float]) -> None:
