@@ -148,75 +148,71 @@ def grid(methods: list[str], seeds: int) -> list[Cell]:
     return [Cell(m, noise, s) for m in methods for noise in (False, True) for s in range(seeds)]
 
 
-def _bar(total: int, done: int):
+def _bar(total: int, done: int, desc: str):
     from tqdm import tqdm
 
-    return tqdm(total=total, initial=done, desc="table", unit="cell", dynamic_ncols=True)
+    return tqdm(total=total, initial=done, desc=desc, unit="cell", dynamic_ncols=True)
 
 
-def run_local(cells: list[Cell], settings: GridSettings, out: str, workers: int,
-              progress: bool = True) -> list[dict[str, Any]]:
-    import multiprocessing
+def run_parallel(tasks: list[tuple[str, tuple]], fn, done: list[bool], runner: str = "local",
+                 workers: int = 1, address: str | None = None, progress: bool = True,
+                 desc: str = "table") -> list[Any]:
+    """``fn(*args)`` for every (name, args) task, on a process pool or as Ray tasks; results in
+    task order. Tasks marked done are run in this process (they only read their kept file)."""
+    results: dict[int, Any] = {i: fn(*args) for i, ((_, args), d) in enumerate(zip(tasks, done))
+                               if d}
+    todo = [i for i in range(len(tasks)) if i not in results]
+    bar = _bar(len(tasks), len(results), desc) if progress else None
 
-    results: dict[str, dict[str, Any]] = {}
-    todo = [c for c in cells if not (Path(out) / "cells" / c.name / "cell.json").exists()]
-    for c in cells:
-        if c not in todo:
-            results[c.name] = run_cell(c, settings, out)
-    bar = _bar(len(cells), len(cells) - len(todo)) if progress else None
-    ctx = multiprocessing.get_context("spawn")  # torch and MuJoCo state are not fork-safe
-    with ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx) as pool:
-        pending = {pool.submit(run_cell, c, settings, out): c for c in todo}
-        while pending:
-            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for future in finished:
-                cell = pending.pop(future)
-                results[cell.name] = future.result()
-                if bar is not None:
-                    bar.update(1)
-                    bar.set_postfix(running=min(workers, len(pending)),
-                                    left=len(pending), last=cell.name)
+    def finished(i: int, value: Any, left: int) -> None:
+        results[i] = value
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(running=min(workers, left), left=left, last=tasks[i][0])
+
+    if runner == "ray":
+        try:
+            import ray
+        except ImportError:
+            raise RuntimeError("the Ray runner needs ray: pip install 'ray>=2.9'") from None
+        started_here = not ray.is_initialized()
+        if started_here:
+            if address:
+                ray.init(address=address, log_to_driver=False)
+            else:
+                ray.init(num_cpus=max(1, workers), include_dashboard=False, log_to_driver=False)
+        try:
+            remote = ray.remote(num_cpus=1)(fn)
+            pending = {remote.remote(*tasks[i][1]): i for i in todo}
+            while pending:
+                ready, _ = ray.wait(list(pending), num_returns=1)
+                for ref in ready:
+                    i = pending.pop(ref)
+                    finished(i, ray.get(ref), len(pending))
+        finally:
+            if started_here:
+                ray.shutdown()
+    else:
+        import multiprocessing
+
+        ctx = multiprocessing.get_context("spawn")  # torch and MuJoCo state are not fork-safe
+        with ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx) as pool:
+            pending = {pool.submit(fn, *tasks[i][1]): i for i in todo}
+            while pending:
+                ready, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in ready:
+                    i = pending.pop(future)
+                    finished(i, future.result(), len(pending))
     if bar is not None:
         bar.close()
-    return [results[c.name] for c in cells]
+    return [results[i] for i in range(len(tasks))]
 
 
-def run_ray(cells: list[Cell], settings: GridSettings, out: str, workers: int,
-            address: str | None, progress: bool = True) -> list[dict[str, Any]]:
-    try:
-        import ray
-    except ImportError:
-        raise RuntimeError("the Ray runner needs ray: pip install 'ray>=2.9'") from None
-    started_here = not ray.is_initialized()
-    if started_here:
-        if address:
-            ray.init(address=address, log_to_driver=False)
-        else:
-            ray.init(num_cpus=max(1, workers), include_dashboard=False, log_to_driver=False)
-    try:
-        task = ray.remote(num_cpus=1)(run_cell)
-        results: dict[str, dict[str, Any]] = {}
-        todo = [c for c in cells if not (Path(out) / "cells" / c.name / "cell.json").exists()]
-        for c in cells:
-            if c not in todo:
-                results[c.name] = run_cell(c, settings, out)
-        bar = _bar(len(cells), len(cells) - len(todo)) if progress else None
-        pending = {task.remote(c, settings, out): c for c in todo}
-        while pending:
-            finished, _ = ray.wait(list(pending), num_returns=1)
-            for ref in finished:
-                cell = pending.pop(ref)
-                results[cell.name] = ray.get(ref)
-                if bar is not None:
-                    bar.update(1)
-                    bar.set_postfix(running=min(workers, len(pending)), left=len(pending),
-                                    last=cell.name)
-        if bar is not None:
-            bar.close()
-        return [results[c.name] for c in cells]
-    finally:
-        if started_here:
-            ray.shutdown()
+def run_grid(cells: list[Cell], settings: GridSettings, out: str, runner: str, workers: int,
+             address: str | None = None, progress: bool = True) -> list[dict[str, Any]]:
+    tasks = [(c.name, (c, settings, out)) for c in cells]
+    done = [(Path(out) / "cells" / c.name / "cell.json").exists() for c in cells]
+    return run_parallel(tasks, run_cell, done, runner, workers, address, progress)
 
 
 # --- summarising ------------------------------------------------------------------------------

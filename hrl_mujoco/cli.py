@@ -111,6 +111,24 @@ class PipelineArgs:
 
 
 @dataclasses.dataclass
+class SweepArgs:
+    """Evaluate policies over every combination of physics and sensing conditions."""
+
+    out: str | None = arg(None, "results folder (required); finished points are kept")
+    param: list[str] | None = arg(None, "NAME=V1,V2,... (repeatable), e.g. "
+                                         "tyre_friction=1,0.7,0.4")
+    method: Literal["slot-pid", "none"] = arg("slot-pid", "rule policy to include ('none': "
+                                                         "only --checkpoint runs)")
+    checkpoint: list[str] | None = arg(None, "a trained run folder (repeatable)")
+    episodes: int = arg(100, "seeded evaluation episodes per point")
+    seed: int = arg(0, "seed of the first evaluation episode")
+    runner: Literal["local", "ray"] = arg("local", "local process pool, or Ray tasks")
+    address: str | None = arg(None, "Ray cluster address (default: a local Ray runtime)")
+    workers: int = arg(0, "parallel points (default: all cores)")
+    quiet: bool = arg(False, "no progress bar")
+
+
+@dataclasses.dataclass
 class BenchArgs:
     """Measure simulated seconds per wall second: env, bare mj_step, highway-env."""
 
@@ -138,12 +156,16 @@ def _add_dataclass_args(parser: argparse.ArgumentParser, cls: type) -> None:
             continue
         kwargs: dict[str, Any] = {"default": f.default, "help": f"{help_text} (default: "
                                   f"{f.default})", "dest": f.name}
+        inner = [a for a in get_args(kind) if a is not type(None)]
+        listed = get_origin(kind) is list or (inner and get_origin(inner[0]) is list)
         if get_origin(kind) is Literal:
             kwargs["choices"] = get_args(kind)
+        elif listed:  # a repeatable flag: --param A --param B
+            item = get_args(kind if get_origin(kind) is list else inner[0])[0]
+            kwargs.update(action="append", default=None, type=item)
         elif kind in (int, float, str):
             kwargs["type"] = kind
         else:  # Optional[str] and the like
-            inner = [a for a in get_args(kind) if a is not type(None)]
             kwargs["type"] = inner[0] if inner else str
         parser.add_argument(flag, **kwargs)
 
@@ -360,14 +382,12 @@ def cmd_table(a: TableArgs) -> int:
         if not finished:
             raise UserError(f"--report-only: no finished cells in {out}")
         results = [table.run_cell(c, settings, str(out)) for c in finished]
-    elif a.runner == "ray":
+    else:
         try:
-            results = table.run_ray(cells, settings, str(out), workers, a.address,
-                                    not a.quiet)
+            results = table.run_grid(cells, settings, str(out), a.runner, workers, a.address,
+                                     not a.quiet)
         except RuntimeError as exc:
             raise UserError(str(exc)) from None
-    else:
-        results = table.run_local(cells, settings, str(out), workers, not a.quiet)
     command = "hrl-mujoco table " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["table"] else (
         f"hrl-mujoco table --seeds {a.seeds} --episodes {a.episodes} --eval-episodes "
         f"{a.eval_episodes} --methods {a.methods} --runner {a.runner} --out {a.out}")
@@ -423,6 +443,47 @@ def cmd_pipeline(a: PipelineArgs) -> int:
     return 0
 
 
+def cmd_sweep(a: SweepArgs) -> int:
+    from eval import sweep, table
+
+    if a.out is None:
+        raise UserError("--out DIR is required")
+    if not a.param:
+        raise UserError("--param NAME=V1,V2,... is required (at least one)")
+    _check_positive("episodes", a.episodes)
+    if a.workers < 0:
+        raise UserError(f"--workers must be >= 0, got {a.workers}")
+    if a.address and a.runner != "ray":
+        raise UserError("--address needs --runner ray")
+    params = [sweep.parse_param(p) for p in a.param]  # ValueError names the bad one
+    policies = ([] if a.method == "none" else [a.method]) + list(a.checkpoint or [])
+    if not policies:
+        raise UserError("nothing to sweep: give --checkpoint DIR or leave --method slot-pid")
+    labels = [load_policy(p)[0] for p in policies]  # a bad checkpoint fails before any work
+    if len(set(labels)) != len(labels):
+        raise UserError(f"two policies share the label {labels}; give distinct run folders")
+    points = sweep.points(policies, params)
+    out = Path(a.out)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {out} is a file, not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    tasks = [(p.name, (p, a.episodes, a.seed, str(out))) for p in points]
+    done = [(out / "points" / f"{p.name}.json").exists() for p in points]
+    start = time.perf_counter()
+    try:
+        results = table.run_parallel(tasks, sweep.run_point, done, a.runner,
+                                     a.workers or os.cpu_count() or 1, a.address,
+                                     not a.quiet, desc="sweep")
+    except RuntimeError as exc:
+        raise UserError(str(exc)) from None
+    command = "hrl-mujoco " + " ".join(sys.argv[1:]) if sys.argv[1:2] == ["sweep"] else "sweep"
+    written = sweep.write_outputs(results, params, out, command)
+    print(json.dumps({"points": len(results), "wall_seconds": time.perf_counter() - start,
+                      "files": written}, indent=2))
+    print((out / "sweep.md").read_text())
+    return 0
+
+
 def cmd_bench(a: BenchArgs) -> int:
     from hrl_mujoco.bench import run_bench
 
@@ -463,6 +524,7 @@ VERBS: dict[str, tuple[type, Callable[[Any], int]]] = {
     "render": (RenderArgs, cmd_render),
     "tune-pid": (TunePidArgs, cmd_tune_pid),
     "table": (TableArgs, cmd_table),
+    "sweep": (SweepArgs, cmd_sweep),
     "pipeline": (PipelineArgs, cmd_pipeline),
     "bench": (BenchArgs, cmd_bench),
 }
