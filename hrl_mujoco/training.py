@@ -15,18 +15,19 @@ Run folder (--out): config.json (arguments + scenario), progress.csv (one row pe
 checkpoint.pt (every --checkpoint-every episodes, at the end, and on Ctrl-C), tb/ (TensorBoard
 scalars charts/* and losses/*, when tensorboard is installed).
 
-Defaults that are ours, by measurement (2000 episodes, seed 0 unless said, greedy evaluation on
-200 held-out seeds; 2-core machine shared with other work, so timings are noisy):
+Defaults that are ours, by measurement (2000 episodes; greedy evaluation on 200 held-out seeds;
+a 2-core machine shared with other work, so timings are noisy):
 - networks LSTM(64) + FC 64,64: one update of both levels costs about 6.5 ms on one thread,
   against 115 ms for the authors' LSTM(512) + 256,64 (about 7,700 updates per run: 15 minutes
   of updates alone, over the 10-minute budget) and 10 ms for LSTM(128) + 128,64, which did no
-  better (99% vs 100% success, per-episode epsilon).
-- epsilon decays by 0.999 per learning episode (to 0.15 at episode 2000), not per step: per
-  step (floor 0.01 by episode ~1100) the greedy policy reached 96-99.5% success over 4 runs,
-  per episode 99-100% over 3; the price is a training curve that passes 90% running success
-  later (episode ~1100-1250 instead of ~400-520) because it keeps exploring.
-- reward_scale 100: rewards reach +1000, and at RMSprop's 2.5e-4 unscaled targets learn slower
-  (96.5% vs 100% success with reward_scale 1).
+  better (99% success against 100%, per-episode epsilon).
+- epsilon decays by 0.999 per learning episode (0.15 at episode 2000), not per step. Per step
+  (floor 0.01 by episode ~1100) the greedy policy reached 96% (LSTM 64), 98.5% (LSTM 128) and
+  99.5% (2 updates per step) success; per episode 100% (LSTM 64, seeds 0 and 1) and 99%
+  (LSTM 128). The price: the training curve, still exploring, passes 90% running success later
+  (episode ~1100-1250 instead of ~400-520).
+- reward_scale 100: rewards reach +1000, and at RMSprop's 2.5e-4 unscaled targets learn worse
+  (96.5% success with reward_scale 1, against 100%).
 
 Heavy modules (torch, the env) are imported inside the functions: ``hrl_mujoco.cli`` imports
 this module for ``TrainArgs``, and every command would otherwise pay for torch's import.
@@ -70,6 +71,8 @@ class TrainArgs:
         "hddqn-pid-lstm", "method to train")
     noise: bool = arg(False, "train with Gaussian observation noise (cli.NOISE_STD)")
     noise_std: float | None = arg(None, "noise level to use instead of --noise's")
+    randomize: list[str] | None = arg(None, "NAME=LOW:HIGH (repeatable): a condition drawn "
+                                            "uniformly per episode, e.g. tyre_friction=0.4:1.0")
     episodes: int = arg(2000, "training episodes, the warm-start episodes included (paper: 2000)")
     seed: int = arg(0, "seed of the weights, exploration, replay draws and episodes (>= 0)")
     out: str | None = arg(None, "run folder (required): config.json, progress.csv, checkpoint.pt")
@@ -119,6 +122,44 @@ def _noise_std(a: TrainArgs) -> float:
     return a.noise_std if a.noise_std is not None else NOISE_STD if a.noise else 0.0
 
 
+def parse_randomize(items: list[str] | None) -> dict[str, tuple[float, float]]:
+    """['NAME=LOW:HIGH', ...] -> {name: (low, high)}; both ends valid scenario values."""
+    from hrl_mujoco.config import CONDITION_FIELDS, ScenarioConfig
+
+    ranges: dict[str, tuple[float, float]] = {}
+    for text in items or []:
+        name, sep, span = text.partition("=")
+        lo_text, colon, hi_text = span.partition(":")
+        if not sep or not colon:
+            raise ValueError(f"'{text}' must look like NAME=LOW:HIGH")
+        if name not in CONDITION_FIELDS:
+            raise ValueError(f"unknown parameter '{name}' (known: {', '.join(CONDITION_FIELDS)})")
+        if name == "actuator_delay":
+            raise ValueError("actuator_delay takes whole control periods; sweep it instead")
+        try:
+            lo, hi = float(lo_text), float(hi_text)
+        except ValueError:
+            raise ValueError(f"'{text}': LOW and HIGH must be numbers") from None
+        if not lo <= hi:
+            raise ValueError(f"'{text}': LOW must be <= HIGH")
+        for value in (lo, hi):
+            ScenarioConfig.from_overrides(**{name: value})  # names the field and its range
+        if name in ranges:
+            raise ValueError(f"'{name}' is given twice")
+        ranges[name] = (lo, hi)
+    return ranges
+
+
+def episode_conditions(ranges: dict[str, tuple[float, float]], seed: int,
+                       episode: int) -> dict[str, float]:
+    """The conditions of one training episode: drawn from (seed, episode) alone, so a resumed
+    run draws the same ones."""
+    if not ranges:
+        return {}
+    rng = np.random.default_rng([seed, episode, 0x5EED])
+    return {name: float(rng.uniform(lo, hi)) for name, (lo, hi) in sorted(ranges.items())}
+
+
 def check_args(a: TrainArgs) -> None:
     """Refuse bad arguments before any work, naming every one of them (UserError)."""
     from hrl_mujoco.agent.checkpoint import user_error
@@ -160,6 +201,10 @@ def check_args(a: TrainArgs) -> None:
     need(a.threads >= 1, "threads", ">= 1")
     if a.noise_std is not None:
         need(finite("noise_std") and a.noise_std >= 0.0, "noise_std", ">= 0")
+    try:
+        parse_randomize(a.randomize)
+    except ValueError as exc:
+        problems.append(f"--randomize: {exc}")
     try:
         parse_hidden(a.hidden)
     except ValueError:
@@ -320,6 +365,7 @@ def train(a: TrainArgs) -> dict[str, Any]:
     if a.gains is not None:
         env_overrides["gains"] = a.gains
     env = LaneChangeEnv(**env_overrides)  # validates the scenario and the gains file
+    randomized = parse_randomize(a.randomize)
     scenario = env.config.to_dict()
     ckpt = _prepare_out(a, scenario)
     out = Path(a.out)  # type: ignore[arg-type]
@@ -398,6 +444,8 @@ def train(a: TrainArgs) -> dict[str, Any]:
 
             # --- one episode (Algorithm 1, lines 6-18) -----------------------------------------
             seed = episode_seed(a.seed, episode)
+            if randomized:
+                env.set_conditions(**episode_conditions(randomized, a.seed, episode))
             obs, _ = env.reset(seed=seed)
             history.reset(obs)
             eps = epsilon

@@ -65,3 +65,18 @@ def test_conditions_change_between_episodes_and_are_validated():
         env.set_conditions(tyre_friction=5.0)
     with pytest.raises(ValueError, match="not a condition field"):
         env.set_conditions(lane_width=3.0)
+
+
+def test_randomized_training_draws_conditions_per_episode_reproducibly():
+    from hrl_mujoco.training import episode_conditions, parse_randomize
+
+    ranges = parse_randomize(["tyre_friction=0.4:1.0", "ego_mass_scale=0.8:1.2"])
+    draws = [episode_conditions(ranges, seed=3, episode=k) for k in range(50)]
+    assert draws == [episode_conditions(ranges, seed=3, episode=k) for k in range(50)]
+    frictions = [d["tyre_friction"] for d in draws]
+    assert 0.4 <= min(frictions) < 0.5 and 0.9 < max(frictions) <= 1.0
+    assert episode_conditions({}, 3, 0) == {}
+    for bad in (["tyre_friction=1"], ["grip=0:1"], ["tyre_friction=1:0.5"],
+                ["actuator_delay=0:0.1"]):
+        with pytest.raises(ValueError):
+            parse_randomize(bad)
