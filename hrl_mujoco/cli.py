@@ -221,7 +221,9 @@ def load_policy(spec: str) -> tuple[str, Any, dict[str, Any]]:
 
     policy = load_checkpoint_policy(spec)  # a UserError names a bad or missing checkpoint
     overrides = {k: v for k, v in policy.env_overrides.items() if k != "noise_std"}
-    return f"{policy.method} ({Path(spec).name})", policy, overrides
+    folder = Path(spec)
+    name = folder.parent.name if folder.name == "run" else folder.name  # table cells: <cell>/run
+    return f"{policy.method} ({name})", policy, overrides
 
 
 def _scenario(a: Any, policy_overrides: dict[str, Any]) -> dict[str, Any]:
