@@ -271,11 +271,12 @@ def check_claims(rows: list[dict[str, Any]]) -> list[tuple[str, str, str]]:
     if pid and direct:
         worst_pid = max(interval(r, "lane_invasion_rate")[1] for r in pid)
         direct_lo = min(interval(r, "lane_invasion_rate")[0] for r in direct)
-        ok = worst_pid == 0.0 and direct_lo > 0.0
-        claims.append(("PID rows show no lane invasions while direct control does",
-                       "holds" if ok else "does not hold",
-                       (f"PID upper bound {worst_pid:.1f}%, direct control lower bound "
-                       f"{direct_lo:.1f}%")))
+        direct_mean = min(r["lane_invasion_rate"][0] for r in direct)
+        verdict = ("does not hold" if worst_pid > 0.0 or direct_mean == 0.0
+                   else "holds" if direct_lo > 0.0 else "not significant")
+        claims.append(("PID rows show no lane invasions while direct control does", verdict,
+                       (f"PID upper bound {worst_pid:.1f}%, direct control mean "
+                        f"{direct_mean:.1f}%, lower bound {direct_lo:.1f}%")))
     h, f = _row(rows, "hddqn-pid", False), _row(rows, "ddqn-pid", False)
     if h and f:
         h_lo, _ = interval(h, "success_rate")
