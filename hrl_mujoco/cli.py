@@ -390,7 +390,8 @@ def cmd_table(a: TableArgs) -> int:
                                      not a.quiet)
         except RuntimeError as exc:
             raise UserError(str(exc)) from None
-    command = "hrl-mujoco table " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["table"] else (
+    argv = [x for x in sys.argv[2:] if x != "--report-only"]  # the command that made the cells
+    command = "hrl-mujoco table " + " ".join(argv) if sys.argv[1:2] == ["table"] else (
         f"hrl-mujoco table --seeds {a.seeds} --episodes {a.episodes} --eval-episodes "
         f"{a.eval_episodes} --methods {a.methods} --runner {a.runner} --out {a.out}")
     written = table.write_outputs(results, out, command)
