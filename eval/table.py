@@ -288,7 +288,10 @@ def check_claims(rows: list[dict[str, Any]]) -> list[tuple[str, str, str]]:
                        f"{_fmt(f['success_rate'], 1)}%")))
         hc, fc = h["convergence_episode"][0], f["convergence_episode"][0]
         if math.isfinite(hc) and math.isfinite(fc):
-            verdict = "holds" if hc < fc else "does not hold"
+            _, h_hi = interval(h, "convergence_episode")
+            f_lo, _ = interval(f, "convergence_episode")
+            verdict = ("does not hold" if hc >= fc else "holds" if h_hi < f_lo
+                       else "not significant")
         else:
             verdict = "undecided (a method never reached 90%)"
         claims.append(("the hierarchy converges in fewer episodes than flat DDQN", verdict,
