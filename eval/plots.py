@@ -10,7 +10,6 @@ import matplotlib
 
 matplotlib.use("Agg")  # headless
 import matplotlib.pyplot as plt
-import numpy as np
 
 from eval.smoothness import COMFORT_LATERAL_ACCEL, COMFORT_LONGITUDINAL_JERK
 
@@ -74,7 +73,3 @@ def plot_episode(signals: dict[str, Any], path: str | os.PathLike, title: str = 
     fig.tight_layout()
     _save_atomic(fig, Path(path))
     return [a.get_title(loc="left") for a in axes]
-
-
-def finite(x: np.ndarray) -> bool:
-    return bool(np.isfinite(x).all())

@@ -94,7 +94,6 @@ class LaneChangeEnv(gym.Env):
         self.record_trace = False  # set True to get info["trace"] (per control period)
         self.control_callback: Callable[[LaneChangeEnv], None] | None = None  # e.g. video frames
         self._profiles: list[SpeedProfile] = []
-        self._controls = (0.0, 0.0, 0.0)
         self._current = (0, 0)
         self.subtrajectory: planner.SubTrajectory | None = None
         self.step_events = StepEvents()
@@ -131,7 +130,6 @@ class LaneChangeEnv(gym.Env):
         self.physics.reset(cfg.ego_start_speed, xs, [p(0.0) for p in self._profiles])
         self._ride_height = self.physics.ego_height()
         self.tracker.reset(cfg.ego_start_speed)
-        self._controls = (0.0, 0.0, 0.0)
         self._current = (0, 0)
         self.subtrajectory = None
         self.step_events = StepEvents()
@@ -243,7 +241,6 @@ class LaneChangeEnv(gym.Env):
             phys.set_ego_controls(*self._delayed.popleft())
         else:
             phys.set_ego_controls(steer, throttle, brake)
-        self._controls = controls
         phys.step(cfg.substeps)
         # MuJoCo resets the state (time back to 0) when it meets NaN or huge values; the cheap
         # checks here catch that and a flip, the full warning check runs once per env step.

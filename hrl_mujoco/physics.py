@@ -57,7 +57,6 @@ class ScenePhysics:
             g for g in range(m.ngeom) if m.body_rootid[m.geom_bodyid[g]] == ego_root)
         self._car_geoms = frozenset(
             int(m.geom(f"{n}/chassis").id) for n in TRAFFIC_NAMES)
-        self.steer_limit = float(m.actuator_ctrlrange[self._steer, 1])
         self._fault_warnings = np.array([
             mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
             mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_CONTACTFULL,
