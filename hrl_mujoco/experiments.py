@@ -68,67 +68,87 @@ def _settle(road: EmptyRoad, speed: float) -> float:
     return float(np.mean(pedals[-round(HOLD_WINDOW / road.dt):]))
 
 
+PRE_STEP_TIME = 1.0  # s recorded at the operating point before every step
+
+
+def _step_experiment(road: EmptyRoad, duration: float, command, output) -> Record:
+    """Records PRE_STEP_TIME before and ``duration`` after a step at t = 0, once per control
+    period. ``command(stepped, ego) -> (steer, pedal, u)`` gives the actuator commands and the
+    recorded input; ``output(ego)`` the recorded output."""
+    n_pre = round(PRE_STEP_TIME / road.dt)
+    t, u, y, v, lateral = [], [], [], [], []
+    for k in range(n_pre + round(duration / road.dt)):
+        ego = road.physics.ego()
+        steer, pedal, u_k = command(k >= n_pre, ego)
+        t.append((k - n_pre) * road.dt)
+        u.append(u_k)
+        y.append(output(ego))
+        v.append(ego.speed)
+        lateral.append(ego.y)
+        road.step(steer, pedal)
+    return Record(np.array(t), np.array(u), np.array(y), np.array(v), np.array(lateral))
+
+
 def speed_step(road: EmptyRoad, speed: float, pedal_step: float,
                duration: float) -> Record:
     """Open loop: hold the pedal that keeps ``speed``, then step it by ``pedal_step``."""
     hold = _settle(road, speed)
-    n_pre = round(1.0 / road.dt)
-    n = n_pre + round(duration / road.dt)
-    t, u, v, y = [], [], [], []
-    for k in range(n):
-        pedal = hold if k < n_pre else hold + pedal_step
-        ego = road.physics.ego()
-        t.append((k - n_pre) * road.dt)
-        u.append(pedal)
-        v.append(ego.speed)
-        y.append(ego.y)
-        road.step(0.0, pedal)
-    v_arr = np.array(v)
-    return Record(np.array(t), np.array(u), v_arr, v_arr, np.array(y))
+
+    def command(stepped, ego):
+        pedal = hold + pedal_step if stepped else hold
+        return 0.0, pedal, pedal
+
+    return _step_experiment(road, duration, command, lambda ego: ego.speed)
 
 
 def steering_step(road: EmptyRoad, speed: float, steer_step: float,
                   duration: float) -> Record:
-    """Open loop in steering (speed held by the PID): a steering step, yaw rate recorded."""
-    hold = _settle(road, speed)
+    """Open loop in steering (speed held by the settling loop): a steering step, yaw rate
+    recorded."""
     pid = PID(SETTLE_GAINS, road.dt)
-    pid.integral = hold
-    n_pre = round(1.0 / road.dt)
-    n = n_pre + round(duration / road.dt)
-    t, u, r, v, y = [], [], [], [], []
-    for k in range(n):
-        steer = 0.0 if k < n_pre else steer_step
-        ego = road.physics.ego()
-        t.append((k - n_pre) * road.dt)
-        u.append(steer)
-        r.append(ego.yaw_rate)
-        v.append(ego.speed)
-        y.append(ego.y)
-        road.step(steer, pid(speed, ego.speed))
-    return Record(np.array(t), np.array(u), np.array(r), np.array(v), np.array(y))
+    pid.integral = _settle(road, speed)
+
+    def command(stepped, ego):
+        steer = steer_step if stepped else 0.0
+        return steer, pid(speed, ego.speed), steer
+
+    return _step_experiment(road, duration, command, lambda ego: ego.yaw_rate)
+
+
+def _speed_loop(road: EmptyRoad, gains: ControllerGains, speed: float) -> PID:
+    """The speed PID under test, started where the settled one was (its integral holds the
+    pedal), as in the env."""
+    hold = _settle(road, speed)
+    pid = PID(gains.longitudinal, road.dt)
+    pid.integral = hold - gains.longitudinal.feedforward
+    return pid
 
 
 def closed_loop_speed_step(road: EmptyRoad, gains: ControllerGains, v_from: float, v_to: float,
                            duration: float) -> Record:
     """Closed loop: the speed PID's set point steps from ``v_from`` to ``v_to`` (no ramp).
     ``u`` is the pedal, ``y`` the speed."""
-    hold = _settle(road, v_from)
-    pid = PID(gains.longitudinal, road.dt)
-    # Start the loop under test where the settled one was (its integral holds the pedal).
-    pid.integral = hold - gains.longitudinal.feedforward
-    n_pre = round(1.0 / road.dt)
-    n = n_pre + round(duration / road.dt)
-    t, u, v, y = [], [], [], []
-    for k in range(n):
-        ego = road.physics.ego()
-        pedal = pid(v_from if k < n_pre else v_to, ego.speed)
-        t.append((k - n_pre) * road.dt)
-        u.append(pedal)
-        v.append(ego.speed)
-        y.append(ego.y)
-        road.step(0.0, pedal)
-    v_arr = np.array(v)
-    return Record(np.array(t), np.array(u), v_arr, v_arr, np.array(y))
+    pid = _speed_loop(road, gains, v_from)
+
+    def command(stepped, ego):
+        pedal = pid(v_to if stepped else v_from, ego.speed)
+        return 0.0, pedal, pedal
+
+    return _step_experiment(road, duration, command, lambda ego: ego.speed)
+
+
+def closed_loop_heading_step(road: EmptyRoad, gains: ControllerGains, speed: float,
+                             heading_step: float, duration: float) -> Record:
+    """Closed loop: the heading PID's reference steps by ``heading_step`` [rad] (speed held).
+    ``u`` is the steering angle, ``y`` the heading (yaw)."""
+    speed_pid = _speed_loop(road, gains, speed)
+    heading_pid = PID(gains.lateral, road.dt)
+
+    def command(stepped, ego):
+        steer = heading_pid(heading_step if stepped else 0.0, ego.yaw)
+        return steer, speed_pid(speed, ego.speed), steer
+
+    return _step_experiment(road, duration, command, lambda ego: ego.yaw)
 
 
 def closed_loop_lane_change(road: EmptyRoad, gains: ControllerGains, speed: float,
@@ -179,26 +199,3 @@ def step_figures(t: np.ndarray, y: np.ndarray, y_from: float, y_to: float,
     else:
         settling = 0.0
     return {"overshoot_pct": overshoot, "settling_time_s": settling}
-
-
-def closed_loop_heading_step(road: EmptyRoad, gains: ControllerGains, speed: float,
-                             heading_step: float, duration: float) -> Record:
-    """Closed loop: the heading PID's reference steps by ``heading_step`` [rad] (speed held).
-    ``u`` is the steering angle, ``y`` the heading (yaw)."""
-    hold = _settle(road, speed)
-    speed_pid = PID(gains.longitudinal, road.dt)
-    speed_pid.integral = hold - gains.longitudinal.feedforward
-    heading_pid = PID(gains.lateral, road.dt)
-    n_pre = round(1.0 / road.dt)
-    n = n_pre + round(duration / road.dt)
-    t, u, yaw, v, y = [], [], [], [], []
-    for k in range(n):
-        ego = road.physics.ego()
-        steer = heading_pid(0.0 if k < n_pre else heading_step, ego.yaw)
-        t.append((k - n_pre) * road.dt)
-        u.append(steer)
-        yaw.append(ego.yaw)
-        v.append(ego.speed)
-        y.append(ego.y)
-        road.step(steer, speed_pid(speed, ego.speed))
-    return Record(np.array(t), np.array(u), np.array(yaw), np.array(v), np.array(y))

@@ -1,5 +1,6 @@
 """The PID law against its specification, waypoint tracking geometry, and the gains file."""
 
+import itertools
 import json
 import math
 
@@ -45,8 +46,8 @@ def test_speed_reference_respects_accel_decel_and_jerk_limits():
     up = [ref(5.0) for _ in range(200)]
     down = [ref(0.0) for _ in range(200)]
     v = [0.0, *up, *down]
-    a = [(v2 - v1) / dt for v1, v2 in zip(v, v[1:])]
-    jerk = [(a2 - a1) / dt for a1, a2 in zip(a, a[1:])]
+    a = [(v2 - v1) / dt for v1, v2 in itertools.pairwise(v)]
+    jerk = [(a2 - a1) / dt for a1, a2 in itertools.pairwise(a)]
     assert max(a) <= 2.0 + 1e-9 and min(a) >= -3.0 - 1e-9
     # The jerk limit holds except for the final snap onto the target (tiny accel there).
     assert sorted(abs(j) for j in jerk)[-3] <= 2.5 + 1e-6
