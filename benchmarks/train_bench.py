@@ -27,18 +27,10 @@ import time
 from pathlib import Path
 from typing import Any, get_type_hints
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from eval.evaluation import evaluate
+from hrl_mujoco.agent.greedy import load_checkpoint_policy
 from hrl_mujoco.env import LaneChangeEnv
-from hrl_mujoco.training import (
-    TRAIN_SEED_BIT,
-    WINDOW,
-    TrainArgs,
-    load_checkpoint_policy,
-    read_progress,
-    train,
-)
+from hrl_mujoco.evaluation import evaluate
+from hrl_mujoco.training import TRAIN_SEED_BIT, WINDOW, TrainArgs, read_progress, train
 
 
 def first_reached(rows: list[dict[str, str]], threshold: float = 90.0) -> int | None:

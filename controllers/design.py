@@ -54,8 +54,8 @@ import control as ct
 import numpy as np
 from scipy import linalg, optimize
 
-from controllers.identification import CombinedFit, FOPDTFit, SteeringFit
-from controllers.pid import PID, PIDGains
+from .identification import CombinedFit, FOPDTFit, SteeringFit
+from .pid import PID, PIDGains
 
 DEFAULT_DT = 0.05  # s, control period of the environment
 PADE_ORDER = 4  # order of the dead-time approximation: accurate well past the crossover

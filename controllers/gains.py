@@ -18,12 +18,13 @@ import dataclasses
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
-from controllers.pid import PIDGains
+from .pid import PIDGains
 
+# The committed gains (from ``hrl-mujoco tune-pid``, see its provenance). Read-only: tune-pid
+# writes new gains elsewhere, and the env reads another file when told to.
 DEFAULT_GAINS_PATH = Path(__file__).resolve().parent / "default_gains.json"
 LOOPS = ("longitudinal", "lateral")
 _NONNEGATIVE = ("kp", "ki", "kd", "derivative_filter", "rate_limit")
@@ -100,18 +101,3 @@ def gains_to_dict(gains: ControllerGains) -> dict[str, Any]:
         out[loop] = d
     out["provenance"] = gains.provenance
     return out
-
-
-def save_gains(gains: ControllerGains, path: str | os.PathLike) -> None:
-    """Writes atomically: a temporary file in the same folder, then a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(gains_to_dict(gains), f, indent=2)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

@@ -9,8 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from controllers.gains import ControllerGains
-from controllers.pid import PID
+from .gains import ControllerGains
+from .pid import PID
 
 
 def smoothstep5_slope(s: float) -> float:

@@ -1,9 +1,8 @@
-"""Episode plots (PNG): speed, accelerations, jerks, lateral offset and the decision timeline."""
+"""Episode plots: speed, accelerations, jerks, lateral offset and the decision timeline."""
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import matplotlib
@@ -11,28 +10,15 @@ import matplotlib
 matplotlib.use("Agg")  # headless
 import matplotlib.pyplot as plt
 
-from eval.smoothness import COMFORT_LATERAL_ACCEL, COMFORT_LONGITUDINAL_JERK
+from .smoothness import COMFORT_LATERAL_ACCEL, COMFORT_LONGITUDINAL_JERK
 
 PANEL_TITLES = ("speed", "acceleration", "jerk", "lateral position", "decision")
 
 
-def _save_atomic(fig, path: Path) -> None:
-    tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
-    try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    finally:
-        plt.close(fig)
-
-
-def plot_episode(signals: dict[str, Any], path: str | os.PathLike, title: str = "",
-                 lane_width: float = 3.5) -> list[str]:
-    """Writes the five-panel episode plot; returns the panels' titles (for tests)."""
-    from hrl_mujoco.planner import CHOICE_NAMES, OPTION_NAMES
-
+def episode_figure(signals: Mapping[str, Any], decision_labels: Sequence[str], title: str = "",
+                   lane_width: float = 3.5):
+    """The five-panel figure of one episode. ``signals``: eval.smoothness.trace_signals;
+    ``decision_labels``: the name of each decision code ``option * 3 + choice``."""
     t = signals["t"]
     fig, axes = plt.subplots(5, 1, figsize=(9, 11), sharex=True)
     ax = axes[0]
@@ -60,10 +46,9 @@ def plot_episode(signals: dict[str, Any], path: str | os.PathLike, title: str = 
     ax = axes[4]
     code = signals["option"] * 3 + signals["choice"]
     ax.step(t, code, where="post", color="tab:purple")
-    ax.set_yticks(range(6))
-    ax.set_yticklabels([f"{OPTION_NAMES[o]}/{CHOICE_NAMES[o][c]}" for o in (0, 1)
-                        for c in range(3)], fontsize=7)
-    ax.set_ylim(-0.5, 5.5)
+    ax.set_yticks(range(len(decision_labels)))
+    ax.set_yticklabels(decision_labels, fontsize=7)
+    ax.set_ylim(-0.5, len(decision_labels) - 0.5)
     ax.set_xlabel("simulated time [s]")
     for ax, name in zip(axes, PANEL_TITLES):
         ax.set_title(name, fontsize=9, loc="left")
@@ -71,5 +56,4 @@ def plot_episode(signals: dict[str, Any], path: str | os.PathLike, title: str = 
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    _save_atomic(fig, Path(path))
-    return [a.get_title(loc="left") for a in axes]
+    return fig

@@ -16,20 +16,13 @@ import mujoco
 
 from hrl_mujoco.env import LaneChangeEnv
 from hrl_mujoco.policies import SlotPolicy
+from hrl_mujoco.rollout import rollout
 
 
 def env_episodes(env: LaneChangeEnv, seeds: list[int]) -> tuple[float, list[float]]:
     """(wall seconds, simulated seconds per episode) of the env driven by the slot policy."""
-    policy = SlotPolicy(env.config)
-    seconds = []
     start = time.perf_counter()
-    for seed in seeds:
-        obs, _ = env.reset(seed=seed)
-        done = False
-        while not done:
-            obs, _, terminated, truncated, info = env.step(policy(obs))
-            done = terminated or truncated
-        seconds.append(info["sim_time"])
+    seconds = [episode.sim_seconds for episode in rollout(env, SlotPolicy(env.config), seeds)]
     return time.perf_counter() - start, seconds
 
 
@@ -79,34 +72,22 @@ def highway_episodes(env, seeds: list[int]) -> tuple[float, float]:
 
 
 def render_fps(width: int = 640, height: int = 480, frames: int = 200) -> dict[str, float]:
-    """Frames per second of the video renderer (scene update, markers, text, render), with and
-    without the physics between frames; shadows off (road.xml), 640x480 by default."""
-    from eval.video import EpisodeRenderer
+    """Frames per second of the video renderer (scene update, markers, text, render), alone
+    and one frame per control period of a running episode; shadows off (road.xml)."""
+    from hrl_mujoco.rendering import EpisodeRenderer
 
     env = LaneChangeEnv()
     obs, _ = env.reset(seed=0)
     renderer = EpisodeRenderer(env, "chase", width, height)
-    policy = SlotPolicy(env.config)
-    env.step(policy(obs))
+    env.step(SlotPolicy(env.config)(obs))
     renderer.frame()  # warm-up: first frame uploads the textures
     start = time.perf_counter()
     for _ in range(frames):
         renderer.frame()
     render_only = frames / (time.perf_counter() - start)
-    count = [0]
-
-    def on_control(_env) -> None:
-        renderer.frame()
-        count[0] += 1
-
-    env.control_callback = on_control
-    obs, _ = env.reset(seed=1)
     start = time.perf_counter()
-    done = False
-    while not done and count[0] < frames:
-        obs, _, terminated, truncated, _ = env.step(policy(obs))
-        done = terminated or truncated
-    with_physics = count[0] / (time.perf_counter() - start)
+    episode = next(rollout(env, SlotPolicy(env.config), [1], frame=renderer.frame))
+    with_physics = len(episode.frames) / (time.perf_counter() - start)
     renderer.close()
     return {"render_fps": render_only, "render_fps_with_physics": with_physics,
             "render_size": f"{width}x{height}"}

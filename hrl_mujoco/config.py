@@ -11,6 +11,10 @@ import dataclasses
 import math
 from typing import Any
 
+# The observation noise that --noise switches on (std as a fraction of each value's scale). The
+# paper gives no level; at 0.25 the slot rule loses about as much as the paper's (99% -> 81%).
+NOISE_STD = 0.25
+
 # Scenario fields that can change between episodes without rebuilding the model
 # (``LaneChangeEnv.set_conditions``): what sweeps and randomised training vary.
 CONDITION_FIELDS = ("tyre_friction", "ego_mass_scale", "actuator_delay", "obs_dropout",

@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.gains import ControllerGains
-from controllers.pid import PID, PIDGains
-from controllers.tracking import LanePath, WaypointTracker
 from hrl_mujoco.config import ScenarioConfig
+from hrl_mujoco.controllers.gains import ControllerGains
+from hrl_mujoco.controllers.pid import PID, PIDGains
+from hrl_mujoco.controllers.tracking import LanePath, WaypointTracker
 from hrl_mujoco.physics import ScenePhysics
 
 SETTLE_TIME = 8.0  # s driven at the operating speed before an open-loop step

@@ -1,7 +1,10 @@
 """The one accessor layer between the environment and MuJoCo.
 
-Every MuJoCo id is looked up by name once, here; the rest of the package reads and writes the
-physics state through this class's methods (scalars and small tuples, cheap in the step loop).
+Every MuJoCo id is looked up by name once, in the constructor; the rest of the package reads
+and writes the physics state through this class's methods (scalars and small tuples, cheap in
+the step loop). This is also the public physics handle for outside tools (scripted manoeuvres,
+validation scripts): ``env.unwrapped.physics`` with ``reset``, ``set_ego_controls``, ``step``,
+``ego``, ``time``, ``model``, ``data`` and ``set_conditions`` keeps these names.
 """
 
 from __future__ import annotations
@@ -12,12 +15,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mjcf_scenes import SceneSpec, TrafficCarSpec, build_model
+from hrl_mujoco.mjcf_scenes import SceneSpec, TrafficCarSpec, build_model
 
-CAR_HALF_LENGTH = 2.25  # m, both car models (mjcf_scenes/*_car.xml)
-CAR_HALF_WIDTH = 0.9  # m
-WHEELBASE = 2.7  # m, ego car (mjcf_scenes/ego_car.xml)
 TRAFFIC_NAMES = ("obstacle", "car_a", "car_b")
+WHEEL_NAMES = ("front_left", "front_right", "rear_left", "rear_right")
 
 
 @dataclass
@@ -61,8 +62,16 @@ class ScenePhysics:
             mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
             mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_CONTACTFULL,
             mujoco.mjtWarning.mjWARN_CNSTRFULL], dtype=int)
-        self._tyre_geoms = [int(m.geom(f"ego/{w}_tyre").id) for w in
-                            ("front_left", "front_right", "rear_left", "rear_right")]
+        self._tyre_geoms = [int(m.geom(f"ego/{w}_tyre").id) for w in WHEEL_NAMES]
+        self._spin_dofs = [int(m.joint(f"ego/{w}_spin").dofadr[0]) for w in WHEEL_NAMES]
+        self.wheel_radius = float(m.geom_size[self._tyre_geoms[2], 0])  # m, rear tyre
+        # Footprints (half extents in x and y, m) from the chassis boxes of the model.
+        self.ego_half_extents = tuple(float(v) for v in m.geom("ego/chassis_body").size[:2])
+        self.traffic_half_extents = [tuple(float(v) for v in m.geom(f"{n}/chassis").size[:2])
+                                     for n in TRAFFIC_NAMES]
+        front = m.body("ego/front_left_knuckle").pos[0]
+        rear = m.body("ego/rear_left_knuckle").pos[0]
+        self.wheelbase = float(front - rear)  # m
         self._ground = int(m.geom("ground").id)
         self._chassis = int(m.body("ego/chassis").id)
         self._chassis_mass = float(m.body_mass[self._chassis])
@@ -78,8 +87,13 @@ class ScenePhysics:
         m = self.model
         for g in (self._ground, *self._tyre_geoms):
             m.geom_friction[g, 0] = tyre_friction
-        m.body_mass[self._chassis] = self._chassis_mass * ego_mass_scale
-        m.body_inertia[self._chassis] = self._chassis_inertia * ego_mass_scale
+        mass = self._chassis_mass * ego_mass_scale
+        if mass != m.body_mass[self._chassis]:
+            m.body_mass[self._chassis] = mass
+            m.body_inertia[self._chassis] = self._chassis_inertia * ego_mass_scale
+            # Derived constants (subtree masses, so the centre of mass and its velocity, and the
+            # actuators' reference accelerations) were computed for the compiled masses.
+            mujoco.mj_setConst(m, self.data)
 
     # --- episode set-up ---------------------------------------------------------------------
     def reset(self, ego_speed: float, traffic_x: list[float], traffic_speed: list[float]) -> None:
@@ -89,9 +103,8 @@ class ScenePhysics:
         d.qpos[q:q + 3] = (0.0, 0.0, 0.0)
         d.qpos[q + 3:q + 7] = (1.0, 0.0, 0.0, 0.0)
         d.qvel[v] = ego_speed
-        radius = float(m.geom_size[m.geom("ego/rear_left_tyre").id, 0])
-        for name in ("front_left", "front_right", "rear_left", "rear_right"):
-            d.qvel[m.joint(f"ego/{name}_spin").dofadr[0]] = ego_speed / radius
+        for dof in self._spin_dofs:
+            d.qvel[dof] = ego_speed / self.wheel_radius
         for i, (x, s) in enumerate(zip(traffic_x, traffic_speed)):
             d.qpos[self._traffic_qpos[i]] = x
             d.qvel[self._traffic_qvel[i]] = s

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from controllers.tracking import LanePath
+from hrl_mujoco.controllers.tracking import LanePath
 
 KMH = 1.0 / 3.6  # m/s per km/h
 
@@ -30,6 +30,17 @@ FOLLOW_POINT_DISTANCE = 16.0  # m past the lane-change waypoint, the safety foll
 # target lane (left, +) strongly or mildly, or back (right, -).
 DIRECT_PRIMITIVES = (((0.0, 0.35, 0.0), (0.0, 0.05, 0.0), (0.0, 0.0, 0.6)),
                      ((0.12, 0.1, 0.0), (0.05, 0.1, 0.0), (-0.05, 0.1, 0.0)))
+
+
+def choices_by_speed_fit(speed: float) -> list[int]:
+    """Lane-change choices ordered by how near their target speed is to ``speed`` [m/s]."""
+    speeds = [v for _, v in LANE_CHANGE_CHOICES]
+    return sorted(range(len(speeds)), key=lambda k: abs(speeds[k] - speed))
+
+
+def speed_fit_choice(speed: float) -> int:
+    """The lane-change choice whose target speed is nearest ``speed``: a smooth change."""
+    return choices_by_speed_fit(speed)[0]
 
 
 @dataclass(frozen=True)
@@ -76,7 +87,8 @@ def plan(option: int, choice: int, ego_x: float, ego_y: float, ego_speed: float,
 
 def _time_bound(distance: float, v0: float, v1: float, accel: float, decel: float,
                 max_time: float) -> float:
-    """Time to cover the distance with the ramped speed, with 50% margin, capped at max_time."""
+    """Time to cover the distance with the ramped speed, plus 50% and 1 s of margin, capped at
+    max_time."""
     rate = accel if v1 > v0 else decel
     t_ramp = abs(v1 - v0) / rate
     d_ramp = 0.5 * (v0 + v1) * t_ramp

@@ -1,16 +1,20 @@
-"""The slot-based rule policy (``slot-pid``): the paper's rule baseline and warm-start policy.
+"""Policies that the verbs run: the slot-based rule (``slot-pid``) and trained run folders.
 
-It reads only the observation (so observation noise affects it as it affects the agents):
-the option from the gap (slot) in the target lane, the choice from distances and speeds.
+The slot rule is the paper's rule baseline and the agents' warm-start policy. It reads only the
+observation (so observation noise affects it as it affects the agents): the option from the gap
+(slot) in the target lane, the choice from distances and speeds.
 """
 
 from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from hrl_mujoco import planner
 from hrl_mujoco.config import ScenarioConfig
-from hrl_mujoco.physics import CAR_HALF_LENGTH
+from hrl_mujoco.mjcf_scenes import footprint
 
 # Observation layout (hrl_mujoco/env.py): v_e, lane_e, then per car v, d, d_ratio, lane.
 OBSTACLE, CAR_A, CAR_B = 2, 6, 10
@@ -32,6 +36,8 @@ class SlotPolicy:
         self.target_lane = config.target_lane
         self.max_decel = config.max_decel
         self.max_jerk = config.max_jerk
+        # Centre-to-centre distance at which the ego's front meets the obstacle's rear.
+        self.bumper_distance = footprint("ego")[0] + footprint("traffic")[0]
 
     def reset(self) -> None:
         """Stateless; kept so every policy has the same interface."""
@@ -74,12 +80,28 @@ class SlotPolicy:
             return planner.FOLLOW, self._follow_choice(v_e, d, v, self.safe_moving)
         d_obstacle = float(obs[OBSTACLE + 1])
         if d_obstacle > 0.0 and self.slot_free(obs):
-            speeds = [v for _, v in planner.LANE_CHANGE_CHOICES]
-            by_fit = sorted(range(3), key=lambda k: abs(speeds[k] - v_e))
-            for choice in by_fit:
+            for choice in planner.choices_by_speed_fit(v_e):
                 distance = planner.LANE_CHANGE_CHOICES[choice][0]
-                if d_obstacle - 2.0 * CAR_HALF_LENGTH >= LANE_CHANGE_CLEAR_FRACTION * distance:
+                if d_obstacle - self.bumper_distance >= LANE_CHANGE_CLEAR_FRACTION * distance:
                     return planner.LANE_CHANGE, choice
         if d_obstacle <= 0.0:
             return planner.FOLLOW, 0
         return planner.FOLLOW, self._follow_choice(v_e, d_obstacle, 0.0, self.safe_stopped)
+
+
+def load_policy(spec: str) -> tuple[str, Any, dict[str, Any]]:
+    """'slot-pid' or a trained run folder -> (label, policy, the scenario fields it runs in).
+
+    The scenario fields are those the run trained with (control, gains), without its noise:
+    the caller chooses the noise. A bad or missing checkpoint is a UserError.
+    """
+    if spec == "slot-pid":
+        return spec, SlotPolicy(), {}
+    from hrl_mujoco.agent.greedy import load_checkpoint_policy
+    from hrl_mujoco.env import OBS_SIZE
+
+    policy = load_checkpoint_policy(spec, obs_size=OBS_SIZE)
+    overrides = {k: v for k, v in policy.env_overrides.items() if k != "noise_std"}
+    folder = Path(spec)
+    name = folder.parent.name if folder.name == "run" else folder.name  # table cells: <cell>/run
+    return f"{policy.method} ({name})", policy, overrides

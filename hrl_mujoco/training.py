@@ -1,9 +1,10 @@
 """``hrl-mujoco train``: the paper's Algorithm 1, hierarchical Double DQN over PID waypoints.
 
-Read top to bottom: arguments (one dataclass, a line of help each), checks, seeding, then the
-loop. The first ``warmup_episodes`` act with the slot rule and only fill the replay; after them
-every episode acts epsilon-greedy at both levels and is followed by Double DQN updates on
-bootstrapped random 3-step sequences from the replay (hrl_mujoco/agent).
+Read top to bottom: arguments (one dataclass, a line of help each), their checks, then the
+``Trainer``: set-up and seeding in the constructor, then one episode at a time. The first
+``warmup_episodes`` act with the slot rule and only fill the replay; after them every episode
+acts epsilon-greedy at both levels and is followed by Double DQN updates on bootstrapped random
+3-step sequences from the replay (hrl_mujoco/agent).
 
 Reproducibility: one seed fixes the networks' initial weights, the exploration and replay draws
 (one numpy Generator) and every episode's scenario (env seed from (seed, episode index)). torch
@@ -29,8 +30,8 @@ a 2-core machine shared with other work, so timings are noisy):
 - reward_scale 100: rewards reach +1000, and at RMSprop's 2.5e-4 unscaled targets learn worse
   (96.5% success with reward_scale 1, against 100%).
 
-Heavy modules (torch, the env) are imported inside the functions: ``hrl_mujoco.cli`` imports
-this module for ``TrainArgs``, and every command would otherwise pay for torch's import.
+torch and the env are imported inside the functions: the command line builds its parser from
+``TrainArgs`` without paying for torch's import.
 """
 
 from __future__ import annotations
@@ -38,7 +39,6 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses
-import json
 import math
 import os
 import signal
@@ -52,15 +52,15 @@ from typing import Any, Literal
 
 import numpy as np
 
-HISTORY = 3  # observation steps the networks see (paper, Fig. 2)
+from hrl_mujoco.arguments import arg
+from hrl_mujoco.config import CONDITION_FIELDS, NOISE_STD, ScenarioConfig
+from hrl_mujoco.errors import UserError
+from hrl_mujoco.files import write_text
+from hrl_mujoco.methods import METHODS, TRAINED_METHODS
+
 WINDOW = 100  # episodes in the running success / collision / return figures
 TRAIN_SEED_BIT = 1 << 31  # set in every training-episode env seed (see episode_seed)
 CSV_NAME, CONFIG_NAME, TB_NAME = "progress.csv", "config.json", "tb"
-
-
-def arg(default: Any, help: str, **extra: Any) -> Any:
-    """The same field helper as ``hrl_mujoco.cli.arg`` (not imported: cli imports this module)."""
-    return dataclasses.field(default=default, metadata={"help": help, **extra})
 
 
 @dataclasses.dataclass
@@ -69,15 +69,16 @@ class TrainArgs:
 
     method: Literal["hddqn-pid-lstm", "hddqn-pid", "ddqn-pid", "hddqn"] = arg(
         "hddqn-pid-lstm", "method to train")
-    noise: bool = arg(False, "train with Gaussian observation noise (cli.NOISE_STD)")
+    noise: bool = arg(False, f"train with Gaussian observation noise (noise_std {NOISE_STD})")
     noise_std: float | None = arg(None, "noise level to use instead of --noise's")
     randomize: list[str] | None = arg(None, "NAME=LOW:HIGH (repeatable): a condition drawn "
                                             "uniformly per episode, e.g. tyre_friction=0.4:1.0")
     episodes: int = arg(2000, "training episodes, the warm-start episodes included (paper: 2000)")
     seed: int = arg(0, "seed of the weights, exploration, replay draws and episodes (>= 0)")
-    out: str | None = arg(None, "run folder (required): config.json, progress.csv, checkpoint.pt")
+    out: str | None = arg(None, "run folder: config.json, progress.csv, checkpoint.pt",
+                           required=True)
     resume: bool = arg(False, "continue the run in --out from its checkpoint")
-    gains: str | None = arg(None, "PID gains file (default: controllers/default_gains.json)")
+    gains: str | None = arg(None, "PID gains file (default: the committed tuned gains)")
     checkpoint_every: int = arg(100, "write the checkpoint every K episodes (and at the end)")
     quiet: bool = arg(False, "no progress bar")
     # --- hyperparameters ---------------------------------------------------------------------
@@ -109,23 +110,19 @@ RESUME_FREE = ("episodes", "out", "resume", "checkpoint_every", "quiet")
 def episode_seed(seed: int, episode: int) -> int:
     """Env seed of training episode ``episode``: from (seed, episode), in [2^31, 2^32).
 
-    Evaluation uses seeds ``seed + k`` (eval/evaluation.py); any below 2^31 can never be a
-    training scenario.
+    Evaluation uses seeds ``seed + k`` (hrl_mujoco/evaluation.py); any below 2^31 can never be
+    a training scenario.
     """
     word = np.random.SeedSequence([seed, episode]).generate_state(1, np.uint32)[0]
     return int(word) | TRAIN_SEED_BIT
 
 
-def _noise_std(a: TrainArgs) -> float:
-    from hrl_mujoco.cli import NOISE_STD
-
+def noise_std(a: TrainArgs) -> float:
     return a.noise_std if a.noise_std is not None else NOISE_STD if a.noise else 0.0
 
 
 def parse_randomize(items: list[str] | None) -> dict[str, tuple[float, float]]:
     """['NAME=LOW:HIGH', ...] -> {name: (low, high)}; both ends valid scenario values."""
-    from hrl_mujoco.config import CONDITION_FIELDS, ScenarioConfig
-
     ranges: dict[str, tuple[float, float]] = {}
     for text in items or []:
         name, sep, span = text.partition("=")
@@ -162,9 +159,7 @@ def episode_conditions(ranges: dict[str, tuple[float, float]], seed: int,
 
 def check_args(a: TrainArgs) -> None:
     """Refuse bad arguments before any work, naming every one of them (UserError)."""
-    from hrl_mujoco.agent.checkpoint import user_error
     from hrl_mujoco.agent.dqn import parse_hidden
-    from hrl_mujoco.agent.methods import METHODS
 
     problems: list[str] = []
 
@@ -178,8 +173,8 @@ def check_args(a: TrainArgs) -> None:
         return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
     if a.out is None:
-        raise user_error("--out DIR is required")
-    need(a.method in METHODS, "method", f"one of {', '.join(METHODS)}")
+        raise UserError("--out DIR is required")
+    need(a.method in TRAINED_METHODS, "method", f"one of {', '.join(TRAINED_METHODS)}")
     need(a.episodes > 0, "episodes", "> 0")
     need(a.seed >= 0, "seed", ">= 0")
     need(a.checkpoint_every > 0, "checkpoint_every", "> 0")
@@ -212,33 +207,17 @@ def check_args(a: TrainArgs) -> None:
     if a.method == "hddqn-pid-lstm" and a.lstm_size == 0:
         problems.append("--lstm-size must be > 0 for hddqn-pid-lstm")
     if problems:
-        raise user_error("invalid arguments: " + "; ".join(problems))
+        raise UserError("invalid arguments: " + "; ".join(problems))
 
 
 def dqn_config(a: TrainArgs) -> Any:
     from hrl_mujoco.agent.dqn import DQNConfig, parse_hidden
-    from hrl_mujoco.agent.methods import METHODS
 
     return DQNConfig(gamma=a.gamma, learning_rate=a.learning_rate,
                      lstm_size=a.lstm_size if METHODS[a.method].lstm else 0,
                      hidden=parse_hidden(a.hidden), reward_scale=a.reward_scale,
                      max_grad_norm=a.max_grad_norm, target_update_every=a.target_update_every,
                      tau=a.tau)
-
-
-class History:
-    """The last ``length`` observations, oldest first; an episode starts with its first repeated."""
-
-    def __init__(self, length: int = HISTORY):
-        self.length = length
-        self.steps: np.ndarray | None = None
-
-    def reset(self, obs: np.ndarray) -> None:
-        self.steps = np.repeat(np.asarray(obs, dtype=np.float32)[None], self.length, axis=0)
-
-    def push(self, obs: np.ndarray) -> None:
-        assert self.steps is not None
-        self.steps = np.concatenate([self.steps[1:], np.asarray(obs, dtype=np.float32)[None]])
 
 
 @contextlib.contextmanager
@@ -272,9 +251,7 @@ class RunLog:
                 kept = [ln for ln in lines[1:] if ln.split(",", 1)[0].isdigit()
                         and int(ln.split(",", 1)[0]) < start_episode][:start_episode]
         # Rewritten atomically (a kill now keeps the old log), then appended row by row.
-        tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_text(",".join(columns) + "\n" + "".join(ln + "\n" for ln in kept))
-        os.replace(tmp, path)
+        write_text(path, ",".join(columns) + "\n" + "".join(ln + "\n" for ln in kept))
         self.file = open(path, "a", newline="")  # noqa: SIM115 - open for the run, see close()
         self.writer = csv.writer(self.file, lineterminator="\n")
         self.tb = None
@@ -308,299 +285,283 @@ def _fmt(value: Any) -> str:
     return "" if value is None else str(value)
 
 
-def run_config(a: TrainArgs, scenario: dict[str, Any], env_overrides: dict[str, Any]
-               ) -> dict[str, Any]:
-    from hrl_mujoco.agent.methods import METHODS
+class ExplorationPolicy:
+    """How a training episode acts: the slot rule in the warm start (where the method has
+    one), else epsilon-greedy at both levels; epsilon decays per step if scheduled so."""
 
-    spec = METHODS[a.method]
-    return {"args": dataclasses.asdict(a), "method": dataclasses.asdict(spec),
-            "env_overrides": env_overrides, "scenario": scenario, "history": HISTORY}
+    def __init__(self, trainer: Trainer, warm: bool):
+        self.trainer, self.warm = trainer, warm
+        self.history = trainer.new_history()
+        self.epsilon = trainer.epsilon
+
+    def reset(self) -> None:
+        self.history.clear()
+
+    def __call__(self, obs: np.ndarray) -> tuple[int, int]:
+        t, a = self.trainer, self.trainer.args
+        history = self.history.observe(obs)
+        if self.warm and t.spec.slot_warm_start:
+            return t.warm_policy(obs)
+        action = t.agent.act(history, 1.0 if self.warm else self.epsilon, t.rng)
+        if not self.warm and a.epsilon_schedule == "step":
+            self.epsilon = max(a.epsilon_min, self.epsilon * a.epsilon_decay)
+        return action
 
 
-def _prepare_out(a: TrainArgs, scenario: dict[str, Any]) -> dict[str, Any] | None:
-    """Check the run folder before anything is written; return the checkpoint when resuming."""
-    from hrl_mujoco.agent.checkpoint import FILENAME, load_checkpoint, user_error
-    from hrl_mujoco.env import OBS_SIZE
+class Trainer:
+    """Algorithm 1, one episode at a time. Construction checks everything the user gave and
+    writes nothing until it all holds; ``run()`` trains and returns a summary."""
 
-    out = Path(a.out)  # type: ignore[arg-type]
-    if out.exists() and not out.is_dir():
-        raise user_error(f"--out {out} is a file, not a folder")
-    if not a.resume:
-        if (out / FILENAME).exists():
-            raise user_error(f"{out} already holds a run ({FILENAME}); use --resume to continue "
-                             f"it or another --out")
-        return None
-    ckpt = load_checkpoint(out if out.is_dir() else out / FILENAME, method=a.method,
-                           obs_size=OBS_SIZE)
-    mine, theirs = dataclasses.asdict(a), ckpt["args"]
-    differ = [k for k in mine if k not in RESUME_FREE and theirs.get(k, mine[k]) != mine[k]]
-    if differ:
-        shown = ", ".join(f"--{k.replace('_', '-')} {theirs[k]!r} (got {mine[k]!r})"
-                          for k in differ)
-        raise user_error(f"{out} was trained with different settings: {shown}")
-    changed = [k for k in scenario if ckpt["scenario"].get(k) != scenario[k]]
-    if changed:
-        raise user_error(f"{out} was trained in another scenario (fields {', '.join(changed)}); "
-                         f"it cannot be resumed exactly")
-    return ckpt
+    def __init__(self, a: TrainArgs):
+        import torch
+
+        from hrl_mujoco.agent.dqn import make_agent
+        from hrl_mujoco.agent.replay import EpisodicReplayBuffer
+        from hrl_mujoco.env import OBS_SIZE, LaneChangeEnv, obs_scale
+        from hrl_mujoco.policies import SlotPolicy
+
+        check_args(a)
+        self.args, self.spec = a, METHODS[a.method]
+        self.env_overrides: dict[str, Any] = {**self.spec.env_overrides, "noise_std": noise_std(a)}
+        if a.gains is not None:
+            self.env_overrides["gains"] = a.gains
+        self.env = LaneChangeEnv(**self.env_overrides)  # validates the scenario and gains file
+        self.randomized = parse_randomize(a.randomize)
+        self.scenario = self.env.config.to_dict()
+        self.history_length = self.env.config.obs_history
+        ckpt = self._prepare_out()
+
+        # --- seeding, once, here ---------------------------------------------------------------
+        torch.manual_seed(a.seed)
+        torch.set_num_threads(a.threads)
+        torch.use_deterministic_algorithms(True)
+        self.rng = np.random.default_rng(np.random.SeedSequence([a.seed]))  # exploration, replay
+
+        self.obs_scale = obs_scale(self.env.config)
+        self.dqn = dqn_config(a)
+        self.agent = make_agent(self.spec.hierarchical, self.obs_scale, self.history_length,
+                                self.dqn)
+        self.buffer = EpisodicReplayBuffer(a.buffer_size, OBS_SIZE, self.history_length)
+        self.warm_policy = SlotPolicy(self.env.config)
+        self.epsilon, self.env_steps, self.credit, self.start = a.epsilon_start, 0, 0.0, 0
+        self.recent: deque[tuple[bool, bool, float]] = deque(maxlen=WINDOW)  # success, coll., ret.
+        if ckpt is not None:
+            self._restore(ckpt)
+        self.update_seconds = 0.0  # wall time in gradient updates
+
+    def new_history(self):
+        from hrl_mujoco.agent.history import History
+
+        return History(self.history_length)
+
+    # --- set-up -------------------------------------------------------------------------------
+    def _prepare_out(self) -> dict[str, Any] | None:
+        """Check the run folder before anything is written; the checkpoint when resuming."""
+        from hrl_mujoco.agent.checkpoint import FILENAME, load_checkpoint
+        from hrl_mujoco.env import OBS_SIZE
+
+        a = self.args
+        out = self.out = Path(a.out)  # type: ignore[arg-type]
+        if out.exists() and not out.is_dir():
+            raise UserError(f"--out {out} is a file, not a folder")
+        ckpt = None
+        if not a.resume:
+            if (out / FILENAME).exists():
+                raise UserError(f"{out} already holds a run ({FILENAME}); use --resume to "
+                                f"continue it or another --out")
+        else:
+            ckpt = load_checkpoint(out if out.is_dir() else out / FILENAME, method=a.method,
+                                   obs_size=OBS_SIZE)
+            mine, theirs = dataclasses.asdict(a), ckpt["args"]
+            differ = [k for k in mine if k not in RESUME_FREE and theirs.get(k, mine[k]) != mine[k]]
+            if differ:
+                shown = ", ".join(f"--{k.replace('_', '-')} {theirs[k]!r} (got {mine[k]!r})"
+                                  for k in differ)
+                raise UserError(f"{out} was trained with different settings: {shown}")
+            changed = [k for k in self.scenario if ckpt["scenario"].get(k) != self.scenario[k]]
+            if changed:
+                raise UserError(f"{out} was trained in another scenario (fields "
+                                f"{', '.join(changed)}); it cannot be resumed exactly")
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise UserError(f"cannot create --out {out}: {exc.strerror}") from None
+        if not os.access(out, os.W_OK):
+            raise UserError(f"--out {out} is not writable")
+        return ckpt
+
+    def _restore(self, ckpt: dict[str, Any]) -> None:
+        import torch
+
+        from hrl_mujoco.agent.checkpoint import FILENAME
+
+        try:
+            self.agent.load_state_dict(ckpt["agent"])
+            self.buffer.load_state_dict(ckpt["replay"])
+            p = ckpt["progress"]
+            self.epsilon, self.env_steps, self.credit, self.start = (
+                p["epsilon"], p["env_steps"], p["update_credit"], ckpt["episode"])
+            self.recent.extend(zip(p["recent_success"], p["recent_collision"],
+                                   p["recent_return"]))
+            torch.set_rng_state(ckpt["rng"]["torch"])
+            self.rng.bit_generator.state = ckpt["rng"]["numpy"]
+        except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+            raise UserError(f"{self.out / FILENAME} cannot be resumed: "
+                            f"{str(exc).strip().splitlines()[0][:160]}") from None
+
+    def save(self, episodes_done: int) -> None:
+        import torch
+
+        from hrl_mujoco.agent.checkpoint import FILENAME, save_checkpoint, training_checkpoint
+
+        a, recent = self.args, self.recent
+        payload = training_checkpoint(
+            method=a.method, obs_size=len(self.obs_scale), obs_scale=self.obs_scale, history=self.history_length,
+            hierarchical=self.spec.hierarchical, lstm_size=self.dqn.lstm_size,
+            hidden=self.dqn.hidden, env_overrides=self.env_overrides, scenario=self.scenario,
+            args=dataclasses.asdict(a), episode=episodes_done, agent=self.agent.state_dict(),
+            replay=self.buffer.state_dict(),
+            progress={"epsilon": self.epsilon, "env_steps": self.env_steps,
+                      "update_credit": self.credit,
+                      "recent_success": [r[0] for r in recent],
+                      "recent_collision": [r[1] for r in recent],
+                      "recent_return": [r[2] for r in recent]},
+            rng={"torch": torch.get_rng_state(), "numpy": self.rng.bit_generator.state})
+        save_checkpoint(self.out / FILENAME, payload)
+
+    # --- the loop -----------------------------------------------------------------------------
+    def run(self) -> dict[str, Any]:
+        """Algorithm 1. Raises KeyboardInterrupt after saving on Ctrl-C."""
+        from tqdm import tqdm
+
+        from hrl_mujoco.agent.checkpoint import FILENAME
+        from hrl_mujoco.files import write_json
+
+        a = self.args
+        write_json(self.out / CONFIG_NAME, {
+            "args": dataclasses.asdict(a), "method": dataclasses.asdict(self.spec),
+            "env_overrides": self.env_overrides, "scenario": self.scenario,
+            "history": self.history_length})
+        self.log = RunLog(self.out, self._columns(), self.start)
+        bar = tqdm(range(self.start, a.episodes), initial=self.start, total=a.episodes,
+                   desc=a.method, unit="ep", disable=a.quiet, dynamic_ncols=True)
+        self.wall0, episode, completed = time.perf_counter(), self.start, self.start
+        rng_at_start = self.rng.bit_generator.state
+        try:
+            for episode in bar:
+                rng_at_start = self.rng.bit_generator.state  # Ctrl-C mid-episode rolls back here
+                self._train_episode(episode, bar)
+                completed = episode + 1
+        except KeyboardInterrupt:
+            # Mid-episode, the replay, networks and counters are as the last episode left
+            # them: undo the draws the unfinished episode made, and save. The store-and-train
+            # block holds Ctrl-C until it ends, so it never stops half-way.
+            if completed == episode:
+                self.rng.bit_generator.state = rng_at_start
+            self.save(completed)
+            bar.close()
+            print(f"interrupted: checkpoint at episode {completed} in {self.out / FILENAME}; "
+                  f"continue with --resume", file=sys.stderr)
+            raise
+        finally:
+            bar.close()
+            self.log.close()
+            self.env.close()
+        return {"out": str(self.out), "method": a.method, "episodes": a.episodes,
+                "resumed_from": self.start, "updates": self.agent.updates,
+                "epsilon": self.epsilon, "wall_seconds": time.perf_counter() - self.wall0,
+                "update_seconds": self.update_seconds,
+                "running_success_rate": 100.0 * sum(r[0] for r in self.recent)
+                / max(len(self.recent), 1),
+                "checkpoint": str(self.out / FILENAME)}
+
+    def _columns(self) -> list[str]:
+        return ["episode", "env_seed", "warm_start", "return", "option_return",
+                "planner_return", "success", "collision", "lane_invasion", "termination",
+                "steps", "sim_seconds", "epsilon", "updates", *self._loss_keys(),
+                "success_rate", "collision_rate", "mean_return"]
+
+    def _loss_keys(self) -> list[str]:
+        return (["option_td_loss", "planner_td_loss", "option_q_values", "planner_q_values"]
+                if self.spec.hierarchical else ["td_loss", "q_values"])
+
+    def _train_episode(self, episode: int, bar: Any) -> None:
+        """One episode (Algorithm 1, lines 6-18), then store and train (line 19)."""
+        from hrl_mujoco.rollout import rollout
+
+        a = self.args
+        warm = episode < a.warmup_episodes
+        if episode == a.warmup_episodes:
+            self.recent.clear()  # the running figures measure the learner, not the slot rule
+        seed = episode_seed(a.seed, episode)
+        if self.randomized:
+            self.env.set_conditions(**episode_conditions(self.randomized, a.seed, episode))
+        policy = ExplorationPolicy(self, warm)
+        steps: list[tuple[np.ndarray, np.ndarray, int, int, float, float, float]] = []
+
+        def record(obs, action, next_obs, reward, terminated, truncated, info) -> None:
+            steps.append((obs, next_obs, action[0], action[1], info["reward_option"],
+                          info["reward_planner"], float(terminated)))
+
+        result = next(rollout(self.env, policy, [seed], on_step=record))
+        with sigint_deferred():  # Ctrl-C waits until replay, networks and counters agree
+            self.buffer.add_episode(*(np.array(column) for column in zip(*steps)))
+            self.env_steps += len(steps)
+            losses = [] if warm else self._learn(len(steps))
+            eps = policy.epsilon
+            if not warm and a.epsilon_schedule == "episode":
+                eps = max(a.epsilon_min, eps * a.epsilon_decay)
+            self.epsilon = eps
+            self.recent.append((result.success, result.collision, result.total_reward))
+            self._log(episode, seed, warm, result, losses, bar)
+            if (episode + 1) % a.checkpoint_every == 0 or episode + 1 == a.episodes:
+                self.save(episode + 1)
+
+    def _learn(self, n_steps: int) -> list[dict[str, float]]:
+        """``updates_per_step`` updates per collected step (fractions carry over)."""
+        a = self.args
+        self.credit += n_steps * a.updates_per_step
+        n_updates = int(self.credit)
+        self.credit -= n_updates
+        t_update = time.perf_counter()
+        losses = [self.agent.update(self.buffer.sample(a.batch_size, self.rng))
+                  for _ in range(n_updates)]
+        self.update_seconds += time.perf_counter() - t_update
+        return losses
+
+    def _log(self, episode: int, seed: int, warm: bool, result: Any,
+             losses: list[dict[str, float]], bar: Any) -> None:
+        recent, n = self.recent, len(self.recent)
+        running = {"success_rate": 100.0 * sum(r[0] for r in recent) / n,
+                   "collision_rate": 100.0 * sum(r[1] for r in recent) / n,
+                   "mean_return": sum(r[2] for r in recent) / n}
+        mean_losses = {k: float(np.mean([d[k] for d in losses])) if losses else None
+                       for k in self._loss_keys()}
+        self.log.row({"episode": episode, "env_seed": seed, "warm_start": warm,
+                      "return": result.total_reward, "option_return": result.option_reward,
+                      "planner_return": result.planner_reward, "success": result.success,
+                      "collision": result.collision, "lane_invasion": result.lane_invasion,
+                      "termination": result.termination, "steps": result.steps,
+                      "sim_seconds": result.sim_seconds, "epsilon": self.epsilon,
+                      "updates": self.agent.updates, **mean_losses, **running})
+        wall = time.perf_counter() - self.wall0
+        self.log.scalars(episode, {
+            "charts/episodic_return": result.total_reward,
+            "charts/success_rate": running["success_rate"],
+            "charts/collision_rate": running["collision_rate"],
+            "charts/mean_return": running["mean_return"], "charts/epsilon": self.epsilon,
+            "charts/episode_steps": result.steps,
+            "charts/episodes_per_second": (episode + 1 - self.start) / max(wall, 1e-9),
+            **{f"losses/{k}": v for k, v in mean_losses.items() if v is not None}})
+        bar.set_postfix(success=f"{running['success_rate']:.0f}%",
+                        collision=f"{running['collision_rate']:.0f}%",
+                        ret=f"{running['mean_return']:.0f}", eps=f"{self.epsilon:.2f}")
 
 
 def train(a: TrainArgs) -> dict[str, Any]:
-    """Algorithm 1. Returns a summary; raises KeyboardInterrupt after saving on Ctrl-C."""
-    import torch
-    from tqdm import tqdm
-
-    from hrl_mujoco.agent.checkpoint import FILENAME, FORMAT, VERSION, save_checkpoint, user_error
-    from hrl_mujoco.agent.dqn import make_agent
-    from hrl_mujoco.agent.methods import METHODS
-    from hrl_mujoco.agent.replay import EpisodicReplayBuffer
-    from hrl_mujoco.cli import write_json_atomic
-    from hrl_mujoco.env import OBS_SIZE, LaneChangeEnv, obs_scale
-    from hrl_mujoco.policies import SlotPolicy
-
-    # --- checks: everything the user gave, before anything is written -------------------------
-    check_args(a)
-    spec = METHODS[a.method]
-    env_overrides: dict[str, Any] = {**spec.env_overrides, "noise_std": _noise_std(a)}
-    if a.gains is not None:
-        env_overrides["gains"] = a.gains
-    env = LaneChangeEnv(**env_overrides)  # validates the scenario and the gains file
-    randomized = parse_randomize(a.randomize)
-    scenario = env.config.to_dict()
-    ckpt = _prepare_out(a, scenario)
-    out = Path(a.out)  # type: ignore[arg-type]
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise user_error(f"cannot create --out {out}: {exc.strerror}") from None
-    if not os.access(out, os.W_OK):
-        raise user_error(f"--out {out} is not writable")
-
-    # --- seeding, once, here --------------------------------------------------------------------
-    torch.manual_seed(a.seed)
-    torch.set_num_threads(a.threads)
-    torch.use_deterministic_algorithms(True)
-    rng = np.random.default_rng(np.random.SeedSequence([a.seed]))  # exploration + replay draws
-
-    scale = obs_scale(env.config)
-    cfg = dqn_config(a)
-    agent = make_agent(spec.hierarchical, scale, HISTORY, cfg)
-    buffer = EpisodicReplayBuffer(a.buffer_size, OBS_SIZE, HISTORY)
-    warm_policy = SlotPolicy(env.config)
-    epsilon, env_steps, credit, start = a.epsilon_start, 0, 0.0, 0
-    recent: deque[tuple[bool, bool, float]] = deque(maxlen=WINDOW)  # success, collision, return
-    if ckpt is not None:
-        try:
-            agent.load_state_dict(ckpt["agent"])
-            buffer.load_state_dict(ckpt["replay"])
-            p = ckpt["progress"]
-            epsilon, env_steps, credit, start = (p["epsilon"], p["env_steps"],
-                                                 p["update_credit"], ckpt["episode"])
-            recent.extend(zip(p["recent_success"], p["recent_collision"], p["recent_return"]))
-            torch.set_rng_state(ckpt["rng"]["torch"])
-            rng.bit_generator.state = ckpt["rng"]["numpy"]
-        except (KeyError, TypeError, ValueError, RuntimeError) as exc:
-            raise user_error(f"{out / FILENAME} cannot be resumed: "
-                             f"{str(exc).strip().splitlines()[0][:160]}") from None
-
-    config = run_config(a, scenario, env_overrides)
-    write_json_atomic(out / CONFIG_NAME, config)
-    loss_keys = ["option_td_loss", "planner_td_loss", "option_q_values", "planner_q_values"] \
-        if spec.hierarchical else ["td_loss", "q_values"]
-    columns = ["episode", "env_seed", "warm_start", "return", "option_return", "planner_return",
-               "success", "collision", "lane_invasion", "termination", "steps", "sim_seconds",
-               "epsilon", "updates", *loss_keys, "success_rate", "collision_rate",
-               "mean_return"]
-    log = RunLog(out, columns, start)
-
-    def save(episodes_done: int) -> None:
-        save_checkpoint(out / FILENAME, {
-            "format": FORMAT, "version": VERSION, "method": a.method, "obs_size": OBS_SIZE,
-            "history": HISTORY, "obs_scale": [float(s) for s in scale],
-            "network": {"hierarchical": spec.hierarchical, "lstm_size": cfg.lstm_size,
-                        "hidden": list(cfg.hidden)},
-            "env_overrides": env_overrides, "noise_std": env_overrides["noise_std"],
-            "scenario": scenario, "args": dataclasses.asdict(a), "episode": episodes_done,
-            "agent": agent.state_dict(), "replay": buffer.state_dict(),
-            "progress": {"epsilon": epsilon, "env_steps": env_steps, "update_credit": credit,
-                         "recent_success": [r[0] for r in recent],
-                         "recent_collision": [r[1] for r in recent],
-                         "recent_return": [r[2] for r in recent]},
-            "rng": {"torch": torch.get_rng_state(), "numpy": rng.bit_generator.state},
-        })
-
-    history = History(HISTORY)
-    bar = tqdm(range(start, a.episodes), initial=start, total=a.episodes, desc=a.method,
-               unit="ep", disable=a.quiet, dynamic_ncols=True)
-    wall0, episode, completed = time.perf_counter(), start, start
-    update_seconds = 0.0  # wall time in gradient updates (the rest: env, logging, checkpoints)
-    rng_at_start = rng.bit_generator.state
-    try:
-        for episode in bar:
-            warm = episode < a.warmup_episodes
-            rng_at_start = rng.bit_generator.state  # a Ctrl-C mid-episode rolls back to here
-            if episode == a.warmup_episodes:
-                recent.clear()  # the running figures measure the learner, not the slot rule
-
-            # --- one episode (Algorithm 1, lines 6-18) -----------------------------------------
-            seed = episode_seed(a.seed, episode)
-            if randomized:
-                env.set_conditions(**episode_conditions(randomized, a.seed, episode))
-            obs, _ = env.reset(seed=seed)
-            history.reset(obs)
-            eps = epsilon
-            steps: list[tuple[np.ndarray, np.ndarray, int, int, float, float, float]] = []
-            ret = ret_o = ret_p = 0.0
-            collided = invaded = False
-            while True:
-                if warm and spec.slot_warm_start:
-                    option, choice = warm_policy(obs)
-                else:
-                    option, choice = agent.act(history.steps, 1.0 if warm else eps, rng)
-                next_obs, reward, terminated, truncated, info = env.step((option, choice))
-                steps.append((obs, next_obs, option, choice, info["reward_option"],
-                              info["reward_planner"], float(terminated)))
-                ret, ret_o, ret_p = (ret + reward, ret_o + info["reward_option"],
-                                     ret_p + info["reward_planner"])
-                collided |= info["collision"]
-                invaded |= info["lane_invasion"]
-                if not warm and a.epsilon_schedule == "step":
-                    eps = max(a.epsilon_min, eps * a.epsilon_decay)
-                history.push(next_obs)
-                obs = next_obs
-                if terminated or truncated:
-                    break
-
-            # --- store, then train (line 19); Ctrl-C waits until this is consistent ------------
-            with sigint_deferred():
-                buffer.add_episode(*(np.array(column) for column in zip(*steps)))
-                env_steps += len(steps)
-                losses: list[dict[str, float]] = []
-                if not warm:
-                    credit += len(steps) * a.updates_per_step
-                    n_updates = int(credit)
-                    credit -= n_updates
-                    t_update = time.perf_counter()
-                    for _ in range(n_updates):
-                        losses.append(agent.update(buffer.sample(a.batch_size, rng)))
-                    update_seconds += time.perf_counter() - t_update
-                    if a.epsilon_schedule == "episode":
-                        eps = max(a.epsilon_min, eps * a.epsilon_decay)
-                epsilon = eps
-                recent.append((bool(info["success"]), collided, ret))
-                n = len(recent)
-                running = {"success_rate": 100.0 * sum(r[0] for r in recent) / n,
-                           "collision_rate": 100.0 * sum(r[1] for r in recent) / n,
-                           "mean_return": sum(r[2] for r in recent) / n}
-                mean_losses = {k: float(np.mean([d[k] for d in losses])) if losses else None
-                               for k in loss_keys}
-                log.row({"episode": episode, "env_seed": seed, "warm_start": warm,
-                         "return": ret, "option_return": ret_o, "planner_return": ret_p,
-                         "success": bool(info["success"]), "collision": collided,
-                         "lane_invasion": invaded, "termination": info["termination"],
-                         "steps": len(steps), "sim_seconds": info["sim_time"],
-                         "epsilon": epsilon, "updates": agent.updates, **mean_losses,
-                         **running})
-                wall = time.perf_counter() - wall0
-                log.scalars(episode, {
-                    "charts/episodic_return": ret, "charts/success_rate": running["success_rate"],
-                    "charts/collision_rate": running["collision_rate"],
-                    "charts/mean_return": running["mean_return"], "charts/epsilon": epsilon,
-                    "charts/episode_steps": len(steps),
-                    "charts/episodes_per_second": (episode + 1 - start) / max(wall, 1e-9),
-                    **{f"losses/{k}": v for k, v in mean_losses.items() if v is not None}})
-                bar.set_postfix(success=f"{running['success_rate']:.0f}%",
-                                collision=f"{running['collision_rate']:.0f}%",
-                                ret=f"{running['mean_return']:.0f}", eps=f"{epsilon:.2f}")
-                if (episode + 1) % a.checkpoint_every == 0 or episode + 1 == a.episodes:
-                    save(episode + 1)
-                completed = episode + 1
-    except KeyboardInterrupt:
-        # Mid-episode, the replay, networks and counters are as the last episode left them:
-        # undo the draws the unfinished episode made, and save. The store-and-train block holds
-        # Ctrl-C until it ends, so it never stops half-way.
-        if completed == episode:
-            rng.bit_generator.state = rng_at_start
-        save(completed)
-        bar.close()
-        print(f"interrupted: checkpoint at episode {completed} in {out / FILENAME}; continue "
-              f"with --resume", file=sys.stderr)
-        raise
-    finally:
-        bar.close()
-        log.close()
-        env.close()
-    return {"out": str(out), "method": a.method, "episodes": a.episodes,
-            "resumed_from": start, "updates": agent.updates, "epsilon": epsilon,
-            "wall_seconds": time.perf_counter() - wall0, "update_seconds": update_seconds,
-            "running_success_rate": 100.0 * sum(r[0] for r in recent) / max(len(recent), 1),
-            "checkpoint": str(out / FILENAME)}
-
-
-def cmd_train(a: TrainArgs) -> int:
-    """The ``train`` verb: 0 when done, 130 after Ctrl-C (checkpoint saved)."""
-    try:
-        summary = train(a)
-    except KeyboardInterrupt:
-        return 130
-    print(json.dumps(summary, indent=2))
-    return 0
-
-
-# --- evaluation of a trained run ---------------------------------------------------------------
-class CheckpointPolicy:
-    """The greedy policy of a checkpoint: keeps its own 3-step history; reset() clears it.
-
-    ``env_overrides`` are the scenario fields the run trained with (noise_std, control, gains):
-    evaluate it in the same scenario unless asked otherwise.
-    """
-
-    def __init__(self, agent: Any, meta: dict[str, Any]):
-        self.agent = agent
-        self.meta = meta
-        self.method: str = meta["method"]
-        self.noise_std: float = meta["noise_std"]
-        self.env_overrides: dict[str, Any] = dict(meta["env_overrides"])
-        self.history = History(meta["history"])
-        self._rng = np.random.default_rng(0)  # unused at epsilon 0; act() wants one
-
-    def reset(self) -> None:
-        self.history.steps = None
-
-    def __call__(self, obs: np.ndarray) -> tuple[int, int]:
-        if self.history.steps is None:
-            self.history.reset(obs)
-        else:
-            self.history.push(obs)
-        return self.agent.act(self.history.steps, 0.0, self._rng)
-
-
-def load_checkpoint_policy(path: str | os.PathLike, method: str | None = None
-                           ) -> CheckpointPolicy:
-    """A run folder (or its checkpoint.pt) -> its greedy policy. Bad input: one UserError."""
-    from hrl_mujoco.agent.checkpoint import checkpoint_file, load_checkpoint, user_error
-    from hrl_mujoco.agent.dqn import DQNConfig, make_agent
-    from hrl_mujoco.env import OBS_SIZE
-
-    ckpt = load_checkpoint(path, method=method, obs_size=OBS_SIZE)
-    file = checkpoint_file(path)
-    try:
-        net = ckpt["network"]
-        cfg = DQNConfig(lstm_size=int(net["lstm_size"]),
-                        hidden=tuple(int(h) for h in net["hidden"]))
-        agent = make_agent(bool(net["hierarchical"]), np.asarray(ckpt["obs_scale"]),
-                           int(ckpt["history"]), cfg)
-        agent.load_policy_state({name: level["online"]
-                                 for name, level in ckpt["agent"]["levels"].items()})
-        meta = {k: ckpt[k] for k in ("method", "noise_std", "env_overrides", "history",
-                                     "episode", "args")}
-    except (KeyError, TypeError, ValueError, RuntimeError) as exc:
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise user_error(f"{file} does not match its method {ckpt['method']}: "
-                         f"{reason[:160]}") from None
-    for level in agent.levels.values():
-        level.online.eval()
-    return CheckpointPolicy(agent, meta)
+    """Algorithm 1 with these arguments. Returns a summary; raises KeyboardInterrupt after
+    saving on Ctrl-C."""
+    return Trainer(a).run()
 
 
 def read_progress(path: str | os.PathLike) -> list[dict[str, str]]:

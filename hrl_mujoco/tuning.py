@@ -25,7 +25,9 @@ from typing import Any
 
 import numpy as np
 
-from controllers.design import (
+from hrl_mujoco import experiments as ex
+from hrl_mujoco.config import ScenarioConfig
+from hrl_mujoco.controllers.design import (
     HeadingSpec,
     InfeasibleSpec,
     SpeedSpec,
@@ -35,10 +37,9 @@ from controllers.design import (
     predict_step_response,
     speed_plant,
 )
-from controllers.gains import ControllerGains, load_gains
-from controllers.identification import fit_fopdt, fit_steering_model
-from hrl_mujoco import experiments as ex
-from hrl_mujoco.config import ScenarioConfig
+from hrl_mujoco.controllers.gains import ControllerGains, gains_to_dict, load_gains
+from hrl_mujoco.controllers.identification import fit_fopdt, fit_steering_model
+from hrl_mujoco.files import save_figure, write_json
 from hrl_mujoco.planner import FOLLOW_CHOICES, FOLLOW_POINT_DISTANCE, LANE_CHANGE_CHOICES
 
 SPEEDS = (2.0, 3.5, 4.7)  # m/s, operating points: 7 to 17 km/h, the scenario's choice speeds
@@ -177,24 +178,24 @@ def lane_following(gains: ControllerGains, config: ScenarioConfig) -> dict[str, 
     phase after a lane change once the car has reached the target lane."""
     from hrl_mujoco.env import TRACE_FIELDS, LaneChangeEnv
     from hrl_mujoco.policies import SlotPolicy
+    from hrl_mujoco.rollout import rollout
 
     env = LaneChangeEnv(**{k: v for k, v in config.to_dict().items() if k != "gains"})
     env.set_gains(gains)
-    env.record_trace = True
-    policy = SlotPolicy(env.config)
     col = {name: i for i, name in enumerate(TRACE_FIELDS)}
     errors = []
-    for seed in range(LANE_FOLLOWING_EPISODES):
-        obs, _ = env.reset(seed=seed)
-        done = False
-        while not done:
-            obs, _, terminated, truncated, info = env.step(policy(obs))
-            done = terminated or truncated
-            for row in info["trace"]:
-                lane = round(row[col["y"]] / config.lane_width)
-                following = row[col["option"]] == 0 or row[col["x"]] >= env.subtrajectory.follow_from_x
-                if following and row[col["speed"]] > 0.5:
-                    errors.append(row[col["y"]] - lane * config.lane_width)
+
+    def collect(obs, action, next_obs, reward, terminated, truncated, info) -> None:
+        for row in info["trace"]:
+            lane = round(row[col["y"]] / config.lane_width)
+            following = (row[col["option"]] == 0
+                         or row[col["x"]] >= env.subtrajectory.follow_from_x)
+            if following and row[col["speed"]] > 0.5:
+                errors.append(row[col["y"]] - lane * config.lane_width)
+
+    for _ in rollout(env, SlotPolicy(env.config), range(LANE_FOLLOWING_EPISODES), trace=True,
+                     on_step=collect):
+        pass
     e = np.asarray(errors)
     return {"rms_m": float(np.sqrt(np.mean(e**2))), "max_abs_m": float(np.abs(e).max()),
             "samples": int(e.size), "episodes": LANE_FOLLOWING_EPISODES}
@@ -288,7 +289,7 @@ def tune(seed: int = 0, config: ScenarioConfig | None = None,
 
 
 def _median(fits):
-    from controllers.identification import combine_fits
+    from hrl_mujoco.controllers.identification import combine_fits
 
     return combine_fits(fits).median
 
@@ -374,8 +375,25 @@ def write_plots(result: TuneResult, folder: Path) -> list[str]:
 
 def _save(fig, path: Path, plt) -> str:
     fig.tight_layout()
-    tmp = path.with_name(f".{path.stem}.partial.png")
-    fig.savefig(tmp, dpi=100)
-    plt.close(fig)
-    tmp.replace(path)
-    return str(path)
+    return save_figure(fig, path)
+
+
+def run_tune_pid(out: str | Path, plots: str | Path | None, report: str | Path | None,
+                 seed: int = 0) -> tuple[dict[str, Any], list[str]]:
+    """The whole tool: tune, write the report and plots, and the gains file only when every
+    spec is met. Returns (summary, the failed checks: empty when the gains were written)."""
+    result = tune(seed=seed)
+    if report:
+        write_json(report, result.report)
+    written = write_plots(result, Path(plots)) if plots else []
+    summary = {"gains": result.report["gains"], "checks": result.report["checks"],
+               "wall_seconds": result.report["wall_seconds"]["total"], "plots": written}
+    failed: list[str] = []
+    if not result.meets_spec:
+        failed = [k for k, ok in result.report["checks"].items() if not ok]
+        failed += result.report["design"]["speed"]["failures"]
+        failed += result.report["design"]["heading"]["failures"]
+        return summary, failed or ["a design did not meet its spec"]
+    write_json(out, gains_to_dict(result.gains))
+    summary["written"] = str(out)
+    return summary, []

@@ -1,11 +1,8 @@
-"""MJCF models of the lane-change scene and the builder that composes them."""
+"""MJCF models of the lane-change scene and the builder that composes them.
 
-import os
+Importing this package creates no OpenGL context and loads no GL library (see builder.py).
+"""
 
-# dm_control picks an OpenGL backend on import; without this it tries GLFW, which warns on a
-# machine with no display. EGL renders headless; a user's own MUJOCO_GL wins.
-os.environ.setdefault("MUJOCO_GL", "egl")
+from .builder import SceneSpec, TrafficCarSpec, build_mjcf, build_model, footprint
 
-from mjcf_scenes.builder import SceneSpec, TrafficCarSpec, build_mjcf, build_model
-
-__all__ = ["SceneSpec", "TrafficCarSpec", "build_mjcf", "build_model"]
+__all__ = ["SceneSpec", "TrafficCarSpec", "build_mjcf", "build_model", "footprint"]

@@ -9,10 +9,40 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
+import os
+import sys
 from pathlib import Path
 
-import mujoco
-from dm_control import mjcf
+import mujoco  # first: mujoco reads the user's MUJOCO_GL for its own GL contexts
+
+
+def _import_mjcf_without_renderer():
+    """``dm_control.mjcf``, imported with dm_control's renderer switched off.
+
+    dm_control picks an OpenGL backend when it is first imported; with ``MUJOCO_GL=egl`` (or
+    none set, after GLFW fails on a headless machine) it initialises an EGL display right then,
+    which loads the GL driver (Mesa and its LLVM) into the process. That driver must not be in
+    a process that later loads torch's triton (the crash of issue 10). This package only
+    composes MJCF with dm_control and renders with MuJoCo's own contexts
+    (hrl_mujoco/rendering.py), so dm_control's renderer is never needed.
+    """
+    if "dm_control._render" in sys.modules:  # the caller's process chose already: theirs
+        from dm_control import mjcf
+        return mjcf
+    saved = os.environ.get("MUJOCO_GL")
+    os.environ["MUJOCO_GL"] = "disable"
+    try:
+        from dm_control import mjcf
+    finally:
+        if saved is None:
+            del os.environ["MUJOCO_GL"]
+        else:
+            os.environ["MUJOCO_GL"] = saved
+    return mjcf
+
+
+mjcf = _import_mjcf_without_renderer()
 
 MODEL_DIR = Path(__file__).resolve().parent
 EGO_CAR_XML = MODEL_DIR / "ego_car.xml"
@@ -40,7 +70,7 @@ class TrafficCarSpec:
 class SceneSpec:
     """Plain parameters of the scene geometry (units in the field names' comments)."""
 
-    road_length: float = 160.0  # m, from x = -20 m (behind the ego start) forwards
+    road_length: float = 160.0  # m, from road_start forwards
     road_start: float = -30.0  # m, x of the road's rear end
     lane_width: float = 3.5  # m
     num_lanes: int = 2
@@ -87,6 +117,16 @@ def _add_markings(root: mjcf.RootElement, spec: SceneSpec) -> None:
         wb.add("geom", name=f"lane_line_{lane}", type="box",
                size=[half_len, 0.5 * MARKING_WIDTH, 0.001], pos=[x_mid, y, 0.003],
                material=f"lane_line_{lane}_paint", **visual)
+
+
+@functools.cache
+def footprint(car: str) -> tuple[float, float]:
+    """(half length, half width) [m] of a car model's chassis box, ``car`` 'ego' or 'traffic':
+    the footprint that collision gaps, car following and the slot rule reason about."""
+    files = {"ego": (EGO_CAR_XML, "chassis_body"), "traffic": (TRAFFIC_CAR_XML, "chassis")}
+    path, geom = files[car]
+    size = mjcf.from_path(str(path)).find("geom", geom).size
+    return float(size[0]), float(size[1])
 
 
 def build_mjcf(spec: SceneSpec = SceneSpec()) -> mjcf.RootElement:

@@ -1,3 +1,1 @@
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")
+"""Nothing to set up: the package picks its OpenGL backend itself when something renders."""

@@ -5,7 +5,6 @@ import pytest
 import torch
 
 from hrl_mujoco.agent import (
-    METHODS,
     DQNConfig,
     EpisodicReplayBuffer,
     FlatDDQN,
@@ -138,13 +137,6 @@ def test_epsilon_one_explores_and_zero_is_greedy():
     assert len(greedy) == 1
     explored = {agent.act(h, 1.0, rng) for _ in range(200)}
     assert len(explored) == 6  # every (option, choice) pair
-
-
-def test_methods_table():
-    assert METHODS["hddqn-pid-lstm"].lstm and METHODS["hddqn-pid-lstm"].hierarchical
-    assert not METHODS["hddqn-pid"].lstm and METHODS["hddqn-pid"].hierarchical
-    assert not METHODS["ddqn-pid"].hierarchical
-    assert METHODS["hddqn"].env_overrides == {"control": "direct"}
 
 
 # --- replay ---------------------------------------------------------------------------------

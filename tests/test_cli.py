@@ -1,4 +1,4 @@
-"""The command line: outputs, and one-line errors with a non-zero exit for bad input."""
+"""The command line: outputs, help a newcomer can read, and one-line errors with exit 2."""
 
 import json
 import subprocess
@@ -6,7 +6,8 @@ import sys
 
 import pytest
 
-from hrl_mujoco.cli import main
+from hrl_mujoco import __version__
+from hrl_mujoco.cli import build_parser, main
 
 KEYS = {"success_rate", "collision_rate", "lane_invasion_rate", "total_average_reward",
         "episodes", "mean_episode_seconds", "wall_seconds"}
@@ -27,15 +28,23 @@ def test_evaluate_writes_the_metrics_json(tmp_path, capsys):
     (["evaluate", "--method", "magic"], "invalid choice: 'magic'"),
     (["evaluate", "--gains", "/no/such/gains.json"], "gains file not found"),
     (["evaluate", "--json", "/no/such/dir/m.json"], "does not exist"),
+    (["evaluate", "--checkpoint", "/no/such/run"], "checkpoint not found"),
+    (["render"], "the following arguments are required: --out"),
+    (["table", "--methods", "slot-pid"], "the following arguments are required: --out"),
     (["teleport"], "invalid choice: 'teleport'"),
 ])
-def test_bad_input_gives_one_line_and_exit_2(argv, fragment):
-    proc = subprocess.run([sys.executable, "-m", "hrl_mujoco.cli", *argv], check=False,
-                          capture_output=True,
-                          text=True, timeout=120)
+def test_bad_input_gives_one_line_and_exit_2(argv, fragment, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and fragment in lines[0] and "Traceback" not in err
+
+
+def test_the_installed_entry_point_exits_2_without_a_traceback():
+    proc = subprocess.run([sys.executable, "-m", "hrl_mujoco.cli", "evaluate", "--episodes",
+                           "0"], check=False, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and fragment in lines[0] and "Traceback" not in proc.stderr
+    assert proc.stderr.strip() == "hrl-mujoco: error: --episodes must be > 0, got 0"
 
 
 def test_a_bad_gains_file_leaves_an_existing_json_untouched(tmp_path):
@@ -45,3 +54,32 @@ def test_a_bad_gains_file_leaves_an_existing_json_untouched(tmp_path):
     bad.write_text('{"longitudinal": {"kp": -1}, "lateral": {"kp": 1}}')
     assert main(["evaluate", "--gains", str(bad), "--json", str(out), "--quiet"]) == 2
     assert json.loads(out.read_text()) == {"keep": True}
+
+
+def test_bare_command_lists_every_verb_with_one_line(capsys):
+    assert main([]) == 0
+    out = capsys.readouterr().out
+    verbs = [line.split()[0] for line in out.splitlines() if line.startswith("  ")]
+    assert verbs == ["pipeline", "train", "evaluate", "render", "tune-pid", "table", "sweep",
+                     "bench"]
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0 and capsys.readouterr().out.strip() == f"hrl-mujoco {__version__}"
+
+
+def help_text(verb: str) -> str:
+    sub = next(a for a in build_parser()._actions if a.dest == "verb")
+    return sub.choices[verb].format_help()
+
+
+def test_help_shows_required_flags_as_required_and_real_values():
+    text = help_text("render")
+    usage = text.split("\n\n")[0]
+    assert "--out OUT" in usage and "[--out OUT]" not in usage
+    assert "(default: None)" not in text and "(default: chase)" in text
+    assert "(default: 640)" in text and text.count("(default: 640)") == 1
+    train = help_text("train")
+    assert "noise_std 0.25" in " ".join(train.split()) and "cli.NOISE_STD" not in train

@@ -1,5 +1,6 @@
 """Physics and sensing conditions: friction, mass, actuator delay, observation dropout."""
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -7,22 +8,30 @@ from hrl_mujoco.env import LaneChangeEnv
 
 
 def full_brake_decel(**conditions) -> float:
-    """Mean deceleration [m/s^2] of a full brake from 5 m/s over 0.5 s."""
+    """Mean deceleration [m/s^2] of a full brake from 5 m/s over 0.5 s, at the centre of mass
+    (the chassis origin pitches under braking)."""
     env = LaneChangeEnv(ego_start_speed=5.0, obstacle_distance_min=59.0,
                         obstacle_distance_max=59.0, **conditions)
     env.reset(seed=0)
     phys = env.physics
-    v0 = phys.ego().speed
+    m, d, root = phys.model, phys.data, phys.model.body("ego/").id
+
+    def speed() -> float:
+        mujoco.mj_subtreeVel(m, d)
+        return float(d.subtree_linvel[root][0])
+
+    v0 = speed()
     for _ in range(10):
         phys.set_ego_controls(0.0, 0.0, 1.0)
         phys.step(10)
-    return (v0 - phys.ego().speed) / 0.5
+    return (v0 - speed()) / 0.5
 
 
 def test_low_friction_caps_braking_at_mu_g():
     dry, icy = full_brake_decel(), full_brake_decel(tyre_friction=0.3)
     assert dry > 5.0  # the brake, not the road, limits on dry asphalt
-    assert icy < 0.3 * 9.81 * 1.1  # Coulomb limit mu * g (10% for load transfer)
+    # The Coulomb limit: the road's friction force is at most mu times the car's weight.
+    assert icy <= 0.3 * 9.81
 
 
 def test_heavier_car_brakes_less_with_the_same_torque():

@@ -6,9 +6,10 @@ import math
 
 import pytest
 
-from controllers.gains import GainsError, load_gains, save_gains
-from controllers.pid import PID, PIDGains
-from controllers.tracking import LanePath, SpeedReference, smoothstep5
+from hrl_mujoco.controllers.gains import GainsError, gains_to_dict, load_gains
+from hrl_mujoco.controllers.pid import PID, PIDGains
+from hrl_mujoco.controllers.tracking import LanePath, SpeedReference, smoothstep5
+from hrl_mujoco.files import json_safe, write_json
 
 
 def test_proportional_and_integral_terms():
@@ -99,7 +100,60 @@ def test_missing_gains_file(tmp_path):
 
 def test_gains_round_trip(tmp_path):
     gains = load_gains()
-    save_gains(gains, tmp_path / "copy.json")
+    write_json(tmp_path / "copy.json", gains_to_dict(gains))
     again = load_gains(tmp_path / "copy.json")
-    assert again == gains
+    assert (again.longitudinal, again.lateral) == (gains.longitudinal, gains.lateral)
+    assert again.provenance == json_safe(gains.provenance)  # JSON's null for an infinity
     assert math.isinf(load_gains(write(tmp_path, GOOD)).lateral.rate_limit)
+
+
+def tracker(lookahead_min=4.0):
+    from hrl_mujoco.controllers.tracking import WaypointTracker
+
+    gains = load_gains()
+    t = WaypointTracker(gains, 0.05, max_accel=1.5, max_decel=3.0, lookahead_time=0.8,
+                        lookahead_min=lookahead_min, max_jerk=2.5)
+    return t, gains
+
+
+def test_tracker_on_its_path_at_its_speed_commands_nothing():
+    t, _ = tracker()
+    t.reset(speed=4.0)
+    t.set_target(LanePath(0.0, 0.0, 0.0, 0.0), 4.0)
+    steer, throttle, brake = t(10.0, 0.0, 0.0, 4.0)
+    assert (steer, throttle, brake) == (0.0, 0.0, 0.0)
+
+
+def test_tracker_steers_back_towards_the_path_and_brakes_to_hold():
+    t, gains = tracker()
+    t.reset(speed=4.0)
+    t.set_target(LanePath(0.0, 0.0, 0.0, 0.0), 4.0)
+    # 5 cm right of the lane centre: heading reference atan(0.05 / 4 m) to the left (the
+    # look-ahead distance at 4 m/s is its 4 m minimum); the first command is kp times it.
+    steer, _, _ = t(10.0, -0.05, 0.0, 4.0)
+    assert steer == pytest.approx(gains.lateral.kp * math.atan2(0.05, 4.0), rel=1e-9)
+    # 0.5 m off asks for more than the steering rate limit allows in one period.
+    t.reset(speed=4.0)
+    steer, _, _ = t(10.0, -0.5, 0.0, 4.0)
+    assert steer == pytest.approx(gains.lateral.rate_limit * 0.05)
+    # A zero target from walking pace: the reference eases down (jerk-limited, within 3 s),
+    # then a car below 0.2 m/s is held on the full brake.
+    t.reset(speed=0.1)
+    t.set_target(LanePath(0.0, 0.0, 0.0, 0.0), 0.0)
+    commands = [t(10.0, 0.0, 0.0, 0.1) for _ in range(60)]
+    assert 0.0 < commands[0][2] < 0.1 and commands[-1][1:] == (0.0, 1.0)
+
+
+def test_tracker_follows_the_lane_change_path_heading_ahead():
+    t, gains = tracker()
+    path = LanePath(0.0, 0.0, 12.0, 3.5)
+    t.reset(speed=4.0)
+    t.set_target(path, 4.0)
+    # On the path at mid-change with the path's own heading: only the preview (0.3 s ahead)
+    # differs from where the car is, so the command is the heading gain times that difference.
+    x = 6.0
+    yaw = math.atan(path.slope_at(x))
+    steer, _, _ = t(x, path.y_at(x), yaw, 4.0)
+    expected_ref = math.atan(path.slope_at(x + 0.3 * 4.0))
+    assert steer == pytest.approx(gains.lateral.kp * (expected_ref - yaw), rel=1e-6)
+    assert steer < 0.0  # past the middle the path straightens out: steer back right

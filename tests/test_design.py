@@ -11,7 +11,7 @@ import control as ct
 import numpy as np
 import pytest
 
-from controllers.design import (
+from hrl_mujoco.controllers.design import (
     Design,
     HeadingSpec,
     InfeasibleSpec,
@@ -24,8 +24,8 @@ from controllers.design import (
     predict_step_response,
     speed_plant,
 )
-from controllers.identification import FOPDTFit, SteeringFit, combine_fits
-from controllers.pid import PID
+from hrl_mujoco.controllers.identification import FOPDTFit, SteeringFit, combine_fits
+from hrl_mujoco.controllers.pid import PID
 
 DT = 0.05  # s, control period
 SPEED_FIT = FOPDTFit(K=2.5, tau=3.0, theta=0.1, rms_error=0.0, normalized_rms=0.0)

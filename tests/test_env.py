@@ -1,5 +1,7 @@
 """The environment: gymnasium contract, determinism, events from the physics, bad input."""
 
+import math
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -7,8 +9,10 @@ from gymnasium.utils.env_checker import check_env
 
 import hrl_mujoco  # noqa: F401  (registers the ids)
 from hrl_mujoco.config import OPTION_REWARD_TERMS, PLANNER_REWARD_TERMS
-from hrl_mujoco.env import LaneChangeEnv, LaneChangeFlatEnv
+from hrl_mujoco.env import LaneChangeEnv, LaneChangeFlatEnv, obs_scale
+from hrl_mujoco.physics import EgoState
 from hrl_mujoco.policies import SlotPolicy
+from hrl_mujoco.task import StepEvents
 
 
 @pytest.mark.parametrize("env_id", ["hrl_mujoco/LaneChange-v0", "hrl_mujoco/LaneChangeFlat-v0"])
@@ -108,10 +112,84 @@ def test_physics_divergence_ends_the_episode_with_a_reason():
 
 
 def test_noise_changes_the_observation_but_not_the_physics():
-    clean, _ = LaneChangeEnv().reset(seed=3)
-    noisy, _ = LaneChangeEnv(noise_std=0.1).reset(seed=3)
+    clean_env, noisy_env = LaneChangeEnv(), LaneChangeEnv(noise_std=0.1)
+    clean, _ = clean_env.reset(seed=3)
+    noisy, _ = noisy_env.reset(seed=3)
     assert not np.array_equal(clean, noisy)
-    assert np.abs(clean - noisy).max() < 10.0
+    # 0.1 of each value's scale: within 5 standard deviations of it everywhere.
+    assert np.all(np.abs(noisy - clean) < 5 * 0.1 * obs_scale(clean_env.config))
+    for action in ((0, 1), (0, 2), (0, 2)):  # the same actions drive the same physics
+        clean_env.step(action)
+        noisy_env.step(action)
+    assert np.array_equal(clean_env.physics.data.qpos, noisy_env.physics.data.qpos)
+    assert np.array_equal(clean_env.physics.data.qvel, noisy_env.physics.data.qvel)
+
+
+def test_the_time_limit_truncates_and_is_not_a_termination():
+    env = LaneChangeEnv(time_limit=2.5)
+    env.reset(seed=0)
+    for _ in range(5):
+        _, _, terminated, truncated, info = env.step((0, 2))  # wait, 1 s each
+        if terminated or truncated:
+            break
+    assert truncated and not terminated and info["termination"] == "timeout"
+    assert info["sim_time"] == pytest.approx(2.5)
+    with pytest.raises(RuntimeError, match="finished episode"):
+        env.step((0, 2))
+
+
+def events(**kw) -> StepEvents:
+    return StepEvents(**kw)
+
+
+@pytest.fixture(scope="module")
+def task():
+    env = LaneChangeEnv()
+    env.reset(seed=0)
+    return env.task
+
+
+def ego_at(x, y=0.0):
+    return EgoState(x=x, y=y, yaw=0.0, speed=4.0, lateral_speed=0.0, yaw_rate=0.0)
+
+
+def test_each_reward_term_against_its_weight(task):
+    context = {"x": 10.0, "in_target_lane": False, "lane_ahead_clear": False,
+               "speed_fit_choice": 1}
+    # Follow 'long' for 2 s over 8 m, no event: progress 5/m and time -1/s only.
+    o, p = task.rewards(0, 0, ego_at(18.0), context, events(duration=2.0), success=False)
+    assert o == {"progress": 40.0, "collision": 0.0, "success": 0.0, "option_not_required": 0.0}
+    assert p == {"time": -2.0, "collision": 0.0, "unsafe": 0.0, "choice_not_required": 0.0,
+                 "unsmoothness": 0.0}
+    # A collision costs -100 at both levels; success pays 1000 at the option level.
+    o, p = task.rewards(0, 0, ego_at(10.0), context, events(collision=True), success=False)
+    assert o["collision"] == p["collision"] == -100.0
+    o, _ = task.rewards(0, 0, ego_at(10.0), context, events(), success=True)
+    assert o["success"] == 1000.0
+    # Progress stops at the goal (90 m).
+    o, _ = task.rewards(0, 0, ego_at(120.0), {**context, "x": 85.0}, events(), False)
+    assert o["progress"] == 25.0
+    # The unsafe term: -5 per second of sum exp(-gap/scale).
+    _, p = task.rewards(0, 0, ego_at(10.0), context, events(unsafe_integral=0.4), False)
+    assert p["unsafe"] == -2.0
+    # Lane change while already in the target lane; wait while the lane ahead is clear.
+    o, _ = task.rewards(1, 1, ego_at(10.0), {**context, "in_target_lane": True}, events(), False)
+    assert o["option_not_required"] == -10.0
+    _, p = task.rewards(0, 2, ego_at(10.0), {**context, "lane_ahead_clear": True}, events(), False)
+    assert p["choice_not_required"] == -5.0
+    # Unsmoothness: -5 per choice index between the chosen change and the speed-fit one.
+    _, p = task.rewards(1, 0, ego_at(10.0), {**context, "speed_fit_choice": 2}, events(), False)
+    assert p["unsmoothness"] == -10.0
+
+
+def test_the_unsafe_integral_is_exp_of_the_gap_over_its_scale(task):
+    phys = task.physics
+    ahead = phys.traffic_x(0) - 12.0  # 12 m centre to centre behind the parked car
+    e = StepEvents()
+    task.control_period_events(ego_at(ahead), e)
+    gap = 12.0 - phys.ego_half_extents[0] - phys.traffic_half_extents[0][0]
+    assert e.unsafe_integral == pytest.approx(math.exp(-gap / 10.0) * 0.05)  # one period
+    assert e.min_gap == pytest.approx(gap)
 
 
 @pytest.mark.parametrize("overrides, fragment", [

@@ -7,7 +7,7 @@ simulation, then sampled at the control period (0.05 s) with a little measuremen
 import numpy as np
 import pytest
 
-from controllers.identification import (
+from hrl_mujoco.controllers.identification import (
     FOPDTFit,
     SteeringFit,
     combine_fits,

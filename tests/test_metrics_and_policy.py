@@ -2,9 +2,9 @@
 
 import pytest
 
-from eval.evaluation import evaluate
-from eval.metrics import EpisodeResult, aggregate
 from hrl_mujoco.env import LaneChangeEnv
+from hrl_mujoco.eval.metrics import EpisodeResult, aggregate
+from hrl_mujoco.evaluation import evaluate
 from hrl_mujoco.policies import SlotPolicy
 
 

@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjcf_scenes import SceneSpec, TrafficCarSpec, build_model
+from hrl_mujoco.mjcf_scenes import SceneSpec, TrafficCarSpec, build_model
 
 NAMED = {
     "body": (mujoco.mjtObj.mjOBJ_BODY, "nbody"),

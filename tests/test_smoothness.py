@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from eval.smoothness import motion_signals, smoothness_figures
+from hrl_mujoco.eval.smoothness import motion_signals, smoothness_figures
 
 
 def test_a_cubic_position_has_constant_jerk():

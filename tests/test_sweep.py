@@ -4,8 +4,8 @@ import json
 
 import pytest
 
-from eval.sweep import parse_param, points
 from hrl_mujoco.cli import main
+from hrl_mujoco.studies.sweep import parse_param, points
 
 
 def test_parse_param_validates_names_values_and_ranges():

@@ -5,21 +5,22 @@ import math
 
 import pytest
 
-from eval import table
 from hrl_mujoco.cli import main
+from hrl_mujoco.eval import table_report
+from hrl_mujoco.eval.statistics import mean_ci
 
 
 def test_mean_ci_matches_student_t():
-    mean, half = table.mean_ci([90.0, 95.0, 100.0])
+    mean, half = mean_ci([90.0, 95.0, 100.0])
     assert mean == 95.0
     assert half == pytest.approx(4.303 * 5.0 / math.sqrt(3), rel=1e-3)  # t(0.975, 2) = 4.303
-    assert math.isnan(table.mean_ci([80.0])[1])
-    assert math.isnan(table.mean_ci([])[0])
+    assert math.isnan(mean_ci([80.0])[1])
+    assert math.isnan(mean_ci([])[0])
 
 
 def row(method, noise, success, invasion=0.0, convergence=500.0):
     r = {"method": method, "noise": noise, "seeds": 3}
-    for key, _, _ in table.COLUMNS:
+    for key, _, _ in table_report.COLUMNS:
         r[key] = (0.0, 0.0)
     r.update(success_rate=(success, 1.0), lane_invasion_rate=(invasion, 0.0),
              convergence_episode=(convergence, 50.0))
@@ -31,7 +32,7 @@ def test_claims_are_judged_with_their_intervals():
             row("hddqn-pid", False, 99.0), row("hddqn-pid", True, 96.5),
             row("slot-pid", True, 80.0), row("hddqn-pid-lstm", False, 99.0),
             row("hddqn-pid-lstm", True, 97.0)]
-    verdicts = {claim: verdict for claim, verdict, _ in table.check_claims(rows)}
+    verdicts = {claim: verdict for claim, verdict, _ in table_report.check_claims(rows)}
     assert verdicts["PID rows show no lane invasions while direct control does"] == "holds"
     assert verdicts["the hierarchy beats flat DDQN on success (no noise)"] == "holds"
     assert verdicts["the hierarchy converges in fewer episodes than flat DDQN"] == "holds"

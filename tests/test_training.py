@@ -13,18 +13,14 @@ from pathlib import Path
 import pytest
 import torch
 
-from eval.evaluation import evaluate
 from hrl_mujoco.agent.checkpoint import FILENAME
-from hrl_mujoco.cli import UserError, _add_dataclass_args
-from hrl_mujoco.env import LaneChangeEnv
-from hrl_mujoco.training import (
-    CSV_NAME,
-    TrainArgs,
-    cmd_train,
-    episode_seed,
-    load_checkpoint_policy,
-    train,
-)
+from hrl_mujoco.agent.greedy import load_checkpoint_policy
+from hrl_mujoco.arguments import add_dataclass_args
+from hrl_mujoco.config import NOISE_STD
+from hrl_mujoco.env import OBS_SIZE, LaneChangeEnv
+from hrl_mujoco.errors import UserError
+from hrl_mujoco.evaluation import evaluate
+from hrl_mujoco.training import CSV_NAME, TrainArgs, episode_seed, train
 
 KEYS = {"success_rate", "collision_rate", "lane_invasion_rate", "total_average_reward",
         "episodes", "mean_episode_seconds", "wall_seconds"}
@@ -95,7 +91,8 @@ def test_keyboard_interrupt_mid_episode_saves_the_last_episode_and_resumes_exact
         return real_step(self, action)
 
     monkeypatch.setattr(LaneChangeEnv, "step", step)
-    assert cmd_train(small(out)) == 130
+    with pytest.raises(KeyboardInterrupt):
+        train(small(out))
     monkeypatch.setattr(LaneChangeEnv, "step", real_step)
     done = torch.load(out / FILENAME, weights_only=True)["episode"]
     rows = (out / CSV_NAME).read_text().splitlines()
@@ -110,10 +107,10 @@ def test_keyboard_interrupt_mid_episode_saves_the_last_episode_and_resumes_exact
 def test_ctrl_c_on_the_command_process_saves_a_checkpoint(tmp_path):
     """A real SIGINT to a training process: it exits 130 with a checkpoint at a whole episode."""
     out = tmp_path / "r"
-    code = ("import sys; from hrl_mujoco.training import TrainArgs, cmd_train; "
-            f"sys.exit(cmd_train(TrainArgs(out={str(out)!r}, episodes=100000, warmup_episodes=2,"
-            " lstm_size=8, hidden='8', checkpoint_every=100000, quiet=True)))")
-    proc = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([sys.executable, "-m", "hrl_mujoco.cli", "train", "--out", str(out),
+                             "--episodes", "100000", "--warmup-episodes", "2", "--lstm-size",
+                             "8", "--hidden", "8", "--checkpoint-every", "100000", "--quiet"],
+                            stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 90
     while time.monotonic() < deadline:  # wait for a few episodes in the log
         csv = out / CSV_NAME
@@ -180,8 +177,6 @@ def test_the_other_methods_train_and_evaluate(tmp_path):
 
 
 def test_noise_run_records_its_noise_level(tmp_path):
-    from hrl_mujoco.cli import NOISE_STD
-
     train(small(tmp_path / "n", noise=True, episodes=3))
     policy = load_checkpoint_policy(tmp_path / "n")
     assert policy.noise_std == NOISE_STD and policy.env_overrides["noise_std"] == NOISE_STD
@@ -211,7 +206,7 @@ def test_checkpoint_of_another_method_or_observation_size(trained, tmp_path):
     ckpt = torch.load(trained / FILENAME, weights_only=True)
     torch.save({**ckpt, "obs_size": 12}, tmp_path / "obs12.pt")
     with pytest.raises(UserError, match="observations of size 12"):
-        load_checkpoint_policy(tmp_path / "obs12.pt")
+        load_checkpoint_policy(tmp_path / "obs12.pt", obs_size=OBS_SIZE)
     # A method label that does not match the weights inside (here: flat label, hierarchical
     # weights) is caught when the networks are built.
     torch.save({**ckpt, "method": "ddqn-pid", "network": {**ckpt["network"],
@@ -272,7 +267,7 @@ def test_all_bad_hyperparameters_named_at_once_and_out_required(tmp_path):
 
 def test_train_args_build_a_command_line_parser():
     parser = argparse.ArgumentParser()
-    _add_dataclass_args(parser, TrainArgs)
+    add_dataclass_args(parser, TrainArgs)
     ns = parser.parse_args(["--method", "hddqn-pid", "--noise", "--episodes", "50", "--seed",
                             "3", "--out", "d", "--resume", "--learning-rate", "0.001",
                             "--epsilon-schedule", "episode"])

@@ -6,12 +6,11 @@ import json
 import numpy as np
 import pytest
 
-from controllers.gains import DEFAULT_GAINS_PATH, load_gains
-from controllers.identification import fit_fopdt, fit_steering_model
 from hrl_mujoco import experiments as ex
 from hrl_mujoco import tuning
 from hrl_mujoco.cli import main
-from hrl_mujoco.physics import WHEELBASE
+from hrl_mujoco.controllers.gains import DEFAULT_GAINS_PATH, load_gains
+from hrl_mujoco.controllers.identification import fit_fopdt, fit_steering_model
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +21,7 @@ def road():
 def test_steering_step_identifies_the_wheelbase(road):
     rec = ex.steering_step(road, speed=4.0, steer_step=0.03, duration=3.0)
     fit = fit_steering_model(rec.t, rec.u, rec.y, rec.speed)
-    assert fit.L == pytest.approx(WHEELBASE, rel=0.02)
+    assert fit.L == pytest.approx(road.physics.wheelbase, rel=0.02)
     assert fit.tau < 0.1 and fit.normalized_rms < 0.01
 
 

@@ -6,18 +6,21 @@ import imageio_ffmpeg
 import numpy as np
 import pytest
 
-from eval.plots import PANEL_TITLES, plot_episode
-from eval.smoothness import trace_signals
-from eval.video import EpisodeRenderer, RenderError, rollout, select_gl_backend, write_video
 from hrl_mujoco.cli import main
 from hrl_mujoco.env import TRACE_FIELDS, LaneChangeEnv
+from hrl_mujoco.eval.plots import PANEL_TITLES, episode_figure
+from hrl_mujoco.eval.smoothness import trace_signals
+from hrl_mujoco.eval.video import encode_mp4
+from hrl_mujoco.files import save_figure, write_atomic
 from hrl_mujoco.policies import SlotPolicy
+from hrl_mujoco.rendering import DECISION_LABELS, EpisodeRenderer, RenderError, select_backend
+from hrl_mujoco.rollout import rollout
 
 
 @pytest.fixture(scope="module")
 def backend():
     try:
-        return select_gl_backend(None)
+        return select_backend()
     except RenderError as exc:
         pytest.skip(f"no OpenGL backend on this machine: {exc}")
 
@@ -33,11 +36,11 @@ def decode(path):
 def test_short_render_decodes_with_expected_frames_size_and_rate(tmp_path, backend):
     env = LaneChangeEnv(time_limit=3.0)  # 60 control periods
     renderer = EpisodeRenderer(env, "chase", 160, 120)
-    result = rollout(env, SlotPolicy(), seed=0, renderer=renderer)
-    assert result["termination"] == "timeout"
-    assert len(result["frames"]) == 61  # the reset frame plus one per control period
+    episode = next(rollout(env, SlotPolicy(), [0], frame=renderer.frame))
+    assert episode.termination == "timeout"
+    assert len(episode.frames) == 61  # the reset frame plus one per control period
     path = tmp_path / "clip.mp4"
-    write_video(path, result["frames"], fps=20.0)
+    write_atomic(path, lambda tmp: encode_mp4(tmp, episode.frames, fps=20.0))
     meta, frames = decode(path)
     assert meta["size"] == (160, 120) and meta["fps"] == pytest.approx(20.0)
     assert len(frames) == 61
@@ -65,10 +68,15 @@ def test_bad_camera_leaves_no_video(tmp_path, backend):
     assert not out.exists()
 
 
-def test_episode_plot_has_the_expected_panels(tmp_path):
+def test_episode_plot_has_the_five_panels_with_the_episode_in_them(tmp_path):
     env = LaneChangeEnv(time_limit=5.0)
-    result = rollout(env, SlotPolicy(), seed=0, renderer=None)
-    signals = trace_signals(result["trace"], TRACE_FIELDS)
-    titles = plot_episode(signals, tmp_path / "ep.png", "test")
-    assert titles == list(PANEL_TITLES)
-    assert (tmp_path / "ep.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    episode = next(rollout(env, SlotPolicy(), [0], trace=True))
+    signals = trace_signals(episode.trace, TRACE_FIELDS)
+    fig = episode_figure(signals, DECISION_LABELS, "test")
+    axes = fig.axes
+    assert [ax.get_title(loc="left") for ax in axes] == list(PANEL_TITLES)
+    speed_line = axes[0].get_lines()[0]
+    assert np.allclose(speed_line.get_ydata(), signals["speed"] * 3.6)  # km/h
+    assert [t.get_text() for t in axes[4].get_yticklabels()] == DECISION_LABELS
+    path = save_figure(fig, tmp_path / "ep.png")
+    assert (tmp_path / "ep.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.endswith("ep.png")

@@ -1,6 +1,8 @@
-"""The learning agents: Q-networks (Fig. 2), episodic replay, Double DQN at two levels, methods.
+"""The learning agents: Q-networks (Fig. 2), episodic replay, Double DQN at two levels, the
+observation history, checkpoints and the greedy policy of a trained run.
 
-The training loop that uses them (Algorithm 1) is ``hrl_mujoco/training.py``.
+The training loop that uses them (Algorithm 1) is ``hrl_mujoco/training.py``; the methods
+they make up are listed in ``hrl_mujoco/methods.py``.
 """
 
 from hrl_mujoco.agent.dqn import (
@@ -10,17 +12,16 @@ from hrl_mujoco.agent.dqn import (
     double_dqn_target,
     make_agent,
 )
-from hrl_mujoco.agent.methods import METHODS, MethodSpec
+from hrl_mujoco.agent.history import History
 from hrl_mujoco.agent.networks import QNetwork
 from hrl_mujoco.agent.replay import EpisodicReplayBuffer, ReplaySamples
 
 __all__ = [
-    "METHODS",
     "DQNConfig",
     "EpisodicReplayBuffer",
     "FlatDDQN",
     "HierarchicalDDQN",
-    "MethodSpec",
+    "History",
     "QNetwork",
     "ReplaySamples",
     "double_dqn_target",

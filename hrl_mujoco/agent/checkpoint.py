@@ -11,29 +11,18 @@ observation size) is one ``UserError`` line.
 from __future__ import annotations
 
 import os
-import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import torch
 
+from hrl_mujoco.errors import UserError
+from hrl_mujoco.files import write_atomic
+from hrl_mujoco.methods import TRAINED_METHODS
+
 FORMAT = "hrl-mujoco-checkpoint"
 VERSION = 1
 FILENAME = "checkpoint.pt"
-
-
-def user_error(message: str) -> Exception:
-    """hrl_mujoco.cli.UserError(message): the one-line, exit-code-2 error of the command line."""
-    # Under ``python -m hrl_mujoco.cli`` the running module is __main__, and importing
-    # hrl_mujoco.cli would make a second copy whose UserError the running main() does not catch.
-    main = sys.modules.get("__main__")
-    if getattr(getattr(main, "__spec__", None), "name", None) == "hrl_mujoco.cli":
-        return main.UserError(message)  # type: ignore[union-attr]
-    # Imported here, not at the top: hrl_mujoco.cli imports hrl_mujoco.training, which uses this.
-    from hrl_mujoco.cli import UserError
-
-    return UserError(message)
 
 
 def checkpoint_file(path: str | os.PathLike) -> Path:
@@ -42,48 +31,59 @@ def checkpoint_file(path: str | os.PathLike) -> Path:
     return path / FILENAME if path.is_dir() else path
 
 
+def training_checkpoint(*, method: str, obs_size: int, obs_scale: Any, history: int, hierarchical: bool,
+                        lstm_size: int, hidden: tuple[int, ...], env_overrides: dict[str, Any],
+                        scenario: dict[str, Any], args: dict[str, Any], episode: int,
+                        agent: dict[str, Any], replay: dict[str, Any], progress: dict[str, Any],
+                        rng: dict[str, Any]) -> dict[str, Any]:
+    """The checkpoint of a training run (the schema, version ``VERSION``): what a greedy policy
+    needs (method, observation size and scale, history, network shape, the scenario fields it
+    runs with), and what ``--resume`` needs (arguments, scenario, episodes done, agent and
+    replay states, epsilon and counters, RNG states). Plain tensors and Python values only."""
+    return {
+        "format": FORMAT, "version": VERSION, "method": method, "obs_size": obs_size,
+        "history": history, "obs_scale": [float(s) for s in obs_scale],
+        "network": {"hierarchical": hierarchical, "lstm_size": lstm_size,
+                    "hidden": list(hidden)},
+        "env_overrides": env_overrides, "noise_std": env_overrides["noise_std"],
+        "scenario": scenario, "args": args, "episode": episode, "agent": agent,
+        "replay": replay, "progress": progress, "rng": rng,
+    }
+
+
 def save_checkpoint(path: str | os.PathLike, payload: dict[str, Any]) -> None:
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; give it a normal file's mode
-        with os.fdopen(fd, "wb") as f:
+    """Atomically, flushed to disk before the rename."""
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as f:  # a file object: the archive's name is then fixed
             torch.save(payload, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+
+    write_atomic(path, write, fsync=True)
 
 
 def load_checkpoint(path: str | os.PathLike, method: str | None = None,
                     obs_size: int | None = None) -> dict[str, Any]:
     """Read and check a checkpoint; ``method``/``obs_size``: what the caller needs it to be."""
-    from hrl_mujoco.agent.methods import METHODS
-
     file = checkpoint_file(path)
     if not file.exists():
         where = f"{path} holds no {FILENAME}" if Path(path).is_dir() else f"{path} does not exist"
-        raise user_error(f"checkpoint not found: {where}")
+        raise UserError(f"checkpoint not found: {where}")
     try:
         ckpt = torch.load(file, map_location="cpu", weights_only=True)
     except Exception as exc:  # noqa: BLE001 - truncated zip, bad pickle, foreign objects...
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise user_error(f"{file} is not a readable checkpoint (truncated or corrupted?): "
+        raise UserError(f"{file} is not a readable checkpoint (truncated or corrupted?): "
                          f"{reason[:160]}") from None
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
-        raise user_error(f"{file} is not an hrl-mujoco checkpoint")
+        raise UserError(f"{file} is not an hrl-mujoco checkpoint")
     if ckpt.get("version") != VERSION:
-        raise user_error(f"{file} has checkpoint version {ckpt.get('version')!r}; this version "
+        raise UserError(f"{file} has checkpoint version {ckpt.get('version')!r}; this version "
                          f"reads {VERSION}")
-    if ckpt.get("method") not in METHODS:
-        raise user_error(f"{file} holds unknown method {ckpt.get('method')!r}")
+    if ckpt.get("method") not in TRAINED_METHODS:
+        raise UserError(f"{file} holds unknown method {ckpt.get('method')!r}")
     if method is not None and ckpt["method"] != method:
-        raise user_error(f"{file} was trained with method {ckpt['method']}, not {method}")
+        raise UserError(f"{file} was trained with method {ckpt['method']}, not {method}")
     if obs_size is not None and ckpt.get("obs_size") != obs_size:
-        raise user_error(f"{file} expects observations of size {ckpt.get('obs_size')}, the "
+        raise UserError(f"{file} expects observations of size {ckpt.get('obs_size')}, the "
                          f"environment gives {obs_size}")
     return ckpt

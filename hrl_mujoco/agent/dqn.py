@@ -23,6 +23,7 @@ from torch import nn
 
 from hrl_mujoco.agent.networks import QNetwork
 from hrl_mujoco.agent.replay import ReplaySamples
+from hrl_mujoco.triton_guard import load_triton_isolated
 
 N_OPTIONS, N_CHOICES = 2, 3
 
@@ -49,13 +50,17 @@ class DQNConfig:
 
 
 class Level:
-    """One Q-function: online network, target network, optimiser."""
+    """One Q-function: online network, target network, optimiser (None for a policy that only
+    acts: no optimiser is built for it)."""
 
-    def __init__(self, net: QNetwork, target: QNetwork, cfg: DQNConfig):
+    def __init__(self, net: QNetwork, target: QNetwork, cfg: DQNConfig, trainable: bool = True):
         self.online, self.target = net, target
         self.target.load_state_dict(self.online.state_dict())
         self.target.requires_grad_(False)
-        self.optimizer = torch.optim.RMSprop(self.online.parameters(), lr=cfg.learning_rate)
+        self.optimizer = None
+        if trainable:
+            load_triton_isolated()  # torch's optimizer imports triton: keep its LLVM apart
+            self.optimizer = torch.optim.RMSprop(self.online.parameters(), lr=cfg.learning_rate)
         self.max_grad_norm = cfg.max_grad_norm
 
     def step(self, loss: torch.Tensor) -> None:
@@ -90,14 +95,17 @@ class HierarchicalDDQN:
 
     hierarchical = True
 
-    def __init__(self, obs_scale: np.ndarray, history: int, cfg: DQNConfig):
+    def __init__(self, obs_scale: np.ndarray, history: int, cfg: DQNConfig,
+                 trainable: bool = True):
         self.cfg = cfg
 
-        def net(n_values: int, cond: int) -> QNetwork:
-            return QNetwork(obs_scale, history, n_values, cond, cfg.lstm_size, cfg.hidden)
+        def level(n_values: int, cond: int) -> Level:
+            def net() -> QNetwork:
+                return QNetwork(obs_scale, history, n_values, cond, cfg.lstm_size, cfg.hidden)
 
-        self.levels = {"options": Level(net(N_OPTIONS, 0), net(N_OPTIONS, 0), cfg),
-                       "planner": Level(net(N_CHOICES, N_OPTIONS), net(N_CHOICES, N_OPTIONS), cfg)}
+            return Level(net(), net(), cfg, trainable)
+
+        self.levels = {"options": level(N_OPTIONS, 0), "planner": level(N_CHOICES, N_OPTIONS)}
         self.updates = 0
 
     @torch.no_grad()
@@ -176,14 +184,15 @@ class FlatDDQN(HierarchicalDDQN):
 
     hierarchical = False
 
-    def __init__(self, obs_scale: np.ndarray, history: int, cfg: DQNConfig):
+    def __init__(self, obs_scale: np.ndarray, history: int, cfg: DQNConfig,
+                 trainable: bool = True):
         self.cfg = cfg
         n = N_OPTIONS * N_CHOICES
 
         def net() -> QNetwork:
             return QNetwork(obs_scale, history, n, 0, cfg.lstm_size, cfg.hidden)
 
-        self.levels = {"flat": Level(net(), net(), cfg)}
+        self.levels = {"flat": Level(net(), net(), cfg, trainable)}
         self.updates = 0
 
     @torch.no_grad()
@@ -209,9 +218,9 @@ class FlatDDQN(HierarchicalDDQN):
         return {"td_loss": loss.item(), "q_values": q.mean().item()}
 
 
-def make_agent(hierarchical: bool, obs_scale: np.ndarray, history: int,
-               cfg: DQNConfig) -> HierarchicalDDQN:
-    return (HierarchicalDDQN if hierarchical else FlatDDQN)(obs_scale, history, cfg)
+def make_agent(hierarchical: bool, obs_scale: np.ndarray, history: int, cfg: DQNConfig,
+               trainable: bool = True) -> HierarchicalDDQN:
+    return (HierarchicalDDQN if hierarchical else FlatDDQN)(obs_scale, history, cfg, trainable)
 
 
 def parse_hidden(text: str) -> tuple[int, ...]:
