@@ -1,7 +1,7 @@
 """Offline PID gain design with python-control (issue 3, the numerical core).
 
 Pure numerical code (numpy, scipy, python-control): the plants come from the fits in
-controllers/identification.py, the gains go to controllers/pid.py (DESIGN.md 3, 6).
+controllers/identification.py, the gains go to controllers/pid.py (docs/DESIGN.md 3, 6).
 
 Plants, with the dead time as a Pade approximation and half the control period added to it
 (the zero-order hold of a sampled controller delays the signal by about dt/2 on average):

@@ -1,7 +1,7 @@
 """Plant identification from recorded step responses (issue 3, the numerical core).
 
 Pure numerical code on arrays (numpy, scipy): the MuJoCo experiments that record the responses
-live on the simulator side and hand their arrays here (DESIGN.md 3).
+live on the simulator side and hand their arrays here (docs/DESIGN.md 3).
 
 Two models, both fitted by least squares on the simulated response:
 

@@ -1,7 +1,7 @@
 """Discrete PID law used by both control loops.
 
 Pure Python on scalars: it runs once per control period inside the physics loop, where numpy
-calls on single numbers cost more than the arithmetic (DESIGN.md 6).
+calls on single numbers cost more than the arithmetic (docs/DESIGN.md 6).
 
 The law, at control period ``dt`` [s], for reference ``r`` and measurement ``y``:
 

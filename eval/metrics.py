@@ -26,7 +26,7 @@ class EpisodeResult:
 
 
 def aggregate(results: Iterable[EpisodeResult], wall_seconds: float) -> dict[str, Any]:
-    """The DESIGN.md section 4 metrics keys; rates in percent, as in the paper."""
+    """The metrics keys of docs/DESIGN.md section 4; rates in percent, as in the paper."""
     results = list(results)
     n = len(results)
     if n == 0:

@@ -1,7 +1,7 @@
 """The scenario configuration: one dataclass, units on every field, validated on creation.
 
 Defaults follow the paper (../shared/seed) and the figures of the authors' public code as listed in
-DESIGN.md section 5; where a number is our choice, the comment says so. Field names are the
+docs/DESIGN.md section 5; where a number is our choice, the comment says so. Field names are the
 keyword overrides that ``gymnasium.make(id, **overrides)`` accepts.
 """
 
@@ -36,7 +36,7 @@ class ScenarioConfig:
     target_lane: int = 1  # lane index of the target lane (lane 0 is the ego lane, +y to the left)
 
     # --- timing -----------------------------------------------------------------------------
-    physics_dt: float = 0.005  # s, MuJoCo timestep (DESIGN.md 6: matched the bicycle model)
+    physics_dt: float = 0.005  # s, MuJoCo timestep (docs/DESIGN.md 6: matched the bicycle model)
     control_period: float = 0.05  # s, PID and traffic rate; a whole number of physics steps
     time_limit: float = 40.0  # s of simulated time; ours (authors' episodes ran 20-25 s)
     max_subtrajectory_time: float = 8.0  # s, bound on one environment step (one waypoint)

@@ -1,7 +1,7 @@
 """The planner geometry: (option, choice) -> target waypoint, target speed and path.
 
 Option 0 is lane follow/wait, option 1 is lane change (paper, section IV-B). The distances and
-speeds are the authors' (DESIGN.md section 5). A waypoint sits on a lane centre line; the speed
+speeds are the authors' (docs/DESIGN.md section 5). A waypoint sits on a lane centre line; the speed
 reference moves towards the choice's target speed within the car's max accel/decel.
 """
 

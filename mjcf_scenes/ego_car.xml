@@ -11,7 +11,7 @@
       <geom type="box" contype="2" conaffinity="2" condim="3" friction="0.6" rgba="0.15 0.6 0.25 1"/>
     </default>
     <default class="wheel">
-      <!-- Ellipsoid wheels: cylinders flicker in contact and under-steer by ~30% (DESIGN.md 6);
+      <!-- Ellipsoid wheels: cylinders flicker in contact and under-steer by ~30% (docs/DESIGN.md 6);
            ellipsoids matched the kinematic bicycle within 1%. Bit 1 touches only the ground. -->
       <geom type="ellipsoid" size="0.33 0.12 0.33" contype="1" conaffinity="1" condim="3"
             friction="1.0 0.005 0.0001" mass="20" rgba="0.1 0.1 0.1 1"/>
@@ -118,7 +118,7 @@
     <!-- throttle: fraction 0..1 of the peak drive torque, 1200 N m at the rear axle: the tendon
          applies the motor force to each wheel, so gear 600 N m per wheel. 1200 N m / 0.33 m /
          1520 kg = 2.4 m/s^2 peak: half the traction limit of the driven axle (~0.5 * 1520 kg *
-         g * mu = 7.5 kN, 4.9 m/s^2), so the car does not spin its wheels or hop (DESIGN.md 6). -->
+         g * mu = 7.5 kN, 4.9 m/s^2), so the car does not spin its wheels or hop (docs/DESIGN.md 6). -->
     <motor name="throttle" tendon="rear_axle" gear="600" ctrlrange="0 1"/>
     <!-- brake: fraction 0..1 of a viscous wheel brake on the sum of the four spin rates: with equal
          wheel speeds each wheel sees -66 N m s/rad * brake * spin rate (affine gain on velocity,

@@ -4,15 +4,15 @@
 <mujoco model="lane_change">
   <compiler angle="radian" autolimits="true"/>
   <!-- dt 0.005 s, implicitfast, Newton, pyramidal cone: the settings that matched the kinematic
-       bicycle on these machines (DESIGN.md 6). -->
+       bicycle on these machines (docs/DESIGN.md 6). -->
   <option timestep="0.005" integrator="implicitfast" solver="Newton" cone="pyramidal"
           iterations="50" tolerance="1e-8"/>
   <visual>
     <global offwidth="1280" offheight="720"/>
     <!-- No shadows and no multisampling: on a software renderer (Mesa llvmpipe) these two give
-         ~25 fps at 640x480 instead of ~10 (DESIGN.md 6; measured by the render option of hrl-mujoco bench). -->
+         ~25 fps at 640x480 instead of ~10 (docs/DESIGN.md 6; measured by the render option of hrl-mujoco bench). -->
     <quality shadowsize="0" offsamples="0"/>
-    <!-- Soft, shadowless light: shadows halve the software-rendering frame rate (DESIGN.md 6). -->
+    <!-- Soft, shadowless light: shadows halve the software-rendering frame rate (docs/DESIGN.md 6). -->
     <headlight ambient="0.45 0.45 0.45" diffuse="0.35 0.35 0.35" specular="0 0 0"/>
   </visual>
   <asset>
