@@ -1,0 +1,236 @@
+"""Double DQN (paper eq. 1) at two levels (eqs. 2-3), and its flat one-level variant.
+
+Every level has an online and a target network. The target's action is chosen by the online
+network and valued by the target network (van Hasselt et al. 2016), which is what makes it Double
+DQN; the authors' code valued it with the online network itself. The option reward trains the
+options network and the planner reward trains the planner network.
+
+Options last one environment step here (one waypoint each), so eq. 2's sum holds one reward.
+The planner's next value is taken under the option the online options network would pick in the
+next state: the option the greedy policy would actually follow there.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from hrl_mujoco.agent.networks import QNetwork
+from hrl_mujoco.agent.replay import ReplaySamples
+from hrl_mujoco.triton_guard import load_triton_isolated
+
+N_OPTIONS, N_CHOICES = 2, 3
+
+
+def double_dqn_target(reward: torch.Tensor, terminated: torch.Tensor, gamma: float,
+                      q_next_online: torch.Tensor, q_next_target: torch.Tensor) -> torch.Tensor:
+    """Y = r + gamma * (1 - done) * Q_target(s', argmax_a Q_online(s', a)), per row."""
+    best = q_next_online.argmax(dim=1, keepdim=True)
+    return reward + gamma * (1.0 - terminated) * q_next_target.gather(1, best).squeeze(1)
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    """The learning settings the agents need (a subset of training.TrainArgs)."""
+
+    gamma: float = 0.8
+    learning_rate: float = 2.5e-4
+    lstm_size: int = 64
+    hidden: tuple[int, ...] = (64, 64)
+    reward_scale: float = 100.0
+    max_grad_norm: float = 10.0
+    target_update_every: int = 100
+    tau: float = 1.0
+
+
+class Level:
+    """One Q-function: online network, target network, optimiser (None for a policy that only
+    acts: no optimiser is built for it)."""
+
+    def __init__(self, net: QNetwork, target: QNetwork, cfg: DQNConfig, trainable: bool = True):
+        self.online, self.target = net, target
+        self.target.load_state_dict(self.online.state_dict())
+        self.target.requires_grad_(False)
+        self.optimizer = None
+        if trainable:
+            load_triton_isolated()  # torch's optimizer imports triton: keep its LLVM apart
+            self.optimizer = torch.optim.RMSprop(self.online.parameters(), lr=cfg.learning_rate)
+        self.max_grad_norm = cfg.max_grad_norm
+
+    def step(self, loss: torch.Tensor) -> None:
+        self.optimizer.zero_grad()
+        loss.backward()
+        if self.max_grad_norm > 0:
+            nn.utils.clip_grad_norm_(self.online.parameters(), self.max_grad_norm)
+        self.optimizer.step()
+
+    @torch.no_grad()
+    def sync(self, tau: float) -> None:
+        """target <- tau * online + (1 - tau) * target (tau = 1: a hard copy)."""
+        for t, o in zip(self.target.parameters(), self.online.parameters()):
+            t.mul_(1.0 - tau).add_(o, alpha=tau)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"online": self.online.state_dict(), "target": self.target.state_dict(),
+                "optimizer": self.optimizer.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.online.load_state_dict(state["online"])
+        self.target.load_state_dict(state["target"])
+        self.optimizer.load_state_dict(state["optimizer"])
+
+
+def _one_hot(index: torch.Tensor, n: int) -> torch.Tensor:
+    return F.one_hot(index, n).to(torch.float32)
+
+
+class HierarchicalDDQN:
+    """Options network Q^o(h) over 2 options, planner network Q^p(h, o) over 3 choices."""
+
+    hierarchical = True
+
+    def __init__(self, obs_scale: np.ndarray, history: int, cfg: DQNConfig,
+                 trainable: bool = True):
+        self.cfg = cfg
+
+        def level(n_values: int, cond: int) -> Level:
+            def net() -> QNetwork:
+                return QNetwork(obs_scale, history, n_values, cond, cfg.lstm_size, cfg.hidden)
+
+            return Level(net(), net(), cfg, trainable)
+
+        self.levels = {"options": level(N_OPTIONS, 0), "planner": level(N_CHOICES, N_OPTIONS)}
+        self.updates = 0
+
+    @torch.no_grad()
+    def act(self, history: np.ndarray, epsilon: float, rng: np.random.Generator
+            ) -> tuple[int, int]:
+        """Epsilon-greedy at both levels (Algorithm 1, lines 9-10); epsilon 0 is greedy."""
+        h = torch.from_numpy(history).unsqueeze(0)
+        if rng.random() < epsilon:
+            option = int(rng.integers(N_OPTIONS))
+        else:
+            option = int(self.levels["options"].online(h).argmax(1))
+        if rng.random() < epsilon:
+            choice = int(rng.integers(N_CHOICES))
+        else:
+            g = _one_hot(torch.tensor([option]), N_OPTIONS)
+            choice = int(self.levels["planner"].online(h, g).argmax(1))
+        return option, choice
+
+    def update(self, batch: ReplaySamples) -> dict[str, float]:
+        cfg, options, planner = self.cfg, self.levels["options"], self.levels["planner"]
+        h, h_next, done = batch.history, batch.next_history, batch.terminated
+        # Options level: eq. 1 with the option reward.
+        with torch.no_grad():
+            q_next_online = options.online(h_next)
+            y_option = double_dqn_target(batch.reward_option / cfg.reward_scale, done, cfg.gamma,
+                                         q_next_online, options.target(h_next))
+        q_option = options.online(h).gather(1, batch.option[:, None]).squeeze(1)
+        loss_option = F.mse_loss(q_option, y_option)
+        options.step(loss_option)
+        # Planner level: eq. 1 with the planner reward, conditioned on the option taken now and
+        # on the online network's greedy option in the next state.
+        with torch.no_grad():
+            g_next = _one_hot(q_next_online.argmax(1), N_OPTIONS)
+            y_planner = double_dqn_target(batch.reward_planner / cfg.reward_scale, done,
+                                          cfg.gamma, planner.online(h_next, g_next),
+                                          planner.target(h_next, g_next))
+        g = _one_hot(batch.option, N_OPTIONS)
+        q_planner = planner.online(h, g).gather(1, batch.choice[:, None]).squeeze(1)
+        loss_planner = F.mse_loss(q_planner, y_planner)
+        planner.step(loss_planner)
+        self._after_update()
+        return {"option_td_loss": loss_option.item(), "planner_td_loss": loss_planner.item(),
+                "option_q_values": q_option.mean().item(),
+                "planner_q_values": q_planner.mean().item()}
+
+    def _after_update(self) -> None:
+        self.updates += 1
+        if self.updates % self.cfg.target_update_every == 0:
+            for level in self.levels.values():
+                level.sync(self.cfg.tau)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"levels": {name: level.state_dict() for name, level in self.levels.items()},
+                "updates": self.updates}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if set(state["levels"]) != set(self.levels):
+            raise ValueError(f"networks {sorted(state['levels'])} != {sorted(self.levels)}")
+        for name, level in self.levels.items():
+            level.load_state_dict(state["levels"][name])
+        self.updates = int(state["updates"])
+
+    def policy_state(self) -> dict[str, Any]:
+        """The online weights alone: what a greedy policy needs."""
+        return {name: level.online.state_dict() for name, level in self.levels.items()}
+
+    def load_policy_state(self, state: dict[str, Any]) -> None:
+        if set(state) != set(self.levels):
+            raise ValueError(f"networks {sorted(state)} != {sorted(self.levels)}")
+        for name, level in self.levels.items():
+            level.online.load_state_dict(state[name])
+
+
+class FlatDDQN(HierarchicalDDQN):
+    """One network over the 6 (option, choice) pairs, trained on the summed reward (ddqn-pid)."""
+
+    hierarchical = False
+
+    def __init__(self, obs_scale: np.ndarray, history: int, cfg: DQNConfig,
+                 trainable: bool = True):
+        self.cfg = cfg
+        n = N_OPTIONS * N_CHOICES
+
+        def net() -> QNetwork:
+            return QNetwork(obs_scale, history, n, 0, cfg.lstm_size, cfg.hidden)
+
+        self.levels = {"flat": Level(net(), net(), cfg, trainable)}
+        self.updates = 0
+
+    @torch.no_grad()
+    def act(self, history: np.ndarray, epsilon: float, rng: np.random.Generator
+            ) -> tuple[int, int]:
+        if rng.random() < epsilon:
+            action = int(rng.integers(N_OPTIONS * N_CHOICES))
+        else:
+            action = int(self.levels["flat"].online(torch.from_numpy(history)[None]).argmax(1))
+        return divmod(action, N_CHOICES)
+
+    def update(self, batch: ReplaySamples) -> dict[str, float]:
+        cfg, flat = self.cfg, self.levels["flat"]
+        reward = (batch.reward_option + batch.reward_planner) / cfg.reward_scale
+        with torch.no_grad():
+            y = double_dqn_target(reward, batch.terminated, cfg.gamma,
+                                  flat.online(batch.next_history), flat.target(batch.next_history))
+        action = batch.option * N_CHOICES + batch.choice
+        q = flat.online(batch.history).gather(1, action[:, None]).squeeze(1)
+        loss = F.mse_loss(q, y)
+        flat.step(loss)
+        self._after_update()
+        return {"td_loss": loss.item(), "q_values": q.mean().item()}
+
+
+def make_agent(hierarchical: bool, obs_scale: np.ndarray, history: int, cfg: DQNConfig,
+               trainable: bool = True) -> HierarchicalDDQN:
+    return (HierarchicalDDQN if hierarchical else FlatDDQN)(obs_scale, history, cfg, trainable)
+
+
+def parse_hidden(text: str) -> tuple[int, ...]:
+    """'64,64' -> (64, 64); '' -> () (no hidden layer)."""
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    sizes = tuple(int(p) for p in parts)
+    if any(s <= 0 for s in sizes):
+        raise ValueError(text)
+    return sizes
+
+
+__all__: Sequence[str] = ("DQNConfig", "FlatDDQN", "HierarchicalDDQN", "Level",
+                          "double_dqn_target", "make_agent", "parse_hidden")

@@ -1,0 +1,126 @@
+"""``hrl-mujoco bench``: simulated seconds per wall second, ours against bare MuJoCo and highway-env.
+
+A benchmark, not a test: it measures and prints. Everything runs in this one process on one core
+(MuJoCo and the env are single-threaded; highway-env is pure Python). The machines are shared
+and noisy, so the three measurements are interleaved in rounds and the ratios are the medians
+of the per-round ratios: a slow patch of the machine then hits all three alike.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from typing import Any
+
+import mujoco
+
+from hrl_mujoco.env import LaneChangeEnv
+from hrl_mujoco.policies import SlotPolicy
+from hrl_mujoco.rollout import rollout
+
+
+def env_episodes(env: LaneChangeEnv, seeds: list[int]) -> tuple[float, list[float]]:
+    """(wall seconds, simulated seconds per episode) of the env driven by the slot policy."""
+    start = time.perf_counter()
+    seconds = [episode.sim_seconds for episode in rollout(env, SlotPolicy(env.config), seeds)]
+    return time.perf_counter() - start, seconds
+
+
+def raw_episodes(env: LaneChangeEnv, seeds: list[int], seconds: list[float]) -> float:
+    """Wall seconds of the same model stepped bare: per episode the same reset, then mj_step for
+    as long as the env episode lasted, with fixed controls (ego held on the brake, traffic at its
+    start speed). Same physics load (four tyre contacts, three moving cars), no Python between
+    steps."""
+    phys = env.physics
+    wall = 0.0
+    for seed, duration in zip(seeds, seconds):
+        env.reset(seed=seed)
+        phys.set_ego_controls(0.0, 0.0, 1.0)
+        for i in range(3):
+            phys.set_traffic_speed(i, phys.traffic_speed(i))
+        nstep = round(duration / env.config.physics_dt)
+        start = time.perf_counter()
+        mujoco.mj_step(phys.model, phys.data, nstep=nstep)
+        wall += time.perf_counter() - start
+    return wall
+
+
+def make_highway_env():
+    """highway-env in a matched set-up: 2 lanes, 3 other cars, 30 Hz simulation (None if absent)."""
+    try:
+        import gymnasium as gym
+        import highway_env  # noqa: F401  (registers highway-v0)
+    except ImportError:
+        return None
+    return gym.make("highway-v0", config={
+        "lanes_count": 2, "vehicles_count": 3, "simulation_frequency": 30,
+        "policy_frequency": 1, "duration": 40, "offscreen_rendering": True})
+
+
+def highway_episodes(env, seeds: list[int]) -> tuple[float, float]:
+    """(wall seconds, simulated seconds) of highway-env episodes with the IDLE action."""
+    sim = 0.0
+    start = time.perf_counter()
+    for seed in seeds:
+        env.reset(seed=seed)
+        done = False
+        while not done:
+            _, _, terminated, truncated, _ = env.step(1)  # IDLE
+            done = terminated or truncated
+            sim += 1.0 / env.unwrapped.config["policy_frequency"]
+    return time.perf_counter() - start, sim
+
+
+def render_fps(width: int = 640, height: int = 480, frames: int = 200) -> dict[str, float]:
+    """Frames per second of the video renderer (scene update, markers, text, render), alone
+    and one frame per control period of a running episode; shadows off (road.xml)."""
+    from hrl_mujoco.rendering import EpisodeRenderer
+
+    env = LaneChangeEnv()
+    obs, _ = env.reset(seed=0)
+    renderer = EpisodeRenderer(env, "chase", width, height)
+    env.step(SlotPolicy(env.config)(obs))
+    renderer.frame()  # warm-up: first frame uploads the textures
+    start = time.perf_counter()
+    for _ in range(frames):
+        renderer.frame()
+    render_only = frames / (time.perf_counter() - start)
+    start = time.perf_counter()
+    episode = next(rollout(env, SlotPolicy(env.config), [1], frame=renderer.frame))
+    with_physics = len(episode.frames) / (time.perf_counter() - start)
+    renderer.close()
+    return {"render_fps": render_only, "render_fps_with_physics": with_physics,
+            "render_size": f"{width}x{height}"}
+
+
+def run_bench(episodes: int = 20, rounds: int = 3) -> dict[str, Any]:
+    env = LaneChangeEnv()
+    highway = make_highway_env()
+    per_round = max(1, episodes // rounds)
+    totals = {"env_wall": 0.0, "raw_wall": 0.0, "sim": 0.0, "hw_wall": 0.0, "hw_sim": 0.0}
+    raw_ratios, hw_ratios = [], []
+    for r in range(rounds):
+        seeds = list(range(r * per_round, (r + 1) * per_round))
+        env_wall, seconds = env_episodes(env, seeds)
+        raw_wall = raw_episodes(env, seeds, seconds)
+        sim = sum(seconds)
+        totals["env_wall"] += env_wall
+        totals["raw_wall"] += raw_wall
+        totals["sim"] += sim
+        raw_ratios.append(raw_wall / env_wall)
+        if highway is not None:
+            hw_wall, hw_sim = highway_episodes(highway, seeds[: max(1, len(seeds) // 3)])
+            totals["hw_wall"] += hw_wall
+            totals["hw_sim"] += hw_sim
+            hw_ratios.append((sim / env_wall) / (hw_sim / hw_wall))
+    return {
+        "realtime_factor": totals["sim"] / totals["env_wall"],
+        "raw_mj_step_realtime_factor": totals["sim"] / totals["raw_wall"],
+        "highway_env_realtime_factor": (totals["hw_sim"] / totals["hw_wall"]
+                                        if highway is not None else None),
+        "env_over_raw": statistics.median(raw_ratios),
+        "env_over_highway_env": statistics.median(hw_ratios) if hw_ratios else None,
+        "episodes": per_round * rounds,
+        "rounds": rounds,
+        "simulated_seconds": totals["sim"],
+    }

@@ -1,0 +1,359 @@
+"""The ``hrl-mujoco`` command line: one entry point, one verb per job. Parse, call, print.
+
+Each verb's arguments are one dataclass with a line of help per field (CleanRL style); the
+parser is built from it (hrl_mujoco/arguments.py). The work is done by library functions
+elsewhere in the package; nothing imports this module. Any user mistake (a bad argument,
+config value or file) ends with one line on stderr and exit code 2; nothing already written is
+touched.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, Literal
+
+from hrl_mujoco import __version__
+from hrl_mujoco.arguments import add_dataclass_args, arg
+from hrl_mujoco.config import NOISE_STD
+from hrl_mujoco.errors import UserError
+from hrl_mujoco.files import check_writable, json_text, write_json
+
+DESCRIPTION = ("a MuJoCo testbed for hierarchical RL trajectory planning (urban lane change): "
+               "train, evaluate, render, tune PID gains, reproduce Table I")
+GAINS_HELP = "PID gains file (default: the committed tuned gains)"
+
+
+@dataclasses.dataclass
+class EvaluateArgs:
+    """Evaluate a policy over seeded episodes and print the Table I metrics."""
+
+    method: Literal["slot-pid"] = arg("slot-pid", "rule policy to evaluate (without --checkpoint)")
+    checkpoint: str | None = arg(None, "a trained run folder (hrl-mujoco train --out DIR)")
+    noise: bool = arg(False, f"add Gaussian observation noise (noise_std {NOISE_STD})")
+    noise_std: float | None = arg(None, "noise level to use instead of --noise's")
+    episodes: int = arg(200, "number of evaluation episodes")
+    seed: int = arg(0, "seed of the first episode (episode k uses seed + k)")
+    json: str | None = arg(None, "also write the metrics to this JSON file")
+    gains: str | None = arg(None, GAINS_HELP)
+    quiet: bool = arg(False, "no progress bar")
+
+
+@dataclasses.dataclass
+class RenderArgs:
+    """Render rollout videos headless (MP4) with an episode plot (PNG) beside each."""
+
+    out: str | None = arg(None, "output video, FILE.mp4", required=True)
+    method: Literal["slot-pid"] = arg("slot-pid", "rule policy to render (without --checkpoint)")
+    checkpoint: str | None = arg(None, "a trained run folder (hrl-mujoco train --out DIR)")
+    camera: Literal["chase", "top"] = arg("chase", "camera: chase (behind the ego) or top")
+    seed: int = arg(0, "seed of the first episode (episode k uses seed + k)")
+    episodes: int = arg(1, "episodes, one after the other in the video")
+    width: int = arg(640, "frame width in pixels")
+    height: int = arg(480, "frame height in pixels")
+    noise: bool = arg(False, f"add Gaussian observation noise (noise_std {NOISE_STD})")
+    noise_std: float | None = arg(None, "noise level to use instead of --noise's")
+    compare: str | None = arg(None, "comma-separated policies (slot-pid or run folders) "
+                                    "rendered side by side on the same seed")
+    gains: str | None = arg(None, GAINS_HELP)
+
+
+@dataclasses.dataclass
+class TunePidArgs:
+    """Identify plants in MuJoCo, design PID gains with python-control, validate, write them."""
+
+    out: str = arg("gains.json", "gains file to write; use it with --gains FILE on the "
+                                 "other verbs")
+    plots: str | None = arg(None, "folder for the PNG plots (identification, closed loop, "
+                                  "lane change)")
+    report: str | None = arg(None, "JSON report: fits, designs, margins, validation figures")
+    seed: int = arg(0, "seed of the operating points (same seed, same gains)")
+
+
+@dataclasses.dataclass
+class TableArgs:
+    """Train and evaluate every (method, noise, seed) in parallel: Table I and Figure 5."""
+
+    out: str | None = arg(None, "results folder; finished cells are kept and skipped",
+                          required=True)
+    seeds: int = arg(3, "seeds per method and noise setting")
+    episodes: int = arg(2000, "training episodes per cell (paper: 2000)")
+    eval_episodes: int = arg(200, "evaluation episodes per cell (paper: 200)")
+    methods: str = arg("ddqn-pid,hddqn,slot-pid,hddqn-pid,hddqn-pid-lstm",
+                       "comma-separated methods (the paper's five)")
+    runner: Literal["local", "ray"] = arg("local", "local process pool, or Ray tasks")
+    address: str | None = arg(None, "Ray cluster address (default: a local Ray runtime)")
+    workers: int = arg(0, "parallel cells (0: all cores)")
+    report_only: bool = arg(False, "only summarise the cells already finished in --out")
+    quiet: bool = arg(False, "no progress bar")
+
+
+@dataclasses.dataclass
+class PipelineArgs:
+    """The main job on the default scenario: gains, train, evaluate, render, in one folder."""
+
+    out: str = arg("runs/default", "folder for everything the job writes")
+    method: Literal["hddqn-pid-lstm", "hddqn-pid", "ddqn-pid", "hddqn"] = arg(
+        "hddqn-pid-lstm", "method to train (the paper's)")
+    episodes: int = arg(600, "training episodes (a few minutes here; the paper used 2000)")
+    eval_episodes: int = arg(200, "evaluation episodes, for the agent and for slot-pid")
+    seed: int = arg(0, "training seed")
+    tune: bool = arg(False, "re-tune the PID gains into DIR/gains.json first (else the "
+                            "committed gains)")
+    camera: Literal["chase", "top"] = arg("chase", "video camera")
+    quiet: bool = arg(False, "no progress bars")
+
+
+@dataclasses.dataclass
+class SweepArgs:
+    """Evaluate policies over every combination of physics and sensing conditions."""
+
+    out: str | None = arg(None, "results folder; finished points are kept", required=True)
+    param: list[str] | None = arg(None, "NAME=V1,V2,... (repeatable), e.g. "
+                                         "tyre_friction=1,0.7,0.4", required=True)
+    method: Literal["slot-pid", "none"] = arg("slot-pid", "rule policy to include ('none': "
+                                                         "only --checkpoint runs)")
+    checkpoint: list[str] | None = arg(None, "a trained run folder (repeatable)")
+    episodes: int = arg(100, "seeded evaluation episodes per point")
+    seed: int = arg(0, "seed of the first evaluation episode")
+    runner: Literal["local", "ray"] = arg("local", "local process pool, or Ray tasks")
+    address: str | None = arg(None, "Ray cluster address (default: a local Ray runtime)")
+    workers: int = arg(0, "parallel points (0: all cores)")
+    quiet: bool = arg(False, "no progress bar")
+
+
+@dataclasses.dataclass
+class BenchArgs:
+    """Measure simulated seconds per wall second: env, bare mj_step, highway-env."""
+
+    episodes: int = arg(30, "slot-policy episodes to time (in 3 interleaved rounds)")
+    render: bool = arg(False, "also time the video renderer at 640x480 (needs EGL or OSMesa)")
+    json: str | None = arg(None, "also write the figures to this JSON file")
+
+
+def _check_positive(name: str, value: int) -> None:
+    if value <= 0:
+        raise UserError(f"--{name.replace('_', '-')} must be > 0, got {value}")
+
+
+def _check_runner(a: Any) -> None:
+    if a.workers < 0:
+        raise UserError(f"--workers must be >= 0, got {a.workers}")
+    if a.address and a.runner != "ray":
+        raise UserError("--address needs --runner ray")
+
+
+def _scenario(a: Any) -> dict[str, Any]:
+    """The scenario fields the verb's flags set: noise, gains."""
+    noise_std = a.noise_std if a.noise_std is not None else NOISE_STD if a.noise else 0.0
+    if noise_std < 0:
+        raise UserError(f"--noise-std must be >= 0, got {noise_std}")
+    return {"noise_std": noise_std} | ({"gains": a.gains} if a.gains is not None else {})
+
+
+def _print_json(data: Any) -> None:
+    print(json_text(data), end="")
+
+
+_argv: list[str] = []  # the arguments main() was called with
+
+
+def _command() -> str:
+    """The command line that made a study's results (recorded in its outputs)."""
+    return "hrl-mujoco " + " ".join(x for x in _argv if x != "--report-only")
+
+
+def cmd_evaluate(a: EvaluateArgs) -> int:
+    from hrl_mujoco.evaluation import evaluate_policy
+
+    _check_positive("episodes", a.episodes)
+    check_writable(a.json)
+    metrics = evaluate_policy(a.checkpoint or a.method, a.episodes, a.seed, _scenario(a),
+                              progress=not a.quiet)
+    _print_json(metrics)
+    if a.json:
+        write_json(a.json, metrics)
+    return 0
+
+
+def cmd_render(a: RenderArgs) -> int:
+    from hrl_mujoco.videos import render_video
+
+    out = Path(a.out)  # type: ignore[arg-type]
+    if out.suffix.lower() != ".mp4":
+        raise UserError(f"--out must end in .mp4, got '{a.out}'")
+    check_writable(out)
+    _check_positive("episodes", a.episodes)
+    specs = ([s.strip() for s in a.compare.split(",")] if a.compare
+             else [a.checkpoint or a.method])
+    if any(not s for s in specs):
+        raise UserError(f"--compare has an empty entry: '{a.compare}'")
+    _print_json(render_video(out, specs, _scenario(a), camera=a.camera, width=a.width,
+                             height=a.height, seed=a.seed, episodes=a.episodes))
+    return 0
+
+
+def cmd_tune_pid(a: TunePidArgs) -> int:
+    from hrl_mujoco.tuning import run_tune_pid
+
+    check_writable(a.out)
+    check_writable(a.report)
+    if a.plots is not None and Path(a.plots).exists() and not Path(a.plots).is_dir():
+        raise UserError(f"--plots {a.plots} exists and is not a folder")
+    summary, failed = run_tune_pid(a.out, a.plots, a.report, a.seed)
+    _print_json(summary)
+    if failed:
+        print(f"hrl-mujoco: error: the specification is not met ({'; '.join(failed)}); best "
+              f"design printed above, {a.out} left unchanged", file=sys.stderr)
+        return 1
+    print(f"wrote {a.out}; use it with --gains {a.out}", file=sys.stderr)
+    return 0
+
+
+def cmd_train(a: Any) -> int:
+    from hrl_mujoco.training import train
+
+    try:
+        summary = train(a)
+    except KeyboardInterrupt:
+        return 130  # the checkpoint is saved; training said where
+    _print_json(summary)
+    return 0
+
+
+def cmd_table(a: TableArgs) -> int:
+    from hrl_mujoco.studies.table import GridSettings, parse_methods, run_table
+
+    for name in ("seeds", "episodes", "eval_episodes"):
+        _check_positive(name, getattr(a, name))
+    _check_runner(a)
+    methods = parse_methods(a.methods)
+    settings = GridSettings(episodes=a.episodes, eval_episodes=a.eval_episodes)
+    summary = run_table(a.out, methods, a.seeds, settings, a.runner,  # type: ignore[arg-type]
+                        a.workers or os.cpu_count() or 1, a.address, a.report_only,
+                        not a.quiet, _command())
+    _print_json(summary)
+    print((Path(a.out) / "table.md").read_text())  # type: ignore[arg-type]
+    return 0
+
+
+def cmd_sweep(a: SweepArgs) -> int:
+    from hrl_mujoco.studies.sweep import parse_param, run_sweep
+
+    _check_positive("episodes", a.episodes)
+    _check_runner(a)
+    params = [parse_param(p) for p in a.param or []]  # ValueError names the bad one
+    policies = ([] if a.method == "none" else [a.method]) + list(a.checkpoint or [])
+    if not policies:
+        raise UserError("nothing to sweep: give --checkpoint DIR or leave --method slot-pid")
+    summary = run_sweep(a.out, policies, params, a.episodes, a.seed,  # type: ignore[arg-type]
+                        a.runner, a.workers or os.cpu_count() or 1, a.address, not a.quiet,
+                        _command())
+    _print_json(summary)
+    print((Path(a.out) / "sweep.md").read_text())  # type: ignore[arg-type]
+    return 0
+
+
+def cmd_pipeline(a: PipelineArgs) -> int:
+    from hrl_mujoco.pipeline import run_pipeline
+
+    for name in ("episodes", "eval_episodes"):
+        _check_positive(name, getattr(a, name))
+    summary = run_pipeline(a.out, a.method, a.episodes, a.eval_episodes, a.seed, a.tune,
+                           a.camera, a.quiet)
+    print(f"done in {summary['wall_seconds']:.0f} s; files in {a.out}:")
+    for key, path in summary["files"].items():
+        print(f"  {key}: {path}")
+    return 0
+
+
+def cmd_bench(a: BenchArgs) -> int:
+    from hrl_mujoco.bench import render_fps, run_bench
+
+    _check_positive("episodes", a.episodes)
+    check_writable(a.json)
+    if a.render:
+        from hrl_mujoco.rendering import RenderError, select_backend
+
+        try:
+            select_backend()
+        except RenderError as exc:
+            raise UserError(str(exc)) from None
+    figures = run_bench(a.episodes)
+    if a.render:
+        figures.update(render_fps())
+    _print_json(figures)
+    if a.json:
+        write_json(a.json, figures)
+    return 0
+
+
+def _verbs() -> dict[str, tuple[type, Callable[[Any], int]]]:
+    from hrl_mujoco.training import TrainArgs
+
+    return {
+        "pipeline": (PipelineArgs, cmd_pipeline),
+        "train": (TrainArgs, cmd_train),
+        "evaluate": (EvaluateArgs, cmd_evaluate),
+        "render": (RenderArgs, cmd_render),
+        "tune-pid": (TunePidArgs, cmd_tune_pid),
+        "table": (TableArgs, cmd_table),
+        "sweep": (SweepArgs, cmd_sweep),
+        "bench": (BenchArgs, cmd_bench),
+    }
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, no usage dump
+        raise UserError(message)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="hrl-mujoco", description=DESCRIPTION)
+    parser.add_argument("--version", action="version", version=f"hrl-mujoco {__version__}")
+    sub = parser.add_subparsers(dest="verb", required=True, parser_class=_Parser,
+                                metavar="VERB")
+    for name, (cls, _) in _verbs().items():
+        p = sub.add_parser(name, help=cls.__doc__, description=cls.__doc__)
+        add_dataclass_args(p, cls)
+    return parser
+
+
+def _verb_list() -> str:
+    lines = [f"hrl-mujoco {__version__}: {DESCRIPTION}", "", "verbs:"]
+    lines += [f"  {name:<10} {cls.__doc__}" for name, (cls, _) in _verbs().items()]
+    lines += ["", "hrl-mujoco VERB --help shows a verb's flags."]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from hrl_mujoco.controllers.gains import GainsError
+
+    argv = sys.argv[1:] if argv is None else argv
+    _argv[:] = argv
+    if not argv:
+        print(_verb_list())
+        return 0
+    try:
+        ns = build_parser().parse_args(argv)
+        cls, run = _verbs()[ns.verb]
+        args = cls(**{f.name: getattr(ns, f.name) for f in dataclasses.fields(cls)})
+        return run(args)
+    except (UserError, GainsError, ValueError) as exc:
+        print(f"hrl-mujoco: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("hrl-mujoco: interrupted", file=sys.stderr)
+        return 130
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"hrl-mujoco: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,219 @@
+"""The scenario configuration: one dataclass, units on every field, validated on creation.
+
+Defaults follow the paper (../shared/seed) and the figures of the authors' public code as listed in
+docs/DESIGN.md section 5; where a number is our choice, the comment says so. Field names are the
+keyword overrides that ``gymnasium.make(id, **overrides)`` accepts.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+# The observation noise that --noise switches on (std as a fraction of each value's scale). The
+# paper gives no level; at 0.25 the slot rule loses about as much as the paper's (99% -> 81%).
+NOISE_STD = 0.25
+
+# Scenario fields that can change between episodes without rebuilding the model
+# (``LaneChangeEnv.set_conditions``): what sweeps and randomised training vary.
+CONDITION_FIELDS = ("tyre_friction", "ego_mass_scale", "actuator_delay", "obs_dropout",
+                    "noise_std", "traffic_speed_min", "traffic_speed_max",
+                    "obstacle_distance_min", "obstacle_distance_max")
+
+# Named reward terms, each with a weight in the config (``reward_<term>``), split between the
+# option (high-level) reward and the planner (low-level) reward as in the paper, section IV-E.
+OPTION_REWARD_TERMS = ("progress", "collision", "success", "option_not_required")
+PLANNER_REWARD_TERMS = ("time", "collision", "unsafe", "choice_not_required", "unsmoothness")
+
+
+@dataclasses.dataclass(frozen=True)
+class ScenarioConfig:
+    # --- road -------------------------------------------------------------------------------
+    lane_width: float = 3.5  # m, authors' code
+    road_length: float = 160.0  # m, from road_start; covers the goal and the follow points
+    road_start: float = -30.0  # m, x of the road's rear end (the ego starts at x = 0)
+    target_lane: int = 1  # lane index of the target lane (lane 0 is the ego lane, +y to the left)
+
+    # --- timing -----------------------------------------------------------------------------
+    physics_dt: float = 0.005  # s, MuJoCo timestep (docs/DESIGN.md 6: matched the bicycle model)
+    control_period: float = 0.05  # s, PID and traffic rate; a whole number of physics steps
+    time_limit: float = 40.0  # s of simulated time; ours (authors' episodes ran 20-25 s)
+    max_subtrajectory_time: float = 8.0  # s, bound on one environment step (one waypoint)
+    wait_time: float = 1.0  # s, duration of the 'wait' choice (its waypoint is never reached)
+
+    # --- ego car ----------------------------------------------------------------------------
+    ego_start_speed: float = 0.0  # m/s; the ego starts at rest at x = 0 in lane 0
+    max_accel: float = 1.5  # m/s^2, speed-reference ramp up (comfortable urban driving)
+    max_decel: float = 3.0  # m/s^2, speed-reference ramp down (below the 4.9 m/s^2 comfort bound)
+    max_jerk: float = 2.5  # m/s^3, jerk limit of the speed reference (comfort bound: 4.13); ours
+    lookahead_time: float = 0.8  # s, look-ahead point distance per m/s of speed (lateral tracking)
+    lookahead_min: float = 4.0  # m, shortest look-ahead distance
+    waypoint_tolerance: float = 1.0  # m, a waypoint counts as reached this far before its x
+    control: str = "pid"  # 'pid' (waypoints + PID) or 'direct' (held throttle/steer/brake)
+    direct_hold_time: float = 0.5  # s, how long one direct-control primitive is held
+    gains: str | None = None  # path of a PID gains file; None: controllers/default_gains.json
+
+    # --- scripted traffic -------------------------------------------------------------------
+    obstacle_distance_min: float = 29.0  # m ahead of the ego (centre to centre), authors' code
+    obstacle_distance_max: float = 59.0  # m, authors' code
+    car_a_offset: float = 0.0  # m, car A starts beside the ego (authors' code)
+    car_b_gap: float = 9.0  # m, car B starts this far ahead of car A (authors' code)
+    traffic_speed_min: float = 3.5  # m/s (12.6 km/h); ours: urban flow around the ego's
+    traffic_speed_max: float = 6.0  # m/s (21.6 km/h)   choice speeds (7 to 17 km/h)
+    traffic_speed_variation: float = 0.5  # m/s, amplitude of each car's sinusoidal speed profile
+    traffic_speed_period: float = 8.0  # s, period of that profile (random phase per car)
+    traffic_min_gap: float = 2.0  # m, bumper gap a traffic car keeps at standstill
+    traffic_time_gap: float = 1.0  # s, extra gap per m/s of speed (car following)
+
+    # --- goal and events --------------------------------------------------------------------
+    goal_distance: float = 90.0  # m ahead of the ego start, in the target lane (authors' code)
+    goal_tolerance: float = 12.0  # m, the goal counts as reached this far before it (authors)
+    collision_gap: float = 0.3  # m; a footprint gap below this counts as a collision (ours)
+
+    # --- physics and sensing conditions (the sweeps of issue 7) ------------------------------
+    tyre_friction: float = 1.0  # tyre-road friction coefficient: dry asphalt ~1.0, wet ~0.7,
+    #                             snow ~0.3 (MuJoCo takes the larger of the two geoms' values,
+    #                             so the road and the tyres are both set to it)
+    ego_mass_scale: float = 1.0  # factor on the ego chassis mass and inertia (1520 kg car)
+    actuator_delay: float = 0.0  # s, steering and pedal commands reach the car this late; a
+    #                              whole number of control periods
+    obs_dropout: float = 0.0  # probability that an observation is missing (the last one is kept)
+
+    # --- observation ------------------------------------------------------------------------
+    safe_distance_stopped: float = 16.0  # m, safe range to a stopped car (paper)
+    safe_distance_moving: float = 9.0  # m, safe range to a moving car (paper)
+    noise_std: float = 0.0  # Gaussian noise, std as a fraction of each value's scale (see env)
+    obs_history: int = 3  # steps of history the agents stack (paper); the env returns one step
+
+    # --- rewards (weights; the terms are named in OPTION/PLANNER_REWARD_TERMS) --------------
+    reward_progress: float = 5.0  # per m of progress towards the goal (option)
+    reward_success: float = 1000.0  # on success (option), authors' code
+    reward_collision: float = -100.0  # on collision (option and planner), authors' code
+    reward_option_not_required: float = -10.0  # lane-change option while already in target lane
+    reward_time: float = -1.0  # per s of simulated time (planner)
+    reward_unsafe: float = -5.0  # per s, times sum of exp(-gap/scale) to cars in the ego's path
+    unsafe_scale_stopped: float = 10.0  # m, scale of the unsafe penalty to a stopped car (authors)
+    unsafe_scale_moving: float = 6.0  # m, scale of the unsafe penalty to a moving car (authors)
+    reward_choice_not_required: float = -5.0  # 'wait' chosen while the lane ahead is clear
+    reward_unsmoothness: float = -5.0  # per choice-index step between chosen and speed-fit choice
+
+    def __post_init__(self) -> None:
+        _validate(self)
+
+    @property
+    def delay_periods(self) -> int:
+        """Control periods of actuator delay."""
+        return round(self.actuator_delay / self.control_period)
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control period."""
+        return round(self.control_period / self.physics_dt)
+
+    @classmethod
+    def from_overrides(cls, **overrides: Any) -> ScenarioConfig:
+        """The default scenario with some fields replaced; unknown fields raise ValueError."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        for name in overrides:
+            if name not in known:
+                raise ValueError(f"unknown scenario field '{name}'")
+        return cls(**overrides)
+
+    def replace(self, **overrides: Any) -> ScenarioConfig:
+        return dataclasses.replace(self, **overrides)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def _check_number(cfg: ScenarioConfig, name: str, lo: float, hi: float, *, integer: bool = False,
+                  lo_open: bool = False) -> None:
+    value = getattr(cfg, name)
+    kind = "an integer" if integer else "a number"
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or (
+            integer and not isinstance(value, int)):
+        raise ValueError(f"scenario field '{name}' must be {kind}, got {value!r}")
+    bad_lo = value <= lo if lo_open else value < lo
+    if not math.isfinite(value) or bad_lo or value > hi:
+        left = "(" if lo_open else "["
+        raise ValueError(f"scenario field '{name}' = {value!r} is outside its valid range "
+                         f"{left}{lo}, {hi}]")
+
+
+_RANGES: dict[str, tuple[float, float, bool]] = {
+    # name: (low, high, low is open)
+    "lane_width": (2.5, 5.0, False),
+    "road_length": (50.0, 2000.0, False),
+    "road_start": (-200.0, -10.0, False),
+    "physics_dt": (0.0, 0.02, True),
+    "control_period": (0.0, 0.5, True),
+    "time_limit": (0.0, 600.0, True),
+    "max_subtrajectory_time": (0.0, 60.0, True),
+    "wait_time": (0.0, 10.0, True),
+    "ego_start_speed": (0.0, 20.0, False),
+    "max_accel": (0.0, 5.0, True),
+    "max_decel": (0.0, 8.0, True),
+    "max_jerk": (0.0, 100.0, True),
+    "lookahead_time": (0.0, 5.0, False),
+    "lookahead_min": (0.5, 50.0, False),
+    "waypoint_tolerance": (0.0, 5.0, False),
+    "direct_hold_time": (0.0, 5.0, True),
+    "obstacle_distance_min": (10.0, 1000.0, False),
+    "obstacle_distance_max": (10.0, 1000.0, False),
+    "car_a_offset": (-50.0, 50.0, False),
+    "car_b_gap": (4.5, 100.0, False),
+    "traffic_speed_min": (0.0, 25.0, False),
+    "traffic_speed_max": (0.0, 25.0, False),
+    "traffic_speed_variation": (0.0, 10.0, False),
+    "traffic_speed_period": (0.0, 1000.0, True),
+    "traffic_min_gap": (0.0, 50.0, False),
+    "traffic_time_gap": (0.0, 10.0, False),
+    "goal_distance": (10.0, 1000.0, False),
+    "goal_tolerance": (0.0, 100.0, False),
+    "collision_gap": (0.0, 5.0, False),
+    "safe_distance_stopped": (0.0, 200.0, True),
+    "safe_distance_moving": (0.0, 200.0, True),
+    "noise_std": (0.0, 10.0, False),
+    "tyre_friction": (0.1, 1.5, False),
+    "ego_mass_scale": (0.5, 2.0, False),
+    "actuator_delay": (0.0, 0.5, False),
+    "obs_dropout": (0.0, 0.9, False),
+    "unsafe_scale_stopped": (0.0, 200.0, True),
+    "unsafe_scale_moving": (0.0, 200.0, True),
+}
+
+
+def _validate(cfg: ScenarioConfig) -> None:
+    for name, (lo, hi, lo_open) in _RANGES.items():
+        _check_number(cfg, name, lo, hi, lo_open=lo_open)
+    for f in dataclasses.fields(cfg):
+        if f.name.startswith("reward_"):
+            _check_number(cfg, f.name, -1e6, 1e6)
+    _check_number(cfg, "target_lane", 1, 1, integer=True)
+    _check_number(cfg, "obs_history", 1, 100, integer=True)
+    if cfg.control not in ("pid", "direct"):
+        raise ValueError(f"scenario field 'control' must be 'pid' or 'direct', got {cfg.control!r}")
+    if cfg.gains is not None and not isinstance(cfg.gains, str):
+        raise ValueError(f"scenario field 'gains' must be a path string or None, got {cfg.gains!r}")
+    ratio = cfg.control_period / cfg.physics_dt
+    if abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise ValueError(f"scenario field 'control_period' = {cfg.control_period} s must be a whole "
+                         f"number of physics steps (physics_dt = {cfg.physics_dt} s)")
+    delay_periods = cfg.actuator_delay / cfg.control_period
+    if abs(delay_periods - round(delay_periods)) > 1e-9 * max(delay_periods, 1.0):
+        raise ValueError(f"scenario field 'actuator_delay' = {cfg.actuator_delay} s must be a "
+                         f"whole number of control periods ({cfg.control_period} s)")
+    if cfg.obstacle_distance_min > cfg.obstacle_distance_max:
+        raise ValueError("scenario field 'obstacle_distance_min' must be <= 'obstacle_distance_max'")
+    if cfg.traffic_speed_min > cfg.traffic_speed_max:
+        raise ValueError("scenario field 'traffic_speed_min' must be <= 'traffic_speed_max'")
+    road_end = cfg.road_start + cfg.road_length
+    # The obstacle must sit on the road with room to pass it; the goal must lie on the road.
+    if cfg.obstacle_distance_max + 30.0 > road_end:
+        raise ValueError(f"scenario field 'obstacle_distance_max' = {cfg.obstacle_distance_max} m "
+                         f"puts the obstacle beyond the road (valid range [10, {road_end - 30.0}] m "
+                         f"for road_length {cfg.road_length} m)")
+    if cfg.goal_distance + 20.0 > road_end:
+        raise ValueError(f"scenario field 'goal_distance' = {cfg.goal_distance} m lies beyond the "
+                         f"road (valid range [10, {road_end - 20.0}] m)")

@@ -1,0 +1,21 @@
+"""Controllers: the PID law, waypoint tracking and offline gain design (pure numerical code).
+
+Nothing here knows MuJoCo: the simulator side (hrl_mujoco) passes signals in and applies the
+commands; identification and design work on arrays.
+"""
+
+from .gains import ControllerGains, GainsError, gains_to_dict, load_gains
+from .pid import PID, PIDGains
+from .tracking import LanePath, SpeedReference, WaypointTracker
+
+__all__ = [
+    "PID",
+    "ControllerGains",
+    "GainsError",
+    "LanePath",
+    "PIDGains",
+    "SpeedReference",
+    "WaypointTracker",
+    "gains_to_dict",
+    "load_gains",
+]

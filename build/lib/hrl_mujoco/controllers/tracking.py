@@ -1,0 +1,144 @@
+"""Waypoint tracking: a smooth path to the target waypoint, a speed reference, two PID loops.
+
+Pure numerical code on scalars: the environment passes the ego's state in and applies the
+commands it gets back. Units: m, m/s, rad.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .gains import ControllerGains
+from .pid import PID
+
+
+def smoothstep5_slope(s: float) -> float:
+    """d smoothstep5 / ds."""
+    if s <= 0.0 or s >= 1.0:
+        return 0.0
+    return 30.0 * s * s * (1.0 - s) * (1.0 - s)
+
+
+def smoothstep5(s: float) -> float:
+    """Quintic blend 0 -> 1 with zero slope and curvature at both ends (minimum-jerk shape)."""
+    if s <= 0.0:
+        return 0.0
+    if s >= 1.0:
+        return 1.0
+    return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
+
+
+@dataclass(frozen=True)
+class LanePath:
+    """y(x): from (x_start, y_start) blend to the lane centre y_end, reached at x_end, then straight.
+
+    A lane-follow path has y_start == y_end. A lane change to a waypoint at (x_end, y_end) is the
+    quintic blend, so the lateral acceleration starts and ends at zero.
+    """
+
+    x_start: float
+    y_start: float
+    x_end: float
+    y_end: float
+
+    def y_at(self, x: float) -> float:
+        span = self.x_end - self.x_start
+        if span <= 0.0:
+            return self.y_end
+        return self.y_start + (self.y_end - self.y_start) * smoothstep5((x - self.x_start) / span)
+
+    def slope_at(self, x: float) -> float:
+        """dy/dx of the path at x."""
+        span = self.x_end - self.x_start
+        if span <= 0.0:
+            return 0.0
+        return (self.y_end - self.y_start) / span * smoothstep5_slope((x - self.x_start) / span)
+
+
+SNAP_SPEED = 0.005  # m/s; closer than this the reference takes the target exactly
+
+
+class SpeedReference:
+    """Speed reference towards the target within the accel/decel limits and a jerk limit.
+
+    The reference's acceleration heads for (target - v) / settle_time, clipped to
+    [-max_decel, max_accel], and changes by at most max_jerk per second: an S-curve, so a new
+    target speed never asks the car for a step in acceleration.
+    """
+
+    SETTLE_TIME = 0.7  # s, time constant of the final approach to the target speed
+
+    def __init__(self, max_accel: float, max_decel: float, dt: float,
+                 max_jerk: float = math.inf):
+        self.max_accel = max_accel
+        self.max_decel = max_decel
+        self.jerk_step = max_jerk * dt
+        self.dt = dt
+        self.value = 0.0
+        self.accel = 0.0
+
+    def reset(self, speed: float) -> None:
+        self.value = speed
+        self.accel = 0.0
+
+    def __call__(self, target: float) -> float:
+        error = target - self.value
+        wanted = min(max(error / self.SETTLE_TIME, -self.max_decel), self.max_accel)
+        a = self.accel
+        a = min(wanted, a + self.jerk_step) if wanted > a else max(wanted, a - self.jerk_step)
+        v = self.value + a * self.dt
+        if (target - v) * error <= 0.0 or abs(target - v) < SNAP_SPEED:  # reached: settle on it
+            v, a = target, 0.0
+        self.value, self.accel = max(v, 0.0), a
+        return self.value
+
+
+# Below this speed with a zero target the car is held with full brake (a parked car does not
+# creep on the integral of a tiny speed error).
+HOLD_SPEED = 0.2  # m/s
+
+
+PREVIEW_TIME = 0.3  # s; the path heading is read this far ahead, for the steering lag
+
+
+class WaypointTracker:
+    """Longitudinal PID (speed -> pedal) and lateral PID (heading to look-ahead point -> steer)."""
+
+    def __init__(self, gains: ControllerGains, dt: float, max_accel: float, max_decel: float,
+                 lookahead_time: float, lookahead_min: float, max_jerk: float = math.inf):
+        self.speed_pid = PID(gains.longitudinal, dt)
+        self.heading_pid = PID(gains.lateral, dt)
+        self.speed_ref = SpeedReference(max_accel, max_decel, dt, max_jerk)
+        self.lookahead_time = lookahead_time
+        self.lookahead_min = lookahead_min
+        self.path = LanePath(0.0, 0.0, 0.0, 0.0)
+        self.target_speed = 0.0
+
+    def reset(self, speed: float, steer: float = 0.0) -> None:
+        self.speed_pid.reset()
+        self.heading_pid.reset(output=steer)
+        self.speed_ref.reset(speed)
+
+    def set_target(self, path: LanePath, target_speed: float) -> None:
+        self.path = path
+        self.target_speed = target_speed
+
+    def __call__(self, x: float, y: float, yaw: float, speed: float) -> tuple[float, float, float]:
+        """(steer [rad], throttle [0..1], brake [0..1]) for one control period."""
+        v_ref = self.speed_ref(self.target_speed)
+        if v_ref <= 0.0 and speed < HOLD_SPEED:
+            self.speed_pid.reset()
+            pedal = -1.0
+        else:
+            pedal = self.speed_pid(v_ref, speed)
+        # Heading reference: the path's own heading a little ahead (feedforward, so a lane
+        # change starts and ends with zero steering), plus a correction of the cross-track
+        # error that closes it over the look-ahead distance.
+        lookahead = max(self.lookahead_min, self.lookahead_time * speed)
+        path_heading = math.atan(self.path.slope_at(x + PREVIEW_TIME * speed))
+        heading_ref = path_heading + math.atan2(self.path.y_at(x) - y, lookahead)
+        steer = self.heading_pid(heading_ref, yaw)
+        if pedal >= 0.0:
+            return steer, pedal, 0.0
+        return steer, 0.0, -pedal

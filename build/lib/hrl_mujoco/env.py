@@ -1,0 +1,253 @@
+"""The lane-change environment (Gymnasium API).
+
+One ``step`` is one decision of the hierarchical agent: the action type decodes it into
+(option, choice), the controller turns that into a step plan and, once per control period,
+into actuator commands (hrl_mujoco/actions.py), and the task judges what happened
+(hrl_mujoco/task.py). The step loop itself is small hooks in the HighwayEnv manner:
+``_control_step`` advances the physics by one control period, the task reads the events,
+``task.rewards`` returns the named reward terms.
+
+Observation (14 float32 values, the paper's order):
+    v_e, lane_e, then for f in (obstacle, car A, car B): v_f, d_cf, d_cfr, lane_f
+v in m/s; d_cf = x_f - x_e in m (positive ahead); d_cfr = d_cf / safe distance (16 m to the
+stopped obstacle, 9 m to moving cars); lane ids 0 (ego lane) and 1 (target lane), from the
+centre's y. With ``noise_std`` > 0 each value gets Gaussian noise of std ``noise_std`` times the
+value's scale (``obs_scale``: 5 m/s, 1 lane, the safe distance, 1 for ratios), drawn from the
+env's seeded generator.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+
+from hrl_mujoco import planner
+from hrl_mujoco.actions import DirectControl, FlatActions, HierarchicalActions, WaypointControl
+from hrl_mujoco.config import CONDITION_FIELDS, ScenarioConfig
+from hrl_mujoco.controllers.gains import ControllerGains, load_gains
+from hrl_mujoco.physics import EgoState, ScenePhysics
+from hrl_mujoco.task import NUM_CARS, LaneChangeTask, LaneWatch, StepEvents
+from hrl_mujoco.traffic import SpeedProfile, traffic_commands
+
+OBS_SIZE = 14
+OBS_BOUND = 1000.0
+MAX_HEIGHT_CHANGE = 0.5  # m; the chassis leaving its ride height by more means a flip or a jump
+
+# Per-control-period record fields (when ``record_trace`` is on): used by metrics and videos.
+TRACE_FIELDS = ("t", "x", "y", "yaw", "speed", "lateral_speed", "yaw_rate", "steer", "throttle",
+                "brake", "option", "choice")
+
+
+def obs_scale(cfg: ScenarioConfig) -> np.ndarray:
+    per_car = [(5.0, cfg.safe_distance_stopped, 1.0, 1.0)] + [
+        (5.0, cfg.safe_distance_moving, 1.0, 1.0)] * 2
+    return np.array([5.0, 1.0] + [v for car in per_car for v in car], dtype=np.float64)
+
+
+class LaneChangeEnv(gym.Env):
+    """Urban lane change around a parked car with traffic in the target lane (MultiDiscrete)."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"]}
+    action_type_class: ClassVar[type] = HierarchicalActions
+
+    def __init__(self, render_mode: str | None = None, **overrides: Any):
+        self.config = ScenarioConfig.from_overrides(**overrides)
+        cfg = self.config
+        self.physics = ScenePhysics(cfg.lane_width, cfg.road_length, cfg.road_start,
+                                    cfg.physics_dt)
+        self.physics.set_conditions(cfg.tyre_friction, cfg.ego_mass_scale)
+        self.task = LaneChangeTask(cfg, self.physics)
+        self.action_type = self.action_type_class()
+        self.action_space = self.action_type.space
+        self.controller: WaypointControl | DirectControl = DirectControl(cfg)
+        if cfg.control == "pid":
+            self.set_gains(load_gains(cfg.gains))
+        # Finite bounds far outside anything the scene produces (m, m/s, ratios, lane ids).
+        self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(OBS_SIZE,),
+                                                dtype=np.float32)
+        self.render_mode = render_mode
+        self._renderer = None
+        self._obs_scale = obs_scale(cfg)
+        self._car_length = 2.0 * self.physics.traffic_half_extents[1][0]  # for car following
+        self.record_trace = False  # set True to get info["trace"] (per control period)
+        self.control_callback: Callable[[LaneChangeEnv], None] | None = None  # e.g. video frames
+        self._profiles: list[SpeedProfile] = []
+        self.decision = (0, 0)  # the (option, choice) being executed
+        self.subtrajectory: planner.SubTrajectory | None = None
+        self.step_events = StepEvents()
+        self._done = True
+
+    def set_gains(self, gains: ControllerGains) -> None:
+        """Use these PID gains from the next step on (the config's ``gains`` file by default)."""
+        self.controller = WaypointControl(self.config, gains)
+
+    @property
+    def gains(self) -> ControllerGains | None:
+        return getattr(self.controller, "gains", None)
+
+    def set_conditions(self, **fields: Any) -> None:
+        """Change physics and sensing conditions (CONDITION_FIELDS) for the next episode."""
+        bad = [k for k in fields if k not in CONDITION_FIELDS]
+        if bad:
+            raise ValueError(f"'{bad[0]}' is not a condition field (known: "
+                             f"{', '.join(CONDITION_FIELDS)})")
+        self.config = self.config.replace(**fields)
+        self.task.cfg = self.config
+        self.controller.cfg = self.config
+        self.physics.set_conditions(self.config.tyre_friction, self.config.ego_mass_scale)
+
+    # --- gymnasium API ----------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        cfg, rng = self.config, self.np_random
+        obstacle_x = float(rng.uniform(cfg.obstacle_distance_min, cfg.obstacle_distance_max))
+        speeds = rng.uniform(cfg.traffic_speed_min, cfg.traffic_speed_max, size=2)
+        phases = rng.uniform(0.0, 2.0 * math.pi, size=2)
+        self._profiles = [SpeedProfile(0.0)] + [
+            SpeedProfile(float(s), cfg.traffic_speed_variation, cfg.traffic_speed_period,
+                         float(p)) for s, p in zip(speeds, phases)]
+        car_a_x = cfg.car_a_offset
+        xs = [obstacle_x, car_a_x, car_a_x + cfg.car_b_gap]
+        self.physics.reset(cfg.ego_start_speed, xs, [p(0.0) for p in self._profiles])
+        self._ride_height = self.physics.ego_height()
+        self.controller.reset(cfg.ego_start_speed)
+        self.task.reset()
+        self.decision = (0, 0)
+        self.subtrajectory = None
+        self.step_events = StepEvents()
+        self._done = False
+        self._delayed = deque([(0.0, 0.0, 1.0)] * cfg.delay_periods)  # braked until it arrives
+        self._last_obs = None
+        ego = self.physics.ego()
+        return self._observe(ego), self._info(ego, None, {}, {}, None)
+
+    def step(self, action):
+        if self._done:
+            raise RuntimeError("step() called on a finished episode; call reset() first")
+        option, choice = self.decision = self.action_type.decode(action)
+        cfg, task = self.config, self.task
+        ego = self.physics.ego()
+        context = task.decision_context(ego)
+        events = self.step_events = StepEvents()  # readable by control_callback (videos)
+        plan = self.controller.begin(option, choice, ego, task.lane_of(ego.y))
+        self.subtrajectory = plan.subtrajectory
+        watch = LaneWatch(task, ego, plan.follow_lane, plan.follow_from_x)
+        t0 = self.physics.time
+        while True:
+            ego = self._control_step(ego, self.controller(ego), events)
+            watch.update(ego, events)
+            if task.ends_episode(ego, events):
+                break
+            now = self.physics.time
+            if (ego.x >= plan.end_x or now - t0 >= plan.time_bound - 1e-9
+                    or now >= cfg.time_limit - 1e-9):
+                break
+        if self.physics.diverged():
+            events.physics_fault = True
+        events.duration = self.physics.time - t0
+        success, termination, terminated, truncated = task.outcome(ego, events)
+        self._done = terminated or truncated
+        option_terms, planner_terms = task.rewards(option, choice, ego, context, events, success)
+        reward = sum(option_terms.values()) + sum(planner_terms.values())
+        obs = self._observe(ego) if not events.physics_fault else self._last_obs
+        info = self._info(ego, events, option_terms, planner_terms, termination)
+        info["success"] = success
+        return obs, float(reward), terminated, truncated, info
+
+    def render(self):
+        if self._renderer is None:
+            from hrl_mujoco.rendering import EpisodeRenderer  # rendering loads OpenGL
+
+            self._renderer = EpisodeRenderer(self)
+        return self._renderer.frame()
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # --- hooks ------------------------------------------------------------------------------
+    def _control_step(self, ego: EgoState, controls: tuple[float, float, float],
+                      events: StepEvents) -> EgoState:
+        """Traffic commands, ego commands, ``substeps`` physics steps, then the events."""
+        cfg, phys = self.config, self.physics
+        t_before = phys.time
+        xs = [phys.traffic_x(i) for i in range(NUM_CARS)]
+        commands = traffic_commands(t_before, xs, self.task.lanes, self._profiles, ego.x,
+                                    self.task.lane_of(ego.y), ego.speed, cfg.traffic_min_gap,
+                                    cfg.traffic_time_gap, self._car_length)
+        for i, v in enumerate(commands):
+            phys.set_traffic_speed(i, v)
+        steer, throttle, brake = controls
+        if self._delayed:  # actuator delay: the command sent now arrives delay_periods later
+            self._delayed.append(controls)
+            phys.set_ego_controls(*self._delayed.popleft())
+        else:
+            phys.set_ego_controls(steer, throttle, brake)
+        phys.step(cfg.substeps)
+        # MuJoCo resets the state (time back to 0) when it meets NaN or huge values; the cheap
+        # checks here catch that and a flip, the full warning check runs once per env step.
+        ego = phys.ego()
+        if (phys.time < t_before or not math.isfinite(ego.x + ego.y + ego.speed + ego.yaw_rate)
+                or abs(phys.ego_height() - self._ride_height) > MAX_HEIGHT_CHANGE):
+            events.physics_fault = True
+            return ego
+        self.task.control_period_events(ego, events)
+        if self.record_trace:
+            events.trace.append((phys.time, ego.x, ego.y, ego.yaw, ego.speed, ego.lateral_speed,
+                                 ego.yaw_rate, steer, throttle, brake, *self.decision))
+        if self.control_callback is not None:
+            self.control_callback(self)
+        return ego
+
+    # --- helpers ----------------------------------------------------------------------------
+    def _observe(self, ego: EgoState) -> np.ndarray:
+        cfg = self.config
+        if (cfg.obs_dropout > 0.0 and self._last_obs is not None
+                and self.np_random.random() < cfg.obs_dropout):
+            return self._last_obs  # the observation is missing: the last one is kept
+        phys, task = self.physics, self.task
+        values = [ego.speed, float(task.lane_of(ego.y))]
+        for i in range(NUM_CARS):
+            d = phys.traffic_x(i) - ego.x
+            values += [phys.traffic_speed(i), d, d / task.safe[i], float(task.lanes[i])]
+        obs = np.array(values, dtype=np.float64)
+        if cfg.noise_std > 0.0:
+            obs += self.np_random.normal(0.0, 1.0, OBS_SIZE) * cfg.noise_std * self._obs_scale
+        self._last_obs = np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+        return self._last_obs
+
+    def _info(self, ego: EgoState, events: StepEvents | None, option_terms: dict[str, float],
+              planner_terms: dict[str, float], termination: str | None) -> dict[str, Any]:
+        info: dict[str, Any] = {
+            "reward_option": float(sum(option_terms.values())),
+            "reward_planner": float(sum(planner_terms.values())),
+            "reward_terms_option": option_terms,
+            "reward_terms_planner": planner_terms,
+            "collision": bool(events.collision) if events else False,
+            "lane_invasion": bool(events.lane_invasion) if events else False,
+            "success": False,
+            "termination": termination,
+            "option": self.decision[0],
+            "choice": self.decision[1],
+            "sim_time": self.physics.time,
+            "step_duration": events.duration if events else 0.0,
+            "min_gap": events.min_gap if events else math.inf,
+            "ego_x": ego.x,
+            "ego_y": ego.y,
+            "ego_speed": ego.speed,
+        }
+        if self.record_trace and events is not None:
+            info["trace"] = events.trace
+        return info
+
+
+class LaneChangeFlatEnv(LaneChangeEnv):
+    """The same task with Discrete(6) actions: action = option * 3 + choice."""
+
+    action_type_class = FlatActions

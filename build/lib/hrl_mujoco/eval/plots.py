@@ -1,0 +1,59 @@
+"""Episode plots: speed, accelerations, jerks, lateral offset and the decision timeline."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless
+import matplotlib.pyplot as plt
+
+from .smoothness import COMFORT_LATERAL_ACCEL, COMFORT_LONGITUDINAL_JERK
+
+PANEL_TITLES = ("speed", "acceleration", "jerk", "lateral position", "decision")
+
+
+def episode_figure(signals: Mapping[str, Any], decision_labels: Sequence[str], title: str = "",
+                   lane_width: float = 3.5):
+    """The five-panel figure of one episode. ``signals``: eval.smoothness.trace_signals;
+    ``decision_labels``: the name of each decision code ``option * 3 + choice``."""
+    t = signals["t"]
+    fig, axes = plt.subplots(5, 1, figsize=(9, 11), sharex=True)
+    ax = axes[0]
+    ax.plot(t, signals["speed"] * 3.6, color="k")
+    ax.set_ylabel("speed [km/h]")
+    ax = axes[1]
+    ax.plot(t, signals["accel_long"], label="longitudinal")
+    ax.plot(t, signals["accel_lat"], label="lateral")
+    for sign in (1, -1):
+        ax.axhline(sign * COMFORT_LATERAL_ACCEL, color="grey", ls=":", lw=0.8)
+    ax.set_ylabel("accel [m/s²]")
+    ax.legend(loc="upper right", fontsize=8)
+    ax = axes[2]
+    ax.plot(t, signals["jerk_long"], label="longitudinal")
+    ax.plot(t, signals["jerk_lat"], label="lateral")
+    for sign in (1, -1):
+        ax.axhline(sign * COMFORT_LONGITUDINAL_JERK, color="grey", ls=":", lw=0.8)
+    ax.set_ylabel("jerk [m/s³]")
+    ax.legend(loc="upper right", fontsize=8)
+    ax = axes[3]
+    ax.plot(t, signals["y"], color="tab:green")
+    for k in range(3):  # lane boundaries of the two lanes
+        ax.axhline((k - 0.5) * lane_width, color="grey", ls="--" if k == 1 else "-", lw=0.8)
+    ax.set_ylabel("lateral y [m]")
+    ax = axes[4]
+    code = signals["option"] * 3 + signals["choice"]
+    ax.step(t, code, where="post", color="tab:purple")
+    ax.set_yticks(range(len(decision_labels)))
+    ax.set_yticklabels(decision_labels, fontsize=7)
+    ax.set_ylim(-0.5, len(decision_labels) - 0.5)
+    ax.set_xlabel("simulated time [s]")
+    for ax, name in zip(axes, PANEL_TITLES):
+        ax.set_title(name, fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,96 @@
+"""Writing files: one atomic writer for everything the project writes.
+
+A write goes to a temporary file beside the target, which is renamed over the target only when
+complete, so a kill or an error at any moment leaves the old file or the new one, never half of
+one. The temporary file is created with mode 0666 minus the user's umask (0644 under umask 022),
+the mode any normal file gets; ``tempfile.mkstemp`` would make it 0600.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import secrets
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from hrl_mujoco.errors import UserError
+
+
+def check_writable(path: str | os.PathLike | None) -> None:
+    """Fail before any work when an output file could not be written (UserError)."""
+    if path is None:
+        return
+    folder = Path(path).parent
+    if not folder.is_dir():
+        raise UserError(f"cannot write {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise UserError(f"cannot write {path}: folder {folder} is not writable")
+
+
+def write_atomic(path: str | os.PathLike, write: Callable[[Path], None], *,
+                 fsync: bool = False) -> Path:
+    """``write(tmp)`` fills a temporary file (same folder, same suffix, already created with
+    the umask's mode), which then replaces ``path``. Returns ``path``."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.{secrets.token_hex(4)}.partial{path.suffix}")
+    os.close(os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
+    try:
+        write(tmp)
+        if fsync:
+            with open(tmp, "rb+") as f:
+                os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_text(path: str | os.PathLike, text: str) -> Path:
+    return write_atomic(path, lambda tmp: tmp.write_text(text))
+
+
+def json_safe(value: Any) -> Any:
+    """Standard JSON: infinities and NaN (a loop that never settles, no rate limit) -> null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
+
+
+def json_text(data: Any) -> str:
+    return json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n"
+
+
+def write_json(path: str | os.PathLike, data: Any) -> Path:
+    return write_text(path, json_text(data))
+
+
+def save_figure(fig: Any, path: str | os.PathLike, dpi: int = 100) -> str:
+    """A matplotlib figure to PNG (atomically), then closed."""
+    import matplotlib.pyplot as plt
+
+    try:
+        write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=dpi))
+    finally:
+        plt.close(fig)
+    return str(path)
+
+
+def read_json(path: str | os.PathLike, what: str, remedy: str) -> Any:
+    """A JSON file the project wrote earlier; a damaged one is a UserError naming the file,
+    what it is, and the way out (``remedy``)."""
+    path = Path(path)
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise UserError(f"{path}: damaged {what} (not valid JSON: {exc.msg}, line "
+                        f"{exc.lineno}); {remedy}") from None
+    except UnicodeDecodeError:
+        raise UserError(f"{path}: damaged {what} (not text); {remedy}") from None

@@ -1,0 +1,8 @@
+"""MJCF models of the lane-change scene and the builder that composes them.
+
+Importing this package creates no OpenGL context and loads no GL library (see builder.py).
+"""
+
+from .builder import SceneSpec, TrafficCarSpec, build_mjcf, build_model, footprint
+
+__all__ = ["SceneSpec", "TrafficCarSpec", "build_mjcf", "build_model", "footprint"]

@@ -1,0 +1,169 @@
+"""The one accessor layer between the environment and MuJoCo.
+
+Every MuJoCo id is looked up by name once, in the constructor; the rest of the package reads
+and writes the physics state through this class's methods (scalars and small tuples, cheap in
+the step loop). This is also the public physics handle for outside tools (scripted manoeuvres,
+validation scripts): ``env.unwrapped.physics`` with ``reset``, ``set_ego_controls``, ``step``,
+``ego``, ``time``, ``model``, ``data`` and ``set_conditions`` keeps these names.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from hrl_mujoco.mjcf_scenes import SceneSpec, TrafficCarSpec, build_model
+
+TRAFFIC_NAMES = ("obstacle", "car_a", "car_b")
+WHEEL_NAMES = ("front_left", "front_right", "rear_left", "rear_right")
+
+
+@dataclass
+class EgoState:
+    x: float  # m, centre along the road
+    y: float  # m, lateral position (0 = ego lane centre)
+    yaw: float  # rad, heading (0 = along the road)
+    speed: float  # m/s, forward speed in the car frame
+    lateral_speed: float  # m/s, sideways speed in the car frame
+    yaw_rate: float  # rad/s
+
+
+class ScenePhysics:
+    """MjModel + MjData of the lane-change scene, read and written by name."""
+
+    def __init__(self, lane_width: float, road_length: float, road_start: float,
+                 physics_dt: float):
+        self.spec = SceneSpec(road_length=road_length, road_start=road_start,
+                              lane_width=lane_width, timestep=physics_dt,
+                              traffic=(TrafficCarSpec("obstacle", 0, parked=True),
+                                       TrafficCarSpec("car_a", 1), TrafficCarSpec("car_b", 1)))
+        self.model = build_model(self.spec)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        ego_joint = m.joint("ego/ego_root/")
+        self._ego_qpos = int(ego_joint.qposadr[0])
+        self._ego_qvel = int(ego_joint.dofadr[0])
+        self._steer = int(m.actuator("ego/steer").id)
+        self._throttle = int(m.actuator("ego/throttle").id)
+        self._brake = int(m.actuator("ego/brake").id)
+        self._traffic_qpos = [int(m.joint(f"{n}/drive").qposadr[0]) for n in TRAFFIC_NAMES]
+        self._traffic_qvel = [int(m.joint(f"{n}/drive").dofadr[0]) for n in TRAFFIC_NAMES]
+        self._traffic_act = [int(m.actuator(f"{n}/speed").id) for n in TRAFFIC_NAMES]
+        self.traffic_lane_y = [self.spec.lane_center(c.lane) for c in self.spec.traffic]
+        ego_root = m.body("ego/").id
+        self._ego_geoms = frozenset(
+            g for g in range(m.ngeom) if m.body_rootid[m.geom_bodyid[g]] == ego_root)
+        self._car_geoms = frozenset(
+            int(m.geom(f"{n}/chassis").id) for n in TRAFFIC_NAMES)
+        self._fault_warnings = np.array([
+            mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
+            mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_CONTACTFULL,
+            mujoco.mjtWarning.mjWARN_CNSTRFULL], dtype=int)
+        self._tyre_geoms = [int(m.geom(f"ego/{w}_tyre").id) for w in WHEEL_NAMES]
+        self._spin_dofs = [int(m.joint(f"ego/{w}_spin").dofadr[0]) for w in WHEEL_NAMES]
+        self.wheel_radius = float(m.geom_size[self._tyre_geoms[2], 0])  # m, rear tyre
+        # Footprints (half extents in x and y, m) from the chassis boxes of the model.
+        self.ego_half_extents = tuple(float(v) for v in m.geom("ego/chassis_body").size[:2])
+        self.traffic_half_extents = [tuple(float(v) for v in m.geom(f"{n}/chassis").size[:2])
+                                     for n in TRAFFIC_NAMES]
+        front = m.body("ego/front_left_knuckle").pos[0]
+        rear = m.body("ego/rear_left_knuckle").pos[0]
+        self.wheelbase = float(front - rear)  # m
+        self._ground = int(m.geom("ground").id)
+        self._chassis = int(m.body("ego/chassis").id)
+        self._chassis_mass = float(m.body_mass[self._chassis])
+        self._chassis_inertia = m.body_inertia[self._chassis].copy()
+        self._qpos = self.data.qpos
+        self._qvel = self.data.qvel
+        self._ctrl = self.data.ctrl
+
+    # --- conditions -------------------------------------------------------------------------
+    def set_conditions(self, tyre_friction: float, ego_mass_scale: float) -> None:
+        """Road-tyre friction (both geoms: MuJoCo uses the larger value) and ego chassis mass
+        and inertia as a factor of the model's. Takes effect at the next step."""
+        m = self.model
+        for g in (self._ground, *self._tyre_geoms):
+            m.geom_friction[g, 0] = tyre_friction
+        mass = self._chassis_mass * ego_mass_scale
+        if mass != m.body_mass[self._chassis]:
+            m.body_mass[self._chassis] = mass
+            m.body_inertia[self._chassis] = self._chassis_inertia * ego_mass_scale
+            # Derived constants (subtree masses, so the centre of mass and its velocity, and the
+            # actuators' reference accelerations) were computed for the compiled masses.
+            mujoco.mj_setConst(m, self.data)
+
+    # --- episode set-up ---------------------------------------------------------------------
+    def reset(self, ego_speed: float, traffic_x: list[float], traffic_speed: list[float]) -> None:
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        q, v = self._ego_qpos, self._ego_qvel
+        d.qpos[q:q + 3] = (0.0, 0.0, 0.0)
+        d.qpos[q + 3:q + 7] = (1.0, 0.0, 0.0, 0.0)
+        d.qvel[v] = ego_speed
+        for dof in self._spin_dofs:
+            d.qvel[dof] = ego_speed / self.wheel_radius
+        for i, (x, s) in enumerate(zip(traffic_x, traffic_speed)):
+            d.qpos[self._traffic_qpos[i]] = x
+            d.qvel[self._traffic_qvel[i]] = s
+            d.ctrl[self._traffic_act[i]] = s
+        mujoco.mj_forward(m, d)
+
+    # --- reading ----------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def ego(self) -> EgoState:
+        q, v, qp, qv = self._ego_qpos, self._ego_qvel, self._qpos, self._qvel
+        w, x, y, z = qp[q + 3], qp[q + 4], qp[q + 5], qp[q + 6]
+        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        c, s = math.cos(yaw), math.sin(yaw)
+        vx, vy = qv[v], qv[v + 1]
+        # The free joint's angular velocity is in the body frame; for a car on flat ground its
+        # z component is the yaw rate.
+        return EgoState(x=float(qp[q]), y=float(qp[q + 1]), yaw=yaw,
+                        speed=float(c * vx + s * vy), lateral_speed=float(-s * vx + c * vy),
+                        yaw_rate=float(qv[v + 5]))
+
+    def ego_height(self) -> float:
+        return float(self._qpos[self._ego_qpos + 2])
+
+    def traffic_x(self, i: int) -> float:
+        return float(self._qpos[self._traffic_qpos[i]])
+
+    def traffic_speed(self, i: int) -> float:
+        return float(self._qvel[self._traffic_qvel[i]])
+
+    def ego_car_contact(self) -> bool:
+        """True if any ego geom touches any traffic-car geom (a MuJoCo contact)."""
+        d = self.data
+        if d.ncon == 0:
+            return False
+        geoms = d.contact.geom
+        ego, cars = self._ego_geoms, self._car_geoms
+        for g1, g2 in geoms:
+            if (g1 in ego and g2 in cars) or (g2 in ego and g1 in cars):
+                return True
+        return False
+
+    def diverged(self) -> bool:
+        """A MuJoCo instability warning since the last reset (NaN/inf or huge qpos, qvel, qacc;
+        full contact or constraint buffers). MuJoCo resets the state when it raises the first
+        three, so the caller must stop trusting the state at once."""
+        return bool(self.data.warning.number[self._fault_warnings].any())
+
+    # --- writing ----------------------------------------------------------------------------
+    def set_ego_controls(self, steer: float, throttle: float, brake: float) -> None:
+        c = self._ctrl
+        c[self._steer] = steer
+        c[self._throttle] = throttle
+        c[self._brake] = brake
+
+    def set_traffic_speed(self, i: int, speed: float) -> None:
+        self._ctrl[self._traffic_act[i]] = speed
+
+    def step(self, nstep: int) -> None:
+        mujoco.mj_step(self.model, self.data, nstep=nstep)

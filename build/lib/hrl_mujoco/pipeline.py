@@ -1,0 +1,56 @@
+"""``hrl-mujoco pipeline``: the main job on the default scenario, in one folder.
+
+Gains (the committed ones, or re-tuned into the folder), train the paper's agent, evaluate it
+and the slot rule on the same seeded episodes, render one rollout with its episode plot.
+Rerunning it continues an unfinished training and redoes the rest.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+from hrl_mujoco.errors import UserError
+from hrl_mujoco.files import write_json
+
+
+def run_pipeline(out: str, method: str = "hddqn-pid-lstm", episodes: int = 600,
+                 eval_episodes: int = 200, seed: int = 0, tune: bool = False,
+                 camera: str = "chase", quiet: bool = False) -> dict[str, Any]:
+    from hrl_mujoco.agent.greedy import load_checkpoint_policy
+    from hrl_mujoco.evaluation import evaluate_policy
+    from hrl_mujoco.training import TrainArgs, train
+    from hrl_mujoco.tuning import run_tune_pid
+    from hrl_mujoco.videos import render_video
+
+    folder = Path(out)
+    if folder.exists() and not folder.is_dir():
+        raise UserError(f"--out {folder} is a file, not a folder")
+    folder.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    gains = None
+    if tune:
+        gains = str(folder / "gains.json")
+        _, failed = run_tune_pid(gains, folder / "pid", folder / "pid_report.json", seed)
+        if failed:
+            raise UserError(f"tune-pid: the specification is not met ({'; '.join(failed)}); "
+                            f"see {folder / 'pid_report.json'}")
+    run = folder / "train"
+    done = (run / "checkpoint.pt").exists() and (
+        load_checkpoint_policy(run).meta["episode"] >= episodes)
+    if not done:
+        train(TrainArgs(method=method, episodes=episodes, seed=seed, out=str(run),
+                        resume=(run / "checkpoint.pt").exists(), gains=gains, quiet=quiet))
+    scenario = {"noise_std": 0.0} | ({"gains": gains} if gains else {})
+    files = {"run": str(run)}
+    for name, spec in (("agent", str(run)), ("slot_pid", "slot-pid")):
+        metrics = evaluate_policy(spec, eval_episodes, 0, scenario, progress=not quiet)
+        files[f"eval_{name}"] = str(write_json(folder / f"eval_{name}.json", metrics))
+    video = folder / "rollout.mp4"
+    render_video(video, [str(run)], scenario, camera=camera, seed=seed)
+    files["video"] = str(video)
+    files["plot"] = str(folder / "rollout_episode0.png")
+    summary = {"wall_seconds": time.perf_counter() - start, "files": files}
+    write_json(folder / "summary.json", summary)
+    return summary

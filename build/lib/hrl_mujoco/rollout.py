@@ -1,0 +1,94 @@
+"""The one episode loop: a policy in the env over seeded episodes, yielding episode records.
+
+Used by evaluation, rendering, the benchmark, the tuning's scenario experiments and training
+(whose exploring policy and transition recording come in through ``policy`` and ``on_step``).
+A policy is a callable from observation to action with an optional ``reset()`` called at the
+start of every episode.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+
+class Policy(Protocol):
+    def __call__(self, obs: np.ndarray) -> Any: ...
+
+
+@dataclass
+class Episode:
+    """What one episode did."""
+
+    seed: int
+    success: bool
+    collision: bool  # at least one collision
+    lane_invasion: bool  # at least one lane invasion
+    total_reward: float  # option + planner reward, summed over the episode
+    option_reward: float
+    planner_reward: float
+    sim_seconds: float  # simulated duration
+    steps: int  # decisions (environment steps)
+    termination: str | None
+    min_gap: float  # m, smallest footprint gap to any car
+    trace: list[tuple[float, ...]] = field(default_factory=list)  # per control period
+    frames: list[np.ndarray] = field(default_factory=list)  # reset frame + one per period
+
+
+StepHook = Callable[[np.ndarray, Any, np.ndarray, float, bool, bool, dict[str, Any]], None]
+
+
+def rollout(env: Any, policy: Policy, seeds: Iterable[int], *, trace: bool = False,
+            frame: Callable[[], np.ndarray] | None = None,
+            on_step: StepHook | None = None) -> Iterator[Episode]:
+    """Runs ``policy`` for one episode per seed (``env.reset(seed=seed)``).
+
+    ``trace``: record the per-control-period trace (env.TRACE_FIELDS); ``frame``: a renderer's
+    frame function, called after the reset and once per control period; ``on_step(obs, action,
+    next_obs, reward, terminated, truncated, info)`` after every env step.
+    """
+    base = getattr(env, "unwrapped", env)
+    for seed in seeds:
+        frames: list[np.ndarray] = []
+        base.record_trace = trace
+        base.control_callback = (lambda _env, out=frames: out.append(frame())) if frame else None
+        obs, _ = env.reset(seed=seed)
+        if hasattr(policy, "reset"):
+            policy.reset()
+        if frame is not None:
+            frames.append(frame())
+        records: list[tuple[float, ...]] = []
+        total = option = planner = 0.0
+        collided = invaded = False
+        min_gap = math.inf
+        steps = 0
+        try:
+            while True:
+                action = policy(obs)
+                next_obs, reward, terminated, truncated, info = env.step(action)
+                if on_step is not None:
+                    on_step(obs, action, next_obs, reward, terminated, truncated, info)
+                if trace:
+                    records.extend(info["trace"])
+                total += reward
+                option += info["reward_option"]
+                planner += info["reward_planner"]
+                collided |= info["collision"]
+                invaded |= info["lane_invasion"]
+                min_gap = min(min_gap, info["min_gap"])
+                steps += 1
+                obs = next_obs
+                if terminated or truncated:
+                    break
+        finally:
+            base.record_trace = False
+            base.control_callback = None
+        yield Episode(seed=seed, success=bool(info["success"]), collision=collided,
+                      lane_invasion=invaded, total_reward=total, option_reward=option,
+                      planner_reward=planner, sim_seconds=info["sim_time"], steps=steps,
+                      termination=info["termination"], min_gap=min_gap, trace=records,
+                      frames=frames)

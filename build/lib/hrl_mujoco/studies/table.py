@@ -1,0 +1,171 @@
+"""``hrl-mujoco table``: the paper's Table I and Figure 5 over several seeds.
+
+Every (method, noise, seed) is one cell: train (except the slot rule), then evaluate the greedy
+policy on the same seeded evaluation episodes as every other cell of that seed. Cells run on the
+runner (hrl_mujoco/studies/runner.py); a finished cell is kept as ``cells/<cell>/cell.json`` and
+skipped when the command runs again; an interrupted training resumes from its checkpoint.
+
+Outputs in DIR (made by hrl_mujoco.eval.table_report): table.md (mean and 95% confidence
+interval per method and noise, the paper's columns plus smoothness columns, the paper's numbers
+beside them, the claims checked), table.csv, training_curves.png (Figure 5) and cells.json.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+from hrl_mujoco.config import NOISE_STD
+from hrl_mujoco.errors import UserError
+from hrl_mujoco.eval import table_report
+from hrl_mujoco.files import read_json, save_figure, write_json, write_text
+from hrl_mujoco.methods import METHODS, PAPER_TABLE_I
+from hrl_mujoco.studies.runner import Unit, run_units
+
+
+@dataclasses.dataclass(frozen=True)
+class Cell:
+    method: str
+    noise: bool
+    seed: int
+
+    @property
+    def name(self) -> str:
+        return f"{self.method}__{'noise' if self.noise else 'clean'}__seed{self.seed}"
+
+
+@dataclasses.dataclass(frozen=True)
+class GridSettings:
+    episodes: int = 2000  # training episodes per cell (warm start included)
+    eval_episodes: int = 200  # evaluation episodes per cell, seeds eval_seed .. + N - 1
+    eval_seed: int = 0  # training seeds are >= 2^31, so evaluation scenarios are never trained on
+    noise_std: float = NOISE_STD  # observation noise of the noisy rows
+
+
+def warmup_episodes(episodes: int) -> int:
+    """The paper's 100 warm-start episodes; half the run when a run is shorter (CI grids)."""
+    return min(100, episodes // 2)
+
+
+def cell_file(out: str | os.PathLike, cell: Cell) -> Path:
+    return Path(out) / "cells" / cell.name / "cell.json"
+
+
+def run_cell(cell: Cell, settings: GridSettings, out: str) -> dict[str, Any]:
+    """Train (unless a rule) and evaluate one cell; the result is also kept on disk."""
+    import torch
+
+    from hrl_mujoco.env import LaneChangeEnv
+    from hrl_mujoco.evaluation import evaluate
+    from hrl_mujoco.policies import SlotPolicy
+
+    torch.set_num_threads(1)  # one core per cell: the runner spreads the grid over the cores
+    done = cell_file(out, cell)
+    if done.exists():
+        return read_json(done, "cell result", "delete it to recompute the cell")
+    folder = done.parent
+    folder.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    noise_std = settings.noise_std if cell.noise else 0.0
+    training: dict[str, Any] = {}
+    if not METHODS[cell.method].trained:
+        policy: Any = SlotPolicy()
+        overrides: dict[str, Any] = {"noise_std": noise_std}
+        curve: list[dict[str, str]] = []
+    else:
+        from hrl_mujoco.agent.greedy import load_checkpoint_policy
+        from hrl_mujoco.training import WINDOW, TrainArgs, read_progress, train
+
+        run = folder / "run"
+        warmup = warmup_episodes(settings.episodes)
+        trained = 0
+        if (run / "checkpoint.pt").exists():
+            trained = int(load_checkpoint_policy(run).meta["episode"])
+        if trained < settings.episodes:
+            training = train(TrainArgs(
+                method=cell.method, noise=cell.noise, noise_std=noise_std if cell.noise else None,
+                episodes=settings.episodes, seed=cell.seed, out=str(run),
+                resume=(run / "checkpoint.pt").exists(), quiet=True,
+                checkpoint_every=max(1, settings.episodes // 10), warmup_episodes=warmup))
+        policy = load_checkpoint_policy(run)
+        overrides = dict(policy.env_overrides)
+        curve = read_progress(run)
+        training["convergence_episode"] = table_report.convergence_episode(curve, warmup,
+                                                                           WINDOW)
+    # Evaluation seeds differ per cell seed: seed s evaluates episodes eval_seed + s * N ...
+    eval_seed = settings.eval_seed + cell.seed * settings.eval_episodes
+    metrics = evaluate(lambda: LaneChangeEnv(**overrides), policy, settings.eval_episodes,
+                       eval_seed, progress=False, desc=cell.name, detailed=True)
+    metrics["convergence_episode"] = training.get("convergence_episode", math.nan)
+    result = {"cell": dataclasses.asdict(cell), "name": cell.name, "noise_std": noise_std,
+              "settings": dataclasses.asdict(settings), "metrics": metrics,
+              "training": training, "wall_seconds": time.perf_counter() - start,
+              "curve": [{k: row[k] for k in ("episode", "success_rate", "mean_return")}
+                        for row in curve]}
+    write_json(done, result)
+    return read_json(done, "cell result", "delete it to recompute the cell")
+
+
+def grid(methods: list[str], seeds: int) -> list[Cell]:
+    return [Cell(m, noise, s) for m in methods for noise in (False, True) for s in range(seeds)]
+
+
+def parse_methods(text: str) -> list[str]:
+    methods = [m.strip() for m in text.split(",") if m.strip()]
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown or not methods:
+        raise UserError(f"--methods: unknown method '{(unknown or [text])[0]}' (known: "
+                        f"{', '.join(METHODS)})")
+    return methods
+
+
+def write_outputs(results: list[dict[str, Any]], out: Path, command: str) -> list[str]:
+    rows = table_report.summarise(results, list(METHODS), PAPER_TABLE_I)
+    written = [str(write_text(out / "table.md",
+                              table_report.table_markdown(rows, results[0]["settings"], command))),
+               str(write_text(out / "table.csv", table_report.table_csv(rows))),
+               str(write_json(out / "cells.json",
+                              {"command": command, "cells": results, "rows": rows}))]
+    fig = table_report.training_curves_figure(results, list(METHODS))
+    if fig is not None:
+        written.append(save_figure(fig, out / "training_curves.png"))
+    return written
+
+
+def run_table(out: str, methods: list[str], seeds: int, settings: GridSettings, runner: str,
+              workers: int, address: str | None, report_only: bool, progress: bool,
+              command: str) -> dict[str, Any]:
+    """The grid in ``out``: run what is missing (or only report what is there), then write the
+    table. A folder made with other settings is refused."""
+    folder = Path(out)
+    if folder.exists() and not folder.is_dir():
+        raise UserError(f"--out {folder} is a file, not a folder")
+    folder.mkdir(parents=True, exist_ok=True)
+    saved = folder / "grid.json"
+    if saved.exists():  # a rerun must not mix cells made with other settings
+        before = read_json(saved, "grid settings file", "delete it, or use another --out")
+        if before != dataclasses.asdict(settings):
+            raise UserError(f"{folder} holds a grid with other settings {before}; use another "
+                            f"--out")
+    else:
+        write_json(saved, dataclasses.asdict(settings))
+    cells = grid(methods, seeds)
+    start = time.perf_counter()
+    if report_only:
+        finished = [c for c in cells if cell_file(folder, c).exists()]
+        if not finished:
+            raise UserError(f"--report-only: no finished cells in {folder}")
+        results = [run_cell(c, settings, str(folder)) for c in finished]
+    else:
+        units = [Unit(c.name, (c, settings, str(folder)), cell_file(folder, c)) for c in cells]
+        try:
+            results = run_units(units, run_cell, runner, workers, address, progress)
+        except RuntimeError as exc:
+            raise UserError(str(exc)) from None
+    written = write_outputs(results, folder, command)
+    return {"cells": len(results), "wall_seconds": time.perf_counter() - start,
+            "files": written}

@@ -1,0 +1,171 @@
+"""The lane-change task: events from the physics, success, termination and named rewards.
+
+Apart from the Gymnasium plumbing (hrl_mujoco/env.py) in the manner of dm_control's Task: it
+reads the physics through the accessor layer and judges what happened; it never steps it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from hrl_mujoco import planner
+from hrl_mujoco.config import OPTION_REWARD_TERMS, PLANNER_REWARD_TERMS, ScenarioConfig
+from hrl_mujoco.physics import EgoState, ScenePhysics
+
+NUM_CARS = 3  # obstacle, car A, car B
+
+
+@dataclass
+class StepEvents:
+    """What happened during one environment step (filled in per control period)."""
+
+    collision: bool = False
+    lane_invasion: bool = False
+    off_road: bool = False
+    physics_fault: bool = False
+    unsafe_integral: float = 0.0  # s, integral of sum exp(-gap/scale) over the step
+    min_gap: float = math.inf  # m, smallest footprint gap to any car during the step
+    duration: float = 0.0  # s of simulated time
+    trace: list[tuple[float, ...]] = field(default_factory=list)
+
+
+class LaneWatch:
+    """Lane invasion in one step: the ego's footprint leaving the lane it follows, once it has
+    been fully inside it (so the lane change itself never counts)."""
+
+    def __init__(self, task: LaneChangeTask, ego: EgoState, lane: int, from_x: float):
+        self.task, self.lane, self.from_x = task, lane, from_x
+        self.inside = task.footprint_inside(ego, lane)
+
+    def update(self, ego: EgoState, events: StepEvents) -> None:
+        if self.lane >= 0 and ego.x >= self.from_x:
+            inside = self.task.footprint_inside(ego, self.lane)
+            if self.inside and not inside:
+                events.lane_invasion = True
+            self.inside = self.inside or inside
+
+
+class LaneChangeTask:
+    def __init__(self, cfg: ScenarioConfig, physics: ScenePhysics):
+        self.cfg = cfg
+        self.physics = physics
+        self.lanes = [0, cfg.target_lane, cfg.target_lane]
+        self.safe = (cfg.safe_distance_stopped, cfg.safe_distance_moving,
+                     cfg.safe_distance_moving)
+        self.unsafe_scale = (cfg.unsafe_scale_stopped, cfg.unsafe_scale_moving,
+                             cfg.unsafe_scale_moving)
+        self.goal_x = cfg.goal_distance
+        self.road_end = cfg.road_start + cfg.road_length
+        self.collided = False  # in this episode
+
+    def reset(self) -> None:
+        self.collided = False
+
+    # --- geometry -----------------------------------------------------------------------------
+    def lane_of(self, y: float) -> int:
+        lane = math.floor(y / self.cfg.lane_width + 0.5)
+        return min(max(lane, 0), self.cfg.target_lane)
+
+    def ego_half_extents(self, ego: EgoState) -> tuple[float, float]:
+        """Axis-aligned half extents [m] of the ego's footprint at its yaw."""
+        half_length, half_width = self.physics.ego_half_extents
+        c, s = abs(math.cos(ego.yaw)), abs(math.sin(ego.yaw))
+        return half_length * c + half_width * s, half_length * s + half_width * c
+
+    def footprint_inside(self, ego: EgoState, lane: int) -> bool:
+        if lane < 0:
+            return False
+        _, half_y = self.ego_half_extents(ego)
+        centre = lane * self.cfg.lane_width
+        return abs(ego.y - centre) + half_y <= 0.5 * self.cfg.lane_width
+
+    # --- events -------------------------------------------------------------------------------
+    def control_period_events(self, ego: EgoState, events: StepEvents) -> None:
+        """Gaps, the unsafe integral, collision and leaving the road, after one control period."""
+        cfg, phys = self.cfg, self.physics
+        ego_lane = self.lane_of(ego.y)
+        half_x, half_y = self.ego_half_extents(ego)
+        unsafe = 0.0
+        for i in range(NUM_CARS):
+            car_half_x, car_half_y = phys.traffic_half_extents[i]
+            dx = abs(phys.traffic_x(i) - ego.x) - half_x - car_half_x
+            dy = abs(phys.traffic_lane_y[i] - ego.y) - half_y - car_half_y
+            gap = math.hypot(max(dx, 0.0), max(dy, 0.0))
+            events.min_gap = min(events.min_gap, gap)
+            if self.lanes[i] == ego_lane:
+                unsafe += math.exp(-max(dx, 0.0) / self.unsafe_scale[i])
+        events.unsafe_integral += unsafe * cfg.control_period
+        # Contacts are only possible where the bounding boxes touch (gap 0): skip the search else.
+        if events.min_gap < cfg.collision_gap or (events.min_gap <= 0.05
+                                                   and phys.ego_car_contact()):
+            events.collision = True
+        if ego.y - half_y < phys.spec.road_right_edge - 0.5 or (
+                ego.y + half_y > phys.spec.road_left_edge + 0.5) or ego.x > self.road_end - 5.0:
+            events.off_road = True
+
+    def success(self, ego: EgoState, events: StepEvents) -> bool:
+        return (not events.collision and not self.collided
+                and self.lane_of(ego.y) == self.cfg.target_lane
+                and ego.x >= self.goal_x - self.cfg.goal_tolerance)
+
+    def ends_episode(self, ego: EgoState, events: StepEvents) -> bool:
+        """The episode is over now (inside a step): a collision, off road, a fault or success."""
+        return (events.collision or events.off_road or events.physics_fault
+                or self.success(ego, events))
+
+    def outcome(self, ego: EgoState, events: StepEvents) -> tuple[bool, str | None, bool, bool]:
+        """(success, termination reason, terminated, truncated) at the end of a step."""
+        success = self.success(ego, events)
+        termination = ("physics" if events.physics_fault else "collision" if events.collision
+                       else "off_road" if events.off_road else "success" if success else None)
+        truncated = termination is None and self.physics.time >= self.cfg.time_limit - 1e-9
+        if truncated:
+            termination = "timeout"
+        self.collided |= events.collision
+        return success, termination, termination is not None and not truncated, truncated
+
+    # --- rewards ------------------------------------------------------------------------------
+    def decision_context(self, ego: EgoState) -> dict[str, Any]:
+        """Facts at decision time that the 'not required' and smoothness terms judge against."""
+        cfg, phys = self.cfg, self.physics
+        ego_lane = self.lane_of(ego.y)
+        clear = True
+        horizon = cfg.safe_distance_stopped + planner.FOLLOW_CHOICES[1][0]
+        for i in range(NUM_CARS):
+            ahead = phys.traffic_x(i) - ego.x
+            if self.lanes[i] == ego_lane and 0.0 < ahead < horizon:
+                clear = False
+        return {"x": ego.x, "in_target_lane": ego_lane == cfg.target_lane,
+                "lane_ahead_clear": clear,
+                "speed_fit_choice": planner.speed_fit_choice(ego.speed)}
+
+    def rewards(self, option: int, choice: int, ego: EgoState, context: dict[str, Any],
+                events: StepEvents, success: bool) -> tuple[dict[str, float], dict[str, float]]:
+        """Named reward terms (weights ``reward_<term>`` in the config), option and planner."""
+        cfg = self.cfg
+        progress = min(ego.x, self.goal_x) - min(context["x"], self.goal_x)
+        collided = 1.0 if events.collision else 0.0
+        option_terms = {
+            "progress": cfg.reward_progress * progress,
+            "collision": cfg.reward_collision * collided,
+            "success": cfg.reward_success * (1.0 if success else 0.0),
+            "option_not_required": cfg.reward_option_not_required * (
+                1.0 if option == planner.LANE_CHANGE and context["in_target_lane"] else 0.0),
+        }
+        unsmooth = 0.0
+        if option == planner.LANE_CHANGE:
+            unsmooth = abs(choice - context["speed_fit_choice"])
+        planner_terms = {
+            "time": cfg.reward_time * events.duration,
+            "collision": cfg.reward_collision * collided,
+            "unsafe": cfg.reward_unsafe * events.unsafe_integral,
+            "choice_not_required": cfg.reward_choice_not_required * (
+                1.0 if option == planner.FOLLOW and choice == planner.WAIT
+                and context["lane_ahead_clear"] else 0.0),
+            "unsmoothness": cfg.reward_unsmoothness * unsmooth,
+        }
+        assert tuple(option_terms) == OPTION_REWARD_TERMS
+        assert tuple(planner_terms) == PLANNER_REWARD_TERMS
+        return option_terms, planner_terms

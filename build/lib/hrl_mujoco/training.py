@@ -1,0 +1,570 @@
+"""``hrl-mujoco train``: the paper's Algorithm 1, hierarchical Double DQN over PID waypoints.
+
+Read top to bottom: arguments (one dataclass, a line of help each), their checks, then the
+``Trainer``: set-up and seeding in the constructor, then one episode at a time. The first
+``warmup_episodes`` act with the slot rule and only fill the replay; after them every episode
+acts epsilon-greedy at both levels and is followed by Double DQN updates on bootstrapped random
+3-step sequences from the replay (hrl_mujoco/agent).
+
+Reproducibility: one seed fixes the networks' initial weights, the exploration and replay draws
+(one numpy Generator) and every episode's scenario (env seed from (seed, episode index)). torch
+runs with a fixed thread count and deterministic algorithms. A checkpoint holds everything that
+changes while training (weights, optimiser states, replay, epsilon, counters, RNG states), so
+``--resume`` continues exactly where an uninterrupted run would be.
+
+Run folder (--out): config.json (arguments + scenario), progress.csv (one row per episode),
+checkpoint.pt (every --checkpoint-every episodes, at the end, and on Ctrl-C), tb/ (TensorBoard
+scalars charts/* and losses/*, when tensorboard is installed).
+
+Defaults that are ours, by measurement (2000 episodes; greedy evaluation on 200 held-out seeds;
+a 2-core machine shared with other work, so timings are noisy):
+- networks LSTM(64) + FC 64,64: one update of both levels costs about 6.5 ms on one thread,
+  against 115 ms for the authors' LSTM(512) + 256,64 (about 7,700 updates per run: 15 minutes
+  of updates alone, over the 10-minute budget) and 10 ms for LSTM(128) + 128,64, which did no
+  better (99% success against 100%, per-episode epsilon).
+- epsilon decays by 0.999 per learning episode (0.15 at episode 2000), not per step. Per step
+  (floor 0.01 by episode ~1100) the greedy policy reached 96% (LSTM 64), 98.5% (LSTM 128) and
+  99.5% (2 updates per step) success; per episode 100% (LSTM 64, seeds 0 and 1) and 99%
+  (LSTM 128). The price: the training curve, still exploring, passes 90% running success later
+  (episode ~1100-1250 instead of ~400-520).
+- reward_scale 100: rewards reach +1000, and at RMSprop's 2.5e-4 unscaled targets learn worse
+  (96.5% success with reward_scale 1, against 100%).
+
+torch and the env are imported inside the functions: the command line builds its parser from
+``TrainArgs`` without paying for torch's import.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import dataclasses
+import math
+import os
+import signal
+import sys
+import threading
+import time
+from collections import deque
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from hrl_mujoco.arguments import arg
+from hrl_mujoco.config import CONDITION_FIELDS, NOISE_STD, ScenarioConfig
+from hrl_mujoco.errors import UserError
+from hrl_mujoco.files import write_text
+from hrl_mujoco.methods import METHODS, TRAINED_METHODS
+
+WINDOW = 100  # episodes in the running success / collision / return figures
+TRAIN_SEED_BIT = 1 << 31  # set in every training-episode env seed (see episode_seed)
+CSV_NAME, CONFIG_NAME, TB_NAME = "progress.csv", "config.json", "tb"
+
+
+@dataclasses.dataclass
+class TrainArgs:
+    """Train a (hierarchical) Double DQN agent (Algorithm 1) and checkpoint it."""
+
+    method: Literal["hddqn-pid-lstm", "hddqn-pid", "ddqn-pid", "hddqn"] = arg(
+        "hddqn-pid-lstm", "method to train")
+    noise: bool = arg(False, f"train with Gaussian observation noise (noise_std {NOISE_STD})")
+    noise_std: float | None = arg(None, "noise level to use instead of --noise's")
+    randomize: list[str] | None = arg(None, "NAME=LOW:HIGH (repeatable): a condition drawn "
+                                            "uniformly per episode, e.g. tyre_friction=0.4:1.0")
+    episodes: int = arg(2000, "training episodes, the warm-start episodes included (paper: 2000)")
+    seed: int = arg(0, "seed of the weights, exploration, replay draws and episodes (>= 0)")
+    out: str | None = arg(None, "run folder: config.json, progress.csv, checkpoint.pt",
+                           required=True)
+    resume: bool = arg(False, "continue the run in --out from its checkpoint")
+    gains: str | None = arg(None, "PID gains file (default: the committed tuned gains)")
+    checkpoint_every: int = arg(100, "write the checkpoint every K episodes (and at the end)")
+    quiet: bool = arg(False, "no progress bar")
+    # --- hyperparameters ---------------------------------------------------------------------
+    warmup_episodes: int = arg(100, "first episodes acted by the slot rule, replay only (paper)")
+    gamma: float = arg(0.8, "discount factor (authors)")
+    learning_rate: float = arg(2.5e-4, "RMSprop learning rate (authors)")
+    buffer_size: int = arg(10_000, "replay capacity in transitions (authors)")
+    batch_size: int = arg(64, "sequences per update (authors)")
+    epsilon_start: float = arg(1.0, "exploration rate of the first learning episode (authors)")
+    epsilon_decay: float = arg(0.999, "epsilon factor per decay (authors: 0.999)")
+    epsilon_schedule: Literal["episode", "step"] = arg(
+        "episode", "decay epsilon after every learning episode (ours, measured), or every step")
+    epsilon_min: float = arg(0.01, "epsilon floor")
+    updates_per_step: float = arg(1.0, "gradient updates per env step collected, run after "
+                                       "each episode (fractions carry over)")
+    target_update_every: int = arg(100, "updates between target-network syncs")
+    tau: float = arg(1.0, "sync: target <- tau * online + (1 - tau) * target (1: hard copy)")
+    lstm_size: int = arg(64, "LSTM units, hddqn-pid-lstm only (authors: 512; 64 measured)")
+    hidden: str = arg("64,64", "widths of the fully-connected ReLU layers (authors: 256,64)")
+    reward_scale: float = arg(100.0, "rewards are divided by this for learning (Q in its units)")
+    max_grad_norm: float = arg(10.0, "clip each update's gradient norm to this (0: no clip)")
+    threads: int = arg(1, "torch CPU threads (fixed, for reproducible numbers)")
+
+
+# Arguments that may change between a run and its --resume without changing its result.
+RESUME_FREE = ("episodes", "out", "resume", "checkpoint_every", "quiet")
+
+
+def episode_seed(seed: int, episode: int) -> int:
+    """Env seed of training episode ``episode``: from (seed, episode), in [2^31, 2^32).
+
+    Evaluation uses seeds ``seed + k`` (hrl_mujoco/evaluation.py); any below 2^31 can never be
+    a training scenario.
+    """
+    word = np.random.SeedSequence([seed, episode]).generate_state(1, np.uint32)[0]
+    return int(word) | TRAIN_SEED_BIT
+
+
+def noise_std(a: TrainArgs) -> float:
+    return a.noise_std if a.noise_std is not None else NOISE_STD if a.noise else 0.0
+
+
+def parse_randomize(items: list[str] | None) -> dict[str, tuple[float, float]]:
+    """['NAME=LOW:HIGH', ...] -> {name: (low, high)}; both ends valid scenario values."""
+    ranges: dict[str, tuple[float, float]] = {}
+    for text in items or []:
+        name, sep, span = text.partition("=")
+        lo_text, colon, hi_text = span.partition(":")
+        if not sep or not colon:
+            raise ValueError(f"'{text}' must look like NAME=LOW:HIGH")
+        if name not in CONDITION_FIELDS:
+            raise ValueError(f"unknown parameter '{name}' (known: {', '.join(CONDITION_FIELDS)})")
+        if name == "actuator_delay":
+            raise ValueError("actuator_delay takes whole control periods; sweep it instead")
+        try:
+            lo, hi = float(lo_text), float(hi_text)
+        except ValueError:
+            raise ValueError(f"'{text}': LOW and HIGH must be numbers") from None
+        if not lo <= hi:
+            raise ValueError(f"'{text}': LOW must be <= HIGH")
+        for value in (lo, hi):
+            ScenarioConfig.from_overrides(**{name: value})  # names the field and its range
+        if name in ranges:
+            raise ValueError(f"'{name}' is given twice")
+        ranges[name] = (lo, hi)
+    return ranges
+
+
+def episode_conditions(ranges: dict[str, tuple[float, float]], seed: int,
+                       episode: int) -> dict[str, float]:
+    """The conditions of one training episode: drawn from (seed, episode) alone, so a resumed
+    run draws the same ones."""
+    if not ranges:
+        return {}
+    rng = np.random.default_rng([seed, episode, 0x5EED])
+    return {name: float(rng.uniform(lo, hi)) for name, (lo, hi) in sorted(ranges.items())}
+
+
+def check_args(a: TrainArgs) -> None:
+    """Refuse bad arguments before any work, naming every one of them (UserError)."""
+    from hrl_mujoco.agent.dqn import parse_hidden
+
+    problems: list[str] = []
+
+    def need(ok: bool, name: str, rule: str) -> None:
+        if not ok:
+            value = getattr(a, name)
+            problems.append(f"--{name.replace('_', '-')} must be {rule}, got {value!r}")
+
+    def finite(name: str) -> bool:
+        v = getattr(a, name)
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+    if a.out is None:
+        raise UserError("--out DIR is required")
+    need(a.method in TRAINED_METHODS, "method", f"one of {', '.join(TRAINED_METHODS)}")
+    need(a.episodes > 0, "episodes", "> 0")
+    need(a.seed >= 0, "seed", ">= 0")
+    need(a.checkpoint_every > 0, "checkpoint_every", "> 0")
+    need(a.warmup_episodes >= 0, "warmup_episodes", ">= 0")
+    need(finite("gamma") and 0.0 <= a.gamma <= 1.0, "gamma", "in [0, 1]")
+    need(finite("learning_rate") and a.learning_rate > 0.0, "learning_rate", "> 0")
+    need(a.buffer_size > 0, "buffer_size", "> 0")
+    need(a.batch_size > 0, "batch_size", "> 0")
+    need(finite("epsilon_start") and 0.0 <= a.epsilon_start <= 1.0, "epsilon_start",
+         "in [0, 1]")
+    need(finite("epsilon_decay") and 0.0 < a.epsilon_decay <= 1.0, "epsilon_decay", "in (0, 1]")
+    need(finite("epsilon_min") and 0.0 <= a.epsilon_min <= 1.0, "epsilon_min", "in [0, 1]")
+    need(finite("updates_per_step") and a.updates_per_step >= 0.0, "updates_per_step", ">= 0")
+    need(a.target_update_every > 0, "target_update_every", "> 0")
+    need(finite("tau") and 0.0 < a.tau <= 1.0, "tau", "in (0, 1]")
+    need(a.lstm_size >= 0, "lstm_size", ">= 0")
+    need(finite("reward_scale") and a.reward_scale > 0.0, "reward_scale", "> 0")
+    need(finite("max_grad_norm") and a.max_grad_norm >= 0.0, "max_grad_norm", ">= 0")
+    need(a.threads >= 1, "threads", ">= 1")
+    if a.noise_std is not None:
+        need(finite("noise_std") and a.noise_std >= 0.0, "noise_std", ">= 0")
+    try:
+        parse_randomize(a.randomize)
+    except ValueError as exc:
+        problems.append(f"--randomize: {exc}")
+    try:
+        parse_hidden(a.hidden)
+    except ValueError:
+        problems.append(f"--hidden must be comma-separated positive widths, got {a.hidden!r}")
+    if a.method == "hddqn-pid-lstm" and a.lstm_size == 0:
+        problems.append("--lstm-size must be > 0 for hddqn-pid-lstm")
+    if problems:
+        raise UserError("invalid arguments: " + "; ".join(problems))
+
+
+def dqn_config(a: TrainArgs) -> Any:
+    from hrl_mujoco.agent.dqn import DQNConfig, parse_hidden
+
+    return DQNConfig(gamma=a.gamma, learning_rate=a.learning_rate,
+                     lstm_size=a.lstm_size if METHODS[a.method].lstm else 0,
+                     hidden=parse_hidden(a.hidden), reward_scale=a.reward_scale,
+                     max_grad_norm=a.max_grad_norm, target_update_every=a.target_update_every,
+                     tau=a.tau)
+
+
+@contextlib.contextmanager
+def sigint_deferred() -> Iterator[None]:
+    """Hold Ctrl-C while the replay, networks and counters change, then raise it."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    received: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous if previous is not None
+                      else signal.default_int_handler)
+    if received:
+        raise KeyboardInterrupt
+
+
+class RunLog:
+    """progress.csv (one row per episode) and TensorBoard scalars, resumable at an episode."""
+
+    def __init__(self, out: Path, columns: list[str], start_episode: int):
+        self.columns = columns
+        path = out / CSV_NAME
+        kept: list[str] = []
+        if start_episode > 0 and path.exists():  # drop rows newer than the checkpoint
+            with open(path, newline="") as f:
+                lines = f.read().splitlines()
+            if lines and lines[0].split(",") == columns:
+                kept = [ln for ln in lines[1:] if ln.split(",", 1)[0].isdigit()
+                        and int(ln.split(",", 1)[0]) < start_episode][:start_episode]
+        # Rewritten atomically (a kill now keeps the old log), then appended row by row.
+        write_text(path, ",".join(columns) + "\n" + "".join(ln + "\n" for ln in kept))
+        self.file = open(path, "a", newline="")  # noqa: SIM115 - open for the run, see close()
+        self.writer = csv.writer(self.file, lineterminator="\n")
+        self.tb = None
+        try:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self.tb = SummaryWriter(str(out / TB_NAME), purge_step=start_episode or None)
+        except ImportError:  # tensorboard is optional
+            pass
+
+    def row(self, values: dict[str, Any]) -> None:
+        self.writer.writerow([_fmt(values[c]) for c in self.columns])
+        self.file.flush()
+
+    def scalars(self, step: int, values: dict[str, float]) -> None:
+        if self.tb is not None:
+            for name, value in values.items():
+                self.tb.add_scalar(name, value, step)
+
+    def close(self) -> None:
+        self.file.close()
+        if self.tb is not None:
+            self.tb.close()
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, bool):
+        return str(int(value))
+    if isinstance(value, float):
+        return repr(value)  # round-trips exactly: two runs compare number by number
+    return "" if value is None else str(value)
+
+
+class ExplorationPolicy:
+    """How a training episode acts: the slot rule in the warm start (where the method has
+    one), else epsilon-greedy at both levels; epsilon decays per step if scheduled so."""
+
+    def __init__(self, trainer: Trainer, warm: bool):
+        self.trainer, self.warm = trainer, warm
+        self.history = trainer.new_history()
+        self.epsilon = trainer.epsilon
+
+    def reset(self) -> None:
+        self.history.clear()
+
+    def __call__(self, obs: np.ndarray) -> tuple[int, int]:
+        t, a = self.trainer, self.trainer.args
+        history = self.history.observe(obs)
+        if self.warm and t.spec.slot_warm_start:
+            return t.warm_policy(obs)
+        action = t.agent.act(history, 1.0 if self.warm else self.epsilon, t.rng)
+        if not self.warm and a.epsilon_schedule == "step":
+            self.epsilon = max(a.epsilon_min, self.epsilon * a.epsilon_decay)
+        return action
+
+
+class Trainer:
+    """Algorithm 1, one episode at a time. Construction checks everything the user gave and
+    writes nothing until it all holds; ``run()`` trains and returns a summary."""
+
+    def __init__(self, a: TrainArgs):
+        import torch
+
+        from hrl_mujoco.agent.dqn import make_agent
+        from hrl_mujoco.agent.replay import EpisodicReplayBuffer
+        from hrl_mujoco.env import OBS_SIZE, LaneChangeEnv, obs_scale
+        from hrl_mujoco.policies import SlotPolicy
+
+        check_args(a)
+        self.args, self.spec = a, METHODS[a.method]
+        self.env_overrides: dict[str, Any] = {**self.spec.env_overrides, "noise_std": noise_std(a)}
+        if a.gains is not None:
+            self.env_overrides["gains"] = a.gains
+        self.env = LaneChangeEnv(**self.env_overrides)  # validates the scenario and gains file
+        self.randomized = parse_randomize(a.randomize)
+        self.scenario = self.env.config.to_dict()
+        self.history_length = self.env.config.obs_history
+        ckpt = self._prepare_out()
+
+        # --- seeding, once, here ---------------------------------------------------------------
+        torch.manual_seed(a.seed)
+        torch.set_num_threads(a.threads)
+        torch.use_deterministic_algorithms(True)
+        self.rng = np.random.default_rng(np.random.SeedSequence([a.seed]))  # exploration, replay
+
+        self.obs_scale = obs_scale(self.env.config)
+        self.dqn = dqn_config(a)
+        self.agent = make_agent(self.spec.hierarchical, self.obs_scale, self.history_length,
+                                self.dqn)
+        self.buffer = EpisodicReplayBuffer(a.buffer_size, OBS_SIZE, self.history_length)
+        self.warm_policy = SlotPolicy(self.env.config)
+        self.epsilon, self.env_steps, self.credit, self.start = a.epsilon_start, 0, 0.0, 0
+        self.recent: deque[tuple[bool, bool, float]] = deque(maxlen=WINDOW)  # success, coll., ret.
+        if ckpt is not None:
+            self._restore(ckpt)
+        self.update_seconds = 0.0  # wall time in gradient updates
+
+    def new_history(self):
+        from hrl_mujoco.agent.history import History
+
+        return History(self.history_length)
+
+    # --- set-up -------------------------------------------------------------------------------
+    def _prepare_out(self) -> dict[str, Any] | None:
+        """Check the run folder before anything is written; the checkpoint when resuming."""
+        from hrl_mujoco.agent.checkpoint import FILENAME, load_checkpoint
+        from hrl_mujoco.env import OBS_SIZE
+
+        a = self.args
+        out = self.out = Path(a.out)  # type: ignore[arg-type]
+        if out.exists() and not out.is_dir():
+            raise UserError(f"--out {out} is a file, not a folder")
+        ckpt = None
+        if not a.resume:
+            if (out / FILENAME).exists():
+                raise UserError(f"{out} already holds a run ({FILENAME}); use --resume to "
+                                f"continue it or another --out")
+        else:
+            ckpt = load_checkpoint(out if out.is_dir() else out / FILENAME, method=a.method,
+                                   obs_size=OBS_SIZE)
+            mine, theirs = dataclasses.asdict(a), ckpt["args"]
+            differ = [k for k in mine if k not in RESUME_FREE and theirs.get(k, mine[k]) != mine[k]]
+            if differ:
+                shown = ", ".join(f"--{k.replace('_', '-')} {theirs[k]!r} (got {mine[k]!r})"
+                                  for k in differ)
+                raise UserError(f"{out} was trained with different settings: {shown}")
+            changed = [k for k in self.scenario if ckpt["scenario"].get(k) != self.scenario[k]]
+            if changed:
+                raise UserError(f"{out} was trained in another scenario (fields "
+                                f"{', '.join(changed)}); it cannot be resumed exactly")
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise UserError(f"cannot create --out {out}: {exc.strerror}") from None
+        if not os.access(out, os.W_OK):
+            raise UserError(f"--out {out} is not writable")
+        return ckpt
+
+    def _restore(self, ckpt: dict[str, Any]) -> None:
+        import torch
+
+        from hrl_mujoco.agent.checkpoint import FILENAME
+
+        try:
+            self.agent.load_state_dict(ckpt["agent"])
+            self.buffer.load_state_dict(ckpt["replay"])
+            p = ckpt["progress"]
+            self.epsilon, self.env_steps, self.credit, self.start = (
+                p["epsilon"], p["env_steps"], p["update_credit"], ckpt["episode"])
+            self.recent.extend(zip(p["recent_success"], p["recent_collision"],
+                                   p["recent_return"]))
+            torch.set_rng_state(ckpt["rng"]["torch"])
+            self.rng.bit_generator.state = ckpt["rng"]["numpy"]
+        except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+            raise UserError(f"{self.out / FILENAME} cannot be resumed: "
+                            f"{str(exc).strip().splitlines()[0][:160]}") from None
+
+    def save(self, episodes_done: int) -> None:
+        import torch
+
+        from hrl_mujoco.agent.checkpoint import FILENAME, save_checkpoint, training_checkpoint
+
+        a, recent = self.args, self.recent
+        payload = training_checkpoint(
+            method=a.method, obs_size=len(self.obs_scale), obs_scale=self.obs_scale, history=self.history_length,
+            hierarchical=self.spec.hierarchical, lstm_size=self.dqn.lstm_size,
+            hidden=self.dqn.hidden, env_overrides=self.env_overrides, scenario=self.scenario,
+            args=dataclasses.asdict(a), episode=episodes_done, agent=self.agent.state_dict(),
+            replay=self.buffer.state_dict(),
+            progress={"epsilon": self.epsilon, "env_steps": self.env_steps,
+                      "update_credit": self.credit,
+                      "recent_success": [r[0] for r in recent],
+                      "recent_collision": [r[1] for r in recent],
+                      "recent_return": [r[2] for r in recent]},
+            rng={"torch": torch.get_rng_state(), "numpy": self.rng.bit_generator.state})
+        save_checkpoint(self.out / FILENAME, payload)
+
+    # --- the loop -----------------------------------------------------------------------------
+    def run(self) -> dict[str, Any]:
+        """Algorithm 1. Raises KeyboardInterrupt after saving on Ctrl-C."""
+        from tqdm import tqdm
+
+        from hrl_mujoco.agent.checkpoint import FILENAME
+        from hrl_mujoco.files import write_json
+
+        a = self.args
+        write_json(self.out / CONFIG_NAME, {
+            "args": dataclasses.asdict(a), "method": dataclasses.asdict(self.spec),
+            "env_overrides": self.env_overrides, "scenario": self.scenario,
+            "history": self.history_length})
+        self.log = RunLog(self.out, self._columns(), self.start)
+        bar = tqdm(range(self.start, a.episodes), initial=self.start, total=a.episodes,
+                   desc=a.method, unit="ep", disable=a.quiet, dynamic_ncols=True)
+        self.wall0, episode, completed = time.perf_counter(), self.start, self.start
+        rng_at_start = self.rng.bit_generator.state
+        try:
+            for episode in bar:
+                rng_at_start = self.rng.bit_generator.state  # Ctrl-C mid-episode rolls back here
+                self._train_episode(episode, bar)
+                completed = episode + 1
+        except KeyboardInterrupt:
+            # Mid-episode, the replay, networks and counters are as the last episode left
+            # them: undo the draws the unfinished episode made, and save. The store-and-train
+            # block holds Ctrl-C until it ends, so it never stops half-way.
+            if completed == episode:
+                self.rng.bit_generator.state = rng_at_start
+            self.save(completed)
+            bar.close()
+            print(f"interrupted: checkpoint at episode {completed} in {self.out / FILENAME}; "
+                  f"continue with --resume", file=sys.stderr)
+            raise
+        finally:
+            bar.close()
+            self.log.close()
+            self.env.close()
+        return {"out": str(self.out), "method": a.method, "episodes": a.episodes,
+                "resumed_from": self.start, "updates": self.agent.updates,
+                "epsilon": self.epsilon, "wall_seconds": time.perf_counter() - self.wall0,
+                "update_seconds": self.update_seconds,
+                "running_success_rate": 100.0 * sum(r[0] for r in self.recent)
+                / max(len(self.recent), 1),
+                "checkpoint": str(self.out / FILENAME)}
+
+    def _columns(self) -> list[str]:
+        return ["episode", "env_seed", "warm_start", "return", "option_return",
+                "planner_return", "success", "collision", "lane_invasion", "termination",
+                "steps", "sim_seconds", "epsilon", "updates", *self._loss_keys(),
+                "success_rate", "collision_rate", "mean_return"]
+
+    def _loss_keys(self) -> list[str]:
+        return (["option_td_loss", "planner_td_loss", "option_q_values", "planner_q_values"]
+                if self.spec.hierarchical else ["td_loss", "q_values"])
+
+    def _train_episode(self, episode: int, bar: Any) -> None:
+        """One episode (Algorithm 1, lines 6-18), then store and train (line 19)."""
+        from hrl_mujoco.rollout import rollout
+
+        a = self.args
+        warm = episode < a.warmup_episodes
+        if episode == a.warmup_episodes:
+            self.recent.clear()  # the running figures measure the learner, not the slot rule
+        seed = episode_seed(a.seed, episode)
+        if self.randomized:
+            self.env.set_conditions(**episode_conditions(self.randomized, a.seed, episode))
+        policy = ExplorationPolicy(self, warm)
+        steps: list[tuple[np.ndarray, np.ndarray, int, int, float, float, float]] = []
+
+        def record(obs, action, next_obs, reward, terminated, truncated, info) -> None:
+            steps.append((obs, next_obs, action[0], action[1], info["reward_option"],
+                          info["reward_planner"], float(terminated)))
+
+        result = next(rollout(self.env, policy, [seed], on_step=record))
+        with sigint_deferred():  # Ctrl-C waits until replay, networks and counters agree
+            self.buffer.add_episode(*(np.array(column) for column in zip(*steps)))
+            self.env_steps += len(steps)
+            losses = [] if warm else self._learn(len(steps))
+            eps = policy.epsilon
+            if not warm and a.epsilon_schedule == "episode":
+                eps = max(a.epsilon_min, eps * a.epsilon_decay)
+            self.epsilon = eps
+            self.recent.append((result.success, result.collision, result.total_reward))
+            self._log(episode, seed, warm, result, losses, bar)
+            if (episode + 1) % a.checkpoint_every == 0 or episode + 1 == a.episodes:
+                self.save(episode + 1)
+
+    def _learn(self, n_steps: int) -> list[dict[str, float]]:
+        """``updates_per_step`` updates per collected step (fractions carry over)."""
+        a = self.args
+        self.credit += n_steps * a.updates_per_step
+        n_updates = int(self.credit)
+        self.credit -= n_updates
+        t_update = time.perf_counter()
+        losses = [self.agent.update(self.buffer.sample(a.batch_size, self.rng))
+                  for _ in range(n_updates)]
+        self.update_seconds += time.perf_counter() - t_update
+        return losses
+
+    def _log(self, episode: int, seed: int, warm: bool, result: Any,
+             losses: list[dict[str, float]], bar: Any) -> None:
+        recent, n = self.recent, len(self.recent)
+        running = {"success_rate": 100.0 * sum(r[0] for r in recent) / n,
+                   "collision_rate": 100.0 * sum(r[1] for r in recent) / n,
+                   "mean_return": sum(r[2] for r in recent) / n}
+        mean_losses = {k: float(np.mean([d[k] for d in losses])) if losses else None
+                       for k in self._loss_keys()}
+        self.log.row({"episode": episode, "env_seed": seed, "warm_start": warm,
+                      "return": result.total_reward, "option_return": result.option_reward,
+                      "planner_return": result.planner_reward, "success": result.success,
+                      "collision": result.collision, "lane_invasion": result.lane_invasion,
+                      "termination": result.termination, "steps": result.steps,
+                      "sim_seconds": result.sim_seconds, "epsilon": self.epsilon,
+                      "updates": self.agent.updates, **mean_losses, **running})
+        wall = time.perf_counter() - self.wall0
+        self.log.scalars(episode, {
+            "charts/episodic_return": result.total_reward,
+            "charts/success_rate": running["success_rate"],
+            "charts/collision_rate": running["collision_rate"],
+            "charts/mean_return": running["mean_return"], "charts/epsilon": self.epsilon,
+            "charts/episode_steps": result.steps,
+            "charts/episodes_per_second": (episode + 1 - self.start) / max(wall, 1e-9),
+            **{f"losses/{k}": v for k, v in mean_losses.items() if v is not None}})
+        bar.set_postfix(success=f"{running['success_rate']:.0f}%",
+                        collision=f"{running['collision_rate']:.0f}%",
+                        ret=f"{running['mean_return']:.0f}", eps=f"{self.epsilon:.2f}")
+
+
+def train(a: TrainArgs) -> dict[str, Any]:
+    """Algorithm 1 with these arguments. Returns a summary; raises KeyboardInterrupt after
+    saving on Ctrl-C."""
+    return Trainer(a).run()
+
+
+def read_progress(path: str | os.PathLike) -> list[dict[str, str]]:
+    """progress.csv of a run folder as a list of rows (strings), for benchmarks and tables."""
+    with open(Path(path) / CSV_NAME, newline="") as f:
+        return list(csv.DictReader(f))

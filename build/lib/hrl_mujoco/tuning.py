@@ -1,0 +1,399 @@
+"""``hrl-mujoco tune-pid``: identify the plants in MuJoCo, design the PID gains with
+python-control, validate them back in MuJoCo, write the gains file, a report and plots.
+
+1. Identification: open-loop pedal steps (throttle and brake) at three speeds and steering
+   steps at three speeds (hrl_mujoco/experiments.py); first order plus dead time fits for the
+   speed loop, actuator lag plus kinematic bicycle for the heading loop (controllers/
+   identification.py).
+2. Design: SIMC start, then refinement of the ITAE under overshoot, settling, margin and
+   actuator-limit constraints, robust over all fits (controllers/design.py).
+3. Validation: the same loops closed in MuJoCo with the new gains, against the linear
+   prediction; a lane change at each lane-change choice and lane following after it.
+
+The seed draws the operating points (speeds jittered by up to +-0.2 m/s), so a seed gives the
+same experiments and the same gains.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hrl_mujoco import experiments as ex
+from hrl_mujoco.config import ScenarioConfig
+from hrl_mujoco.controllers.design import (
+    HeadingSpec,
+    InfeasibleSpec,
+    SpeedSpec,
+    design_heading_loop,
+    design_speed_loop,
+    heading_plant,
+    predict_step_response,
+    speed_plant,
+)
+from hrl_mujoco.controllers.gains import ControllerGains, gains_to_dict, load_gains
+from hrl_mujoco.controllers.identification import fit_fopdt, fit_steering_model
+from hrl_mujoco.files import save_figure, write_json
+from hrl_mujoco.planner import FOLLOW_CHOICES, FOLLOW_POINT_DISTANCE, LANE_CHANGE_CHOICES
+
+SPEEDS = (2.0, 3.5, 4.7)  # m/s, operating points: 7 to 17 km/h, the scenario's choice speeds
+SPEED_JITTER = 0.2  # m/s, the seed moves each operating point by up to this
+PEDAL_STEPS = (0.15, -0.1)  # open-loop pedal steps: throttle up, and into the brake
+STEER_STEP = 0.03  # rad, open-loop steering step (0.17 to 0.5 m/s^2 lateral at these speeds)
+OPEN_LOOP_TIME = 4.0  # s recorded after a step
+# Speed loop validation: the step between the two highest follow choice speeds (14 -> 17 km/h).
+SPEED_STEP = (FOLLOW_CHOICES[1][1], FOLLOW_CHOICES[0][1])
+HEADING_STEP = 0.05  # rad, closed-loop heading step (small: the linear design's regime)
+CLOSED_LOOP_TIME = 6.0  # s
+
+# The designs keep the linear control inside the actuator limits for the whole step
+# (saturation_free_after_s = 0, tighter than the issue's 0.5 s): the loops then stay in the
+# regime the linear prediction describes, and the rate limits (not in the linear model) and the
+# throttle/brake kink rarely act. It also bounds the gains, which keeps the steering smooth.
+SPEED_SPEC = SpeedSpec(step_size=SPEED_STEP[1] - SPEED_STEP[0], overshoot_pct=5.0,
+                       settling_time_s=3.0, phase_margin_deg=45.0,
+                       saturation_free_after_s=0.0)
+# Heading: a 0.25 rad step is the look-ahead heading error at the start of a fast lane change.
+HEADING_SPEC = HeadingSpec(step_size=0.25, overshoot_pct=5.0, settling_time_s=2.0,
+                           phase_margin_deg=45.0, saturation_free_after_s=0.0)
+LATERAL_OVERSHOOT_MAX = 0.15  # m, issue 3
+LANE_RMS_MAX = 0.1  # m, issue 3
+SETTLING_AGREEMENT = 0.25  # predicted and measured settling times within 25%
+
+
+@dataclasses.dataclass
+class TuneResult:
+    gains: ControllerGains
+    report: dict[str, Any]
+    records: dict[str, Any]
+    speed_design: Any
+    heading_design: Any
+    meets_spec: bool
+
+
+def _fit_dict(fit) -> dict[str, float]:
+    return {k: float(v) for k, v in dataclasses.asdict(fit).items()}
+
+
+def identify(road: ex.EmptyRoad, speeds: list[float],
+             records: dict[str, Any]) -> tuple[list, list]:
+    speed_fits, steering_fits = [], []
+    for v in speeds:
+        for step in PEDAL_STEPS:
+            rec = ex.speed_step(road, v, step, OPEN_LOOP_TIME)
+            fit = fit_fopdt(rec.t, rec.u, rec.y)
+            speed_fits.append(fit)
+            records.setdefault("speed_open_loop", []).append((v, step, rec, fit))
+        rec = ex.steering_step(road, v, STEER_STEP, OPEN_LOOP_TIME)
+        fit = fit_steering_model(rec.t, rec.u, rec.y, rec.speed)
+        steering_fits.append(fit)
+        records.setdefault("steering_open_loop", []).append((v, rec, fit))
+    return speed_fits, steering_fits
+
+
+def _design_or_best(design_fn, *args, **kwargs):
+    try:
+        return design_fn(*args, **kwargs), True
+    except InfeasibleSpec as exc:
+        return exc.design, False
+
+
+def _designs(speed_fits, steering_fits, speeds, speed_spec, config, start):
+    speed_design, speed_ok = _design_or_best(
+        design_speed_loop, speed_fits, speed_spec, dt=config.control_period,
+        output_limits=(start.longitudinal.output_min, start.longitudinal.output_max))
+    heading_design, heading_ok = _design_or_best(
+        design_heading_loop, steering_fits, speeds, HEADING_SPEC, dt=config.control_period,
+        output_limits=(start.lateral.output_min, start.lateral.output_max))
+    return speed_design, speed_ok, heading_design, heading_ok
+
+
+def validate(road: ex.EmptyRoad, gains: ControllerGains, speed_design, heading_design,
+             records: dict[str, Any]) -> dict[str, Any]:
+    """The designed loops closed in MuJoCo, measured against the specs and the prediction."""
+    out: dict[str, Any] = {}
+    v0, v1 = SPEED_STEP
+    rec = ex.closed_loop_speed_step(road, gains, v0, v1, CLOSED_LOOP_TIME)
+    fig = ex.step_figures(rec.t, rec.y, v0, v1)
+    after = rec.t >= 0.5
+    limits = (gains.longitudinal.output_min, gains.longitudinal.output_max)
+    saturated_late = bool(np.any((rec.u[after] >= limits[1] - 1e-9)
+                                 | (rec.u[after] <= limits[0] + 1e-9)))
+    # Prediction on the fitted plant nearest this operating point (throttle step, top speed).
+    near = min(records["speed_open_loop"], key=lambda e: (e[1] < 0, abs(e[0] - v1)))[3]
+    pred = predict_step_response(gains.longitudinal, speed_plant(near, road.dt), step=v1 - v0,
+                                 t_end=CLOSED_LOOP_TIME, operating_output=near.u0)
+    pred_fig = ex.step_figures(pred.t, pred.y, 0.0, v1 - v0)
+    records["speed_closed_loop"] = (rec, pred)
+    out["speed_step"] = {
+        "from_m_s": v0, "to_m_s": v1, **fig, "saturated_after_0_5_s": saturated_late,
+        "predicted_overshoot_pct": pred_fig["overshoot_pct"],
+        "predicted_settling_time_s": pred_fig["settling_time_s"],
+        "settling_agreement": _agreement(pred_fig["settling_time_s"], fig["settling_time_s"]),
+    }
+    heading = []
+    for v in (SPEEDS[0], SPEEDS[-1]):
+        rec = ex.closed_loop_heading_step(road, gains, v, HEADING_STEP, CLOSED_LOOP_TIME)
+        fig = ex.step_figures(rec.t, rec.y, 0.0, HEADING_STEP)
+        near = min(records["steering_open_loop"], key=lambda e: abs(e[0] - v))[2]
+        pred = predict_step_response(gains.lateral, heading_plant(near, v, road.dt),
+                                     step=HEADING_STEP, t_end=CLOSED_LOOP_TIME)
+        pred_fig = ex.step_figures(pred.t, pred.y, 0.0, HEADING_STEP)
+        records.setdefault("heading_closed_loop", []).append((v, rec, pred))
+        heading.append({"speed_m_s": v, **fig,
+                        "predicted_overshoot_pct": pred_fig["overshoot_pct"],
+                        "predicted_settling_time_s": pred_fig["settling_time_s"],
+                        "settling_agreement": _agreement(pred_fig["settling_time_s"],
+                                                         fig["settling_time_s"])})
+    out["heading_step"] = heading
+    changes = []
+    cfg = road.config
+    for name, (distance, speed) in zip(("fast", "normal", "slow"), LANE_CHANGE_CHOICES):
+        rec = ex.closed_loop_lane_change(road, gains, speed, distance, FOLLOW_POINT_DISTANCE)
+        x_travel = np.cumsum(rec.speed) * road.dt
+        follow = x_travel >= distance
+        overshoot = float(max(0.0, rec.y.max() - cfg.lane_width))
+        rms = float(np.sqrt(np.mean((rec.y[follow] - cfg.lane_width) ** 2)))
+        records.setdefault("lane_change", []).append((name, rec))
+        changes.append({"choice": name, "distance_m": distance, "speed_m_s": speed,
+                        "lateral_overshoot_m": overshoot, "follow_rms_m": rms,
+                        "peak_steer_rad": float(np.abs(rec.u).max())})
+    out["lane_change"] = changes
+    out["lane_following"] = lane_following(gains, road.config)
+    return out
+
+
+LANE_FOLLOWING_EPISODES = 10
+
+
+def lane_following(gains: ControllerGains, config: ScenarioConfig) -> dict[str, float]:
+    """Lateral error to the lane centre while lane following, in real scenario episodes (the
+    slot policy, seeds 0..9): every control period of a follow/wait step, and of the follow
+    phase after a lane change once the car has reached the target lane."""
+    from hrl_mujoco.env import TRACE_FIELDS, LaneChangeEnv
+    from hrl_mujoco.policies import SlotPolicy
+    from hrl_mujoco.rollout import rollout
+
+    env = LaneChangeEnv(**{k: v for k, v in config.to_dict().items() if k != "gains"})
+    env.set_gains(gains)
+    col = {name: i for i, name in enumerate(TRACE_FIELDS)}
+    errors = []
+
+    def collect(obs, action, next_obs, reward, terminated, truncated, info) -> None:
+        for row in info["trace"]:
+            lane = round(row[col["y"]] / config.lane_width)
+            following = (row[col["option"]] == 0
+                         or row[col["x"]] >= env.subtrajectory.follow_from_x)
+            if following and row[col["speed"]] > 0.5:
+                errors.append(row[col["y"]] - lane * config.lane_width)
+
+    for _ in rollout(env, SlotPolicy(env.config), range(LANE_FOLLOWING_EPISODES), trace=True,
+                     on_step=collect):
+        pass
+    e = np.asarray(errors)
+    return {"rms_m": float(np.sqrt(np.mean(e**2))), "max_abs_m": float(np.abs(e).max()),
+            "samples": int(e.size), "episodes": LANE_FOLLOWING_EPISODES}
+
+
+def _agreement(predicted: float, measured: float) -> float:
+    """Relative difference |measured - predicted| / predicted (inf if either never settles)."""
+    if not (math.isfinite(predicted) and math.isfinite(measured)) or predicted <= 0:
+        return math.inf
+    return abs(measured - predicted) / predicted
+
+
+def _checks(validation: dict[str, Any]) -> dict[str, bool]:
+    s = validation["speed_step"]
+    checks = {
+        "speed_overshoot_le_5pct": s["overshoot_pct"] <= 5.0,
+        "speed_settling_le_3s": s["settling_time_s"] <= 3.0,
+        "speed_no_saturation_after_0_5s": not s["saturated_after_0_5_s"],
+        "speed_settling_agrees_25pct": s["settling_agreement"] <= SETTLING_AGREEMENT,
+        "heading_settling_agrees_25pct": all(h["settling_agreement"] <= SETTLING_AGREEMENT
+                                             for h in validation["heading_step"]),
+        "lane_change_overshoot_le_0_15m": all(c["lateral_overshoot_m"] <= LATERAL_OVERSHOOT_MAX
+                                              for c in validation["lane_change"]),
+        "lane_following_rms_le_0_1m": validation["lane_following"]["rms_m"] <= LANE_RMS_MAX,
+    }
+    return checks
+
+
+def tune(seed: int = 0, config: ScenarioConfig | None = None,
+         start_gains: ControllerGains | None = None) -> TuneResult:
+    config = config or ScenarioConfig()
+    start = start_gains or load_gains()
+    rng = np.random.default_rng(seed)
+    speeds = [float(v + rng.uniform(-SPEED_JITTER, SPEED_JITTER)) for v in SPEEDS]
+    road = ex.EmptyRoad(config)
+    records: dict[str, Any] = {}
+    t0 = time.perf_counter()
+    speed_fits, steering_fits = identify(road, speeds, records)
+    t_identify = time.perf_counter() - t0
+    hold = float(np.median([f.u0 for f in speed_fits]))
+    speed_spec = dataclasses.replace(SPEED_SPEC, operating_output=hold)
+    with np.errstate(over="ignore", invalid="ignore"):  # unstable candidates overflow, rejected
+        speed_design, speed_ok, heading_design, heading_ok = _designs(
+            speed_fits, steering_fits, speeds, speed_spec, config, start)
+    t_design = time.perf_counter() - t0 - t_identify
+    longitudinal = dataclasses.replace(speed_design.gains,
+                                       rate_limit=start.longitudinal.rate_limit)
+    lateral = dataclasses.replace(heading_design.gains, rate_limit=start.lateral.rate_limit)
+    provisional = ControllerGains(longitudinal, lateral, {})
+    validation = validate(road, provisional, speed_design, heading_design, records)
+    checks = _checks(validation)
+    t_total = time.perf_counter() - t0
+    meets = speed_ok and heading_ok and all(checks.values())
+    from importlib.metadata import version
+
+    provenance = {
+        "method": "hrl-mujoco tune-pid: MuJoCo step experiments, FOPDT / lag+bicycle fits, "
+                  "SIMC start refined for ITAE under specs (python-control), validated in MuJoCo",
+        "seed": seed,
+        "tool_version": version("hrl-mujoco"),
+        "python_control_version": version("control"),
+        "mujoco_version": version("mujoco"),
+        "python": platform.python_version(),
+        "operating_speeds_m_s": speeds,
+        "speed_model_median": _fit_dict(_median(speed_fits)),
+        "steering_model_median": _fit_dict(_median(steering_fits)),
+        "speed_spec": dataclasses.asdict(speed_spec),
+        "heading_spec": dataclasses.asdict(HEADING_SPEC),
+        "meets_spec": meets,
+    }
+    gains = ControllerGains(longitudinal, lateral, provenance)
+    report = {
+        "seed": seed,
+        "operating_speeds_m_s": speeds,
+        "identification": {
+            "speed": [{"speed_m_s": v, "pedal_step": s, **_fit_dict(f)}
+                      for v, s, _, f in records["speed_open_loop"]],
+            "steering": [{"speed_m_s": v, **_fit_dict(f)}
+                         for v, _, f in records["steering_open_loop"]],
+        },
+        "design": {"speed": _design_dict(speed_design, speed_ok),
+                   "heading": _design_dict(heading_design, heading_ok)},
+        "validation": validation,
+        "checks": checks,
+        "meets_spec": meets,
+        "wall_seconds": {"identification": t_identify, "design": t_design, "total": t_total},
+        "gains": {"longitudinal": dataclasses.asdict(longitudinal),
+                  "lateral": dataclasses.asdict(lateral)},
+    }
+    return TuneResult(gains, report, records, speed_design, heading_design, meets)
+
+
+def _median(fits):
+    from hrl_mujoco.controllers.identification import combine_fits
+
+    return combine_fits(fits).median
+
+
+def _design_dict(design, ok: bool) -> dict[str, Any]:
+    return {
+        "meets_spec": ok and design.meets_spec,
+        "failures": list(design.failures),
+        "gains": dataclasses.asdict(design.gains),
+        "starting_gains_simc": dataclasses.asdict(design.starting_gains),
+        "step_info_worst": design.step_info,
+        "gain_margin": design.gain_margin,
+        "phase_margin_deg": design.phase_margin_deg,
+        "gain_crossover_rad_s": design.gain_crossover_rad_s,
+        "phase_crossover_rad_s": design.phase_crossover_rad_s,
+        "peak_control": design.peak_control,
+        "plants": [r.label for r in design.reports],
+    }
+
+
+def write_plots(result: TuneResult, folder: Path) -> list[str]:
+    """PNG plots: identified model against MuJoCo, predicted against measured closed loops."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    rec = result.records
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    for v, step, r, f in rec["speed_open_loop"]:
+        line, = axes[0].plot(r.t, r.y, lw=2, alpha=0.6, label=f"MuJoCo {v:.1f} m/s, {step:+.2f}")
+        axes[0].plot(r.t, f.simulate(r.t, r.u), "--", color=line.get_color(), lw=1)
+    axes[0].set(title="speed: pedal step (solid MuJoCo, dashed FOPDT fit)", xlabel="t [s]",
+                ylabel="speed [m/s]")
+    axes[0].legend(fontsize=7)
+    for v, r, f in rec["steering_open_loop"]:
+        line, = axes[1].plot(r.t, r.y, lw=2, alpha=0.6, label=f"MuJoCo {v:.1f} m/s")
+        axes[1].plot(r.t, f.simulate(r.t, r.u, r.speed), "--", color=line.get_color(), lw=1)
+    axes[1].set(title="yaw rate: steering step (solid MuJoCo, dashed lag+bicycle fit)",
+                xlabel="t [s]", ylabel="yaw rate [rad/s]")
+    axes[1].legend(fontsize=7)
+    written.append(_save(fig, folder / "identification.png", plt))
+
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8))
+    r, pred = rec["speed_closed_loop"]
+    v0 = SPEED_STEP[0]
+    axes[0, 0].plot(r.t, r.y, lw=2, label="MuJoCo")
+    axes[0, 0].plot(pred.t, v0 + pred.y, "--", label="python-control prediction")
+    axes[0, 0].set(title="speed loop: set-point step", xlabel="t [s]", ylabel="speed [m/s]")
+    axes[0, 0].legend(fontsize=8)
+    axes[1, 0].plot(r.t, r.u, lw=2, label="MuJoCo")
+    axes[1, 0].plot(pred.t, pred.u, "--", label="prediction")
+    axes[1, 0].set(title="speed loop: pedal", xlabel="t [s]", ylabel="pedal [-1..1]")
+    for v, r, pred in rec["heading_closed_loop"]:
+        line, = axes[0, 1].plot(r.t, r.y, lw=2, label=f"MuJoCo {v:.1f} m/s")
+        axes[0, 1].plot(pred.t, pred.y, "--", color=line.get_color(), label="prediction")
+        axes[1, 1].plot(r.t, r.u, lw=2, color=line.get_color())
+        axes[1, 1].plot(pred.t, pred.u, "--", color=line.get_color())
+    axes[0, 1].set(title="heading loop: reference step", xlabel="t [s]", ylabel="yaw [rad]")
+    axes[0, 1].legend(fontsize=8)
+    axes[1, 1].set(title="heading loop: steering (dashed: prediction)", xlabel="t [s]",
+                   ylabel="steer [rad]")
+    for ax in axes.flat:
+        ax.set_xlim(-0.5, CLOSED_LOOP_TIME)
+        ax.grid(alpha=0.3)
+    written.append(_save(fig, folder / "closed_loop.png", plt))
+
+    fig, ax = plt.subplots(figsize=(10, 4))
+    for name, r in rec["lane_change"]:
+        x = np.cumsum(r.speed) * 0.05
+        ax.plot(x, r.y, label=f"lane change {name}")
+    ax.axhline(3.5, color="grey", ls="--", lw=0.8)
+    ax.axhline(3.5 + LATERAL_OVERSHOOT_MAX, color="red", ls=":", lw=0.8, label="overshoot limit")
+    ax.set(title="lane change in MuJoCo with the tuned gains", xlabel="distance [m]",
+           ylabel="lateral y [m]")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    written.append(_save(fig, folder / "lane_change.png", plt))
+    return written
+
+
+def _save(fig, path: Path, plt) -> str:
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def run_tune_pid(out: str | Path, plots: str | Path | None, report: str | Path | None,
+                 seed: int = 0) -> tuple[dict[str, Any], list[str]]:
+    """The whole tool: tune, write the report and plots, and the gains file only when every
+    spec is met. Returns (summary, the failed checks: empty when the gains were written)."""
+    result = tune(seed=seed)
+    if report:
+        write_json(report, result.report)
+    written = write_plots(result, Path(plots)) if plots else []
+    summary = {"gains": result.report["gains"], "checks": result.report["checks"],
+               "wall_seconds": result.report["wall_seconds"]["total"], "plots": written}
+    failed: list[str] = []
+    if not result.meets_spec:
+        failed = [k for k, ok in result.report["checks"].items() if not ok]
+        failed += result.report["design"]["speed"]["failures"]
+        failed += result.report["design"]["heading"]["failures"]
+        return summary, failed or ["a design did not meet its spec"]
+    write_json(out, gains_to_dict(result.gains))
+    summary["written"] = str(out)
+    return summary, []
