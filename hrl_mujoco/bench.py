@@ -29,13 +29,13 @@ def env_episodes(env: LaneChangeEnv, seeds: list[int]) -> tuple[float, list[floa
 def raw_episodes(env: LaneChangeEnv, seeds: list[int], seconds: list[float]) -> float:
     """Wall seconds of the same model stepped bare: per episode the same reset, then mj_step for
     as long as the env episode lasted, with fixed controls (ego held on the brake, traffic at its
-    start speed). Same physics load (four tyre contacts, three moving cars), no Python between
-    steps."""
+    start speed) and the running gear written once. Same physics load (four tyre contacts,
+    three moving cars), no Python between steps."""
     phys = env.physics
     wall = 0.0
     for seed, duration in zip(seeds, seconds):
         env.reset(seed=seed)
-        phys.set_ego_controls(0.0, 0.0, 1.0)
+        phys.chassis.update(0.0, 0.0, 1.0)
         for i in range(3):
             phys.set_traffic_speed(i, phys.traffic_speed(i))
         nstep = round(duration / env.config.physics_dt)
@@ -71,12 +71,13 @@ def highway_episodes(env, seeds: list[int]) -> tuple[float, float]:
     return time.perf_counter() - start, sim
 
 
-def render_fps(width: int = 640, height: int = 480, frames: int = 200) -> dict[str, float]:
+def render_fps(width: int = 640, height: int = 480, frames: int = 200,
+               scenario: dict[str, Any] | None = None) -> dict[str, float]:
     """Frames per second of the video renderer (scene update, markers, text, render), alone
     and one frame per control period of a running episode; shadows off (road.xml)."""
     from hrl_mujoco.rendering import EpisodeRenderer
 
-    env = LaneChangeEnv()
+    env = LaneChangeEnv(**(scenario or {}))
     obs, _ = env.reset(seed=0)
     renderer = EpisodeRenderer(env, "chase", width, height)
     env.step(SlotPolicy(env.config)(obs))
@@ -93,8 +94,9 @@ def render_fps(width: int = 640, height: int = 480, frames: int = 200) -> dict[s
             "render_size": f"{width}x{height}"}
 
 
-def run_bench(episodes: int = 20, rounds: int = 3) -> dict[str, Any]:
-    env = LaneChangeEnv()
+def run_bench(episodes: int = 20, rounds: int = 3,
+              scenario: dict[str, Any] | None = None) -> dict[str, Any]:
+    env = LaneChangeEnv(**(scenario or {}))
     highway = make_highway_env()
     per_round = max(1, episodes // rounds)
     totals = {"env_wall": 0.0, "raw_wall": 0.0, "sim": 0.0, "hw_wall": 0.0, "hw_sim": 0.0}

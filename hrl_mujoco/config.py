@@ -52,7 +52,9 @@ class ScenarioConfig:
     waypoint_tolerance: float = 1.0  # m, a waypoint counts as reached this far before its x
     control: str = "pid"  # 'pid' (waypoints + PID) or 'direct' (held throttle/steer/brake)
     direct_hold_time: float = 0.5  # s, how long one direct-control primitive is held
-    gains: str | None = None  # path of a PID gains file; None: controllers/default_gains.json
+    gains: str | None = None  # path of a PID gains file; None: the committed gains of the vehicle
+    vehicle: str = "default"  # preset (default, ford_escort, bmw_320i, vw_vanagon) or a .json /
+    #                          .toml file of vehicle fields (hrl_mujoco/vehicle.py)
 
     # --- scripted traffic -------------------------------------------------------------------
     obstacle_distance_min: float = 29.0  # m ahead of the ego (centre to centre), authors' code
@@ -69,7 +71,8 @@ class ScenarioConfig:
     # --- goal and events --------------------------------------------------------------------
     goal_distance: float = 90.0  # m ahead of the ego start, in the target lane (authors' code)
     goal_tolerance: float = 12.0  # m, the goal counts as reached this far before it (authors)
-    collision_gap: float = 0.3  # m; a footprint gap below this counts as a collision (ours)
+    safety_margin: float = 0.0  # m; > 0: a footprint gap below it counts as a collision too
+    #                             (collisions are MuJoCo contacts between the ego and a car)
 
     # --- physics and sensing conditions (the sweeps of issue 7) ------------------------------
     tyre_friction: float = 1.0  # tyre-road friction coefficient: dry asphalt ~1.0, wet ~0.7,
@@ -171,7 +174,7 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "traffic_time_gap": (0.0, 10.0, False),
     "goal_distance": (10.0, 1000.0, False),
     "goal_tolerance": (0.0, 100.0, False),
-    "collision_gap": (0.0, 5.0, False),
+    "safety_margin": (0.0, 5.0, False),
     "safe_distance_stopped": (0.0, 200.0, True),
     "safe_distance_moving": (0.0, 200.0, True),
     "noise_std": (0.0, 10.0, False),
@@ -196,6 +199,12 @@ def _validate(cfg: ScenarioConfig) -> None:
         raise ValueError(f"scenario field 'control' must be 'pid' or 'direct', got {cfg.control!r}")
     if cfg.gains is not None and not isinstance(cfg.gains, str):
         raise ValueError(f"scenario field 'gains' must be a path string or None, got {cfg.gains!r}")
+    if not isinstance(cfg.vehicle, str):
+        raise ValueError(f"scenario field 'vehicle' must be a preset name or a file path, got "
+                         f"{cfg.vehicle!r}")
+    from hrl_mujoco.vehicle import load_vehicle
+
+    load_vehicle(cfg.vehicle)  # ValueError: an unknown preset, a bad file or field
     ratio = cfg.control_period / cfg.physics_dt
     if abs(ratio - round(ratio)) > 1e-9 * ratio:
         raise ValueError(f"scenario field 'control_period' = {cfg.control_period} s must be a whole "

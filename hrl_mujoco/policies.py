@@ -14,7 +14,8 @@ import numpy as np
 
 from hrl_mujoco import planner
 from hrl_mujoco.config import ScenarioConfig
-from hrl_mujoco.mjcf_scenes import footprint
+from hrl_mujoco.mjcf_scenes import traffic_footprint
+from hrl_mujoco.vehicle import load_vehicle
 
 # Observation layout (hrl_mujoco/env.py): v_e, lane_e, then per car v, d, d_ratio, lane.
 OBSTACLE, CAR_A, CAR_B = 2, 6, 10
@@ -37,7 +38,7 @@ class SlotPolicy:
         self.max_decel = config.max_decel
         self.max_jerk = config.max_jerk
         # Centre-to-centre distance at which the ego's front meets the obstacle's rear.
-        self.bumper_distance = footprint("ego")[0] + footprint("traffic")[0]
+        self.bumper_distance = 0.5 * load_vehicle(config.vehicle).length + traffic_footprint()[0]
 
     def reset(self) -> None:
         """Stateless; kept so every policy has the same interface."""

@@ -97,9 +97,11 @@ class LaneChangeTask:
             if self.lanes[i] == ego_lane:
                 unsafe += math.exp(-max(dx, 0.0) / self.unsafe_scale[i])
         events.unsafe_integral += unsafe * cfg.control_period
-        # Contacts are only possible where the bounding boxes touch (gap 0): skip the search else.
-        if events.min_gap < cfg.collision_gap or (events.min_gap <= 0.05
-                                                   and phys.ego_car_contact()):
+        # A collision is a MuJoCo contact between the ego and a car. The footprints' bounding
+        # boxes contain the bodies, so a contact is only possible where they touch: the contact
+        # search runs only then. The optional safety margin counts a near miss too.
+        if (events.min_gap <= 0.05 and phys.ego_car_contact()) or (
+                events.min_gap < cfg.safety_margin):
             events.collision = True
         if ego.y - half_y < phys.spec.road_right_edge - 0.5 or (
                 ego.y + half_y > phys.spec.road_left_edge + 0.5) or ego.x > self.road_end - 5.0:

@@ -379,10 +379,11 @@ def _save(fig, path: Path, plt) -> str:
 
 
 def run_tune_pid(out: str | Path, plots: str | Path | None, report: str | Path | None,
-                 seed: int = 0) -> tuple[dict[str, Any], list[str]]:
-    """The whole tool: tune, write the report and plots, and the gains file only when every
-    spec is met. Returns (summary, the failed checks: empty when the gains were written)."""
-    result = tune(seed=seed)
+                 seed: int = 0, vehicle: str = "default") -> tuple[dict[str, Any], list[str]]:
+    """The whole tool for one vehicle: tune, write the report and plots, and the gains file
+    only when every spec is met. Returns (summary, the failed checks: empty when the gains
+    were written)."""
+    result = tune(seed=seed, config=ScenarioConfig(vehicle=vehicle))
     if report:
         write_json(report, result.report)
     written = write_plots(result, Path(plots)) if plots else []

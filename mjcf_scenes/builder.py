@@ -66,6 +66,127 @@ class TrafficCarSpec:
     parked: bool = False
 
 
+WHEELS = ("front_left", "front_right", "rear_left", "rear_right")
+UNSPRUNG_MASS = 25.0  # kg per corner in ego_car.xml: a 20 kg wheel and a 5 kg knuckle
+
+# The tyre-ground contact of every tyre (one explicit pair each). The friction rows of an
+# elliptic cone act, inside the cone, as a damper on slip velocity whose coefficient
+# hrl_mujoco/chassis.py schedules every control period (through solreffriction's time constant
+# and the option's impratio) to a tyre's cornering stiffness. Fixed here:
+# - solimp 0.5 0.5: a constant impedance d = 0.5, so the normal row's regulariser, and with it
+#   the friction rows' scale, does not move with penetration (measured: d 0.95 made the 8 m/s
+#   yaw response 21% slow against CommonRoad's single-track model, 0.5 made it 15%; d 0.3
+#   spoiled the steady gain at 8 m/s, d 0.1 diverged). Penetration stays 2 to 3 mm.
+# - solref 0.01 (2 time steps, MuJoCo's own floor at dt 0.005) for the normal direction.
+# - friction: the tyre-road coefficient, rewritten by ScenePhysics.set_conditions.
+TYRE_CONTACT = {"condim": 3, "friction": [1.0, 1.0, 0.005, 0.0001, 0.0001],
+                "solref": [0.01, 1.0], "solimp": [0.5, 0.5, 0.001, 0.5, 2.0],
+                "solreffriction": [0.01, 1.0]}
+
+
+@dataclasses.dataclass(frozen=True)
+class EgoCarSpec:
+    """Plain parameters of the ego car. None keeps ego_car.xml's own value (today's car)."""
+
+    a: float = 1.35  # m, centre of gravity to the front axle
+    b: float = 1.35  # m, centre of gravity to the rear axle
+    track: float = 1.6  # m, between the wheel centres of an axle
+    wheel_radius: float = 0.33  # m
+    length: float = 4.5  # m, body footprint
+    width: float = 1.8  # m
+    steer_max: float = 0.6  # rad, front-wheel angle limit
+    drive_torque: float = 1200.0  # N m, all driven wheels together at full throttle
+    drive_front_share: float = 0.0  # of the drive torque on the front axle (0: rear drive)
+    mass: float | None = None  # kg, the whole car (ego_car.xml: 1520)
+    cg_height: float | None = None  # m, height of the sprung mass's centre of gravity
+    yaw_inertia: float | None = None  # kg m^2, the whole car about its centre of gravity
+    roll_inertia: float | None = None  # kg m^2, the sprung mass
+    pitch_inertia: float | None = None  # kg m^2, the sprung mass
+    wheel_inertia: float | None = None  # kg m^2, a wheel about its spin axis
+
+
+def _number(value) -> float:
+    """An MJCF attribute as one float (dm_control gives some scalars as 1-element arrays)."""
+    return float(value[0]) if hasattr(value, "__len__") else float(value)
+
+
+def _apply_car(ego: mjcf.RootElement, car: EgoCarSpec) -> None:
+    """Rebuilds ego_car.xml's car with ``car``'s geometry, masses and drive."""
+    x_axle = {"front": car.a, "rear": -car.b}
+    for w in WHEELS:
+        axle, side = w.split("_")
+        y = (0.5 if side == "left" else -0.5) * car.track
+        ego.find("body", f"{w}_knuckle").pos = [x_axle[axle], y, car.wheel_radius]
+    wheel_geom = ego.default.find("default", "wheel").geom
+    thickness = float(wheel_geom.size[1])
+    wheel_geom.size = [car.wheel_radius, thickness, car.wheel_radius]
+    body = ego.find("geom", "chassis_body")
+    body.size = [0.5 * car.length, 0.5 * car.width, float(body.size[2])]
+    ego.find("joint", "front_left_steer").range = [-car.steer_max, car.steer_max]
+    ego.find("joint", "front_right_steer").range = [-car.steer_max, car.steer_max]
+    ego.find("actuator", "steer").ctrlrange = [-car.steer_max, car.steer_max]
+    ego.default.find("default", "steer").joint.range = [-car.steer_max, car.steer_max]
+    _apply_drive(ego, car)
+    if car.wheel_inertia is not None:
+        wheel_mass = _number(wheel_geom.mass)
+        own = wheel_mass * 2.0 * car.wheel_radius ** 2 / 5.0  # the ellipsoid about its spin axis
+        spin = ego.default.find("default", "wheel").joint
+        spin.armature = max(_number(spin.armature), car.wheel_inertia - own)
+    if car.mass is not None:
+        _apply_masses(ego, car, x_axle)
+
+
+def _apply_drive(ego: mjcf.RootElement, car: EgoCarSpec) -> None:
+    tendon = ego.find("tendon", "drive")
+    for joint in list(tendon.joint):
+        joint.remove()
+    shares = {"front": car.drive_front_share, "rear": 1.0 - car.drive_front_share}
+    for w in WHEELS:
+        share = shares[w.split("_")[0]]
+        if share > 0.0:
+            tendon.add("joint", joint=f"{w}_spin", coef=share)
+    # Each wheel gets coef * gear * throttle; the four coefficients sum to 2.
+    ego.find("actuator", "throttle").gear = [0.5 * car.drive_torque]
+
+
+def _apply_masses(ego: mjcf.RootElement, car: EgoCarSpec, x_axle: dict[str, float]) -> None:
+    """An explicit inertial for the chassis so that the whole car has ``car``'s mass, centre of
+    gravity (at the origin, at cg_height) and inertias; the suspension springs scaled with the
+    corner loads, so each corner keeps ego_car.xml's static deflection and bounce frequency."""
+    sprung = car.mass - 4.0 * UNSPRUNG_MASS
+    # The unsprung masses sit at the axles: the sprung mass's x keeps the whole car's centre
+    # of gravity at the origin.
+    x_c = -2.0 * UNSPRUNG_MASS * (x_axle["front"] + x_axle["rear"]) / sprung
+    z_c = car.cg_height if car.cg_height is not None else 0.7
+    unsprung_iz = sum(UNSPRUNG_MASS * (x_axle[w.split("_")[0]] ** 2 + (0.5 * car.track) ** 2)
+                      for w in WHEELS)
+    yaw = car.yaw_inertia if car.yaw_inertia is not None else 3028.0
+    box = [2.0 * s for s in ego.find("geom", "chassis_body").size]
+    box_roll = sprung * (box[1] ** 2 + box[2] ** 2) / 12.0
+    box_pitch = sprung * (box[0] ** 2 + box[2] ** 2) / 12.0
+    inertia = [car.roll_inertia if car.roll_inertia is not None else box_roll,
+               car.pitch_inertia if car.pitch_inertia is not None else box_pitch,
+               yaw - unsprung_iz - sprung * x_c ** 2]
+    chassis = ego.find("body", "chassis")
+    chassis.add("inertial", pos=[x_c, 0.0, z_c], mass=sprung, diaginertia=inertia)
+    # Rolling resistance as each wheel's frictionloss: 0.015 of the car's weight at the tyre.
+    ego.default.find("default", "wheel").joint.frictionloss = (
+        0.015 * car.mass * 9.81 * car.wheel_radius / 4.0)
+    ego.find("geom", "chassis_body").mass = 0.0  # the inertial above carries the mass
+    # ego_car.xml's springs carry its own car: 1420 kg sprung on a 2.7 m wheelbase, a = b.
+    file_corner = 0.25 * 1420.0
+    spring = ego.default.find("default", "suspension").joint
+    stiffness, damping = _number(spring.stiffness), _number(spring.damping)
+    wheelbase = car.a + car.b
+    for w in WHEELS:
+        axle = w.split("_")[0]
+        share = (car.b if axle == "front" else car.a) / wheelbase
+        corner = 0.5 * sprung * share
+        joint = ego.find("joint", f"{w}_suspension")
+        joint.stiffness = stiffness * corner / file_corner
+        joint.damping = damping * corner / file_corner
+
+
 @dataclasses.dataclass(frozen=True)
 class SceneSpec:
     """Plain parameters of the scene geometry (units in the field names' comments)."""
@@ -75,6 +196,7 @@ class SceneSpec:
     lane_width: float = 3.5  # m
     num_lanes: int = 2
     timestep: float = 0.005  # s, physics step
+    ego: EgoCarSpec = EgoCarSpec()
     traffic: tuple[TrafficCarSpec, ...] = (
         TrafficCarSpec("obstacle", lane=0, parked=True),
         TrafficCarSpec("car_a", lane=1),
@@ -120,12 +242,10 @@ def _add_markings(root: mjcf.RootElement, spec: SceneSpec) -> None:
 
 
 @functools.cache
-def footprint(car: str) -> tuple[float, float]:
-    """(half length, half width) [m] of a car model's chassis box, ``car`` 'ego' or 'traffic':
-    the footprint that collision gaps, car following and the slot rule reason about."""
-    files = {"ego": (EGO_CAR_XML, "chassis_body"), "traffic": (TRAFFIC_CAR_XML, "chassis")}
-    path, geom = files[car]
-    size = mjcf.from_path(str(path)).find("geom", geom).size
+def traffic_footprint() -> tuple[float, float]:
+    """(half length, half width) [m] of the traffic car model's chassis box: the footprint that
+    collision gaps, car following and the slot rule reason about."""
+    size = mjcf.from_path(str(TRAFFIC_CAR_XML)).find("geom", "chassis").size
     return float(size[0]), float(size[1])
 
 
@@ -141,8 +261,13 @@ def build_mjcf(spec: SceneSpec = SceneSpec()) -> mjcf.RootElement:
     _add_markings(root, spec)
 
     ego = mjcf.from_path(str(EGO_CAR_XML))
+    if spec.ego != EgoCarSpec():
+        _apply_car(ego, spec.ego)
     frame = root.worldbody.attach(ego)
     frame.add("freejoint", name="ego_root")
+    for w in WHEELS:
+        root.contact.add("pair", name=f"tyre_{w}", geom1=ground,
+                         geom2=ego.find("geom", f"{w}_tyre"), **TYRE_CONTACT)
 
     traffic_template = mjcf.from_path(str(TRAFFIC_CAR_XML))
     for car in spec.traffic:

@@ -3,10 +3,13 @@
      road length and lane count, and attaches the cars. Units: SI, angles in radians. -->
 <mujoco model="lane_change">
   <compiler angle="radian" autolimits="true"/>
-  <!-- dt 0.005 s, implicitfast, Newton, pyramidal cone: the settings that matched the kinematic
-       bicycle on these machines (docs/DESIGN.md 6). -->
-  <option timestep="0.005" integrator="implicitfast" solver="Newton" cone="pyramidal"
-          iterations="50" tolerance="1e-8"/>
+  <!-- dt 0.005 s, implicitfast, Newton: the settings that matched the kinematic bicycle on these
+       machines (docs/DESIGN.md 6). Elliptic friction cone: with it each tyre contact's friction
+       rows get their own softness (the pair's solreffriction), which is how the tyres build
+       their forces up with slip (hrl_mujoco/chassis.py); the pyramidal cone ignores
+       solreffriction. impratio is rewritten every control period by the same module. -->
+  <option timestep="0.005" integrator="implicitfast" solver="Newton" cone="elliptic"
+          impratio="1" iterations="50" tolerance="1e-8"/>
   <visual>
     <global offwidth="1280" offheight="720"/>
     <!-- No shadows and no multisampling: on a software renderer (Mesa llvmpipe) these two give
@@ -29,7 +32,8 @@
   <worldbody>
     <light name="sun" pos="0 0 50" dir="0.3 0.2 -1" directional="true" castshadow="false"
            diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1"/>
-    <!-- Ground plane: tyre-road friction 1.0 (dry asphalt); it touches only the wheels (bit 1). -->
+    <!-- Ground plane: friction 1.0 (dry asphalt). The tyres touch it through explicit contact
+         pairs (mjcf_scenes/builder.py), whose own friction is the tyre-road coefficient. -->
     <geom name="ground" type="plane" size="200 20 0.1" material="grass" contype="1"
           conaffinity="1" condim="3" friction="1.0 0.005 0.0001"/>
   </worldbody>

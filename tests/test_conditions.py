@@ -8,34 +8,38 @@ from hrl_mujoco.env import LaneChangeEnv
 
 
 def full_brake_decel(**conditions) -> float:
-    """Mean deceleration [m/s^2] of a full brake from 5 m/s over 0.5 s, at the centre of mass
-    (the chassis origin pitches under braking)."""
-    env = LaneChangeEnv(ego_start_speed=5.0, obstacle_distance_min=59.0,
+    """Mean deceleration [m/s^2] of a full brake from 10 m/s, at the centre of mass (the chassis
+    origin pitches under braking), from 0.25 s to 0.75 s after the pedal (braking developed)."""
+    env = LaneChangeEnv(ego_start_speed=10.0, obstacle_distance_min=59.0,
                         obstacle_distance_max=59.0, **conditions)
     env.reset(seed=0)
     phys = env.physics
     m, d, root = phys.model, phys.data, phys.model.body("ego/").id
-
-    def speed() -> float:
-        mujoco.mj_subtreeVel(m, d)
-        return float(d.subtree_linvel[root][0])
-
-    v0 = speed()
-    for _ in range(10):
+    speeds = []
+    for _ in range(16):
         phys.set_ego_controls(0.0, 0.0, 1.0)
-        phys.step(10)
-    return (v0 - speed()) / 0.5
+        phys.step(10)  # 50 ms
+        mujoco.mj_subtreeVel(m, d)
+        speeds.append(float(d.subtree_linvel[root][0]))
+    return (speeds[4] - speeds[14]) / 0.5
 
 
 def test_low_friction_caps_braking_at_mu_g():
     dry, icy = full_brake_decel(), full_brake_decel(tyre_friction=0.3)
-    assert dry > 5.0  # the brake, not the road, limits on dry asphalt
-    # The Coulomb limit: the road's friction force is at most mu times the car's weight.
-    assert icy <= 0.3 * 9.81
+    assert dry > 0.85 * 9.81  # on dry asphalt the ABS holds the tyres near the limit
+    # The Coulomb limit: the road's friction force is at most mu times the normal forces, whose
+    # sum swings by about 1% around the car's weight while it pitches into the brake.
+    assert 0.97 * 0.3 * 9.81 < icy <= 1.01 * 0.3 * 9.81
 
 
-def test_heavier_car_brakes_less_with_the_same_torque():
-    assert full_brake_decel(ego_mass_scale=2.0) < 0.75 * full_brake_decel()
+def test_heavier_car_brakes_with_its_brake_torque_over_its_mass():
+    # Twice the chassis mass: 2940 kg. The brakes' 6500 N m at 0.33 m wheel radius give
+    # 6.70 m/s^2, below the tyres' limit, so the brake torque, not the road, sets it.
+    env = LaneChangeEnv(ego_mass_scale=2.0)
+    mass = env.physics.model.body_subtreemass[env.physics.model.body("ego/").id]
+    expected = env.vehicle.brake_torque / (env.physics.wheel_radius * mass)
+    assert mass == pytest.approx(2940.0)
+    assert full_brake_decel(ego_mass_scale=2.0) == pytest.approx(expected, rel=0.05)
 
 
 def test_actuator_delay_shifts_the_response_by_the_delay():

@@ -69,8 +69,8 @@ def test_flat_action_maps_to_option_and_choice():
 
 
 def test_driving_into_the_parked_car_is_a_collision_from_the_contact():
-    # collision_gap 0: only a MuJoCo contact can report it.
-    env = LaneChangeEnv(collision_gap=0.0, obstacle_distance_min=30.0, obstacle_distance_max=30.0)
+    # No safety margin (the default): only a MuJoCo contact can report it.
+    env = LaneChangeEnv(obstacle_distance_min=30.0, obstacle_distance_max=30.0)
     env.reset(seed=0)
     for _ in range(10):
         _, _, terminated, _, info = env.step((0, 0))  # keep following the lane, fast
@@ -82,14 +82,18 @@ def test_driving_into_the_parked_car_is_a_collision_from_the_contact():
 
 
 def test_forcing_the_ego_over_the_lane_line_while_following_is_a_lane_invasion():
-    env = LaneChangeEnv(obstacle_distance_min=59.0, obstacle_distance_max=59.0)
+    # On mu 0.5 the tyres hold 7.5 kN sideways: a 12 kN push slides the car (on dry asphalt
+    # a push beyond the tyres' 15 kN would roll it over first: its rollover threshold is
+    # g * (track / 2) / CoG height = 1.2 g).
+    env = LaneChangeEnv(obstacle_distance_min=59.0, obstacle_distance_max=59.0,
+                        tyre_friction=0.5)
     env.reset(seed=0)
     _, _, _, _, info = env.step((0, 0))
     assert not info["lane_invasion"]
     chassis = env.physics.model.body("ego/chassis").id
-    env.physics.data.xfrc_applied[chassis, 1] = -20000.0  # N, beyond tyre grip (15 kN)
+    env.physics.data.xfrc_applied[chassis, 1] = -12000.0  # N
     _, _, _, _, info = env.step((0, 1))
-    assert info["lane_invasion"]
+    assert info["lane_invasion"] and info["termination"] != "physics"
 
 
 def test_a_lane_change_itself_is_not_a_lane_invasion():

@@ -5,6 +5,8 @@ import numpy as np
 import pytest
 
 from hrl_mujoco.mjcf_scenes import SceneSpec, TrafficCarSpec, build_model
+from hrl_mujoco.physics import ScenePhysics
+from hrl_mujoco.vehicle import load_vehicle
 
 NAMED = {
     "body": (mujoco.mjtObj.mjOBJ_BODY, "nbody"),
@@ -34,7 +36,11 @@ def test_cameras_and_actuators(model):
         assert model.camera(camera).id >= 0
     limits = {model.actuator(i).name: tuple(model.actuator_ctrlrange[i]) for i in range(model.nu)}
     assert limits["ego/steer"] == (-0.6, 0.6)  # rad (compiler angle="radian")
-    assert limits["ego/throttle"] == (0.0, 1.0) and limits["ego/brake"] == (0.0, 1.0)
+    assert limits["ego/throttle"] == (0.0, 1.0)
+    # The brakes are the spin joints' dry friction; the ABS servos act on the same joints.
+    for wheel in ("front_left", "front_right", "rear_left", "rear_right"):
+        assert model.actuator(f"ego/abs_{wheel}").trnid[0] == model.joint(f"ego/{wheel}_spin").id
+    assert model.npair == 4 and model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
 
 
 def test_ego_mass_and_wheels(model):
@@ -51,18 +57,18 @@ def test_traffic_count_is_configurable():
     assert model.actuator("car_c/speed").id >= 0
 
 
-def test_ten_seconds_of_random_commands_raise_no_warning(model):
-    data = mujoco.MjData(model)
-    data.joint("obstacle/drive").qpos = 60.0
-    data.joint("car_b/drive").qpos = 12.0
-    mujoco.mj_forward(model, data)
+@pytest.mark.parametrize("vehicle", ["default", "bmw_320i"])
+def test_ten_seconds_of_random_driver_commands_raise_no_warning(vehicle):
+    phys = ScenePhysics(3.5, 400.0, -30.0, 0.005, load_vehicle(vehicle))
+    phys.reset(8.0, [300.0, -20.0, 12.0], [0.0, 3.0, 3.0])
     rng = np.random.default_rng(0)
-    lo, hi = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
+    steer_max = phys.vehicle.steer_max
     for _ in range(int(10.0 / 0.05)):  # new random command every 50 ms
-        data.ctrl[:] = rng.uniform(lo, hi)
-        data.ctrl[model.actuator("car_a/speed").id] = rng.uniform(0, 6)
-        data.ctrl[model.actuator("car_b/speed").id] = rng.uniform(0, 6)
-        mujoco.mj_step(model, data, nstep=10)
-    assert data.time == pytest.approx(10.0)
-    assert sum(w.number for w in data.warning) == 0
-    assert np.isfinite(data.qpos).all()
+        phys.set_ego_controls(rng.uniform(-steer_max, steer_max), rng.uniform(0, 1),
+                              rng.uniform(0, 1))
+        for i in (1, 2):
+            phys.set_traffic_speed(i, rng.uniform(0, 6))
+        phys.step(10)
+    assert phys.time == pytest.approx(10.0)
+    assert sum(w.number for w in phys.data.warning) == 0
+    assert np.isfinite(phys.data.qpos).all()

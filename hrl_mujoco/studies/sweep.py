@@ -70,7 +70,8 @@ def point_file(out: str, point: Point) -> Path:
     return Path(out) / "points" / f"{point.name}.json"
 
 
-def run_point(point: Point, episodes: int, seed: int, out: str) -> dict[str, Any]:
+def run_point(point: Point, episodes: int, seed: int, out: str,
+              scenario: dict[str, Any] | None = None) -> dict[str, Any]:
     import torch
 
     from hrl_mujoco.env import LaneChangeEnv
@@ -82,7 +83,7 @@ def run_point(point: Point, episodes: int, seed: int, out: str) -> dict[str, Any
     if done.exists():
         return read_json(done, "sweep point", "delete it to recompute the point")
     label, policy, overrides = load_policy(point.policy)
-    scenario = {"noise_std": 0.0, **overrides, **dict(point.values)}
+    scenario = {"noise_std": 0.0, **overrides, **(scenario or {}), **dict(point.values)}
     metrics = evaluate(lambda: LaneChangeEnv(**scenario), policy, episodes, seed,
                        progress=False, desc=point.name, detailed=True)
     result = {"policy": point.policy, "label": label, "values": dict(point.values),
@@ -104,7 +105,7 @@ def write_outputs(results: list[dict[str, Any]], params: list[tuple[str, list[fl
 
 
 def run_sweep(out: str, policies: list[str], params: list[tuple[str, list[float]]],
-              episodes: int, seed: int, runner: str, workers: int, address: str | None,
+              episodes: int, seed: int, scenario: dict[str, Any], runner: str, workers: int, address: str | None,
               progress: bool, command: str) -> dict[str, Any]:
     from hrl_mujoco.policies import load_policy
 
@@ -116,7 +117,7 @@ def run_sweep(out: str, policies: list[str], params: list[tuple[str, list[float]
     if folder.exists() and not folder.is_dir():
         raise UserError(f"--out {folder} is a file, not a folder")
     folder.mkdir(parents=True, exist_ok=True)
-    units = [Unit(p.name, (p, episodes, seed, out), point_file(out, p)) for p in pts]
+    units = [Unit(p.name, (p, episodes, seed, out, scenario), point_file(out, p)) for p in pts]
     start = time.perf_counter()
     try:
         results = run_units(units, run_point, runner, workers, address, progress, desc="sweep")

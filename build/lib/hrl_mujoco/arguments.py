@@ -11,6 +11,8 @@ import argparse
 import dataclasses
 from typing import Any, Literal, get_args, get_origin, get_type_hints
 
+from hrl_mujoco.config import NOISE_STD
+
 
 def arg(default: Any, help: str, **extra: Any) -> Any:
     """A dataclass field carrying its command-line help (and ``required=True`` if it must be
@@ -47,3 +49,46 @@ def add_dataclass_args(parser: argparse.ArgumentParser, cls: type) -> None:
             kwargs["metavar"] = ("{" + ",".join(map(str, kwargs["choices"])) + "}"
                                  if "choices" in kwargs else f.name.upper())
         parser.add_argument(flag, **kwargs)
+
+
+GAINS_HELP = "PID gains file (default: the committed tuned gains of the vehicle)"
+
+
+@dataclasses.dataclass
+class ScenarioArgs:
+    """The scenario flags of every verb that builds an env."""
+
+    scenario: str = arg("paper", "scenario preset (paper) or a .toml/.json file of scenario "
+                                 "fields")
+    set: list[str] | None = arg(None, "FIELD=VALUE (repeatable): any scenario field, e.g. "
+                                      "goal_distance=120 (hrl_mujoco/config.py lists them)")
+    vehicle: str = arg("default", "vehicle: default, ford_escort, bmw_320i, vw_vanagon, or a "
+                                  ".json/.toml file of vehicle fields")
+    gains: str | None = arg(None, GAINS_HELP)
+
+    def scenario_overrides(self) -> dict[str, Any]:
+        """The scenario fields these flags set, validated (ValueError naming the field): the
+        preset or file, then the --set fields, then the flags with their own names."""
+        from hrl_mujoco.scenarios import parse_set, scenario_fields
+
+        out = scenario_fields(self.scenario)
+        out.update(parse_set(self.set or []))
+        if self.vehicle != "default":
+            out["vehicle"] = self.vehicle
+        if self.gains is not None:
+            out["gains"] = self.gains
+        from hrl_mujoco.config import ScenarioConfig
+
+        ScenarioConfig.from_overrides(**out)
+        return out
+
+
+@dataclasses.dataclass
+class NoiseArgs:
+    """Observation noise flags (verbs that run one noise level)."""
+
+    noise: bool = arg(False, f"add Gaussian observation noise (noise_std {NOISE_STD})")
+    noise_std: float | None = arg(None, "noise level to use instead of --noise's")
+
+    def noise_level(self) -> float:
+        return self.noise_std if self.noise_std is not None else NOISE_STD if self.noise else 0.0

@@ -18,33 +18,28 @@ from pathlib import Path
 from typing import Any, Literal
 
 from hrl_mujoco import __version__
-from hrl_mujoco.arguments import add_dataclass_args, arg
-from hrl_mujoco.config import NOISE_STD
+from hrl_mujoco.arguments import NoiseArgs, ScenarioArgs, add_dataclass_args, arg
 from hrl_mujoco.errors import UserError
 from hrl_mujoco.files import check_writable, json_text, write_json
 
 DESCRIPTION = ("a MuJoCo testbed for hierarchical RL trajectory planning (urban lane change): "
                "train, evaluate, render, tune PID gains, reproduce Table I")
-GAINS_HELP = "PID gains file (default: the committed tuned gains)"
 
 
 @dataclasses.dataclass
-class EvaluateArgs:
+class EvaluateArgs(ScenarioArgs, NoiseArgs):
     """Evaluate a policy over seeded episodes and print the Table I metrics."""
 
     method: Literal["slot-pid"] = arg("slot-pid", "rule policy to evaluate (without --checkpoint)")
     checkpoint: str | None = arg(None, "a trained run folder (hrl-mujoco train --out DIR)")
-    noise: bool = arg(False, f"add Gaussian observation noise (noise_std {NOISE_STD})")
-    noise_std: float | None = arg(None, "noise level to use instead of --noise's")
     episodes: int = arg(200, "number of evaluation episodes")
     seed: int = arg(0, "seed of the first episode (episode k uses seed + k)")
     json: str | None = arg(None, "also write the metrics to this JSON file")
-    gains: str | None = arg(None, GAINS_HELP)
     quiet: bool = arg(False, "no progress bar")
 
 
 @dataclasses.dataclass
-class RenderArgs:
+class RenderArgs(ScenarioArgs, NoiseArgs):
     """Render rollout videos headless (MP4) with an episode plot (PNG) beside each."""
 
     out: str | None = arg(None, "output video, FILE.mp4", required=True)
@@ -55,11 +50,8 @@ class RenderArgs:
     episodes: int = arg(1, "episodes, one after the other in the video")
     width: int = arg(640, "frame width in pixels")
     height: int = arg(480, "frame height in pixels")
-    noise: bool = arg(False, f"add Gaussian observation noise (noise_std {NOISE_STD})")
-    noise_std: float | None = arg(None, "noise level to use instead of --noise's")
     compare: str | None = arg(None, "comma-separated policies (slot-pid or run folders) "
                                     "rendered side by side on the same seed")
-    gains: str | None = arg(None, GAINS_HELP)
 
 
 @dataclasses.dataclass
@@ -72,10 +64,12 @@ class TunePidArgs:
                                   "lane change)")
     report: str | None = arg(None, "JSON report: fits, designs, margins, validation figures")
     seed: int = arg(0, "seed of the operating points (same seed, same gains)")
+    vehicle: str = arg("default", "vehicle to tune for: default, ford_escort, bmw_320i, "
+                                  "vw_vanagon, or a .json/.toml file")
 
 
 @dataclasses.dataclass
-class TableArgs:
+class TableArgs(ScenarioArgs):
     """Train and evaluate every (method, noise, seed) in parallel: Table I and Figure 5."""
 
     out: str | None = arg(None, "results folder; finished cells are kept and skipped",
@@ -93,7 +87,7 @@ class TableArgs:
 
 
 @dataclasses.dataclass
-class PipelineArgs:
+class PipelineArgs(ScenarioArgs):
     """The main job on the default scenario: gains, train, evaluate, render, in one folder."""
 
     out: str = arg("runs/default", "folder for everything the job writes")
@@ -109,7 +103,7 @@ class PipelineArgs:
 
 
 @dataclasses.dataclass
-class SweepArgs:
+class SweepArgs(ScenarioArgs):
     """Evaluate policies over every combination of physics and sensing conditions."""
 
     out: str | None = arg(None, "results folder; finished points are kept", required=True)
@@ -127,7 +121,7 @@ class SweepArgs:
 
 
 @dataclasses.dataclass
-class BenchArgs:
+class BenchArgs(ScenarioArgs):
     """Measure simulated seconds per wall second: env, bare mj_step, highway-env."""
 
     episodes: int = arg(30, "slot-policy episodes to time (in 3 interleaved rounds)")
@@ -148,11 +142,11 @@ def _check_runner(a: Any) -> None:
 
 
 def _scenario(a: Any) -> dict[str, Any]:
-    """The scenario fields the verb's flags set: noise, gains."""
-    noise_std = a.noise_std if a.noise_std is not None else NOISE_STD if a.noise else 0.0
-    if noise_std < 0:
-        raise UserError(f"--noise-std must be >= 0, got {noise_std}")
-    return {"noise_std": noise_std} | ({"gains": a.gains} if a.gains is not None else {})
+    """The scenario fields the verb's flags set (vehicle, gains, noise)."""
+    overrides = a.scenario_overrides()
+    if isinstance(a, NoiseArgs):
+        overrides["noise_std"] = a.noise_level()
+    return overrides
 
 
 def _print_json(data: Any) -> None:
@@ -204,7 +198,7 @@ def cmd_tune_pid(a: TunePidArgs) -> int:
     check_writable(a.report)
     if a.plots is not None and Path(a.plots).exists() and not Path(a.plots).is_dir():
         raise UserError(f"--plots {a.plots} exists and is not a folder")
-    summary, failed = run_tune_pid(a.out, a.plots, a.report, a.seed)
+    summary, failed = run_tune_pid(a.out, a.plots, a.report, a.seed, a.vehicle)
     _print_json(summary)
     if failed:
         print(f"hrl-mujoco: error: the specification is not met ({'; '.join(failed)}); best "
@@ -232,7 +226,8 @@ def cmd_table(a: TableArgs) -> int:
         _check_positive(name, getattr(a, name))
     _check_runner(a)
     methods = parse_methods(a.methods)
-    settings = GridSettings(episodes=a.episodes, eval_episodes=a.eval_episodes)
+    settings = GridSettings(episodes=a.episodes, eval_episodes=a.eval_episodes,
+                            scenario=_scenario(a))
     summary = run_table(a.out, methods, a.seeds, settings, a.runner,  # type: ignore[arg-type]
                         a.workers or os.cpu_count() or 1, a.address, a.report_only,
                         not a.quiet, _command())
@@ -251,7 +246,7 @@ def cmd_sweep(a: SweepArgs) -> int:
     if not policies:
         raise UserError("nothing to sweep: give --checkpoint DIR or leave --method slot-pid")
     summary = run_sweep(a.out, policies, params, a.episodes, a.seed,  # type: ignore[arg-type]
-                        a.runner, a.workers or os.cpu_count() or 1, a.address, not a.quiet,
+                        _scenario(a), a.runner, a.workers or os.cpu_count() or 1, a.address, not a.quiet,
                         _command())
     _print_json(summary)
     print((Path(a.out) / "sweep.md").read_text())  # type: ignore[arg-type]
@@ -263,8 +258,10 @@ def cmd_pipeline(a: PipelineArgs) -> int:
 
     for name in ("episodes", "eval_episodes"):
         _check_positive(name, getattr(a, name))
+    if a.tune and a.gains:
+        raise UserError("--tune writes its own gains: leave out --gains")
     summary = run_pipeline(a.out, a.method, a.episodes, a.eval_episodes, a.seed, a.tune,
-                           a.camera, a.quiet)
+                           a.camera, a.quiet, _scenario(a))
     print(f"done in {summary['wall_seconds']:.0f} s; files in {a.out}:")
     for key, path in summary["files"].items():
         print(f"  {key}: {path}")
@@ -283,9 +280,9 @@ def cmd_bench(a: BenchArgs) -> int:
             select_backend()
         except RenderError as exc:
             raise UserError(str(exc)) from None
-    figures = run_bench(a.episodes)
+    figures = run_bench(a.episodes, scenario=_scenario(a))
     if a.render:
-        figures.update(render_fps())
+        figures.update(render_fps(scenario=_scenario(a)))
     _print_json(figures)
     if a.json:
         write_json(a.json, figures)

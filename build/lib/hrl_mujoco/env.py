@@ -29,10 +29,11 @@ import numpy as np
 from hrl_mujoco import planner
 from hrl_mujoco.actions import DirectControl, FlatActions, HierarchicalActions, WaypointControl
 from hrl_mujoco.config import CONDITION_FIELDS, ScenarioConfig
-from hrl_mujoco.controllers.gains import ControllerGains, load_gains
+from hrl_mujoco.controllers.gains import ControllerGains, committed_gains_path, load_gains
 from hrl_mujoco.physics import EgoState, ScenePhysics
 from hrl_mujoco.task import NUM_CARS, LaneChangeTask, LaneWatch, StepEvents
 from hrl_mujoco.traffic import SpeedProfile, traffic_commands
+from hrl_mujoco.vehicle import load_vehicle
 
 OBS_SIZE = 14
 OBS_BOUND = 1000.0
@@ -58,15 +59,16 @@ class LaneChangeEnv(gym.Env):
     def __init__(self, render_mode: str | None = None, **overrides: Any):
         self.config = ScenarioConfig.from_overrides(**overrides)
         cfg = self.config
+        self.vehicle = load_vehicle(cfg.vehicle)
         self.physics = ScenePhysics(cfg.lane_width, cfg.road_length, cfg.road_start,
-                                    cfg.physics_dt)
+                                    cfg.physics_dt, self.vehicle, cfg.control_period)
         self.physics.set_conditions(cfg.tyre_friction, cfg.ego_mass_scale)
         self.task = LaneChangeTask(cfg, self.physics)
         self.action_type = self.action_type_class()
         self.action_space = self.action_type.space
         self.controller: WaypointControl | DirectControl = DirectControl(cfg)
         if cfg.control == "pid":
-            self.set_gains(load_gains(cfg.gains))
+            self.set_gains(load_gains(cfg.gains or committed_gains_path(self.vehicle.name)))
         # Finite bounds far outside anything the scene produces (m, m/s, ratios, lane ids).
         self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(OBS_SIZE,),
                                                 dtype=np.float32)

@@ -17,6 +17,7 @@ from hrl_mujoco.controllers.gains import ControllerGains
 from hrl_mujoco.controllers.pid import PID, PIDGains
 from hrl_mujoco.controllers.tracking import LanePath, WaypointTracker
 from hrl_mujoco.physics import ScenePhysics
+from hrl_mujoco.vehicle import load_vehicle
 
 SETTLE_TIME = 8.0  # s driven at the operating speed before an open-loop step
 HOLD_WINDOW = 2.0  # s at the end of settling whose mean pedal holds the speed
@@ -43,7 +44,8 @@ class EmptyRoad:
         self.config = config or ScenarioConfig()
         cfg = self.config
         # A long road: experiments drive several hundred metres.
-        self.physics = ScenePhysics(cfg.lane_width, 1000.0, -30.0, cfg.physics_dt)
+        self.physics = ScenePhysics(cfg.lane_width, 1000.0, -30.0, cfg.physics_dt,
+                                    load_vehicle(cfg.vehicle), cfg.control_period)
         self.dt = cfg.control_period
         self.substeps = cfg.substeps
 

@@ -5,6 +5,9 @@ and writes the physics state through this class's methods (scalars and small tup
 the step loop). This is also the public physics handle for outside tools (scripted manoeuvres,
 validation scripts): ``env.unwrapped.physics`` with ``reset``, ``set_ego_controls``, ``step``,
 ``ego``, ``time``, ``model``, ``data`` and ``set_conditions`` keeps these names.
+
+The driver's commands go through the car's running gear (hrl_mujoco/chassis.py: steering and
+drive limits, brakes and ABS, tyre stiffness), which ``step`` updates before it steps.
 """
 
 from __future__ import annotations
@@ -15,19 +18,20 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from hrl_mujoco.mjcf_scenes import SceneSpec, TrafficCarSpec, build_model
+from hrl_mujoco.chassis import Chassis
+from hrl_mujoco.mjcf_scenes import WHEELS, SceneSpec, TrafficCarSpec, build_model
+from hrl_mujoco.vehicle import DEFAULT, VehicleParams
 
 TRAFFIC_NAMES = ("obstacle", "car_a", "car_b")
-WHEEL_NAMES = ("front_left", "front_right", "rear_left", "rear_right")
 
 
 @dataclass
 class EgoState:
-    x: float  # m, centre along the road
+    x: float  # m, car origin (the centre of gravity projected on the ground) along the road
     y: float  # m, lateral position (0 = ego lane centre)
     yaw: float  # rad, heading (0 = along the road)
-    speed: float  # m/s, forward speed in the car frame
-    lateral_speed: float  # m/s, sideways speed in the car frame
+    speed: float  # m/s, forward speed of the centre of mass in the car frame
+    lateral_speed: float  # m/s, sideways speed of the centre of mass in the car frame
     yaw_rate: float  # rad/s
 
 
@@ -35,9 +39,12 @@ class ScenePhysics:
     """MjModel + MjData of the lane-change scene, read and written by name."""
 
     def __init__(self, lane_width: float, road_length: float, road_start: float,
-                 physics_dt: float):
+                 physics_dt: float, vehicle: VehicleParams = DEFAULT,
+                 control_period: float = 0.05):
+        self.vehicle = vehicle
         self.spec = SceneSpec(road_length=road_length, road_start=road_start,
                               lane_width=lane_width, timestep=physics_dt,
+                              ego=vehicle.car_spec(),
                               traffic=(TrafficCarSpec("obstacle", 0, parked=True),
                                        TrafficCarSpec("car_a", 1), TrafficCarSpec("car_b", 1)))
         self.model = build_model(self.spec)
@@ -46,24 +53,23 @@ class ScenePhysics:
         ego_joint = m.joint("ego/ego_root/")
         self._ego_qpos = int(ego_joint.qposadr[0])
         self._ego_qvel = int(ego_joint.dofadr[0])
-        self._steer = int(m.actuator("ego/steer").id)
-        self._throttle = int(m.actuator("ego/throttle").id)
-        self._brake = int(m.actuator("ego/brake").id)
         self._traffic_qpos = [int(m.joint(f"{n}/drive").qposadr[0]) for n in TRAFFIC_NAMES]
         self._traffic_qvel = [int(m.joint(f"{n}/drive").dofadr[0]) for n in TRAFFIC_NAMES]
         self._traffic_act = [int(m.actuator(f"{n}/speed").id) for n in TRAFFIC_NAMES]
         self.traffic_lane_y = [self.spec.lane_center(c.lane) for c in self.spec.traffic]
-        ego_root = m.body("ego/").id
+        self._ego_root = int(m.body("ego/").id)
         self._ego_geoms = frozenset(
-            g for g in range(m.ngeom) if m.body_rootid[m.geom_bodyid[g]] == ego_root)
+            g for g in range(m.ngeom) if m.body_rootid[m.geom_bodyid[g]] == self._ego_root)
         self._car_geoms = frozenset(
             int(m.geom(f"{n}/chassis").id) for n in TRAFFIC_NAMES)
         self._fault_warnings = np.array([
             mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
             mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_CONTACTFULL,
             mujoco.mjtWarning.mjWARN_CNSTRFULL], dtype=int)
-        self._tyre_geoms = [int(m.geom(f"ego/{w}_tyre").id) for w in WHEEL_NAMES]
-        self._spin_dofs = [int(m.joint(f"ego/{w}_spin").dofadr[0]) for w in WHEEL_NAMES]
+        self._tyre_geoms = [int(m.geom(f"ego/{w}_tyre").id) for w in WHEELS]
+        self._tyre_pairs = [int(m.pair(f"tyre_{w}").id) for w in WHEELS]
+        self._spin_dofs = [int(m.joint(f"ego/{w}_spin").dofadr[0]) for w in WHEELS]
+        self._steer_qpos = [int(m.joint(f"ego/{w}_steer").qposadr[0]) for w in WHEELS[:2]]
         self.wheel_radius = float(m.geom_size[self._tyre_geoms[2], 0])  # m, rear tyre
         # Footprints (half extents in x and y, m) from the chassis boxes of the model.
         self.ego_half_extents = tuple(float(v) for v in m.geom("ego/chassis_body").size[:2])
@@ -76,17 +82,21 @@ class ScenePhysics:
         self._chassis = int(m.body("ego/chassis").id)
         self._chassis_mass = float(m.body_mass[self._chassis])
         self._chassis_inertia = m.body_inertia[self._chassis].copy()
+        self.chassis = Chassis(m, self.data, vehicle, control_period)
+        self._controls = (0.0, 0.0, 0.0)  # steer, throttle, brake as commanded
         self._qpos = self.data.qpos
         self._qvel = self.data.qvel
-        self._ctrl = self.data.ctrl
 
     # --- conditions -------------------------------------------------------------------------
     def set_conditions(self, tyre_friction: float, ego_mass_scale: float) -> None:
-        """Road-tyre friction (both geoms: MuJoCo uses the larger value) and ego chassis mass
-        and inertia as a factor of the model's. Takes effect at the next step."""
+        """Road-tyre friction (the tyre contact pairs; the geoms too, for any other contact)
+        and ego chassis mass and inertia as a factor of the model's. Takes effect at the next
+        step."""
         m = self.model
         for g in (self._ground, *self._tyre_geoms):
             m.geom_friction[g, 0] = tyre_friction
+        for p in self._tyre_pairs:
+            m.pair_friction[p, :2] = tyre_friction
         mass = self._chassis_mass * ego_mass_scale
         if mass != m.body_mass[self._chassis]:
             m.body_mass[self._chassis] = mass
@@ -94,6 +104,7 @@ class ScenePhysics:
             # Derived constants (subtree masses, so the centre of mass and its velocity, and the
             # actuators' reference accelerations) were computed for the compiled masses.
             mujoco.mj_setConst(m, self.data)
+            self.chassis.forget_contacts()
 
     # --- episode set-up ---------------------------------------------------------------------
     def reset(self, ego_speed: float, traffic_x: list[float], traffic_speed: list[float]) -> None:
@@ -109,6 +120,8 @@ class ScenePhysics:
             d.qpos[self._traffic_qpos[i]] = x
             d.qvel[self._traffic_qvel[i]] = s
             d.ctrl[self._traffic_act[i]] = s
+        self._controls = (0.0, 0.0, 0.0)
+        self.chassis.reset()
         mujoco.mj_forward(m, d)
 
     # --- reading ----------------------------------------------------------------------------
@@ -121,15 +134,36 @@ class ScenePhysics:
         w, x, y, z = qp[q + 3], qp[q + 4], qp[q + 5], qp[q + 6]
         yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
         c, s = math.cos(yaw), math.sin(yaw)
-        vx, vy = qv[v], qv[v + 1]
+        # The centre of mass's velocity: the chassis origin's pitches with the body.
+        mujoco.mj_subtreeVel(self.model, self.data)
+        vx, vy = self.data.subtree_linvel[self._ego_root, :2].tolist()
         # The free joint's angular velocity is in the body frame; for a car on flat ground its
         # z component is the yaw rate.
         return EgoState(x=float(qp[q]), y=float(qp[q + 1]), yaw=yaw,
-                        speed=float(c * vx + s * vy), lateral_speed=float(-s * vx + c * vy),
+                        speed=c * vx + s * vy, lateral_speed=-s * vx + c * vy,
                         yaw_rate=float(qv[v + 5]))
 
     def ego_height(self) -> float:
         return float(self._qpos[self._ego_qpos + 2])
+
+    def steer_angle(self) -> float:
+        """Mean front-wheel angle [rad], as the wheels are (after the steering servo)."""
+        return 0.5 * float(self._qpos[self._steer_qpos[0]] + self._qpos[self._steer_qpos[1]])
+
+    def wheel_spins(self) -> list[float]:
+        """Spin rates [rad/s] of the four wheels (WHEELS order; positive rolls forward)."""
+        return [float(self._qvel[dof]) for dof in self._spin_dofs]
+
+    def tyre_normal_forces(self) -> list[float]:
+        """Normal force [N] of each tyre's ground contact (0 while it is in the air)."""
+        d, out = self.data, [0.0] * 4
+        slots = {g: k for k, g in enumerate(self._tyre_geoms)}
+        for i in range(min(d.ncon, 8)):
+            k = slots.get(int(d.contact.geom[i, 1]), -1)
+            adr = int(d.contact.efc_address[i])
+            if k >= 0 and adr >= 0:
+                out[k] = float(d.efc_force[adr])
+        return out
 
     def traffic_x(self, i: int) -> float:
         return float(self._qpos[self._traffic_qpos[i]])
@@ -157,13 +191,13 @@ class ScenePhysics:
 
     # --- writing ----------------------------------------------------------------------------
     def set_ego_controls(self, steer: float, throttle: float, brake: float) -> None:
-        c = self._ctrl
-        c[self._steer] = steer
-        c[self._throttle] = throttle
-        c[self._brake] = brake
+        """The driver's commands: front-wheel angle [rad], throttle and brake pedal [0..1]."""
+        self._controls = (steer, throttle, brake)
 
     def set_traffic_speed(self, i: int, speed: float) -> None:
-        self._ctrl[self._traffic_act[i]] = speed
+        self.data.ctrl[self._traffic_act[i]] = speed
 
     def step(self, nstep: int) -> None:
+        """``nstep`` physics steps, the running gear updated first from the commands."""
+        self.chassis.update(*self._controls)
         mujoco.mj_step(self.model, self.data, nstep=nstep)

@@ -17,7 +17,8 @@ from hrl_mujoco.files import write_json
 
 def run_pipeline(out: str, method: str = "hddqn-pid-lstm", episodes: int = 600,
                  eval_episodes: int = 200, seed: int = 0, tune: bool = False,
-                 camera: str = "chase", quiet: bool = False) -> dict[str, Any]:
+                 camera: str = "chase", quiet: bool = False,
+                 scenario: dict[str, Any] | None = None) -> dict[str, Any]:
     from hrl_mujoco.agent.greedy import load_checkpoint_policy
     from hrl_mujoco.evaluation import evaluate_policy
     from hrl_mujoco.training import TrainArgs, train
@@ -29,10 +30,11 @@ def run_pipeline(out: str, method: str = "hddqn-pid-lstm", episodes: int = 600,
         raise UserError(f"--out {folder} is a file, not a folder")
     folder.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    gains = None
+    scenario = dict(scenario or {})
     if tune:
-        gains = str(folder / "gains.json")
-        _, failed = run_tune_pid(gains, folder / "pid", folder / "pid_report.json", seed)
+        scenario["gains"] = str(folder / "gains.json")
+        _, failed = run_tune_pid(scenario["gains"], folder / "pid", folder / "pid_report.json",
+                                 seed, scenario.get("vehicle", "default"))
         if failed:
             raise UserError(f"tune-pid: the specification is not met ({'; '.join(failed)}); "
                             f"see {folder / 'pid_report.json'}")
@@ -41,8 +43,8 @@ def run_pipeline(out: str, method: str = "hddqn-pid-lstm", episodes: int = 600,
         load_checkpoint_policy(run).meta["episode"] >= episodes)
     if not done:
         train(TrainArgs(method=method, episodes=episodes, seed=seed, out=str(run),
-                        resume=(run / "checkpoint.pt").exists(), gains=gains, quiet=quiet))
-    scenario = {"noise_std": 0.0} | ({"gains": gains} if gains else {})
+                        resume=(run / "checkpoint.pt").exists(), quiet=quiet), scenario)
+    scenario["noise_std"] = 0.0
     files = {"run": str(run)}
     for name, spec in (("agent", str(run)), ("slot_pid", "slot-pid")):
         metrics = evaluate_policy(spec, eval_episodes, 0, scenario, progress=not quiet)

@@ -52,8 +52,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from hrl_mujoco.arguments import arg
-from hrl_mujoco.config import CONDITION_FIELDS, NOISE_STD, ScenarioConfig
+from hrl_mujoco.arguments import NoiseArgs, ScenarioArgs, arg
+from hrl_mujoco.config import CONDITION_FIELDS, ScenarioConfig
 from hrl_mujoco.errors import UserError
 from hrl_mujoco.files import write_text
 from hrl_mujoco.methods import METHODS, TRAINED_METHODS
@@ -64,13 +64,11 @@ CSV_NAME, CONFIG_NAME, TB_NAME = "progress.csv", "config.json", "tb"
 
 
 @dataclasses.dataclass
-class TrainArgs:
+class TrainArgs(ScenarioArgs, NoiseArgs):
     """Train a (hierarchical) Double DQN agent (Algorithm 1) and checkpoint it."""
 
     method: Literal["hddqn-pid-lstm", "hddqn-pid", "ddqn-pid", "hddqn"] = arg(
         "hddqn-pid-lstm", "method to train")
-    noise: bool = arg(False, f"train with Gaussian observation noise (noise_std {NOISE_STD})")
-    noise_std: float | None = arg(None, "noise level to use instead of --noise's")
     randomize: list[str] | None = arg(None, "NAME=LOW:HIGH (repeatable): a condition drawn "
                                             "uniformly per episode, e.g. tyre_friction=0.4:1.0")
     episodes: int = arg(2000, "training episodes, the warm-start episodes included (paper: 2000)")
@@ -78,7 +76,6 @@ class TrainArgs:
     out: str | None = arg(None, "run folder: config.json, progress.csv, checkpoint.pt",
                            required=True)
     resume: bool = arg(False, "continue the run in --out from its checkpoint")
-    gains: str | None = arg(None, "PID gains file (default: the committed tuned gains)")
     checkpoint_every: int = arg(100, "write the checkpoint every K episodes (and at the end)")
     quiet: bool = arg(False, "no progress bar")
     # --- hyperparameters ---------------------------------------------------------------------
@@ -115,10 +112,6 @@ def episode_seed(seed: int, episode: int) -> int:
     """
     word = np.random.SeedSequence([seed, episode]).generate_state(1, np.uint32)[0]
     return int(word) | TRAIN_SEED_BIT
-
-
-def noise_std(a: TrainArgs) -> float:
-    return a.noise_std if a.noise_std is not None else NOISE_STD if a.noise else 0.0
 
 
 def parse_randomize(items: list[str] | None) -> dict[str, tuple[float, float]]:
@@ -312,7 +305,7 @@ class Trainer:
     """Algorithm 1, one episode at a time. Construction checks everything the user gave and
     writes nothing until it all holds; ``run()`` trains and returns a summary."""
 
-    def __init__(self, a: TrainArgs):
+    def __init__(self, a: TrainArgs, scenario: dict[str, Any] | None = None):
         import torch
 
         from hrl_mujoco.agent.dqn import make_agent
@@ -322,9 +315,9 @@ class Trainer:
 
         check_args(a)
         self.args, self.spec = a, METHODS[a.method]
-        self.env_overrides: dict[str, Any] = {**self.spec.env_overrides, "noise_std": noise_std(a)}
-        if a.gains is not None:
-            self.env_overrides["gains"] = a.gains
+        scenario = a.scenario_overrides() if scenario is None else scenario
+        self.env_overrides: dict[str, Any] = {**self.spec.env_overrides, **scenario,
+                                              "noise_std": a.noise_level()}
         self.env = LaneChangeEnv(**self.env_overrides)  # validates the scenario and gains file
         self.randomized = parse_randomize(a.randomize)
         self.scenario = self.env.config.to_dict()
@@ -558,10 +551,11 @@ class Trainer:
                         ret=f"{running['mean_return']:.0f}", eps=f"{self.epsilon:.2f}")
 
 
-def train(a: TrainArgs) -> dict[str, Any]:
-    """Algorithm 1 with these arguments. Returns a summary; raises KeyboardInterrupt after
+def train(a: TrainArgs, scenario: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Algorithm 1 with these arguments, in ``scenario`` (scenario fields; default: the ones
+    the arguments' scenario flags set). Returns a summary; raises KeyboardInterrupt after
     saving on Ctrl-C."""
-    return Trainer(a).run()
+    return Trainer(a, scenario).run()
 
 
 def read_progress(path: str | os.PathLike) -> list[dict[str, str]]:

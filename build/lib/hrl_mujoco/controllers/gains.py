@@ -23,9 +23,17 @@ from typing import Any
 
 from .pid import PIDGains
 
-# The committed gains (from ``hrl-mujoco tune-pid``, see its provenance). Read-only: tune-pid
-# writes new gains elsewhere, and the env reads another file when told to.
-DEFAULT_GAINS_PATH = Path(__file__).resolve().parent / "default_gains.json"
+# The committed gains (from ``hrl-mujoco tune-pid``, see their provenance): default_gains.json
+# for today's car, gains_<vehicle>.json for the other vehicle presets. Read-only: tune-pid writes
+# new gains elsewhere, and the env reads another file when told to.
+GAINS_DIR = Path(__file__).resolve().parent
+DEFAULT_GAINS_PATH = GAINS_DIR / "default_gains.json"
+
+
+def committed_gains_path(vehicle: str) -> Path:
+    """The committed gains of a vehicle preset (today's car's for a vehicle without its own)."""
+    own = GAINS_DIR / f"gains_{vehicle}.json"
+    return own if vehicle != "default" and own.exists() else DEFAULT_GAINS_PATH
 LOOPS = ("longitudinal", "lateral")
 _NONNEGATIVE = ("kp", "ki", "kd", "derivative_filter", "rate_limit")
 

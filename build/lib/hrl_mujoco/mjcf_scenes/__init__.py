@@ -3,6 +3,15 @@
 Importing this package creates no OpenGL context and loads no GL library (see builder.py).
 """
 
-from .builder import SceneSpec, TrafficCarSpec, build_mjcf, build_model, footprint
+from .builder import (
+    WHEELS,
+    EgoCarSpec,
+    SceneSpec,
+    TrafficCarSpec,
+    build_mjcf,
+    build_model,
+    traffic_footprint,
+)
 
-__all__ = ["SceneSpec", "TrafficCarSpec", "build_mjcf", "build_model", "footprint"]
+__all__ = ["WHEELS", "EgoCarSpec", "SceneSpec", "TrafficCarSpec", "build_mjcf", "build_model",
+           "traffic_footprint"]

@@ -1,6 +1,8 @@
-<!-- Ego car: a wheeled car with contact dynamics.
-     Frame: x forward, y left, z up; the origin is the chassis centre projected on the ground,
-     so the 4.5 m x 1.8 m footprint is centred on it.
+<!-- Ego car: a wheeled car with contact dynamics (today's car: 1520 kg, wheelbase 2.7 m).
+     Frame: x forward, y left, z up; the origin is the centre of gravity projected on the ground
+     and the 4.5 m x 1.8 m footprint is centred on it. mjcf_scenes/builder.py rebuilds other
+     cars from this file (axle positions, track, wheel radius, mass and inertia, steering range,
+     drive), from the real parameters of hrl_mujoco/vehicle.py.
      Every number below that is a modelling choice says why. Units: SI, angles in radians. -->
 <mujoco model="ego">
   <compiler angle="radian" autolimits="true"/>
@@ -12,8 +14,10 @@
     </default>
     <default class="wheel">
       <!-- Ellipsoid wheels: cylinders flicker in contact and under-steer by ~30% (docs/DESIGN.md 6);
-           ellipsoids matched the kinematic bicycle within 1%. Bit 1 touches only the ground. -->
-      <geom type="ellipsoid" size="0.33 0.12 0.33" contype="1" conaffinity="1" condim="3"
+           ellipsoids matched the kinematic bicycle within 1%. contype/conaffinity 0: a tyre
+           touches the ground only through its explicit contact pair (mjcf_scenes/builder.py),
+           whose softness and friction are the tyre model's. -->
+      <geom type="ellipsoid" size="0.33 0.12 0.33" contype="0" conaffinity="0" condim="3"
             friction="1.0 0.005 0.0001" mass="20" rgba="0.1 0.1 0.1 1"/>
       <!-- frictionloss 18 N m per wheel is rolling resistance: 0.015 * 1520 kg * g * 0.33 m / 4.
            armature stands in for the rotating driveline inertia. -->
@@ -92,15 +96,10 @@
       <joint joint="front_left_steer" coef="0.5"/>
       <joint joint="front_right_steer" coef="0.5"/>
     </fixed>
-    <!-- Rear axle as an open differential: one torque, shared equally by the driven wheels. -->
-    <fixed name="rear_axle">
-      <joint joint="rear_left_spin" coef="1"/>
-      <joint joint="rear_right_spin" coef="1"/>
-    </fixed>
-    <!-- All four wheels, for the brakes. -->
-    <fixed name="all_wheels">
-      <joint joint="front_left_spin" coef="1"/>
-      <joint joint="front_right_spin" coef="1"/>
+    <!-- The driven wheels as open differentials: one torque, shared equally by the wheels of an
+         axle (coef 1 each). This car drives the rear axle; the builder sets the front/rear
+         shares of other cars. -->
+    <fixed name="drive">
       <joint joint="rear_left_spin" coef="1"/>
       <joint joint="rear_right_spin" coef="1"/>
     </fixed>
@@ -119,15 +118,22 @@
          applies the motor force to each wheel, so gear 600 N m per wheel. 1200 N m / 0.33 m /
          1520 kg = 2.4 m/s^2 peak: half the traction limit of the driven axle (~0.5 * 1520 kg *
          g * mu = 7.5 kN, 4.9 m/s^2), so the car does not spin its wheels or hop (docs/DESIGN.md 6). -->
-    <motor name="throttle" tendon="rear_axle" gear="600" ctrlrange="0 1"/>
-    <!-- brake: fraction 0..1 of a viscous wheel brake on the sum of the four spin rates: with equal
-         wheel speeds each wheel sees -66 N m s/rad * brake * spin rate (affine gain on velocity,
-         -16.5 per unit of the summed rate). Full brake then decelerates 1520 kg at about
-         1.6 1/s * speed: 8 m/s^2 at 5 m/s (near the tyre limit), 3.2 m/s^2 at 2 m/s. At standstill
-         the rolling resistance (frictionloss) holds the car. Integrated implicitly
-         (implicitfast), so it is stable at dt 0.005. -->
-    <general name="brake" tendon="all_wheels" gaintype="affine" gainprm="0 0 -16.5"
-             biastype="none" ctrlrange="0 1"/>
+    <motor name="throttle" tendon="drive" gear="600" ctrlrange="0 1"/>
+    <!-- The brakes are dry friction on each spin joint (its frictionloss, written every control
+         period by hrl_mujoco/chassis.py from the pedal): a torque up to the brake's maximum that
+         opposes the wheel's spin, never reverses it and holds the car at standstill. The ABS
+         works through these braking-only wheel-speed servos (kv 1000 N m s/rad: 1500 N m of
+         brake torque costs 1.5 rad/s of tracking error; 5000 chattered below 3 m/s); their
+         target spin and torque cap are written by the same module (cap 0 while the ABS is idle;
+         MuJoCo needs a non-empty range here). -->
+    <velocity name="abs_front_left" joint="front_left_spin" kv="1000" ctrlrange="-1000 1000"
+              forcelimited="true" forcerange="-1 0"/>
+    <velocity name="abs_front_right" joint="front_right_spin" kv="1000" ctrlrange="-1000 1000"
+              forcelimited="true" forcerange="-1 0"/>
+    <velocity name="abs_rear_left" joint="rear_left_spin" kv="1000" ctrlrange="-1000 1000"
+              forcelimited="true" forcerange="-1 0"/>
+    <velocity name="abs_rear_right" joint="rear_right_spin" kv="1000" ctrlrange="-1000 1000"
+              forcelimited="true" forcerange="-1 0"/>
   </actuator>
 
   <!-- No accelerometer: it forces an extra dynamics pass every step (~15% of the step time);

@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from hrl_mujoco.config import NOISE_STD
+from hrl_mujoco.config import NOISE_STD, ScenarioConfig
 from hrl_mujoco.errors import UserError
 from hrl_mujoco.eval import table_report
 from hrl_mujoco.files import read_json, save_figure, write_json, write_text
@@ -44,6 +44,7 @@ class GridSettings:
     eval_episodes: int = 200  # evaluation episodes per cell, seeds eval_seed .. + N - 1
     eval_seed: int = 0  # training seeds are >= 2^31, so evaluation scenarios are never trained on
     noise_std: float = NOISE_STD  # observation noise of the noisy rows
+    scenario: dict = dataclasses.field(default_factory=dict)  # scenario fields of every cell
 
 
 def warmup_episodes(episodes: int) -> int:
@@ -73,8 +74,8 @@ def run_cell(cell: Cell, settings: GridSettings, out: str) -> dict[str, Any]:
     noise_std = settings.noise_std if cell.noise else 0.0
     training: dict[str, Any] = {}
     if not METHODS[cell.method].trained:
-        policy: Any = SlotPolicy()
-        overrides: dict[str, Any] = {"noise_std": noise_std}
+        overrides: dict[str, Any] = {**settings.scenario, "noise_std": noise_std}
+        policy: Any = SlotPolicy(ScenarioConfig.from_overrides(**overrides))
         curve: list[dict[str, str]] = []
     else:
         from hrl_mujoco.agent.greedy import load_checkpoint_policy
@@ -90,7 +91,8 @@ def run_cell(cell: Cell, settings: GridSettings, out: str) -> dict[str, Any]:
                 method=cell.method, noise=cell.noise, noise_std=noise_std if cell.noise else None,
                 episodes=settings.episodes, seed=cell.seed, out=str(run),
                 resume=(run / "checkpoint.pt").exists(), quiet=True,
-                checkpoint_every=max(1, settings.episodes // 10), warmup_episodes=warmup))
+                checkpoint_every=max(1, settings.episodes // 10), warmup_episodes=warmup),
+                scenario=settings.scenario)
         policy = load_checkpoint_policy(run)
         overrides = dict(policy.env_overrides)
         curve = read_progress(run)
@@ -148,6 +150,8 @@ def run_table(out: str, methods: list[str], seeds: int, settings: GridSettings, 
     saved = folder / "grid.json"
     if saved.exists():  # a rerun must not mix cells made with other settings
         before = read_json(saved, "grid settings file", "delete it, or use another --out")
+        # A folder made before a setting existed holds that setting's default.
+        before = {**dataclasses.asdict(GridSettings()), **before}
         if before != dataclasses.asdict(settings):
             raise UserError(f"{folder} holds a grid with other settings {before}; use another "
                             f"--out")

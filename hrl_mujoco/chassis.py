@@ -1,0 +1,213 @@
+"""The ego car's running gear, written into MuJoCo between physics steps: tyres that build
+their forces up with slip, dry-friction brakes with ABS, the drive's power limit and the
+steering actuator's rate limit. Part of the physics layer (hrl_mujoco/physics.py calls
+``update`` before every ``mj_step`` batch, so once per control period in the env).
+
+Tyres. With the elliptic friction cone, a tyre contact's two friction rows act, inside the
+cone, as a damper on the contact's slip velocity: force = -(b / R_t) v_slip, with
+b = 2 / (d tc) from the pair's solreffriction time constant tc, R_t = R_n / impratio, and
+R_n = (1 - d) / d * diagA the normal row's regulariser (constant: solimp fixes d = 0.5;
+mjcf_scenes/builder.py TYRE_CONTACT). A tyre's linear force, C F_z alpha = C F_z v_slip / v
+(C the cornering stiffness per unit load, CommonRoad's -p_ky1), is exactly such a damper, so
+each period every tyre gets the coefficient c_i = C F_z,i / v, F_z,i its measured normal force:
+the lateral force per axle follows the cornering stiffness times the axle load, and the cone
+caps the total at mu F_z. A smaller tc adds less mass to the friction rows (MuJoCo's soft
+friction adds 1/R_t = c d tc / 2 to each row, which slows the response), so tc stays near its
+floor (2 dt) and c is reached through the global impratio: impratio = max_i c_i R_n,i / b_max,
+then per tyre b_i = c_i R_n,i / impratio.
+Sliding: MuJoCo's soft cone turns an unmet friction demand into normal force (the wheel hops).
+Once c_i v_slip exceeds K_SAT mu F_z, the damping is capped at K_SAT mu F_z / v_slip and b
+lowered to b_max v_sat / v_slip (v_sat = mu F_z / c), which keeps b v_slip at its value at the
+onset of sliding; v_slip is the measured slip speed, raised ahead to the slip about to happen
+(under ABS, S_TARGET v; with more brake torque than mu F_z R, a locked wheel: v). A tyre off the
+ground gets the softest setting, so it lands softly.
+
+Brakes. Each wheel's brake is dry friction on its spin joint (``dof_frictionloss`` = rolling
+resistance + pedal T_i, T_i the wheel's share of the brake torque): it opposes the spin up to
+T_i, never reverses it, and holds the car at standstill. ABS (pedal on, above ABS_SPEED): the
+dry brake is released to rolling resistance and a braking-only wheel-speed servo per wheel
+(ego_car.xml's abs_* actuators, implicit in every physics step) tracks the spin of S_TARGET
+slip, its torque capped at pedal T_i. MuJoCo's friction has no peak, so any slip past the
+tyre's saturation (mu / C, 0.05 on mu 1) gives mu F_z: the 0.2 target costs nothing in
+distance, and keeps the wheels turning, so the tyres keep lateral grip.
+
+Measured (hrl-mujoco vehicle-check; docs/DESIGN.md 6): this recipe brings the yaw-rate rise
+time after a step steer to 1.02 to 1.16 of CommonRoad's single-track model at 8 to 25 m/s
+(0.36 of it at 15 m/s before), stops within 1.0 to 1.12 of the friction limit on mu 1.0, 0.5
+and 0.2, and costs about 20 us per control period.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+
+from hrl_mujoco.mjcf_scenes import WHEELS
+from hrl_mujoco.vehicle import VehicleParams
+
+K_SAT = 2.0  # friction demand of a sliding tyre, in units of its friction cone
+S_TARGET = 0.20  # ABS wheel slip target
+ABS_SPEED = 2.0  # m/s; below it the dry brake holds the wheels (the car is nearly stopped)
+MIN_SPEED = 1.0  # m/s, floor of the speed in c = C F_z / v (a tyre's slip angle is v_y / v)
+SOFTEST = 0.01  # of b_max, the friction rows' softness for a tyre off the ground
+
+
+class Chassis:
+    """Brakes, ABS, tyre damping, drive and steering limits of the ego car in one scene."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, vehicle: VehicleParams,
+                 dt_between_updates: float):
+        m = self.model = model
+        self.data, self.vehicle = data, vehicle
+        self.dt = dt_between_updates  # s, for the measured deceleration and the steering rate
+        pairs = [int(m.pair(f"tyre_{w}").id) for w in WHEELS]
+        self._pairs = pairs
+        self._tyre_slot = {int(m.pair_geom2[p]): k for k, p in enumerate(pairs)}
+        self._spin = [int(m.joint(f"ego/{w}_spin").dofadr[0]) for w in WHEELS]
+        self._abs = [int(m.actuator(f"ego/abs_{w}").id) for w in WHEELS]
+        self._steer = int(m.actuator("ego/steer").id)
+        self._throttle = int(m.actuator("ego/throttle").id)
+        root = m.joint("ego/ego_root/")
+        self._vadr = int(root.dofadr[0])
+        self._chassis = int(m.body("ego/chassis").id)
+        self._wheel_y = [float(m.body(f"ego/{w}_knuckle").pos[1]) for w in WHEELS]
+        self.wheel_radius = float(m.geom_size[m.geom("ego/rear_left_tyre").id, 0])
+        self.rolling_resistance = float(m.dof_frictionloss[self._spin[0]])
+        front = 0.5 * vehicle.brake_torque * vehicle.brake_front_share
+        rear = 0.5 * vehicle.brake_torque * (1.0 - vehicle.brake_front_share)
+        self.brake_max = [front, front, rear, rear]  # N m per wheel at full pedal
+        d = float(m.pair_solimp[pairs[0], 1])  # the impedance, constant (solimp dmin = dmax)
+        self._impedance = d
+        self._b_max = 2.0 / (d * float(m.pair_solreffriction[pairs[0], 0]))
+        self._steer_max = float(m.actuator_ctrlrange[self._steer, 1])
+        # The model values this module rewrites, as compiled: every episode starts from them,
+        # so an episode does not depend on the one before it.
+        self._compiled = (float(m.opt.impratio), m.pair_solreffriction[pairs, 0].copy(),
+                          m.actuator_forcerange[self._abs, 0].copy())
+        self._normal_regulariser: list[float | None] = [None] * 4  # R_n per tyre, measured
+        self.reset()
+
+    def reset(self) -> None:
+        """At the start of an episode (before its first forward pass): the tyre, brake and ABS
+        settings as compiled, no brake history, the steering centred."""
+        m = self.model
+        impratio, timeconst, caps = self._compiled
+        m.opt.impratio = impratio
+        m.pair_solreffriction[self._pairs, 0] = timeconst
+        m.actuator_forcerange[self._abs, 0] = caps
+        for k in range(4):
+            m.dof_frictionloss[self._spin[k]] = self.rolling_resistance
+        self._last_speed: float | None = None
+        self._steer_applied = 0.0
+        self._abs_active = True  # the first update writes the ABS caps
+
+    def forget_contacts(self) -> None:
+        """The tyres' contact scales change with the car's masses: measure them again."""
+        self._normal_regulariser = [None] * 4
+
+    def update(self, steer: float, throttle: float, brake: float) -> None:
+        """Writes the actuator commands and the tyre, brake and ABS settings for the steps that
+        follow. ``steer`` [rad], ``throttle`` and ``brake`` [0..1] as the driver commands them."""
+        m, d, v = self.model, self.data, self.vehicle
+        # Plain Python floats throughout: numpy scalar arithmetic would triple the cost.
+        q = d.qvel[self._vadr:self._vadr + 6].tolist()
+        xm = d.xmat[self._chassis].tolist()
+        speed = xm[0] * q[0] + xm[3] * q[1]  # forward speed of the chassis origin
+        yaw_rate = xm[6] * q[3] + xm[7] * q[4] + xm[8] * q[5]
+        brake = 0.0 if brake < 0.0 else (1.0 if brake > 1.0 else brake)
+        throttle = 0.0 if throttle < 0.0 else (1.0 if throttle > 1.0 else throttle)
+        abs_on = v.abs and brake > 0.0 and speed > ABS_SPEED
+        self._write_controls(steer, throttle, speed)
+        self._schedule_tyres(speed, brake, abs_on)
+        self._write_brakes(speed, yaw_rate, brake, abs_on)
+
+    # --- the driver's commands through the actuator limits ---------------------------------
+    def _write_controls(self, steer: float, throttle: float, speed: float) -> None:
+        v, ctrl = self.vehicle, self.data.ctrl
+        steer = max(-self._steer_max, min(self._steer_max, steer))
+        step = v.steer_rate_max * self.dt
+        if abs(steer - self._steer_applied) > step:
+            steer = self._steer_applied + math.copysign(step, steer - self._steer_applied)
+        self._steer_applied = steer
+        ctrl[self._steer] = steer
+        # Above power_speed the drive gives constant power: torque falls as 1/v.
+        if speed > v.power_speed:
+            throttle *= v.power_speed / speed
+        ctrl[self._throttle] = throttle
+
+    # --- tyres --------------------------------------------------------------------------------
+    def _schedule_tyres(self, speed: float, brake: float, abs_on: bool) -> None:
+        m, d = self.model, self.data
+        c_norm, b_max = self.vehicle.cornering_stiffness, self._b_max
+        v = max(abs(speed), MIN_SPEED)
+        c_times_r = [0.0] * 4  # c_i R_n,i
+        b_wanted = [b_max] * 4
+        n = min(d.ncon, 8)  # the tyre pairs' contacts come first
+        if n:
+            geom2 = d.contact.geom[:n, 1].tolist()
+            address = d.contact.efc_address[:n].tolist()
+            force, velocity = d.efc_force, d.efc_vel
+            mu = m.pair_friction[:, 0]
+            for i in range(n):
+                k = self._tyre_slot.get(geom2[i], -1)
+                adr = address[i]
+                if k < 0 or adr < 0:
+                    continue
+                if self._normal_regulariser[k] is None:
+                    d_imp = self._impedance
+                    self._normal_regulariser[k] = (1.0 - d_imp) / d_imp * float(
+                        d.efc_diagA[adr])
+                fz = float(force[adr])
+                if fz <= 0.0:
+                    continue
+                c = c_norm * fz / v
+                b = b_max
+                mu_fz = float(mu[self._pairs[k]]) * fz
+                slip = math.hypot(float(velocity[adr + 1]), float(velocity[adr + 2]))
+                if abs_on:
+                    slip = max(slip, S_TARGET * v)
+                elif brake * self.brake_max[k] > mu_fz * self.wheel_radius:
+                    slip = max(slip, v)  # a wheel about to lock slides at the car's speed
+                slip = max(slip, 1e-6)
+                c_sliding = K_SAT * mu_fz / slip
+                if c_sliding < c:
+                    b = b_max * (mu_fz / c) / slip
+                    c = c_sliding
+                c_times_r[k] = c * self._normal_regulariser[k]
+                b_wanted[k] = b
+        impratio = max(c_times_r[k] / b_wanted[k] for k in range(4))
+        if impratio <= 0.0:
+            return  # no tyre on the ground: leave the settings as they are
+        m.opt.impratio = impratio
+        two_over_d, b_min = 2.0 / self._impedance, SOFTEST * b_max
+        timeconst = m.pair_solreffriction
+        for k in range(4):
+            b = c_times_r[k] / impratio if c_times_r[k] > 0.0 else b_min
+            timeconst[self._pairs[k], 0] = two_over_d / max(b, b_min)
+
+    # --- brakes and ABS -----------------------------------------------------------------------
+    def _write_brakes(self, speed: float, yaw_rate: float, brake: float, abs_on: bool) -> None:
+        m, ctrl = self.model, self.data.ctrl
+        decel = 0.0 if self._last_speed is None else max((self._last_speed - speed) / self.dt,
+                                                         0.0)
+        self._last_speed = speed
+        friction, caps = m.dof_frictionloss, m.actuator_forcerange
+        if abs_on:
+            # Each wheel centre's forward speed half a period ahead (the yaw moves the wheels
+            # of one side faster than the other), at S_TARGET slip.
+            ahead = max(speed - 0.5 * decel * self.dt, 0.0)
+            gain = (1.0 - S_TARGET) / self.wheel_radius
+            for k in range(4):
+                friction[self._spin[k]] = self.rolling_resistance
+                ctrl[self._abs[k]] = gain * max(ahead - yaw_rate * self._wheel_y[k], 0.0)
+                caps[self._abs[k], 0] = -brake * self.brake_max[k]
+            self._abs_active = True
+            return
+        for k in range(4):
+            friction[self._spin[k]] = self.rolling_resistance + brake * self.brake_max[k]
+        if self._abs_active:
+            for k in range(4):
+                caps[self._abs[k], 0] = 0.0
+                ctrl[self._abs[k]] = 0.0
+            self._abs_active = False
