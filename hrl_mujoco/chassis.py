@@ -109,14 +109,14 @@ class Chassis:
     def update(self, steer: float, throttle: float, brake: float) -> None:
         """Writes the actuator commands and the tyre, brake and ABS settings for the steps that
         follow. ``steer`` [rad], ``throttle`` and ``brake`` [0..1] as the driver commands them."""
-        m, d, v = self.model, self.data, self.vehicle
+        d, v = self.data, self.vehicle
         # Plain Python floats throughout: numpy scalar arithmetic would triple the cost.
         q = d.qvel[self._vadr:self._vadr + 6].tolist()
         xm = d.xmat[self._chassis].tolist()
         speed = xm[0] * q[0] + xm[3] * q[1]  # forward speed of the chassis origin
         yaw_rate = xm[6] * q[3] + xm[7] * q[4] + xm[8] * q[5]
-        brake = 0.0 if brake < 0.0 else (1.0 if brake > 1.0 else brake)
-        throttle = 0.0 if throttle < 0.0 else (1.0 if throttle > 1.0 else throttle)
+        brake = min(max(brake, 0.0), 1.0)
+        throttle = min(max(throttle, 0.0), 1.0)
         abs_on = v.abs and brake > 0.0 and speed > ABS_SPEED
         self._write_controls(steer, throttle, speed)
         self._schedule_tyres(speed, brake, abs_on)
