@@ -44,6 +44,21 @@ print(frame.shape, importlib.util.find_spec("triton") is not None, "triton" in s
 """
 
 
+CALLER_RENDERS_THEN_TRAINS = """
+import mujoco
+m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size="1"/></worldbody></mujoco>')
+d = mujoco.MjData(m)
+mujoco.mj_forward(m, d)
+renderer = mujoco.Renderer(m, 64, 64)  # the caller's own renderer: the GL driver is loaded
+renderer.update_scene(d)
+renderer.render()
+from hrl_mujoco.training import TrainArgs, train
+train(TrainArgs(out={out!r}, episodes=3, warmup_episodes=1, lstm_size=8, hidden="8",
+                quiet=True))
+print("trained")
+"""
+
+
 def run(code: str, mujoco_gl: str | None) -> subprocess.CompletedProcess:
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
     if mujoco_gl:
@@ -73,3 +88,13 @@ def test_rendering_then_training_in_one_process_survives(mujoco_gl):
     shape, triton_installed, triton_loaded = proc.stdout.strip().rsplit(" ", 2)
     assert shape.startswith("(480, 640, 3)")
     assert triton_loaded == triton_installed  # loaded (isolated) wherever it is installed
+
+
+def test_training_after_the_callers_own_rendering_survives(tmp_path):
+    from hrl_mujoco.rendering import backend_works
+
+    if not backend_works("egl"):
+        pytest.skip("no EGL here")
+    proc = run(CALLER_RENDERS_THEN_TRAINS.format(out=str(tmp_path / "run")), "egl")
+    assert proc.returncode == 0, f"rc {proc.returncode}: {proc.stderr[-2000:]}"
+    assert proc.stdout.strip() == "trained"

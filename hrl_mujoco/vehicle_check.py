@@ -1,0 +1,391 @@
+"""``hrl-mujoco vehicle-check``: standard manoeuvres on our car and on CommonRoad's models with
+the same parameters, figures side by side, judged against the goals of issue 12.
+
+Our car runs on an empty road through the public physics handle (ScenePhysics): commands once
+per 50 ms control period as in the env, the state logged after every 5 ms physics step, speeds
+at the centre of mass. The references (hrl_mujoco/reference_models.py) get the geometry
+measured on the compiled model, and the front-wheel angle our car's wheels actually followed
+(so the steering servo's lag is not counted as a model difference).
+
+Manoeuvres: step steer (ISO 7401 style) at 8, 15 and 25 m/s with the same lateral acceleration
+(0.04 rad at 15 m/s); sine steer at 0.5 and 1 Hz; steady-state circle (ISO 4138 style, 15 m/s,
+steer ramp 0.01 rad/s); straight-line full braking on mu 1.0, 0.5 and 0.2 from 15 and 25 m/s,
+with ABS and without (wheel lock against MB's); full throttle from standstill to 50 km/h.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from hrl_mujoco.eval import vehicle_report as vr
+from hrl_mujoco.files import save_figure, write_json
+from hrl_mujoco.physics import ScenePhysics
+from hrl_mujoco.reference_models import (
+    CarGeometry,
+    multi_body_full_brake,
+    multi_body_full_throttle,
+    simulate_single_track,
+)
+from hrl_mujoco.vehicle import VehicleParams, load_vehicle
+
+CONTROL_PERIOD = 0.05  # s, as the env
+SUBSTEPS = 10  # physics steps of 5 ms per control period
+STEER_ON = 1.0  # s of straight driving at speed before a steering input
+STEP_SPEEDS = (8.0, 15.0, 25.0)  # m/s
+STEP_AT_15 = 0.04  # rad at 15 m/s; scaled by (15 / v)^2 for the same lateral acceleration
+SINE_FREQUENCIES = (0.5, 1.0)  # Hz
+BRAKE_MUS = (1.0, 0.5, 0.2)
+BRAKE_SPEEDS = (15.0, 25.0)  # m/s
+BRAKE_ON = 0.5  # s of driving before the pedal
+CIRCLE_SPEED, CIRCLE_RATE, CIRCLE_TIME = 15.0, 0.01, 25.0  # m/s, rad/s, s
+TARGET_SPEED_50 = 50.0 / 3.6  # m/s
+
+# The goals (issue 12). Lateral dynamic figures within 25% of the reference (an absolute floor
+# where the reference is near zero: ST is neutral-steer and does not overshoot here).
+STEADY_TOLERANCE = 0.05
+DYNAMIC_TOLERANCE = 0.25
+OVERSHOOT_FLOOR = 0.02  # of the steady value
+UNDERSTEER_FLOOR = 0.25  # deg/g
+BRAKING_DISTANCE = (1.0, 1.2)  # of the friction limit, mu 1.0 and 0.5
+MFDD_RANGE = (0.8, 1.02)  # mu g
+PEAK_DECEL_MAX = 1.2  # mu g
+SLOWEST_SPIN = -0.5  # rad/s
+PEAK_LATERAL = (0.85, 1.05)  # g on mu 1
+LOCKED = 0.3  # of the braking time: a wheel locked for longer counts as locking
+
+
+class TestDrive:
+    """Our car on an empty road (traffic parked far away), driven by scripted commands."""
+
+    def __init__(self, vehicle: VehicleParams, mu: float = 1.0):
+        self.vehicle = vehicle
+        self.physics = ScenePhysics(3.5, 3000.0, -50.0, 0.005, vehicle, CONTROL_PERIOD)
+        self.physics.set_conditions(mu, 1.0)
+        m = self.physics.model
+        self._root = int(m.body("ego/").id)
+        front = int(m.body("ego/front_left_knuckle").id)
+        rear = int(m.body("ego/rear_left_knuckle").id)
+        self._axles = (front, rear)
+        self.mass = float(m.body_subtreemass[self._root])
+
+    def geometry(self) -> CarGeometry:
+        """Mass, axle distances, yaw inertia and CoG height as the compiled model has them."""
+        phys, v = self.physics, self.vehicle
+        phys.reset(0.0, [2900.0, -40.0, -45.0], [0.0, 0.0, 0.0])
+        m, d = phys.model, phys.data
+        com = d.subtree_com[self._root].copy()
+        x_front = float(d.xpos[self._axles[0]][0])
+        x_rear = float(d.xpos[self._axles[1]][0])
+        yaw_inertia = 0.0
+        for body in range(m.nbody):
+            if m.body_rootid[body] != self._root:
+                continue
+            rot = d.ximat[body].reshape(3, 3)
+            inertia = rot @ np.diag(m.body_inertia[body]) @ rot.T
+            r = d.xipos[body] - com
+            yaw_inertia += inertia[2, 2] + m.body_mass[body] * (r[0] ** 2 + r[1] ** 2)
+        return CarGeometry(mass=self.mass, a=x_front - float(com[0]), b=float(com[0]) - x_rear,
+                           yaw_inertia=float(yaw_inertia), cg_height=float(com[2]),
+                           wheel_radius=phys.wheel_radius, brake_torque=v.brake_torque,
+                           brake_front_share=v.brake_front_share,
+                           drive_torque=v.drive_torque, drive_front_share=v.drive_front_share,
+                           power_speed=v.power_speed)
+
+    def run(self, v0: float, seconds: float, steer: Callable[[float], float],
+            brake: Callable[[float], float] = lambda t: 0.0, hold_speed: float | None = None,
+            throttle: Callable[[float], float] | None = None) -> dict[str, np.ndarray]:
+        """Drives for ``seconds`` from ``v0``: ``steer(t)``, ``brake(t)`` per control period;
+        the throttle holds ``hold_speed`` (a PI on the CoM speed, as acceleration) unless
+        ``throttle(t)`` is given. Returns the trace at every physics step."""
+        phys, v = self.physics, self.vehicle
+        phys.reset(v0, [2900.0, -40.0, -45.0], [0.0, 0.0, 0.0])
+        m, d = phys.model, phys.data
+        torque_per_accel = self.mass * phys.wheel_radius / v.drive_torque  # throttle per m/s^2
+        rolling = 4.0 * phys.chassis.rolling_resistance / v.drive_torque
+        log: dict[str, list] = {k: [] for k in ("t", "x", "y", "speed", "lateral_speed",
+                                                 "yaw_rate", "steer", "spins", "normal")}
+
+        def observe() -> None:
+            ego = phys.ego()  # speeds at the centre of mass
+            log["t"].append(phys.time)
+            com = d.subtree_com[self._root]
+            log["x"].append(float(com[0]))
+            log["y"].append(float(com[1]))
+            log["speed"].append(ego.speed)
+            log["lateral_speed"].append(ego.lateral_speed)
+            log["yaw_rate"].append(ego.yaw_rate)
+            log["steer"].append(phys.steer_angle())
+            log["spins"].append(phys.wheel_spins())
+            log["normal"].append(phys.tyre_normal_forces())
+
+        observe()
+        integral = 0.0
+        for k in range(int(round(seconds / CONTROL_PERIOD))):
+            t = k * CONTROL_PERIOD
+            b = brake(t)
+            if throttle is not None:
+                thr = throttle(t)
+            elif hold_speed is not None and b <= 0.0:
+                error = hold_speed - phys.ego().speed
+                integral = min(max(integral + error * CONTROL_PERIOD, -2.0), 2.0)
+                thr = min(max(rolling + torque_per_accel * (2.0 * error + 1.0 * integral),
+                              0.0), 1.0)
+            else:
+                thr = 0.0
+            phys.set_ego_controls(steer(t), thr, b)
+            phys.step(SUBSTEPS, observe=observe)
+        out = {k: np.asarray(val, dtype=float) for k, val in log.items()}
+        out["t"] -= out["t"][0]
+        return out
+
+
+def _ratio(ours: float, reference: float) -> float:
+    return ours / reference if reference else math.nan
+
+
+def _within(ours: float, reference: float, tolerance: float, floor: float = 0.0) -> bool:
+    return abs(ours - reference) <= max(tolerance * abs(reference), floor)
+
+
+def step_steer(drive: TestDrive, car: CarGeometry, speed: float) -> dict[str, Any]:
+    angle = STEP_AT_15 * (15.0 / speed) ** 2
+    trace = drive.run(speed, STEER_ON + 3.0, lambda t: angle if t >= STEER_ON - 1e-9 else 0.0,
+                      hold_speed=speed)
+    ours = vr.step_figures(trace["t"], trace["yaw_rate"], STEER_ON)
+    v_mean = float(np.mean(trace["speed"][trace["t"] >= STEER_ON]))
+    ref = simulate_single_track(car, trace["t"], trace["steer"], v_mean)
+    theirs = vr.step_figures(ref["t"], ref["yaw_rate"], STEER_ON)
+    return {"speed_m_s": speed, "steer_rad": angle, "mujoco": ours, "single_track": theirs,
+            "steady_ratio": _ratio(ours["steady"], theirs["steady"]),
+            "t90_ratio": _ratio(ours["t90_s"], theirs["t90_s"]),
+            "checks": {
+                "steady_gain_within_5pct": _within(ours["steady"], theirs["steady"],
+                                                   STEADY_TOLERANCE),
+                "t90_within_25pct": _within(ours["t90_s"], theirs["t90_s"], DYNAMIC_TOLERANCE),
+                "overshoot_within_25pct": _within(ours["overshoot"], theirs["overshoot"],
+                                                  DYNAMIC_TOLERANCE, OVERSHOOT_FLOOR)},
+            "_traces": (trace, ref)}
+
+
+def sine_steer(drive: TestDrive, car: CarGeometry, speed: float,
+               frequency: float) -> dict[str, Any]:
+    amplitude = 0.5 * STEP_AT_15 * (15.0 / speed) ** 2
+    seconds = STEER_ON + 4.0 / frequency
+    trace = drive.run(speed, seconds, lambda t: amplitude * math.sin(
+        2.0 * math.pi * frequency * (t - STEER_ON)) if t >= STEER_ON else 0.0, hold_speed=speed)
+    window = (seconds - 2.0 / frequency, seconds)  # the last two periods
+    ours = vr.sine_figures(trace["t"], trace["steer"], trace["yaw_rate"], frequency, window)
+    v_mean = float(np.mean(trace["speed"][trace["t"] >= STEER_ON]))
+    ref = simulate_single_track(car, trace["t"], trace["steer"], v_mean)
+    theirs = vr.sine_figures(ref["t"], ref["steer"], ref["yaw_rate"], frequency, window)
+    return {"speed_m_s": speed, "frequency_hz": frequency, "mujoco": ours,
+            "single_track": theirs,
+            "checks": {"gain_within_25pct": _within(ours["gain"], theirs["gain"],
+                                                    DYNAMIC_TOLERANCE),
+                       "phase_within_25pct": _within(ours["phase_deg"], theirs["phase_deg"],
+                                                     DYNAMIC_TOLERANCE)},
+            "_traces": (trace, ref)}
+
+
+def circle(vehicle: VehicleParams, car: CarGeometry) -> dict[str, Any]:
+    drive = TestDrive(vehicle, mu=1.0)
+    trace = drive.run(CIRCLE_SPEED, STEER_ON + CIRCLE_TIME,
+                      lambda t: CIRCLE_RATE * max(t - STEER_ON, 0.0), hold_speed=CIRCLE_SPEED)
+    ours = vr.circle_figures(trace["t"], trace["steer"], trace["speed"],
+                             trace["lateral_speed"], trace["yaw_rate"], car.a + car.b, STEER_ON)
+    linear = trace["t"] <= STEER_ON + 12.0  # the reference is linear: its first 12 s suffice
+    ref = simulate_single_track(car, trace["t"][linear], trace["steer"][linear], CIRCLE_SPEED)
+    lateral = np.zeros_like(ref["t"])
+    ref_lateral_speed = ref["speed"] * np.sin(ref["slip_angle"])
+    theirs = vr.circle_figures(ref["t"], ref["steer"], ref["speed"] * np.cos(ref["slip_angle"]),
+                               ref_lateral_speed + lateral, ref["yaw_rate"], car.a + car.b,
+                               STEER_ON)
+    return {"mujoco": ours, "single_track": {
+                "understeer_gradient_deg_per_g": theirs["understeer_gradient_deg_per_g"]},
+            "checks": {
+                "understeer_gradient_within_25pct": _within(
+                    ours["understeer_gradient_deg_per_g"],
+                    theirs["understeer_gradient_deg_per_g"], DYNAMIC_TOLERANCE,
+                    UNDERSTEER_FLOOR),
+                "peak_lateral_accel_0.85_to_1.05_g": PEAK_LATERAL[0]
+                <= ours["peak_lateral_accel_g"] <= PEAK_LATERAL[1]},
+            "_traces": (trace, ref)}
+
+
+def braking(vehicle: VehicleParams, car: CarGeometry, mu: float, v0: float,
+            reference: bool) -> dict[str, Any]:
+    out: dict[str, Any] = {"mu": mu, "v0_m_s": v0}
+    traces = {}
+    for name, with_abs in (("abs", True), ("no_abs", False)):
+        drive = TestDrive(dataclasses.replace(vehicle, abs=with_abs), mu)
+        seconds = BRAKE_ON + 1.3 * v0 / (mu * vr.G) + 1.0
+        trace = drive.run(v0, seconds, lambda t: 0.0,
+                          brake=lambda t: 1.0 if t >= BRAKE_ON - 1e-9 else 0.0, hold_speed=v0)
+        out[name] = vr.braking_figures(trace["t"], trace["x"], trace["speed"], trace["spins"],
+                                       BRAKE_ON, drive.physics.wheel_radius, mu)
+        moving = trace["speed"] > 1.0
+        out[name]["hop_fraction"] = float(
+            ((trace["normal"] < 1.0).any(axis=1) & moving).sum() / max(moving.sum(), 1))
+        traces[name] = trace
+    f = out["abs"]
+    checks = {"slowest_spin_at_least_-0.5": f["slowest_spin_rad_s"] >= SLOWEST_SPIN,
+              "mfdd_0.8_to_1.02_mu_g": MFDD_RANGE[0] <= f["mfdd_mu_g"] <= MFDD_RANGE[1],
+              "peak_decel_at_most_1.2_mu_g": f["peak_decel_mu_g"] <= PEAK_DECEL_MAX}
+    if mu >= 0.5:
+        checks["distance_1.0_to_1.2_of_limit"] = (BRAKING_DISTANCE[0] - 0.005
+                                                  <= f["distance_over_limit"]
+                                                  <= BRAKING_DISTANCE[1])
+    if reference:
+        mb = multi_body_full_brake(car, v0, mu)
+        moving = mb["speed"] > 1.0
+        mb_locked = ((mb["spins"] < 0.05 * mb["speed"][:, None] / car.wheel_radius)
+                     & moving[:, None]).sum(axis=0) / max(moving.sum(), 1)
+        out["multi_body_no_abs"] = {
+            "stopping_distance_m": mb["stopping_distance_m"],
+            "distance_over_limit": mb["stopping_distance_m"] / (v0 ** 2 / (2 * mu * vr.G)),
+            "locked_fraction": [float(x) for x in mb_locked]}
+        ours_lock = [x > LOCKED for x in out["no_abs"]["locked_fraction"]]
+        theirs_lock = [x > LOCKED for x in mb_locked]
+        checks["without_abs_the_wheels_lock_where_mb_s_do"] = ours_lock == theirs_lock
+        traces["multi_body"] = mb
+    out["checks"] = checks
+    out["_traces"] = traces
+    return out
+
+
+def acceleration(vehicle: VehicleParams, car: CarGeometry, reference: bool) -> dict[str, Any]:
+    drive = TestDrive(vehicle, mu=1.0)
+    trace = drive.run(0.0, 15.0, lambda t: 0.0, throttle=lambda t: 1.0)
+    ours = vr.time_to_speed(trace["t"], trace["speed"], 0.5, TARGET_SPEED_50)
+    out: dict[str, Any] = {"mujoco_seconds_0.5_to_50_kmh": ours, "_traces": {"mujoco": trace}}
+    if reference:
+        mb = multi_body_full_throttle(car, t_end=15.0)
+        theirs = vr.time_to_speed(mb["t"], mb["speed"], 0.5, TARGET_SPEED_50)
+        out["multi_body_seconds_0.5_to_50_kmh"] = theirs
+        out["checks"] = {"within_25pct": _within(ours, theirs, DYNAMIC_TOLERANCE)}
+        out["_traces"]["multi_body"] = mb
+    return out
+
+
+def _strip(value: Any) -> Any:
+    """The report without the traces (kept only for the plots)."""
+    if isinstance(value, dict):
+        return {k: _strip(v) for k, v in value.items() if not k.startswith("_")}
+    if isinstance(value, list):
+        return [_strip(v) for v in value]
+    return value
+
+
+def _all_checks(report: Any) -> dict[str, bool]:
+    found: dict[str, bool] = {}
+
+    def walk(node: Any, where: str) -> None:
+        if isinstance(node, dict):
+            for k, v in node.items():
+                if k == "checks":
+                    found.update({f"{where}{name}": bool(ok) for name, ok in v.items()})
+                elif not k.startswith("_"):
+                    walk(v, f"{where}{k}/")
+        elif isinstance(node, list):
+            for i, v in enumerate(node):
+                walk(v, f"{where}{i}/")
+
+    walk(report, "")
+    return found
+
+
+def run_vehicle_check(vehicle_spec: str, out: str | Path | None, quick: bool = False,
+                      progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """All manoeuvres (``quick``: the step steers at 15 m/s and the brakes from 15 m/s on
+    mu 1.0, without the multi-body reference); writes report.json and the plots to ``out``."""
+    vehicle = load_vehicle(vehicle_spec)
+    say = progress or (lambda text: None)
+    drive = TestDrive(vehicle)
+    car = drive.geometry()
+    report: dict[str, Any] = {"vehicle": dataclasses.asdict(vehicle),
+                              "geometry_given_to_references": dataclasses.asdict(car)}
+    speeds = (15.0,) if quick else STEP_SPEEDS
+    say("step steer")
+    report["step_steer"] = [step_steer(drive, car, v) for v in speeds]
+    if not quick:
+        say("sine steer")
+        report["sine_steer"] = [sine_steer(drive, car, v, f) for v in STEP_SPEEDS
+                                for f in SINE_FREQUENCIES]
+        say("steady-state circle")
+        report["circle"] = circle(vehicle, car)
+    say("braking" + ("" if quick else " (with CommonRoad's multi-body model)"))
+    report["braking"] = [braking(vehicle, car, mu, v0, reference=not quick)
+                         for v0 in ((15.0,) if quick else BRAKE_SPEEDS)
+                         for mu in ((1.0,) if quick else BRAKE_MUS)]
+    if not quick:
+        say("acceleration")
+        report["acceleration"] = acceleration(vehicle, car, reference=True)
+    checks = _all_checks(report)
+    summary = {**_strip(report), "checks": checks, "all_checks_pass": all(checks.values())}
+    if out is not None:
+        folder = Path(out)
+        folder.mkdir(parents=True, exist_ok=True)
+        write_json(folder / "report.json", summary)
+        summary["plots"] = write_plots(report, folder, vehicle.name)
+    return summary
+
+
+def write_plots(report: dict[str, Any], folder: Path, name: str) -> list[str]:
+    written = []
+    panels = []
+    for s in report["step_steer"]:
+        ours, ref = s["_traces"]
+        panels.append({"title": f"step steer {s['steer_rad']:.3f} rad at {s['speed_m_s']:.0f} m/s",
+                       "xlabel": "t [s]", "ylabel": "yaw rate [rad/s]",
+                       "lines": [(ours["t"], ours["yaw_rate"], "MuJoCo", "-"),
+                                 (ref["t"], ref["yaw_rate"], "CommonRoad ST", "--")]})
+    for s in report.get("sine_steer", []):
+        if s["frequency_hz"] == 1.0:
+            ours, ref = s["_traces"]
+            panels.append({"title": f"sine steer 1 Hz at {s['speed_m_s']:.0f} m/s",
+                           "xlabel": "t [s]", "ylabel": "yaw rate [rad/s]",
+                           "lines": [(ours["t"], ours["yaw_rate"], "MuJoCo", "-"),
+                                     (ref["t"], ref["yaw_rate"], "CommonRoad ST", "--")]})
+    written.append(save_figure(vr.overlay_figure(panels, f"{name}: lateral dynamics"),
+                               folder / "lateral.png"))
+    panels = []
+    for b in report["braking"]:
+        lines = []
+        for key, label, style in (("abs", "MuJoCo, ABS", "-"), ("no_abs", "MuJoCo, no ABS", ":"),
+                                  ("multi_body", "CommonRoad MB, no ABS", "--")):
+            tr = b["_traces"].get(key)
+            if tr is not None:
+                x = tr["x"] - tr["x"][0]
+                i0 = int(np.argmax(tr["t"] >= BRAKE_ON)) if key != "multi_body" else 0
+                lines.append((x[i0:] - x[i0], tr["speed"][i0:], label, style))
+        limit = b["v0_m_s"] ** 2 / (2 * b["mu"] * vr.G)
+        lines.append(([limit, limit], [0.0, b["v0_m_s"]], "friction limit", "k-"))
+        panels.append({"title": f"full brake from {b['v0_m_s']:.0f} m/s, mu {b['mu']}",
+                       "xlabel": "distance from the pedal [m]", "ylabel": "speed [m/s]",
+                       "lines": lines})
+    written.append(save_figure(vr.overlay_figure(panels, f"{name}: braking"),
+                               folder / "braking.png"))
+    if "circle" in report:
+        ours, ref = report["circle"]["_traces"]
+        acc = report.get("acceleration", {}).get("_traces", {})
+        panels = [{"title": "steady-state circle, 15 m/s (ISO 4138 style)",
+                   "xlabel": "front-wheel angle [rad]", "ylabel": "v r [m/s^2]",
+                   "lines": [(ours["steer"], ours["speed"] * ours["yaw_rate"], "MuJoCo", "-"),
+                             (ref["steer"], ref["speed"] * ref["yaw_rate"], "CommonRoad ST",
+                              "--")]}]
+        if acc:
+            panels.append({"title": "full throttle from standstill", "xlabel": "t [s]",
+                           "ylabel": "speed [m/s]",
+                           "lines": [(acc["mujoco"]["t"], acc["mujoco"]["speed"], "MuJoCo", "-")]
+                           + ([(acc["multi_body"]["t"], acc["multi_body"]["speed"],
+                                "CommonRoad MB", "--")] if "multi_body" in acc else [])})
+        written.append(save_figure(vr.overlay_figure(panels, f"{name}: circle, acceleration"),
+                                   folder / "circle_acceleration.png"))
+    return written
