@@ -74,7 +74,7 @@ def braking_figures(t: np.ndarray, x: np.ndarray, v: np.ndarray, spins: np.ndarr
     sb = float(np.interp(vb, vv[::-1], xx[::-1]))
     se = float(np.interp(ve, vv[::-1], xx[::-1]))
     mfdd = (vb ** 2 - ve ** 2) / (2.0 * (se - sb))
-    n = max(1, int(round(0.1 / (t[1] - t[0]))))
+    n = max(1, int(0.1 / (t[1] - t[0]) + 0.5))
     peak = float(((vv[:-n] - vv[n:]) / (tt[n:] - tt[:-n])).max()) if len(vv) > n else math.nan
     moving = vv > 1.0
     rolling = vv / wheel_radius
@@ -104,7 +104,7 @@ def circle_figures(t: np.ndarray, steer: np.ndarray, speed: np.ndarray,
     v_set = float(np.mean(v[(t >= t_start - 0.5) & (t <= t_start)]))
 
     def smooth(x: np.ndarray, seconds: float) -> np.ndarray:
-        k = max(1, int(round(seconds / dt)))
+        k = max(1, int(seconds / dt + 0.5))
         return np.convolve(x, np.ones(k) / k, mode="same")
 
     ay = smooth(v * r, 0.5)
@@ -116,7 +116,7 @@ def circle_figures(t: np.ndarray, steer: np.ndarray, speed: np.ndarray,
     beta = np.arctan2(vy, np.maximum(v, 0.1))
     lost = (t > t_start) & ((np.abs(beta) > 0.1) | (v < 0.95 * v_set))
     end = int(np.argmax(lost)) if lost.any() else len(t)
-    end = max(end - int(round(1.0 / dt)), 1)  # the 1 s mean must not reach into the loss
+    end = max(end - int(1.0 / dt + 0.5), 1)  # the 1 s mean must not reach into the loss
     peak = float(np.max(a_lat[:end]))
     return {"speed_m_s": v_set, "understeer_gradient_rad_per_m_s2": gradient,
             "understeer_gradient_deg_per_g": math.degrees(gradient) * G,

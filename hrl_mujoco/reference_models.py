@@ -52,7 +52,7 @@ def simulate_single_track(car: CarGeometry, t: np.ndarray, steer: np.ndarray, v0
     from vehiclemodels.vehicle_dynamics_st import vehicle_dynamics_st
 
     p = _parameters(car)
-    n = int(round((t[-1] - t[0]) / dt))
+    n = int((t[-1] - t[0]) / dt + 0.5)
     ts = t[0] + dt * np.arange(n + 1)
     delta = np.interp(ts, t, steer)
     rate = np.diff(delta) / dt

@@ -21,7 +21,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import mujoco
 import numpy as np
 
 from hrl_mujoco.eval import vehicle_report as vr
@@ -106,7 +105,7 @@ class TestDrive:
         ``throttle(t)`` is given. Returns the trace at every physics step."""
         phys, v = self.physics, self.vehicle
         phys.reset(v0, [2900.0, -40.0, -45.0], [0.0, 0.0, 0.0])
-        m, d = phys.model, phys.data
+        d = phys.data
         torque_per_accel = self.mass * phys.wheel_radius / v.drive_torque  # throttle per m/s^2
         rolling = 4.0 * phys.chassis.rolling_resistance / v.drive_torque
         log: dict[str, list] = {k: [] for k in ("t", "x", "y", "speed", "lateral_speed",
@@ -127,7 +126,7 @@ class TestDrive:
 
         observe()
         integral = 0.0
-        for k in range(int(round(seconds / CONTROL_PERIOD))):
+        for k in range(int(seconds / CONTROL_PERIOD + 0.5)):
             t = k * CONTROL_PERIOD
             b = brake(t)
             if throttle is not None:
