@@ -131,9 +131,10 @@ class Chassis:
             steer = self._steer_applied + math.copysign(step, steer - self._steer_applied)
         self._steer_applied = steer
         ctrl[self._steer] = steer
-        # Above power_speed the drive gives constant power: torque falls as 1/v.
+        # Above power_speed the engine's power caps the torque: at most T_max v_switch / v
+        # (CommonRoad's acceleration constraint).
         if speed > v.power_speed:
-            throttle *= v.power_speed / speed
+            throttle = min(throttle, v.power_speed / speed)
         ctrl[self._throttle] = throttle
 
     # --- tyres --------------------------------------------------------------------------------

@@ -129,6 +129,19 @@ class BenchArgs(ScenarioArgs):
     json: str | None = arg(None, "also write the figures to this JSON file")
 
 
+@dataclasses.dataclass
+class VehicleCheckArgs:
+    """Standard manoeuvres on our car and CommonRoad's models: report.json and plots."""
+
+    out: str | None = arg(None, "folder for report.json and the PNG plots", required=True)
+    vehicle: str = arg("default", "vehicle: default, ford_escort, bmw_320i, vw_vanagon, or a "
+                                  ".json/.toml file of vehicle fields")
+    quick: bool = arg(False, "only the step steer at 15 m/s and the brake from 15 m/s on mu 1 "
+                             "(no multi-body reference): seconds instead of minutes")
+    videos: bool = arg(False, "also render a lane change at 50 km/h and a full brake on mu 0.3 "
+                              "(MP4 and episode plot each; needs OpenGL)")
+
+
 def _check_positive(name: str, value: int) -> None:
     if value <= 0:
         raise UserError(f"--{name.replace('_', '-')} must be > 0, got {value}")
@@ -289,6 +302,33 @@ def cmd_bench(a: BenchArgs) -> int:
     return 0
 
 
+def cmd_vehicle_check(a: VehicleCheckArgs) -> int:
+    from hrl_mujoco.vehicle import load_vehicle
+    from hrl_mujoco.vehicle_check import run_vehicle_check
+
+    load_vehicle(a.vehicle)  # a bad preset or file: one line, before anything is written
+    out = Path(a.out)  # type: ignore[arg-type]
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {out} is a file, not a folder")
+    report = run_vehicle_check(a.vehicle, out, quick=a.quick,
+                               progress=lambda text: print(f"vehicle-check: {text}",
+                                                           file=sys.stderr))
+    failed = [name for name, ok in report["checks"].items() if not ok]
+    summary = {"report": str(out / "report.json"), "plots": report["plots"],
+               "checks_passed": len(report["checks"]) - len(failed), "failed": failed}
+    if a.videos:
+        from hrl_mujoco.eval.video import VideoError
+        from hrl_mujoco.rendering import RenderError
+        from hrl_mujoco.vehicle_videos import manoeuvre_videos
+
+        try:
+            summary["videos"] = manoeuvre_videos(a.vehicle, out)
+        except (RenderError, VideoError) as exc:
+            raise UserError(str(exc)) from None
+    _print_json(summary)
+    return 0
+
+
 def _verbs() -> dict[str, tuple[type, Callable[[Any], int]]]:
     from hrl_mujoco.training import TrainArgs
 
@@ -301,6 +341,7 @@ def _verbs() -> dict[str, tuple[type, Callable[[Any], int]]]:
         "table": (TableArgs, cmd_table),
         "sweep": (SweepArgs, cmd_sweep),
         "bench": (BenchArgs, cmd_bench),
+        "vehicle-check": (VehicleCheckArgs, cmd_vehicle_check),
     }
 
 
@@ -322,7 +363,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _verb_list() -> str:
     lines = [f"hrl-mujoco {__version__}: {DESCRIPTION}", "", "verbs:"]
-    lines += [f"  {name:<10} {cls.__doc__}" for name, (cls, _) in _verbs().items()]
+    lines += [f"  {name:<13} {cls.__doc__}" for name, (cls, _) in _verbs().items()]
     lines += ["", "hrl-mujoco VERB --help shows a verb's flags."]
     return "\n".join(lines)
 

@@ -93,41 +93,52 @@ def _multi_body(car: CarGeometry, v0: float, accel: float, t_end: float, dt: flo
     def f(state: np.ndarray) -> np.ndarray:
         return np.asarray(vehicle_dynamics_mb(list(state), u, p))
 
-    ts, xs, vs, spins = [0.0], [0.0], [v0], [x[23:27].copy()]
-    t = 0.0
-    while t < t_end:
-        if stop_when == "stopped" and x[3] <= 0.1:
-            break
-        k1 = f(x)
-        k2 = f(x + 0.5 * dt * k1)
-        k3 = f(x + 0.5 * dt * k2)
-        k4 = f(x + dt * k3)
-        x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        x[23:27] = np.maximum(x[23:27], 0.0)  # MB's own rule: wheels never spin backwards
-        t += dt
-        ts.append(t)
-        xs.append(x[0])
-        vs.append(x[3])
-        spins.append(x[23:27].copy())
+    ts, xs, vs, spins, yaws = [0.0], [0.0], [v0], [x[23:27].copy()], [0.0]
+    t, diverged = 0.0, None
+    # MB divides by each wheel's longitudinal speed: a car that spins (locked rear wheels)
+    # reaches a zero there and its state turns to NaN; the run ends there, marked.
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        while t < t_end:
+            if stop_when == "stopped" and x[3] <= 0.1:
+                break
+            k1 = f(x)
+            k2 = f(x + 0.5 * dt * k1)
+            k3 = f(x + 0.5 * dt * k2)
+            k4 = f(x + dt * k3)
+            x = x + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            if not np.isfinite(x).all():
+                diverged = t
+                break
+            x[23:27] = np.maximum(x[23:27], 0.0)  # MB's own rule: wheels never spin backwards
+            t += dt
+            ts.append(t)
+            xs.append(x[0])
+            vs.append(x[3])
+            spins.append(x[23:27].copy())
+            yaws.append(x[4])
     return {"t": np.asarray(ts), "x": np.asarray(xs), "speed": np.asarray(vs),
-            "spins": np.asarray(spins)}
+            "spins": np.asarray(spins), "yaw": np.asarray(yaws), "diverged_at_s": diverged}
 
 
-def multi_body_full_brake(car: CarGeometry, v0: float, mu: float, dt: float = 2e-4,
-                          t_end: float = 20.0) -> dict[str, np.ndarray]:
+def multi_body_full_brake(car: CarGeometry, v0: float, mu: float,
+                          dt: float = 2e-4) -> dict[str, np.ndarray]:
     """MB braking straight at full pedal from ``v0`` on ``mu``, no ABS; the last 0.1 m/s
-    (below which MB switches to a kinematic model) is added at the final deceleration."""
+    (below which MB switches to a kinematic model) is added at the final deceleration. The run
+    may last three times the time the friction limit allows (locked Pacejka tyres slide at
+    about 0.6 of their peak friction)."""
+    t_end = 3.0 * v0 / (mu * 9.81) + 2.0
     r = _multi_body(car, v0, -car.brake_torque / (car.mass * car.wheel_radius), t_end, dt,
                     "stopped", mu)
     v, x = r["speed"], r["x"]
     final = (v[-2] - v[-1]) / dt if len(v) > 2 else 10.0
-    r["stopping_distance_m"] = float(x[-1] + v[-1] ** 2 / (2.0 * max(final, 1e-3)))
+    r["stopping_distance_m"] = (None if r["diverged_at_s"] is not None
+                                else float(x[-1] + v[-1] ** 2 / (2.0 * max(final, 1e-3))))
     return r
 
 
-def multi_body_full_throttle(car: CarGeometry, t_end: float, dt: float = 2e-4,
+def multi_body_full_throttle(car: CarGeometry, v0: float, t_end: float, dt: float = 2e-4,
                              mu: float = 1.0) -> dict[str, np.ndarray]:
-    """MB from (nearly) standstill at full throttle: our drive torque, MB's drive split and
-    power limit."""
-    return _multi_body(car, 0.2, car.drive_torque / (car.mass * car.wheel_radius), t_end, dt,
+    """MB from ``v0`` (wheels rolling) at full throttle: our drive torque, drive split and
+    power limit. (From standstill its slip, divided by the wheel speed, is undefined.)"""
+    return _multi_body(car, v0, car.drive_torque / (car.mass * car.wheel_radius), t_end, dt,
                        "time", mu)

@@ -10,7 +10,8 @@ measured on the compiled model, and the front-wheel angle our car's wheels actua
 Manoeuvres: step steer (ISO 7401 style) at 8, 15 and 25 m/s with the same lateral acceleration
 (0.04 rad at 15 m/s); sine steer at 0.5 and 1 Hz; steady-state circle (ISO 4138 style, 15 m/s,
 steer ramp 0.01 rad/s); straight-line full braking on mu 1.0, 0.5 and 0.2 from 15 and 25 m/s,
-with ABS and without (wheel lock against MB's); full throttle from standstill to 50 km/h.
+with ABS and without (wheel lock against MB's); full throttle from standstill to 50 km/h (timed
+from 1 m/s for the comparison).
 """
 
 from __future__ import annotations
@@ -45,6 +46,8 @@ BRAKE_SPEEDS = (15.0, 25.0)  # m/s
 BRAKE_ON = 0.5  # s of driving before the pedal
 CIRCLE_SPEED, CIRCLE_RATE, CIRCLE_TIME = 15.0, 0.01, 25.0  # m/s, rad/s, s
 TARGET_SPEED_50 = 50.0 / 3.6  # m/s
+ACCEL_FROM = 1.0  # m/s: the acceleration is timed from here (MB cannot start from standstill)
+PART_GRIP = 0.7  # of the driven axle's static grip torque: the part-throttle run
 
 # The goals (issue 12). Lateral dynamic figures within 25% of the reference (an absolute floor
 # where the reference is near zero: ST is neutral-steer and does not overshoot here).
@@ -60,7 +63,7 @@ PEAK_LATERAL = (0.85, 1.05)  # g on mu 1
 LOCKED = 0.3  # of the braking time: a wheel locked for longer counts as locking
 
 
-class TestDrive:
+class ScriptedDrive:
     """Our car on an empty road (traffic parked far away), driven by scripted commands."""
 
     def __init__(self, vehicle: VehicleParams, mu: float = 1.0):
@@ -153,7 +156,7 @@ def _within(ours: float, reference: float, tolerance: float, floor: float = 0.0)
     return abs(ours - reference) <= max(tolerance * abs(reference), floor)
 
 
-def step_steer(drive: TestDrive, car: CarGeometry, speed: float) -> dict[str, Any]:
+def step_steer(drive: ScriptedDrive, car: CarGeometry, speed: float) -> dict[str, Any]:
     angle = STEP_AT_15 * (15.0 / speed) ** 2
     trace = drive.run(speed, STEER_ON + 3.0, lambda t: angle if t >= STEER_ON - 1e-9 else 0.0,
                       hold_speed=speed)
@@ -173,7 +176,7 @@ def step_steer(drive: TestDrive, car: CarGeometry, speed: float) -> dict[str, An
             "_traces": (trace, ref)}
 
 
-def sine_steer(drive: TestDrive, car: CarGeometry, speed: float,
+def sine_steer(drive: ScriptedDrive, car: CarGeometry, speed: float,
                frequency: float) -> dict[str, Any]:
     amplitude = 0.5 * STEP_AT_15 * (15.0 / speed) ** 2
     seconds = STEER_ON + 4.0 / frequency
@@ -194,7 +197,7 @@ def sine_steer(drive: TestDrive, car: CarGeometry, speed: float,
 
 
 def circle(vehicle: VehicleParams, car: CarGeometry) -> dict[str, Any]:
-    drive = TestDrive(vehicle, mu=1.0)
+    drive = ScriptedDrive(vehicle, mu=1.0)
     trace = drive.run(CIRCLE_SPEED, STEER_ON + CIRCLE_TIME,
                       lambda t: CIRCLE_RATE * max(t - STEER_ON, 0.0), hold_speed=CIRCLE_SPEED)
     ours = vr.circle_figures(trace["t"], trace["steer"], trace["speed"],
@@ -223,7 +226,7 @@ def braking(vehicle: VehicleParams, car: CarGeometry, mu: float, v0: float,
     out: dict[str, Any] = {"mu": mu, "v0_m_s": v0}
     traces = {}
     for name, with_abs in (("abs", True), ("no_abs", False)):
-        drive = TestDrive(dataclasses.replace(vehicle, abs=with_abs), mu)
+        drive = ScriptedDrive(dataclasses.replace(vehicle, abs=with_abs), mu)
         seconds = BRAKE_ON + 1.3 * v0 / (mu * vr.G) + 1.0
         trace = drive.run(v0, seconds, lambda t: 0.0,
                           brake=lambda t: 1.0 if t >= BRAKE_ON - 1e-9 else 0.0, hold_speed=v0)
@@ -246,13 +249,21 @@ def braking(vehicle: VehicleParams, car: CarGeometry, mu: float, v0: float,
         moving = mb["speed"] > 1.0
         mb_locked = ((mb["spins"] < 0.05 * mb["speed"][:, None] / car.wheel_radius)
                      & moving[:, None]).sum(axis=0) / max(moving.sum(), 1)
+        stop = mb["stopping_distance_m"]
         out["multi_body_no_abs"] = {
-            "stopping_distance_m": mb["stopping_distance_m"],
-            "distance_over_limit": mb["stopping_distance_m"] / (v0 ** 2 / (2 * mu * vr.G)),
-            "locked_fraction": [float(x) for x in mb_locked]}
-        ours_lock = [x > LOCKED for x in out["no_abs"]["locked_fraction"]]
-        theirs_lock = [x > LOCKED for x in mb_locked]
-        checks["without_abs_the_wheels_lock_where_mb_s_do"] = ours_lock == theirs_lock
+            "stopping_distance_m": stop,
+            "distance_over_limit": None if stop is None else stop / (v0 ** 2 / (2 * mu * vr.G)),
+            "locked_fraction": [float(x) for x in mb_locked],
+            "yaw_at_end_rad": float(mb["yaw"][-1]),
+            "diverged_at_s": mb["diverged_at_s"]}
+        # Wheel lock per axle (a wheel locked for more than LOCKED of the braking time), judged
+        # where MB stays valid: it fails (NaN) when its car spins on locked rear wheels.
+        if mb["diverged_at_s"] is None:
+            ours = out["no_abs"]["locked_fraction"]
+            ours_axles = [max(ours[0], ours[1]) > LOCKED, max(ours[2], ours[3]) > LOCKED]
+            theirs_axles = [max(mb_locked[0], mb_locked[1]) > LOCKED,
+                            max(mb_locked[2], mb_locked[3]) > LOCKED]
+            checks["without_abs_the_axles_lock_where_mb_s_do"] = ours_axles == theirs_axles
         traces["multi_body"] = mb
     out["checks"] = checks
     out["_traces"] = traces
@@ -260,16 +271,34 @@ def braking(vehicle: VehicleParams, car: CarGeometry, mu: float, v0: float,
 
 
 def acceleration(vehicle: VehicleParams, car: CarGeometry, reference: bool) -> dict[str, Any]:
-    drive = TestDrive(vehicle, mu=1.0)
-    trace = drive.run(0.0, 15.0, lambda t: 0.0, throttle=lambda t: 1.0)
-    ours = vr.time_to_speed(trace["t"], trace["speed"], 0.5, TARGET_SPEED_50)
-    out: dict[str, Any] = {"mujoco_seconds_0.5_to_50_kmh": ours, "_traces": {"mujoco": trace}}
-    if reference:
-        mb = multi_body_full_throttle(car, t_end=15.0)
-        theirs = vr.time_to_speed(mb["t"], mb["speed"], 0.5, TARGET_SPEED_50)
-        out["multi_body_seconds_0.5_to_50_kmh"] = theirs
-        out["checks"] = {"within_25pct": _within(ours, theirs, DYNAMIC_TOLERANCE)}
-        out["_traces"]["multi_body"] = mb
+    """Full throttle, and a part throttle that stays below the driven wheels' grip (a
+    rear-driven preset's full torque spins its wheels, and MB's spinning car leaves its valid
+    range), from standstill; timed from 1 m/s to 50 km/h against MB from 1 m/s."""
+    out: dict[str, Any] = {"_traces": {}}
+    # The driven axle's static grip torque on mu 1; a part throttle at PART_GRIP of it.
+    front = car.b / (car.a + car.b)
+    share = vehicle.drive_front_share * front + (1.0 - vehicle.drive_front_share) * (1.0 - front)
+    grip = share * car.mass * vr.G * car.wheel_radius
+    throttles = [1.0] + ([PART_GRIP * grip / vehicle.drive_torque]
+                         if vehicle.drive_torque > grip else [])
+    for throttle in throttles:
+        drive = ScriptedDrive(vehicle, mu=1.0)
+        trace = drive.run(0.0, 15.0, lambda t: 0.0, throttle=lambda t, u=throttle: u)
+        ours = vr.time_to_speed(trace["t"], trace["speed"], ACCEL_FROM, TARGET_SPEED_50)
+        row: dict[str, Any] = {"throttle": throttle, "mujoco_seconds_1_m_s_to_50_kmh": ours,
+                               "mujoco_seconds_0_to_50_kmh": vr.time_to_speed(
+                                   trace["t"], trace["speed"], 0.0, TARGET_SPEED_50)}
+        out["_traces"][f"mujoco_{throttle:.2f}"] = trace
+        if reference:
+            part = dataclasses.replace(car, drive_torque=throttle * car.drive_torque)
+            mb = multi_body_full_throttle(part, ACCEL_FROM, t_end=15.0)
+            theirs = vr.time_to_speed(mb["t"], mb["speed"], ACCEL_FROM, TARGET_SPEED_50)
+            row["multi_body_seconds_1_m_s_to_50_kmh"] = theirs
+            row["multi_body_diverged_at_s"] = mb["diverged_at_s"]
+            if mb["diverged_at_s"] is None:
+                row["checks"] = {"within_25pct": _within(ours, theirs, DYNAMIC_TOLERANCE)}
+            out["_traces"][f"multi_body_{throttle:.2f}"] = mb
+        out[f"throttle_{throttle:.2f}"] = row
     return out
 
 
@@ -306,7 +335,7 @@ def run_vehicle_check(vehicle_spec: str, out: str | Path | None, quick: bool = F
     mu 1.0, without the multi-body reference); writes report.json and the plots to ``out``."""
     vehicle = load_vehicle(vehicle_spec)
     say = progress or (lambda text: None)
-    drive = TestDrive(vehicle)
+    drive = ScriptedDrive(vehicle)
     car = drive.geometry()
     report: dict[str, Any] = {"vehicle": dataclasses.asdict(vehicle),
                               "geometry_given_to_references": dataclasses.asdict(car)}
@@ -380,11 +409,19 @@ def write_plots(report: dict[str, Any], folder: Path, name: str) -> list[str]:
                              (ref["steer"], ref["speed"] * ref["yaw_rate"], "CommonRoad ST",
                               "--")]}]
         if acc:
-            panels.append({"title": "full throttle from standstill", "xlabel": "t [s]",
-                           "ylabel": "speed [m/s]",
-                           "lines": [(acc["mujoco"]["t"], acc["mujoco"]["speed"], "MuJoCo", "-")]
-                           + ([(acc["multi_body"]["t"], acc["multi_body"]["speed"],
-                                "CommonRoad MB", "--")] if "multi_body" in acc else [])})
+            lines = []
+            for key, ours_a in acc.items():
+                if not key.startswith("mujoco_"):
+                    continue
+                throttle = key.removeprefix("mujoco_")
+                lines.append((ours_a["t"], ours_a["speed"], f"MuJoCo, throttle {throttle}", "-"))
+                mb = acc.get(f"multi_body_{throttle}")
+                if mb is not None:
+                    start = float(np.interp(ACCEL_FROM, ours_a["speed"], ours_a["t"]))
+                    lines.append((mb["t"] + start, mb["speed"], f"MB, throttle {throttle}",
+                                  "--"))
+            panels.append({"title": "acceleration from standstill", "xlabel": "t [s]",
+                           "ylabel": "speed [m/s]", "lines": lines})
         written.append(save_figure(vr.overlay_figure(panels, f"{name}: circle, acceleration"),
                                    folder / "circle_acceleration.png"))
     return written

@@ -13,6 +13,7 @@ drive limits, brakes and ABS, tyre stiffness), which ``step`` updates before it 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -197,7 +198,13 @@ class ScenePhysics:
     def set_traffic_speed(self, i: int, speed: float) -> None:
         self.data.ctrl[self._traffic_act[i]] = speed
 
-    def step(self, nstep: int) -> None:
-        """``nstep`` physics steps, the running gear updated first from the commands."""
+    def step(self, nstep: int, observe: Callable[[], None] | None = None) -> None:
+        """``nstep`` physics steps, the running gear updated first from the commands;
+        ``observe()`` after each step when given (for traces finer than the step batch)."""
         self.chassis.update(*self._controls)
-        mujoco.mj_step(self.model, self.data, nstep=nstep)
+        if observe is None:
+            mujoco.mj_step(self.model, self.data, nstep=nstep)
+            return
+        for _ in range(nstep):
+            mujoco.mj_step(self.model, self.data)
+            observe()

@@ -306,6 +306,11 @@ class Trainer:
     writes nothing until it all holds; ``run()`` trains and returns a summary."""
 
     def __init__(self, a: TrainArgs, scenario: dict[str, Any] | None = None):
+        from hrl_mujoco.triton_guard import load_triton_isolated
+
+        # Before any torch call: torch.use_deterministic_algorithms already loads triton,
+        # which must not bind to a GL driver's LLVM that the caller may have loaded.
+        load_triton_isolated()
         import torch
 
         from hrl_mujoco.agent.dqn import make_agent

@@ -52,13 +52,16 @@ SPEED_STEP = (FOLLOW_CHOICES[1][1], FOLLOW_CHOICES[0][1])
 HEADING_STEP = 0.05  # rad, closed-loop heading step (small: the linear design's regime)
 CLOSED_LOOP_TIME = 6.0  # s
 
-# The designs keep the linear control inside the actuator limits for the whole step
-# (saturation_free_after_s = 0, tighter than the issue's 0.5 s): the loops then stay in the
-# regime the linear prediction describes, and the rate limits (not in the linear model) and the
-# throttle/brake kink rarely act. It also bounds the gains, which keeps the steering smooth.
+# The designs keep the linear control inside the actuator limits for (nearly) the whole step
+# (tighter than issue 3's 0.5 s): the loops then stay in the regime the linear prediction
+# describes, and the rate limits (not in the linear model) and the throttle/brake kink rarely
+# act. It also bounds the gains, which keeps the steering smooth. The speed loop may touch the
+# pedal's limit for its first control period: with the dry-friction brakes the brake steps fit
+# a plant of twice the throttle's gain, and the robust design's proportional kick on the set
+# point step then reached 1.003 at t = 0 (measured), harmless and over after one period.
 SPEED_SPEC = SpeedSpec(step_size=SPEED_STEP[1] - SPEED_STEP[0], overshoot_pct=5.0,
                        settling_time_s=3.0, phase_margin_deg=45.0,
-                       saturation_free_after_s=0.0)
+                       saturation_free_after_s=0.05)
 # Heading: a 0.25 rad step is the look-ahead heading error at the start of a fast lane change.
 HEADING_SPEC = HeadingSpec(step_size=0.25, overshoot_pct=5.0, settling_time_s=2.0,
                            phase_margin_deg=45.0, saturation_free_after_s=0.0)

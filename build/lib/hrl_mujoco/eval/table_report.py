@@ -149,7 +149,10 @@ def table_markdown(rows: Sequence[Mapping[str, Any]], settings: Mapping[str, Any
                      + " | ".join(_fmt(r[k], d) for k, _, d in COLUMNS) + f" | {paper} |")
     lines += ["", "## The paper's claims", "", "| Claim | Verdict | Figures |",
               "| --- | --- | --- |"]
-    lines += [f"| {c} | {v} | {f} |" for c, v, f in check_claims(rows)]
+    claims = check_claims(rows)
+    lines += [f"| {c} | {v} | {f} |" for c, v, f in claims]
+    if not claims:
+        lines += ["| (none: every claim compares rows this table does not have) | | |"]
     lines.append("")
     return "\n".join(lines)
 

@@ -1,0 +1,111 @@
+"""Rendered manoeuvres of the vehicle dynamics (``hrl-mujoco vehicle-check --videos``): a lane
+change at 50 km/h with the env's PID tracker, and a full brake on mu 0.3, each as an MP4 with
+its episode plot beside it. The scene is the env's, with the traffic parked out of the way."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from hrl_mujoco import planner
+from hrl_mujoco.controllers.tracking import LanePath
+from hrl_mujoco.env import TRACE_FIELDS, LaneChangeEnv
+from hrl_mujoco.eval.plots import episode_figure
+from hrl_mujoco.eval.smoothness import smoothness_figures, trace_signals
+from hrl_mujoco.eval.video import encode_mp4, find_ffmpeg
+from hrl_mujoco.files import save_figure, write_atomic
+
+SPEED_50 = 50.0 / 3.6  # m/s
+LANE_CHANGE_LENGTH = 40.0  # m: about 3 s at 50 km/h, a normal urban lane change
+QUIET_SCENE = {"road_length": 400.0, "obstacle_distance_min": 340.0,
+               "obstacle_distance_max": 340.0, "car_a_offset": -50.0, "traffic_speed_min": 0.0,
+               "traffic_speed_max": 0.0, "traffic_speed_variation": 0.0,
+               "ego_start_speed": SPEED_50}
+
+
+def _drive(env: LaneChangeEnv, seconds: float, decision: tuple[int, int],
+           command: Callable[[Any], tuple[float, float, float]], frames: list,
+           renderer, trace: list) -> None:
+    phys, cfg = env.physics, env.config
+    env.decision = decision
+    for _ in range(round(seconds / cfg.control_period)):
+        ego = phys.ego()
+        steer, throttle, brake = command(ego)
+        phys.set_ego_controls(steer, throttle, brake)
+        phys.step(cfg.substeps)
+        ego = phys.ego()
+        trace.append((phys.time, ego.x, ego.y, ego.yaw, ego.speed, ego.lateral_speed,
+                      ego.yaw_rate, steer, throttle, brake, *decision))
+        frames.append(renderer.frame())
+
+
+def _finish(env: LaneChangeEnv, out: Path, name: str, title: str, frames: list,
+            trace: list) -> dict[str, Any]:
+    from hrl_mujoco.rendering import DECISION_LABELS
+
+    video = out / f"{name}.mp4"
+    write_atomic(video, lambda tmp: encode_mp4(tmp, frames, 1.0 / env.config.control_period))
+    signals = trace_signals(trace, TRACE_FIELDS)
+    plot = save_figure(episode_figure(signals, DECISION_LABELS, title, env.config.lane_width),
+                       out / f"{name}.png", dpi=110)
+    return {"video": str(video), "plot": plot, "frames": len(frames),
+            "sim_seconds": trace[-1][0], **smoothness_figures(signals)}
+
+
+def lane_change_at_50(vehicle: str, out: Path, width: int, height: int) -> dict[str, Any]:
+    from hrl_mujoco.rendering import EpisodeRenderer
+
+    env = LaneChangeEnv(vehicle=vehicle, **QUIET_SCENE)
+    env.reset(seed=0)
+    renderer = EpisodeRenderer(env, "chase", width, height, label="lane change at 50 km/h")
+    tracker = env.controller.tracker
+    frames, trace = [renderer.frame()], []
+
+    def track(ego):
+        return tracker(ego.x, ego.y, ego.yaw, ego.speed)
+
+    tracker.set_target(LanePath(0.0, 0.0, 0.0, 0.0), SPEED_50)
+    _drive(env, 1.0, (0, 0), track, frames, renderer, trace)
+    x0 = env.physics.ego().x
+    path = LanePath(x0, 0.0, x0 + LANE_CHANGE_LENGTH, env.config.lane_width)
+    tracker.set_target(path, SPEED_50)
+    env.subtrajectory = planner.SubTrajectory(1, 1, path, SPEED_50,
+                                              x0 + 2 * LANE_CHANGE_LENGTH,
+                                              x0 + LANE_CHANGE_LENGTH, 1, 8.0)
+    _drive(env, 2 * LANE_CHANGE_LENGTH / SPEED_50 + 1.0, (1, 1), track, frames, renderer,
+           trace)
+    renderer.close()
+    return _finish(env, out, "lane_change_50kmh", f"{vehicle}: lane change at 50 km/h "
+                   f"over {LANE_CHANGE_LENGTH:.0f} m", frames, trace)
+
+
+def full_brake_on_ice(vehicle: str, out: Path, width: int, height: int,
+                      mu: float = 0.3) -> dict[str, Any]:
+    from hrl_mujoco.rendering import EpisodeRenderer
+
+    env = LaneChangeEnv(vehicle=vehicle, tyre_friction=mu, **QUIET_SCENE)
+    env.reset(seed=0)
+    renderer = EpisodeRenderer(env, "chase", width, height, label=f"full brake on mu {mu}")
+    frames, trace = [renderer.frame()], []
+    _drive(env, 0.5, (0, 0), lambda ego: (0.0, 0.0, 0.0), frames, renderer, trace)
+    ego = env.physics.ego()
+    x0, v0 = ego.x, ego.speed
+    stop_time = 1.3 * SPEED_50 / (mu * 9.81) + 1.0
+    _drive(env, stop_time, (0, 2), lambda ego: (0.0, 0.0, 1.0), frames, renderer, trace)
+    result = _finish(env, out, f"full_brake_mu{mu:g}", f"{vehicle}: full brake from 50 km/h "
+                     f"on mu {mu}", frames, trace)
+    result["braking_from_m_s"] = v0
+    result["stopping_distance_m"] = env.physics.ego().x - x0
+    result["friction_limit_m"] = v0 ** 2 / (2 * mu * 9.81)
+    renderer.close()
+    return result
+
+
+def manoeuvre_videos(vehicle: str, out: str | Path, width: int = 640,
+                     height: int = 480) -> dict[str, Any]:
+    find_ffmpeg()
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    return {"lane_change_50kmh": lane_change_at_50(vehicle, folder, width, height),
+            "full_brake_mu0.3": full_brake_on_ice(vehicle, folder, width, height)}
