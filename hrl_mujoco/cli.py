@@ -30,7 +30,8 @@ DESCRIPTION = ("a MuJoCo testbed for hierarchical RL trajectory planning (urban 
 class EvaluateArgs(ScenarioArgs, NoiseArgs):
     """Evaluate a policy over seeded episodes and print the Table I metrics."""
 
-    method: Literal["slot-pid"] = arg("slot-pid", "rule policy to evaluate (without --checkpoint)")
+    method: Literal["slot-pid", "slot-direct"] = arg(
+        "slot-pid", "rule policy to evaluate (without --checkpoint)")
     checkpoint: str | None = arg(None, "a trained run folder (hrl-mujoco train --out DIR)")
     episodes: int = arg(200, "number of evaluation episodes")
     seed: int = arg(0, "seed of the first episode (episode k uses seed + k)")
@@ -43,14 +44,15 @@ class RenderArgs(ScenarioArgs, NoiseArgs):
     """Render rollout videos headless (MP4) with an episode plot (PNG) beside each."""
 
     out: str | None = arg(None, "output video, FILE.mp4", required=True)
-    method: Literal["slot-pid"] = arg("slot-pid", "rule policy to render (without --checkpoint)")
+    method: Literal["slot-pid", "slot-direct"] = arg(
+        "slot-pid", "rule policy to render (without --checkpoint)")
     checkpoint: str | None = arg(None, "a trained run folder (hrl-mujoco train --out DIR)")
     camera: Literal["chase", "top"] = arg("chase", "camera: chase (behind the ego) or top")
     seed: int = arg(0, "seed of the first episode (episode k uses seed + k)")
     episodes: int = arg(1, "episodes, one after the other in the video")
     width: int = arg(640, "frame width in pixels")
     height: int = arg(480, "frame height in pixels")
-    compare: str | None = arg(None, "comma-separated policies (slot-pid or run folders) "
+    compare: str | None = arg(None, "comma-separated policies (rule methods or run folders) "
                                     "rendered side by side on the same seed")
 
 
@@ -83,6 +85,10 @@ class TableArgs(ScenarioArgs):
     address: str | None = arg(None, "Ray cluster address (default: a local Ray runtime)")
     workers: int = arg(0, "parallel cells (0: all cores)")
     report_only: bool = arg(False, "only summarise the cells already finished in --out")
+    reevaluate: bool = arg(False, "score the finished cells' kept policies again on other "
+                                  "evaluation seeds (--eval-seed), without retraining")
+    eval_seed: int = arg(0, "first evaluation seed: cell seed s evaluates eval-seed + "
+                            "s * eval-episodes onwards (training seeds are >= 2^31)")
     quiet: bool = arg(False, "no progress bar")
 
 
@@ -109,8 +115,8 @@ class SweepArgs(ScenarioArgs):
     out: str | None = arg(None, "results folder; finished points are kept", required=True)
     param: list[str] | None = arg(None, "NAME=V1,V2,... (repeatable), e.g. "
                                          "tyre_friction=1,0.7,0.4", required=True)
-    method: Literal["slot-pid", "none"] = arg("slot-pid", "rule policy to include ('none': "
-                                                         "only --checkpoint runs)")
+    method: Literal["slot-pid", "slot-direct", "none"] = arg(
+        "slot-pid", "rule policy to include ('none': only --checkpoint runs)")
     checkpoint: list[str] | None = arg(None, "a trained run folder (repeatable)")
     episodes: int = arg(100, "seeded evaluation episodes per point")
     seed: int = arg(0, "seed of the first evaluation episode")
@@ -239,13 +245,21 @@ def cmd_table(a: TableArgs) -> int:
         _check_positive(name, getattr(a, name))
     _check_runner(a)
     methods = parse_methods(a.methods)
+    if a.eval_seed < 0 or a.eval_seed + a.seeds * a.eval_episodes > 2 ** 31:
+        raise UserError("--eval-seed must keep the evaluation seeds in [0, 2^31): training "
+                        "seeds are above")
+    if a.reevaluate and a.eval_seed == 0:
+        raise UserError("--reevaluate needs --eval-seed other than the grid's own (0)")
+    if a.reevaluate and a.report_only:
+        raise UserError("--reevaluate and --report-only exclude each other")
     settings = GridSettings(episodes=a.episodes, eval_episodes=a.eval_episodes,
-                            scenario=_scenario(a))
+                            eval_seed=0 if a.reevaluate else a.eval_seed, scenario=_scenario(a))
     summary = run_table(a.out, methods, a.seeds, settings, a.runner,  # type: ignore[arg-type]
                         a.workers or os.cpu_count() or 1, a.address, a.report_only,
-                        not a.quiet, _command())
+                        not a.quiet, _command(),
+                        reevaluate_seed=a.eval_seed if a.reevaluate else None)
     _print_json(summary)
-    print((Path(a.out) / "table.md").read_text())  # type: ignore[arg-type]
+    print(Path(summary["files"][0]).read_text())
     return 0
 
 

@@ -23,8 +23,9 @@ CONDITION_FIELDS = ("tyre_friction", "ego_mass_scale", "actuator_delay", "obs_dr
 
 # Named reward terms, each with a weight in the config (``reward_<term>``), split between the
 # option (high-level) reward and the planner (low-level) reward as in the paper, section IV-E.
-OPTION_REWARD_TERMS = ("progress", "collision", "success", "option_not_required")
-PLANNER_REWARD_TERMS = ("time", "collision", "unsafe", "choice_not_required", "unsmoothness")
+OPTION_REWARD_TERMS = ("progress", "collision", "off_road", "success", "option_not_required")
+PLANNER_REWARD_TERMS = ("time", "collision", "off_road", "unsafe", "choice_not_required",
+                        "unsmoothness")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,7 +41,7 @@ class ScenarioConfig:
     control_period: float = 0.05  # s, PID and traffic rate; a whole number of physics steps
     time_limit: float = 40.0  # s of simulated time; ours (authors' episodes ran 20-25 s)
     max_subtrajectory_time: float = 8.0  # s, bound on one environment step (one waypoint)
-    wait_time: float = 1.0  # s, duration of the 'wait' choice (its waypoint is never reached)
+    wait_time: float = 0.65  # s, duration of the 'wait' choice (authors' code)
 
     # --- ego car ----------------------------------------------------------------------------
     ego_start_speed: float = 0.0  # m/s; the ego starts at rest at x = 0 in lane 0
@@ -93,7 +94,12 @@ class ScenarioConfig:
     reward_progress: float = 5.0  # per m of progress towards the goal (option)
     reward_success: float = 1000.0  # on success (option), authors' code
     reward_collision: float = -100.0  # on collision (option and planner), authors' code
+    reward_off_road: float = -100.0  # on leaving the road (option and planner): ours; the
+    #                                  episode ends there, and an end must not pay better than
+    #                                  driving on
     reward_option_not_required: float = -10.0  # lane-change option while already in target lane
+    #                                            (waypoint control; direct control's option 1
+    #                                            steers, in any lane)
     reward_time: float = -1.0  # per s of simulated time (planner)
     reward_unsafe: float = -5.0  # per s, times sum of exp(-gap/scale) to cars in the ego's path
     unsafe_scale_stopped: float = 10.0  # m, scale of the unsafe penalty to a stopped car (authors)

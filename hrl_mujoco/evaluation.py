@@ -63,12 +63,12 @@ def evaluate_policy(spec: str, episodes: int, seed: int, scenario: dict[str, Any
     ValueError before any episode runs."""
     from hrl_mujoco.policies import load_policy
 
-    label, policy, policy_overrides = load_policy(spec)
+    label, policy, policy_overrides = load_policy(spec, scenario)
     overrides = {**policy_overrides, **scenario}
     LaneChangeEnv(**overrides).close()  # validates config and gains before any work
     metrics = evaluate(lambda: LaneChangeEnv(**overrides), policy, episodes, seed,
                        progress=progress, desc=label, detailed=True)
     metrics.update(method=getattr(policy, "method", spec), policy=label,
-                   checkpoint=None if spec == "slot-pid" else spec,
+                   checkpoint=None if label == spec else spec,
                    noise_std=overrides.get("noise_std", 0.0))
     return metrics

@@ -15,21 +15,40 @@ KMH = 1.0 / 3.6  # m/s per km/h
 
 FOLLOW, LANE_CHANGE = 0, 1
 OPTION_NAMES = ("follow", "lane_change")
-CHOICE_NAMES = (("long", "short", "wait"), ("fast", "normal", "slow"))
+CHOICE_NAMES = (("long", "short", "wait"), ("sharp", "normal", "wide"))
 
 # Lane follow/wait: (waypoint distance ahead [m], target speed [m/s]).
 FOLLOW_CHOICES = ((23.0, 17.0 * KMH), (18.0, 14.0 * KMH), (15.0, 0.0))
 WAIT = 2
-# Lane change: (waypoint distance ahead in the target lane [m], target speed [m/s]); a fast lane
-# change is the short one at the highest speed.
-LANE_CHANGE_CHOICES = ((10.0, 17.0 * KMH), (12.0, 15.0 * KMH), (14.0, 13.0 * KMH))
+# Lane change: (waypoint distance ahead in the target lane [m], target speed [m/s]), paired as
+# in the authors' code: the sharp, near point is for a slow ego (the paper's red point), the
+# wide one for a fast ego. (Paired the other way round, the near point at 17 km/h needed
+# 0.59 rad of steering and a 22 m/s^3 lateral jerk peak by its own geometry.)
+LANE_CHANGE_CHOICES = ((10.0, 13.0 * KMH), (12.0, 15.0 * KMH), (14.0, 17.0 * KMH))
 FOLLOW_POINT_DISTANCE = 16.0  # m past the lane-change waypoint, the safety follow point
 
-# Direct control (no PID): (steer [rad], throttle [0..1], brake [0..1]) held for a fixed time.
-# Option 0 keeps the wheel straight: accelerate / hold / brake. Option 1 steers towards the
-# target lane (left, +) strongly or mildly, or back (right, -).
+# Direct control (no PID, the paper's hDDQN row): (steer [rad], throttle [0..1], brake [0..1])
+# held for direct_hold_time. Option 0 drives with the wheel straight: accelerate / cruise /
+# brake. Option 1 steers at a gentle throttle: left (towards the target lane) strongly or
+# slightly, or slightly right; small corrections either way hold a lane.
 DIRECT_PRIMITIVES = (((0.0, 0.35, 0.0), (0.0, 0.05, 0.0), (0.0, 0.0, 0.6)),
                      ((0.12, 0.1, 0.0), (0.05, 0.1, 0.0), (-0.05, 0.1, 0.0)))
+DIRECT_OPTION_NAMES = ("drive", "steer")
+DIRECT_CHOICE_NAMES = (("accelerate", "cruise", "brake"),
+                       ("left", "slight_left", "slight_right"))
+
+
+def decision_names(control: str) -> tuple[tuple[str, ...], tuple[tuple[str, ...], ...]]:
+    """(option names, choice names per option) of a control mode ('pid' or 'direct')."""
+    if control == "direct":
+        return DIRECT_OPTION_NAMES, DIRECT_CHOICE_NAMES
+    return OPTION_NAMES, CHOICE_NAMES
+
+
+def decision_labels(control: str) -> list[str]:
+    """'option/choice' for each decision code option * 3 + choice."""
+    options, choices = decision_names(control)
+    return [f"{options[o]}/{choices[o][c]}" for o in range(2) for c in range(3)]
 
 
 def choices_by_speed_fit(speed: float) -> list[int]:

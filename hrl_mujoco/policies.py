@@ -7,6 +7,7 @@ observation (so observation noise affects it as it affects the agents): the opti
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -90,14 +91,106 @@ class SlotPolicy:
         return planner.FOLLOW, self._follow_choice(v_e, d_obstacle, 0.0, self.safe_stopped)
 
 
-def load_policy(spec: str) -> tuple[str, Any, dict[str, Any]]:
-    """'slot-pid' or a trained run folder -> (label, policy, the scenario fields it runs in).
+class DirectSlotPolicy:
+    """The slot rule over the direct-control primitives (planner.DIRECT_PRIMITIVES): the
+    warm-start policy of the direct-control method, and its hand-written baseline.
 
-    The scenario fields are those the run trained with (control, gains), without its noise:
-    the caller chooses the noise. A bad or missing checkpoint is a UserError.
+    It sees only the observation, which holds no heading and only the lane id, so it keeps its
+    own estimate of the car's lateral offset and heading, dead-reckoned from its own steering
+    and the observed speed (kinematic bicycle over each held primitive), and pulled back into
+    the observed lane when the two disagree. A guidance law asks for the heading that closes
+    the lateral error over GUIDANCE_DISTANCE; the primitive whose heading change comes nearest
+    is held, else the wheel stays straight and the speed is kept with the drive primitives.
+    The lane change starts when the slot rule's slot is free and the obstacle is near.
     """
-    if spec == "slot-pid":
-        return spec, SlotPolicy(), {}
+
+    GUIDANCE_DISTANCE = 8.0  # m, the lateral error is closed over this distance
+    MAX_HEADING = 0.25  # rad, the largest heading the guidance asks for
+    CRUISE_SPEED = 4.5  # m/s, about the follow choices' 17 km/h
+    CHANGE_DISTANCE = 30.0  # m, obstacle distance below which the change starts (slot free)
+
+    def __init__(self, config: ScenarioConfig | None = None):
+        config = config or ScenarioConfig()
+        self.slot = SlotPolicy(config)
+        self.lane_width = config.lane_width
+        self.hold = config.direct_hold_time
+        self.target_lane = config.target_lane
+        self.wheelbase = load_vehicle(config.vehicle).wheelbase
+        self.safe_stopped = config.safe_distance_stopped
+        self.reset()
+
+    def reset(self) -> None:
+        self.y = 0.0  # m, estimated offset from the ego lane's centre (left +)
+        self.heading = 0.0  # rad
+        self.changing = False
+
+    def _advance(self, speed: float, steer: float) -> None:
+        """The estimate after holding ``steer`` for one primitive at ``speed``."""
+        turn = speed * math.tan(steer) / self.wheelbase * self.hold
+        self.y += speed * self.hold * math.sin(self.heading + 0.5 * turn)
+        self.heading += turn
+
+    def __call__(self, obs: np.ndarray) -> tuple[int, int]:
+        v_e, lane_e = max(float(obs[0]), 0.0), round(float(obs[1]))
+        # The observed lane bounds the estimate.
+        low, high = (lane_e - 0.5) * self.lane_width, (lane_e + 0.5) * self.lane_width
+        self.y = min(max(self.y, low), high)
+        d_obstacle = float(obs[OBSTACLE + 1])
+        if (not self.changing and lane_e != self.target_lane and 0.0 < d_obstacle
+                < self.CHANGE_DISTANCE and self.slot.slot_free(obs)):
+            self.changing = True
+        lane = self.target_lane if self.changing or lane_e == self.target_lane else 0
+        error = lane * self.lane_width - self.y
+        wanted = max(-self.MAX_HEADING, min(self.MAX_HEADING,
+                                            math.atan2(error, self.GUIDANCE_DISTANCE)))
+        # The steering primitive whose heading change comes nearest the wanted one, against
+        # keeping the wheel straight.
+        candidates = [(planner.LANE_CHANGE, c) for c in range(3)]
+        step = v_e * self.hold / self.wheelbase
+        best = min(candidates, key=lambda oc: abs(
+            self.heading + step * math.tan(planner.DIRECT_PRIMITIVES[oc[0]][oc[1]][0]) - wanted))
+        best_steer = planner.DIRECT_PRIMITIVES[best[0]][best[1]][0]
+        if abs(self.heading + step * math.tan(best_steer) - wanted) < abs(self.heading - wanted):
+            self._advance(v_e, best_steer)
+            return best
+        # Straight: keep the speed, and stop short of the obstacle while the slot is taken.
+        blocked = lane_e != self.target_lane and not self.changing and d_obstacle > 0.0
+        # Wait at the safe range to the stopped car: room to change lanes from there.
+        stopping = v_e * v_e / (2.0 * 3.0) + v_e * self.hold
+        if blocked and d_obstacle - stopping < self.safe_stopped:
+            choice = 2  # brake
+        elif v_e < self.CRUISE_SPEED - 0.3 and not (
+                blocked and d_obstacle - stopping < self.safe_stopped + 4.0):
+            choice = 0  # accelerate
+        elif v_e > self.CRUISE_SPEED + 0.5:
+            choice = 2
+        else:
+            choice = 1  # cruise
+        self._advance(v_e, 0.0)
+        return planner.FOLLOW, choice
+
+
+def rule_policy(rule: str, config: ScenarioConfig | None = None) -> SlotPolicy | DirectSlotPolicy:
+    """A method's rule ('slot' or 'direct-slot') for a scenario."""
+    return DirectSlotPolicy(config) if rule == "direct-slot" else SlotPolicy(config)
+
+
+def load_policy(spec: str, scenario: dict[str, Any] | None = None
+                ) -> tuple[str, Any, dict[str, Any]]:
+    """A rule method's name or a trained run folder -> (label, policy, the scenario fields it
+    runs in).
+
+    The scenario fields are those the method or run needs (control, gains), without its noise:
+    the caller chooses the noise. A rule is made for ``scenario`` (its distances, vehicle). A bad
+    or missing checkpoint is a UserError.
+    """
+    from hrl_mujoco.methods import METHODS, RULE_METHODS
+
+    if spec in RULE_METHODS:
+        method = METHODS[spec]
+        overrides = dict(method.env_overrides)
+        config = ScenarioConfig.from_overrides(**{**(scenario or {}), **overrides})
+        return spec, rule_policy(method.rule, config), overrides
     from hrl_mujoco.agent.greedy import load_checkpoint_policy
     from hrl_mujoco.env import OBS_SIZE
 

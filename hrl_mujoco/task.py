@@ -149,12 +149,16 @@ class LaneChangeTask:
         cfg = self.cfg
         progress = min(ego.x, self.goal_x) - min(context["x"], self.goal_x)
         collided = 1.0 if events.collision else 0.0
+        off_road = 1.0 if events.off_road and not events.collision else 0.0
+        change_not_required = (option == planner.LANE_CHANGE and context["in_target_lane"]
+                               and cfg.control == "pid")
         option_terms = {
             "progress": cfg.reward_progress * progress,
             "collision": cfg.reward_collision * collided,
+            "off_road": cfg.reward_off_road * off_road,
             "success": cfg.reward_success * (1.0 if success else 0.0),
             "option_not_required": cfg.reward_option_not_required * (
-                1.0 if option == planner.LANE_CHANGE and context["in_target_lane"] else 0.0),
+                1.0 if change_not_required else 0.0),
         }
         unsmooth = 0.0
         if option == planner.LANE_CHANGE:
@@ -162,6 +166,7 @@ class LaneChangeTask:
         planner_terms = {
             "time": cfg.reward_time * events.duration,
             "collision": cfg.reward_collision * collided,
+            "off_road": cfg.reward_off_road * off_road,
             "unsafe": cfg.reward_unsafe * events.unsafe_integral,
             "choice_not_required": cfg.reward_choice_not_required * (
                 1.0 if option == planner.FOLLOW and choice == planner.WAIT

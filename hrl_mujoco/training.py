@@ -80,7 +80,8 @@ class TrainArgs(ScenarioArgs, NoiseArgs):
     quiet: bool = arg(False, "no progress bar")
     # --- hyperparameters ---------------------------------------------------------------------
     warmup_episodes: int = arg(100, "first episodes acted by the slot rule, replay only (paper)")
-    gamma: float = arg(0.8, "discount factor (authors)")
+    gamma: float = arg(0.9394, "discount per second of simulated time: 0.8 per decision of "
+                               "the slot rule's mean step, 3.57 s (authors: 0.8 per decision)")
     learning_rate: float = arg(2.5e-4, "RMSprop learning rate (authors)")
     buffer_size: int = arg(10_000, "replay capacity in transitions (authors)")
     batch_size: int = arg(64, "sequences per update (authors)")
@@ -293,7 +294,7 @@ class ExplorationPolicy:
     def __call__(self, obs: np.ndarray) -> tuple[int, int]:
         t, a = self.trainer, self.trainer.args
         history = self.history.observe(obs)
-        if self.warm and t.spec.slot_warm_start:
+        if self.warm:
             return t.warm_policy(obs)
         action = t.agent.act(history, 1.0 if self.warm else self.epsilon, t.rng)
         if not self.warm and a.epsilon_schedule == "step":
@@ -316,7 +317,7 @@ class Trainer:
         from hrl_mujoco.agent.dqn import make_agent
         from hrl_mujoco.agent.replay import EpisodicReplayBuffer
         from hrl_mujoco.env import OBS_SIZE, LaneChangeEnv, obs_scale
-        from hrl_mujoco.policies import SlotPolicy
+        from hrl_mujoco.policies import rule_policy
 
         check_args(a)
         self.args, self.spec = a, METHODS[a.method]
@@ -340,7 +341,7 @@ class Trainer:
         self.agent = make_agent(self.spec.hierarchical, self.obs_scale, self.history_length,
                                 self.dqn)
         self.buffer = EpisodicReplayBuffer(a.buffer_size, OBS_SIZE, self.history_length)
-        self.warm_policy = SlotPolicy(self.env.config)
+        self.warm_policy = rule_policy(self.spec.rule, self.env.config)
         self.epsilon, self.env_steps, self.credit, self.start = a.epsilon_start, 0, 0.0, 0
         self.recent: deque[tuple[bool, bool, float]] = deque(maxlen=WINDOW)  # success, coll., ret.
         if ckpt is not None:
@@ -495,11 +496,11 @@ class Trainer:
         if self.randomized:
             self.env.set_conditions(**episode_conditions(self.randomized, a.seed, episode))
         policy = ExplorationPolicy(self, warm)
-        steps: list[tuple[np.ndarray, np.ndarray, int, int, float, float, float]] = []
+        steps: list[tuple[np.ndarray, np.ndarray, int, int, float, float, float, float]] = []
 
         def record(obs, action, next_obs, reward, terminated, truncated, info) -> None:
             steps.append((obs, next_obs, action[0], action[1], info["reward_option"],
-                          info["reward_planner"], float(terminated)))
+                          info["reward_planner"], float(terminated), info["step_duration"]))
 
         result = next(rollout(self.env, policy, [seed], on_step=record))
         with sigint_deferred():  # Ctrl-C waits until replay, networks and counters agree

@@ -40,7 +40,13 @@ from hrl_mujoco.controllers.design import (
 from hrl_mujoco.controllers.gains import ControllerGains, gains_to_dict, load_gains
 from hrl_mujoco.controllers.identification import fit_fopdt, fit_steering_model
 from hrl_mujoco.files import save_figure, write_json
-from hrl_mujoco.planner import FOLLOW_CHOICES, FOLLOW_POINT_DISTANCE, LANE_CHANGE_CHOICES
+from hrl_mujoco.planner import (
+    CHOICE_NAMES,
+    FOLLOW_CHOICES,
+    FOLLOW_POINT_DISTANCE,
+    LANE_CHANGE,
+    LANE_CHANGE_CHOICES,
+)
 
 SPEEDS = (2.0, 3.5, 4.7)  # m/s, operating points: 7 to 17 km/h, the scenario's choice speeds
 SPEED_JITTER = 0.2  # m/s, the seed moves each operating point by up to this
@@ -62,7 +68,8 @@ CLOSED_LOOP_TIME = 6.0  # s
 SPEED_SPEC = SpeedSpec(step_size=SPEED_STEP[1] - SPEED_STEP[0], overshoot_pct=5.0,
                        settling_time_s=3.0, phase_margin_deg=45.0,
                        saturation_free_after_s=0.05)
-# Heading: a 0.25 rad step is the look-ahead heading error at the start of a fast lane change.
+# Heading: a 0.25 rad step is about the look-ahead heading error at the start of a sharp lane
+# change (measured 0.25 rad with the earlier pairing's 10 m at 17 km/h: a bound to design for).
 HEADING_SPEC = HeadingSpec(step_size=0.25, overshoot_pct=5.0, settling_time_s=2.0,
                            phase_margin_deg=45.0, saturation_free_after_s=0.0)
 LATERAL_OVERSHOOT_MAX = 0.15  # m, issue 3
@@ -157,7 +164,7 @@ def validate(road: ex.EmptyRoad, gains: ControllerGains, speed_design, heading_d
     out["heading_step"] = heading
     changes = []
     cfg = road.config
-    for name, (distance, speed) in zip(("fast", "normal", "slow"), LANE_CHANGE_CHOICES):
+    for name, (distance, speed) in zip(CHOICE_NAMES[LANE_CHANGE], LANE_CHANGE_CHOICES):
         rec = ex.closed_loop_lane_change(road, gains, speed, distance, FOLLOW_POINT_DISTANCE)
         x_travel = np.cumsum(rec.speed) * road.dt
         follow = x_travel >= distance

@@ -39,7 +39,8 @@ def _batch(n: int = 8, seed: int = 0) -> ReplaySamples:
         reward_option=torch.randn(n, generator=g) * 100,
         reward_planner=torch.randn(n, generator=g) * 10,
         next_history=torch.rand(n, 3, OBS_SIZE, generator=g) * 10,
-        terminated=(torch.rand(n, generator=g) < 0.3).float())
+        terminated=(torch.rand(n, generator=g) < 0.3).float(),
+        duration=0.5 + 7.5 * torch.rand(n, generator=g))  # s: a primitive .. a long waypoint
 
 
 def _perturb(net: torch.nn.Module, seed: int) -> None:
@@ -50,6 +51,7 @@ def _perturb(net: torch.nn.Module, seed: int) -> None:
 
 
 def test_hierarchical_update_uses_online_choice_target_value_and_both_rewards():
+    # gamma is per second of simulated time: a step of d seconds is discounted by 0.8 ** d.
     torch.manual_seed(0)
     cfg = DQNConfig(gamma=0.8, lstm_size=8, hidden=(8,), reward_scale=10.0, max_grad_norm=0.0)
     agent = HierarchicalDDQN(SCALE, 3, cfg)
@@ -59,12 +61,13 @@ def test_hierarchical_update_uses_online_choice_target_value_and_both_rewards():
     b = _batch()
     with torch.no_grad():
         next_opt = opt.online(b.next_history).argmax(1)
-        y_o = b.reward_option / 10 + 0.8 * (1 - b.terminated) * opt.target(
+        discount = 0.8 ** b.duration
+        y_o = b.reward_option / 10 + discount * (1 - b.terminated) * opt.target(
             b.next_history)[torch.arange(8), next_opt]
         q_o = opt.online(b.history)[torch.arange(8), b.option]
         g_next = torch.nn.functional.one_hot(next_opt, 2).float()
         next_choice = plan.online(b.next_history, g_next).argmax(1)
-        y_p = b.reward_planner / 10 + 0.8 * (1 - b.terminated) * plan.target(
+        y_p = b.reward_planner / 10 + discount * (1 - b.terminated) * plan.target(
             b.next_history, g_next)[torch.arange(8), next_choice]
         g = torch.nn.functional.one_hot(b.option, 2).float()
         q_p = plan.online(b.history, g)[torch.arange(8), b.choice]
@@ -83,7 +86,7 @@ def test_flat_update_trains_on_the_summed_reward_over_six_actions():
     b = _batch()
     with torch.no_grad():
         best = flat.online(b.next_history).argmax(1)
-        y = (b.reward_option + b.reward_planner) + 0.5 * (1 - b.terminated) * flat.target(
+        y = (b.reward_option + b.reward_planner) + 0.5 ** b.duration * (1 - b.terminated) * flat.target(
             b.next_history)[torch.arange(8), best]
         q = flat.online(b.history)[torch.arange(8), b.option * 3 + b.choice]
     assert agent.update(b)["td_loss"] == pytest.approx(float(((q - y) ** 2).mean()), rel=1e-6)
@@ -148,7 +151,8 @@ def _episode(eid: int, n: int) -> dict[str, np.ndarray]:
     nxt[:, 1] += 1
     return {"obs": obs, "next_obs": nxt, "option": np.arange(n) % 2, "choice": np.arange(n) % 3,
             "reward_option": eid * 1000.0 + np.arange(n), "reward_planner": -np.arange(n) * 1.0,
-            "terminated": (np.arange(n) == n - 1).astype(np.float32)}
+            "terminated": (np.arange(n) == n - 1).astype(np.float32),
+            "duration": 1.0 + 0.25 * np.arange(n)}
 
 
 def test_replay_capacity_is_respected_and_oldest_episodes_go_whole():
@@ -181,6 +185,7 @@ def test_replay_samples_three_step_sequences_inside_episodes_with_start_padding(
                                                                       eid[:, 0])
     assert torch.equal(s.reward_option, eid[:, 0] * 1000 + t)  # fields of the same step t
     assert torch.equal(s.option, (t % 2).long()) and torch.equal(s.choice, (t % 3).long())
+    assert torch.equal(s.duration, 1.0 + 0.25 * t)
     lengths = dict(enumerate([1, 2, 9, 13, 6, 11, 4]))
     stored = {int(buf.obs[st, 0]) for st, _ in buf.episodes}
     assert set(eid[:, 0].long().tolist()) <= stored

@@ -162,14 +162,18 @@ def test_each_reward_term_against_its_weight(task):
                "speed_fit_choice": 1}
     # Follow 'long' for 2 s over 8 m, no event: progress 5/m and time -1/s only.
     o, p = task.rewards(0, 0, ego_at(18.0), context, events(duration=2.0), success=False)
-    assert o == {"progress": 40.0, "collision": 0.0, "success": 0.0, "option_not_required": 0.0}
-    assert p == {"time": -2.0, "collision": 0.0, "unsafe": 0.0, "choice_not_required": 0.0,
-                 "unsmoothness": 0.0}
+    assert o == {"progress": 40.0, "collision": 0.0, "off_road": 0.0, "success": 0.0,
+                 "option_not_required": 0.0}
+    assert p == {"time": -2.0, "collision": 0.0, "off_road": 0.0, "unsafe": 0.0,
+                 "choice_not_required": 0.0, "unsmoothness": 0.0}
     # A collision costs -100 at both levels; success pays 1000 at the option level.
     o, p = task.rewards(0, 0, ego_at(10.0), context, events(collision=True), success=False)
     assert o["collision"] == p["collision"] == -100.0
     o, _ = task.rewards(0, 0, ego_at(10.0), context, events(), success=True)
     assert o["success"] == 1000.0
+    # Leaving the road ends the episode: -100 at both levels, as a collision.
+    o, p = task.rewards(0, 0, ego_at(10.0), context, events(off_road=True), success=False)
+    assert o["off_road"] == p["off_road"] == -100.0
     # Progress stops at the goal (90 m).
     o, _ = task.rewards(0, 0, ego_at(120.0), {**context, "x": 85.0}, events(), False)
     assert o["progress"] == 25.0

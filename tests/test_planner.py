@@ -12,7 +12,7 @@ LANE = 3.5
 
 def sub(option, choice, x=10.0, y=0.0, speed=0.0, lane=0):
     return plan(option, choice, x, y, speed, lane, target_lane=1, lane_width=LANE,
-                max_accel=1.5, max_decel=3.0, max_time=8.0, wait_time=1.0)
+                max_accel=1.5, max_decel=3.0, max_time=8.0, wait_time=0.65)
 
 
 def test_follow_choices_keep_the_lane_with_the_authors_distances_and_speeds():
@@ -22,7 +22,7 @@ def test_follow_choices_keep_the_lane_with_the_authors_distances_and_speeds():
         assert s.lane == 1 and s.path.y_at(20.0) == s.path.y_at(40.0) == LANE
         assert s.follow_from_x == 10.0  # lane following from the start
     wait = sub(planner.FOLLOW, planner.WAIT, speed=3.0)
-    assert wait.target_speed == 0.0 and wait.time_bound == 1.0  # wait_time
+    assert wait.target_speed == 0.0 and wait.time_bound == 0.65  # wait_time (authors)
 
 
 def test_lane_change_goes_to_the_target_lane_centre_then_follows_16_m():
@@ -47,8 +47,13 @@ def test_time_bound_is_the_ramped_travel_time_with_its_margin():
     assert t == pytest.approx(6.45, abs=0.01)
 
 
+def test_lane_change_choices_pair_as_the_authors_did():
+    # The near (sharp) point for a slow ego, the far one for a fast ego.
+    assert planner.LANE_CHANGE_CHOICES == ((10.0, 13 * KMH), (12.0, 15 * KMH), (14.0, 17 * KMH))
+
+
 def test_speed_fit_orders_lane_change_choices_by_target_speed():
-    assert planner.choices_by_speed_fit(17 * KMH) == [0, 1, 2]
-    assert planner.choices_by_speed_fit(13 * KMH) == [2, 1, 0]
+    assert planner.choices_by_speed_fit(17 * KMH) == [2, 1, 0]
+    assert planner.choices_by_speed_fit(13 * KMH) == [0, 1, 2]
     assert planner.speed_fit_choice(15.2 * KMH) == 1
     assert math.isclose(planner.LANE_CHANGE_CHOICES[planner.speed_fit_choice(0.0)][1], 13 * KMH)

@@ -7,7 +7,7 @@ import pytest
 
 from hrl_mujoco.cli import main
 from hrl_mujoco.eval import table_report
-from hrl_mujoco.eval.statistics import mean_ci
+from hrl_mujoco.eval.statistics import bootstrap_ci, bootstrap_difference, mean_ci, verdict
 
 
 def test_mean_ci_matches_student_t():
@@ -18,27 +18,58 @@ def test_mean_ci_matches_student_t():
     assert math.isnan(mean_ci([])[0])
 
 
-def row(method, noise, success, invasion=0.0, convergence=500.0):
-    r = {"method": method, "noise": noise, "seeds": 3}
-    for key, _, _ in table_report.COLUMNS:
-        r[key] = (0.0, 0.0)
-    r.update(success_rate=(success, 1.0), lane_invasion_rate=(invasion, 0.0),
-             convergence_episode=(convergence, 50.0))
+def test_bootstrap_intervals_over_seeds():
+    # Five seeds: the interval of the mean lies between the smallest and largest seed.
+    mean, lo, hi = bootstrap_ci([96.0, 97.5, 99.0, 100.0, 98.5])
+    assert mean == pytest.approx(98.2) and 96.0 <= lo < mean < hi <= 100.0
+    assert bootstrap_ci([100.0] * 5) == (100.0, 100.0, 100.0)  # a rate stays inside [0, 100]
+    assert bootstrap_ci([42.0]) == (42.0, 42.0, 42.0)
+    assert math.isnan(bootstrap_ci([None, math.nan])[0])
+    # The same values give the same interval (fixed resampling seed).
+    assert bootstrap_ci([1.0, 2.0, 4.0]) == bootstrap_ci([1.0, 2.0, 4.0])
+
+
+def test_difference_verdicts():
+    assert verdict(bootstrap_difference([99, 100, 99, 100, 99], [90, 92, 91, 89, 90])) == "holds"
+    assert verdict(bootstrap_difference([90, 92, 91], [99, 100, 99])) == "does not hold"
+    assert verdict(bootstrap_difference([97, 99, 95, 100], [96, 98, 99, 94])) == \
+        "not significant"
+
+
+def row(method, noise, success, invasion=(0.0,) * 5, convergence=(500.0,) * 5,
+        jerk=(0.5,) * 5):
+    values = {key: [0.0] * 5 for key, _, _ in table_report.COLUMNS}
+    values.update(success_rate=list(success), lane_invasion_rate=list(invasion),
+                  convergence_episode=list(convergence), jerk_lat_rms=list(jerk))
+    r = {"method": method, "noise": noise, "seeds": 5, "values": values}
+    for key, vals in values.items():
+        r[key] = bootstrap_ci(vals)
     return r
 
 
-def test_claims_are_judged_with_their_intervals():
-    rows = [row("ddqn-pid", False, 90.0, convergence=900.0), row("hddqn", False, 95.0, 12.0),
-            row("hddqn-pid", False, 99.0), row("hddqn-pid", True, 96.5),
-            row("slot-pid", True, 80.0), row("hddqn-pid-lstm", False, 99.0),
-            row("hddqn-pid-lstm", True, 97.0)]
-    verdicts = {claim: verdict for claim, verdict, _ in table_report.check_claims(rows)}
-    assert verdicts["PID rows show no lane invasions while direct control does"] == "holds"
+def test_claims_are_judged_on_the_bootstrap_of_the_difference():
+    rows = [row("ddqn-pid", False, (90, 91, 89, 90, 92), convergence=(900, 950, 880, 920, 910)),
+            row("hddqn", False, (95, 94, 96, 95, 97), invasion=(12, 15, 9, 14, 11),
+                jerk=(2.0, 2.1, 1.9, 2.2, 2.0)),
+            row("hddqn-pid", False, (99, 99.5, 98.5, 99, 100)),
+            row("hddqn-pid", True, (96, 97, 96.5, 95.5, 97)),
+            row("slot-pid", True, (80, 81, 79, 82, 80)),
+            row("hddqn-pid-lstm", False, (99, 99, 100, 99.5, 99)),
+            row("hddqn-pid-lstm", True, (97, 96, 97.5, 96.5, 96))]
+    verdicts = {claim: v for claim, v, _ in table_report.check_claims(rows)}
+    assert verdicts["PID rows show no lane invasions while direct control does (no noise)"] == \
+        "holds"
+    assert verdicts["PID tracking is smoother than direct control: lateral jerk RMS (no noise)"] \
+        == "holds"
     assert verdicts["the hierarchy beats flat DDQN on success (no noise)"] == "holds"
     assert verdicts["the hierarchy converges in fewer episodes than flat DDQN"] == "holds"
     assert verdicts["under noise the LSTM variant beats slot-pid on success"] == "holds"
-    # 97 +- 1 against 96.5 +- 1: the intervals overlap.
-    assert verdicts["under noise the LSTM variant beats hddqn-pid on success"] == "not significant"
+    assert verdicts["under noise the LSTM variant beats hddqn-pid on success"] == \
+        "not significant"
+    rows[2] = row("hddqn-pid", False, (99,) * 5, invasion=(0, 0, 1, 0, 0))
+    verdicts = {claim: v for claim, v, _ in table_report.check_claims(rows)}
+    assert verdicts["PID rows show no lane invasions while direct control does (no noise)"] \
+        .startswith("does not hold")
 
 
 ARGS = ["--seeds", "1", "--episodes", "6", "--eval-episodes", "3",
@@ -65,6 +96,29 @@ def test_small_grid_on_both_runners_gives_the_same_table_and_resumes(tmp_path):
     stamp = cell_file.stat().st_mtime_ns
     assert main(["table", *ARGS, "--out", str(local)]) == 0
     assert cell_file.stat().st_mtime_ns == stamp
+
+
+def test_kept_weights_are_reevaluated_on_new_seeds_and_a_damaged_cell_is_recomputed(
+        tmp_path, capsys):
+    out = tmp_path / "grid"
+    args = [*ARGS, "--workers", "1", "--out", str(out)]
+    assert main(["table", *args]) == 0
+    trained = out / "cells" / "hddqn-pid__clean__seed0"
+    assert (trained / "policy.pt").stat().st_size < 200_000  # the weights alone
+    first = json.loads((trained / "cell.json").read_text())["metrics"]
+    assert first["seed"] == 0
+    assert main(["table", *args, "--reevaluate", "--eval-seed", "5000"]) == 0
+    again = json.loads((trained / "reevaluated_seed5000.json").read_text())["metrics"]
+    assert again["seed"] == 5000 and again["episodes"] == first["episodes"]
+    assert (out / "table_reevaluated_seed5000.md").exists()
+    # A truncated cell.json: recomputed from the kept weights, not a JSON error.
+    text = (trained / "cell.json").read_text()
+    (trained / "cell.json").write_text(text[:90])
+    capsys.readouterr()
+    assert main(["table", *args]) == 0
+    assert "is damaged: recomputing it" in capsys.readouterr().err
+    assert json.loads((trained / "cell.json").read_text())["metrics"] == first | {
+        "wall_seconds": json.loads((trained / "cell.json").read_text())["metrics"]["wall_seconds"]}
 
 
 def test_a_grid_folder_with_other_settings_is_refused(tmp_path, capsys):

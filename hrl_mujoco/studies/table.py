@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -52,8 +53,62 @@ def warmup_episodes(episodes: int) -> int:
     return min(100, episodes // 2)
 
 
+POLICY_FILE = "policy.pt"  # a trained cell's greedy weights, small enough to commit
+
+
 def cell_file(out: str | os.PathLike, cell: Cell) -> Path:
     return Path(out) / "cells" / cell.name / "cell.json"
+
+
+def _kept(path: Path, what: str) -> dict[str, Any] | None:
+    """A kept result, or None when it is damaged (then it is recomputed from its inputs)."""
+    try:
+        return read_json(path, what, "")
+    except UserError:
+        print(f"hrl-mujoco: {path} is damaged: recomputing it", file=sys.stderr)
+        return None
+
+
+def _cell_policy(cell: Cell, settings: GridSettings, folder: Path
+                 ) -> tuple[Any, dict[str, Any], dict[str, Any], list[dict[str, str]]]:
+    """(policy, its scenario overrides, training summary, training curve) of a cell: the rule,
+    or the agent trained (or resumed, or kept as policy.pt) in the cell's folder."""
+    from hrl_mujoco.agent.checkpoint import export_policy
+    from hrl_mujoco.agent.greedy import load_checkpoint_policy
+    from hrl_mujoco.policies import rule_policy
+    from hrl_mujoco.training import WINDOW, TrainArgs, read_progress, train
+
+    noise_std = settings.noise_std if cell.noise else 0.0
+    method = METHODS[cell.method]
+    if not method.trained:
+        overrides = {**method.env_overrides, **settings.scenario, "noise_std": noise_std}
+        return (rule_policy(method.rule, ScenarioConfig.from_overrides(**overrides)),
+                overrides, {}, [])
+    run, kept = folder / "run", folder / POLICY_FILE
+    warmup = warmup_episodes(settings.episodes)
+    training: dict[str, Any] = {}
+    trained = 0
+    if (run / "checkpoint.pt").exists():
+        trained = int(load_checkpoint_policy(run).meta["episode"])
+    if trained < settings.episodes and not (kept.exists() and not (run / "checkpoint.pt").exists()):
+        training = train(TrainArgs(
+            method=cell.method, noise=cell.noise, noise_std=noise_std if cell.noise else None,
+            episodes=settings.episodes, seed=cell.seed, out=str(run),
+            resume=(run / "checkpoint.pt").exists(), quiet=True,
+            checkpoint_every=max(1, settings.episodes // 10), warmup_episodes=warmup),
+            scenario=settings.scenario)
+    if (run / "checkpoint.pt").exists():
+        export_policy(run / "checkpoint.pt", kept)  # the weights alone, committed with results
+    policy = load_checkpoint_policy(kept)
+    curve = read_progress(run)
+    training["convergence_episode"] = table_report.convergence_episode(curve, warmup, WINDOW)
+    return policy, dict(policy.env_overrides), training, curve
+
+
+def evaluation_seeds(cell: Cell, settings: GridSettings, eval_seed: int) -> int:
+    """The first evaluation seed of a cell: seed s evaluates eval_seed + s * N .. + N - 1
+    (N = eval_episodes), below the training seeds (>= 2^31)."""
+    return eval_seed + cell.seed * settings.eval_episodes
 
 
 def run_cell(cell: Cell, settings: GridSettings, out: str) -> dict[str, Any]:
@@ -62,54 +117,62 @@ def run_cell(cell: Cell, settings: GridSettings, out: str) -> dict[str, Any]:
 
     from hrl_mujoco.env import LaneChangeEnv
     from hrl_mujoco.evaluation import evaluate
-    from hrl_mujoco.policies import SlotPolicy
 
     torch.set_num_threads(1)  # one core per cell: the runner spreads the grid over the cores
     done = cell_file(out, cell)
-    if done.exists():
-        return read_json(done, "cell result", "delete it to recompute the cell")
+    if done.exists() and (kept := _kept(done, "cell result")) is not None:
+        return kept
     folder = done.parent
     folder.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    noise_std = settings.noise_std if cell.noise else 0.0
-    training: dict[str, Any] = {}
-    if not METHODS[cell.method].trained:
-        overrides: dict[str, Any] = {**settings.scenario, "noise_std": noise_std}
-        policy: Any = SlotPolicy(ScenarioConfig.from_overrides(**overrides))
-        curve: list[dict[str, str]] = []
-    else:
-        from hrl_mujoco.agent.greedy import load_checkpoint_policy
-        from hrl_mujoco.training import WINDOW, TrainArgs, read_progress, train
-
-        run = folder / "run"
-        warmup = warmup_episodes(settings.episodes)
-        trained = 0
-        if (run / "checkpoint.pt").exists():
-            trained = int(load_checkpoint_policy(run).meta["episode"])
-        if trained < settings.episodes:
-            training = train(TrainArgs(
-                method=cell.method, noise=cell.noise, noise_std=noise_std if cell.noise else None,
-                episodes=settings.episodes, seed=cell.seed, out=str(run),
-                resume=(run / "checkpoint.pt").exists(), quiet=True,
-                checkpoint_every=max(1, settings.episodes // 10), warmup_episodes=warmup),
-                scenario=settings.scenario)
-        policy = load_checkpoint_policy(run)
-        overrides = dict(policy.env_overrides)
-        curve = read_progress(run)
-        training["convergence_episode"] = table_report.convergence_episode(curve, warmup,
-                                                                           WINDOW)
-    # Evaluation seeds differ per cell seed: seed s evaluates episodes eval_seed + s * N ...
-    eval_seed = settings.eval_seed + cell.seed * settings.eval_episodes
+    policy, overrides, training, curve = _cell_policy(cell, settings, folder)
     metrics = evaluate(lambda: LaneChangeEnv(**overrides), policy, settings.eval_episodes,
-                       eval_seed, progress=False, desc=cell.name, detailed=True)
+                       evaluation_seeds(cell, settings, settings.eval_seed), progress=False,
+                       desc=cell.name, detailed=True)
     metrics["convergence_episode"] = training.get("convergence_episode", math.nan)
-    result = {"cell": dataclasses.asdict(cell), "name": cell.name, "noise_std": noise_std,
-              "settings": dataclasses.asdict(settings), "metrics": metrics,
-              "training": training, "wall_seconds": time.perf_counter() - start,
+    result = {"cell": dataclasses.asdict(cell), "name": cell.name,
+              "noise_std": overrides["noise_std"], "settings": dataclasses.asdict(settings),
+              "metrics": metrics, "training": training,
+              "wall_seconds": time.perf_counter() - start,
               "curve": [{k: row[k] for k in ("episode", "success_rate", "mean_return")}
                         for row in curve]}
     write_json(done, result)
     return read_json(done, "cell result", "delete it to recompute the cell")
+
+
+def reevaluate_cell(cell: Cell, settings: GridSettings, out: str, eval_seed: int
+                    ) -> dict[str, Any]:
+    """A finished cell's kept policy (or its rule) scored again on other evaluation seeds,
+    without retraining; kept as cells/<cell>/reevaluated_seed<eval_seed>.json."""
+    import torch
+
+    from hrl_mujoco.agent.greedy import load_checkpoint_policy
+    from hrl_mujoco.env import LaneChangeEnv
+    from hrl_mujoco.evaluation import evaluate
+    from hrl_mujoco.policies import rule_policy
+
+    torch.set_num_threads(1)
+    folder = cell_file(out, cell).parent
+    done = folder / f"reevaluated_seed{eval_seed}.json"
+    if done.exists() and (kept := _kept(done, "re-evaluated cell")) is not None:
+        return kept
+    original = read_json(cell_file(out, cell), "cell result",
+                         "run the grid first (without --reevaluate)")
+    method = METHODS[cell.method]
+    if method.trained:
+        policy: Any = load_checkpoint_policy(folder / POLICY_FILE)
+        overrides = dict(policy.env_overrides)
+    else:
+        overrides = {**method.env_overrides, **settings.scenario,
+                     "noise_std": settings.noise_std if cell.noise else 0.0}
+        policy = rule_policy(method.rule, ScenarioConfig.from_overrides(**overrides))
+    metrics = evaluate(lambda: LaneChangeEnv(**overrides), policy, settings.eval_episodes,
+                       evaluation_seeds(cell, settings, eval_seed), progress=False,
+                       desc=cell.name, detailed=True)
+    metrics["convergence_episode"] = original["metrics"].get("convergence_episode")
+    result = {**original, "metrics": metrics, "reevaluated_eval_seed": eval_seed}
+    write_json(done, result)
+    return read_json(done, "re-evaluated cell", "delete it to recompute it")
 
 
 def grid(methods: list[str], seeds: int) -> list[Cell]:
@@ -125,22 +188,24 @@ def parse_methods(text: str) -> list[str]:
     return methods
 
 
-def write_outputs(results: list[dict[str, Any]], out: Path, command: str) -> list[str]:
+def write_outputs(results: list[dict[str, Any]], out: Path, command: str,
+                  suffix: str = "") -> list[str]:
     rows = table_report.summarise(results, list(METHODS), PAPER_TABLE_I)
-    written = [str(write_text(out / "table.md",
+    written = [str(write_text(out / f"table{suffix}.md",
                               table_report.table_markdown(rows, results[0]["settings"], command))),
-               str(write_text(out / "table.csv", table_report.table_csv(rows))),
-               str(write_json(out / "cells.json",
+               str(write_text(out / f"table{suffix}.csv", table_report.table_csv(rows))),
+               str(write_json(out / f"cells{suffix}.json",
                               {"command": command, "cells": results, "rows": rows}))]
-    fig = table_report.training_curves_figure(results, list(METHODS))
-    if fig is not None:
-        written.append(save_figure(fig, out / "training_curves.png"))
+    if not suffix:
+        fig = table_report.training_curves_figure(results, list(METHODS))
+        if fig is not None:
+            written.append(save_figure(fig, out / "training_curves.png"))
     return written
 
 
 def run_table(out: str, methods: list[str], seeds: int, settings: GridSettings, runner: str,
               workers: int, address: str | None, report_only: bool, progress: bool,
-              command: str) -> dict[str, Any]:
+              command: str, reevaluate_seed: int | None = None) -> dict[str, Any]:
     """The grid in ``out``: run what is missing (or only report what is there), then write the
     table. A folder made with other settings is refused."""
     folder = Path(out)
@@ -159,6 +224,22 @@ def run_table(out: str, methods: list[str], seeds: int, settings: GridSettings, 
         write_json(saved, dataclasses.asdict(settings))
     cells = grid(methods, seeds)
     start = time.perf_counter()
+    if reevaluate_seed is not None:
+        missing = [c.name for c in cells if not cell_file(folder, c).exists()]
+        if missing:
+            raise UserError(f"--reevaluate: {len(missing)} cells are not finished in {folder} "
+                            f"(first: {missing[0]}); run the grid first")
+        units = [Unit(c.name, (c, settings, str(folder), reevaluate_seed),
+                      cell_file(folder, c).parent / f"reevaluated_seed{reevaluate_seed}.json")
+                 for c in cells]
+        try:
+            results = run_units(units, reevaluate_cell, runner, workers, address, progress,
+                                desc="re-evaluate")
+        except RuntimeError as exc:
+            raise UserError(str(exc)) from None
+        written = write_outputs(results, folder, command, suffix=f"_reevaluated_seed{reevaluate_seed}")
+        return {"cells": len(results), "wall_seconds": time.perf_counter() - start,
+                "files": written}
     if report_only:
         finished = [c for c in cells if cell_file(folder, c).exists()]
         if not finished:

@@ -18,9 +18,9 @@ class MethodSpec:
     hierarchical: bool = True  # options + planner networks; False: one network over 6 pairs
     lstm: bool = False  # LSTM over the history; False: the flattened history into FC layers
     env_overrides: dict[str, Any] = field(default_factory=dict)  # scenario fields it runs with
-    # Warm-start episodes act with the slot rule (it plans PID waypoints); with direct control
-    # there is no rule policy, so they act at random (epsilon 1) instead.
-    slot_warm_start: bool = True
+    # The rule its warm-start episodes act with (the paper's 100 rule episodes), and the rule a
+    # rule method is: the slot rule over PID waypoints, or over the direct-control primitives.
+    rule: str = "slot"  # 'slot' (hrl_mujoco.policies.SlotPolicy) or 'direct-slot'
     summary: str = ""
 
 
@@ -28,10 +28,13 @@ class MethodSpec:
 METHODS: dict[str, MethodSpec] = {m.name: m for m in (
     MethodSpec("ddqn-pid", hierarchical=False,
                summary="flat DDQN over the 6 (option, choice) pairs, summed reward, PID tracking"),
-    MethodSpec("hddqn", env_overrides={"control": "direct"}, slot_warm_start=False,
+    MethodSpec("hddqn", env_overrides={"control": "direct"}, rule="direct-slot",
                summary="hierarchical DDQN over held throttle/steer/brake primitives (no PID)"),
     MethodSpec("slot-pid", trained=False,
                summary="slot-based rule: change lanes when the gap is free, PID tracking"),
+    MethodSpec("slot-direct", trained=False, env_overrides={"control": "direct"},
+               rule="direct-slot",
+               summary="the slot rule over the direct-control primitives (hDDQN's warm start)"),
     MethodSpec("hddqn-pid",
                summary="hierarchical DDQN, flattened history through FC layers, PID tracking"),
     MethodSpec("hddqn-pid-lstm", lstm=True,

@@ -40,8 +40,7 @@ PATH_RGBA = (1.0, 1.0, 1.0, 0.6)  # the path the lateral controller tracks
 COLLISION_RGBA = (1.0, 0.0, 0.0, 0.45)
 INVASION_RGBA = (1.0, 0.55, 0.0, 0.45)
 EVENT_HOLD = 1.0  # s an event mark stays on screen
-DECISION_LABELS = [f"{planner.OPTION_NAMES[o]}/{planner.CHOICE_NAMES[o][c]}"
-                   for o in (0, 1) for c in range(3)]  # by code option * 3 + choice
+DECISION_LABELS = planner.decision_labels("pid")  # by code option * 3 + choice
 
 
 class RenderError(RuntimeError):
@@ -222,8 +221,9 @@ class EpisodeRenderer:
         env = self.env
         ego = env.physics.ego()
         option, choice = env.decision
+        options, choices = planner.decision_names(env.config.control)
         lines = [f"t {env.physics.time:5.2f} s   v {ego.speed * 3.6:5.1f} km/h",
-                 f"{planner.OPTION_NAMES[option]} / {planner.CHOICE_NAMES[option][choice]}"]
+                 f"{options[option]} / {choices[option][choice]}"]
         if self.label:
             lines.insert(0, self.label)
         t = env.physics.time

@@ -23,7 +23,8 @@ def render_video(out: str | Path, specs: list[str], scenario: dict[str, Any], *,
     ``out``; ``scenario``: env overrides on top of each policy's own. Returns a summary."""
     from hrl_mujoco.env import TRACE_FIELDS, LaneChangeEnv
     from hrl_mujoco.policies import load_policy
-    from hrl_mujoco.rendering import DECISION_LABELS, EpisodeRenderer, RenderError, select_backend
+    from hrl_mujoco.planner import decision_labels
+    from hrl_mujoco.rendering import EpisodeRenderer, RenderError, select_backend
     from hrl_mujoco.rollout import rollout
 
     out = Path(out)
@@ -32,7 +33,7 @@ def render_video(out: str | Path, specs: list[str], scenario: dict[str, Any], *,
         find_ffmpeg()  # fail before rendering when there is no ffmpeg
         lanes = []
         for spec in specs:
-            label, policy, policy_overrides = load_policy(spec)
+            label, policy, policy_overrides = load_policy(spec, scenario)
             env = LaneChangeEnv(**{**policy_overrides, **scenario})
             lanes.append((label, env, policy,
                           EpisodeRenderer(env, camera, width, height, label=label)))
@@ -48,7 +49,7 @@ def render_video(out: str | Path, specs: list[str], scenario: dict[str, Any], *,
             signals = trace_signals(episode.trace, TRACE_FIELDS)
             tag = f"_{k_lane}" if len(lanes) > 1 else ""
             plot = out.with_name(f"{out.stem}{tag}_episode{k}.png")
-            fig = episode_figure(signals, DECISION_LABELS,
+            fig = episode_figure(signals, decision_labels(env.config.control),
                                  f"{label}, seed {seed + k}: {episode.termination}",
                                  env.config.lane_width)
             plots.append(save_figure(fig, plot, dpi=110))

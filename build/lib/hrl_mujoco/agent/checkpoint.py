@@ -21,7 +21,7 @@ from hrl_mujoco.files import write_atomic
 from hrl_mujoco.methods import TRAINED_METHODS
 
 FORMAT = "hrl-mujoco-checkpoint"
-VERSION = 1
+VERSION = 2  # 2: the replay holds step durations (the discount per second of simulated time)
 FILENAME = "checkpoint.pt"
 
 
@@ -87,3 +87,15 @@ def load_checkpoint(path: str | os.PathLike, method: str | None = None,
         raise UserError(f"{file} expects observations of size {ckpt.get('obs_size')}, the "
                          f"environment gives {obs_size}")
     return ckpt
+
+
+def export_policy(checkpoint: str | os.PathLike, policy: str | os.PathLike) -> None:
+    """The greedy policy's part of a training checkpoint (online weights and the metadata to
+    rebuild it; no replay, optimiser or RNG state), saved as its own small checkpoint file."""
+    ckpt = load_checkpoint(checkpoint)
+    kept = {k: ckpt[k] for k in ("format", "version", "method", "obs_size", "history",
+                                 "obs_scale", "network", "env_overrides", "noise_std",
+                                 "scenario", "args", "episode")}
+    kept["agent"] = {"levels": {name: {"online": level["online"]}
+                                for name, level in ckpt["agent"]["levels"].items()}}
+    save_checkpoint(policy, kept)

@@ -28,18 +28,27 @@ from hrl_mujoco.triton_guard import load_triton_isolated
 N_OPTIONS, N_CHOICES = 2, 3
 
 
-def double_dqn_target(reward: torch.Tensor, terminated: torch.Tensor, gamma: float,
-                      q_next_online: torch.Tensor, q_next_target: torch.Tensor) -> torch.Tensor:
-    """Y = r + gamma * (1 - done) * Q_target(s', argmax_a Q_online(s', a)), per row."""
+def double_dqn_target(reward: torch.Tensor, terminated: torch.Tensor,
+                      gamma: float | torch.Tensor, q_next_online: torch.Tensor,
+                      q_next_target: torch.Tensor) -> torch.Tensor:
+    """Y = r + gamma * (1 - done) * Q_target(s', argmax_a Q_online(s', a)), per row (gamma a
+    number or one per row)."""
     best = q_next_online.argmax(dim=1, keepdim=True)
     return reward + gamma * (1.0 - terminated) * q_next_target.gather(1, best).squeeze(1)
+
+
+def step_discount(gamma_per_second: float, duration: torch.Tensor) -> torch.Tensor:
+    """The discount of steps that took ``duration`` seconds of simulated time: a step of the
+    PID methods lasts seconds, a direct-control primitive 0.5 s, and a discount per decision
+    would mean something else for each."""
+    return torch.pow(torch.tensor(gamma_per_second, dtype=duration.dtype), duration)
 
 
 @dataclass(frozen=True)
 class DQNConfig:
     """The learning settings the agents need (a subset of training.TrainArgs)."""
 
-    gamma: float = 0.8
+    gamma: float = 0.9394  # per second of simulated time (0.8 per mean PID decision of 3.57 s)
     learning_rate: float = 2.5e-4
     lstm_size: int = 64
     hidden: tuple[int, ...] = (64, 64)
@@ -127,10 +136,11 @@ class HierarchicalDDQN:
     def update(self, batch: ReplaySamples) -> dict[str, float]:
         cfg, options, planner = self.cfg, self.levels["options"], self.levels["planner"]
         h, h_next, done = batch.history, batch.next_history, batch.terminated
+        gamma = step_discount(cfg.gamma, batch.duration)
         # Options level: eq. 1 with the option reward.
         with torch.no_grad():
             q_next_online = options.online(h_next)
-            y_option = double_dqn_target(batch.reward_option / cfg.reward_scale, done, cfg.gamma,
+            y_option = double_dqn_target(batch.reward_option / cfg.reward_scale, done, gamma,
                                          q_next_online, options.target(h_next))
         q_option = options.online(h).gather(1, batch.option[:, None]).squeeze(1)
         loss_option = F.mse_loss(q_option, y_option)
@@ -140,7 +150,7 @@ class HierarchicalDDQN:
         with torch.no_grad():
             g_next = _one_hot(q_next_online.argmax(1), N_OPTIONS)
             y_planner = double_dqn_target(batch.reward_planner / cfg.reward_scale, done,
-                                          cfg.gamma, planner.online(h_next, g_next),
+                                          gamma, planner.online(h_next, g_next),
                                           planner.target(h_next, g_next))
         g = _one_hot(batch.option, N_OPTIONS)
         q_planner = planner.online(h, g).gather(1, batch.choice[:, None]).squeeze(1)
@@ -208,7 +218,8 @@ class FlatDDQN(HierarchicalDDQN):
         cfg, flat = self.cfg, self.levels["flat"]
         reward = (batch.reward_option + batch.reward_planner) / cfg.reward_scale
         with torch.no_grad():
-            y = double_dqn_target(reward, batch.terminated, cfg.gamma,
+            y = double_dqn_target(reward, batch.terminated,
+                                  step_discount(cfg.gamma, batch.duration),
                                   flat.online(batch.next_history), flat.target(batch.next_history))
         action = batch.option * N_CHOICES + batch.choice
         q = flat.online(batch.history).gather(1, action[:, None]).squeeze(1)

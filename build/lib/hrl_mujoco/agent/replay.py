@@ -25,11 +25,12 @@ class ReplaySamples(NamedTuple):
     reward_planner: torch.Tensor  # (B,) float32
     next_history: torch.Tensor  # (B, H, obs) float32, h_{t+1}
     terminated: torch.Tensor  # (B,) float32; 1 = s_{t+1} terminal (a time-limit end is not)
+    duration: torch.Tensor  # (B,) float32, s of simulated time the step took (for the discount)
 
 
 class EpisodicReplayBuffer:
     ARRAYS = ("obs", "next_obs", "option", "choice", "reward_option", "reward_planner",
-              "terminated")
+              "terminated", "duration")
 
     def __init__(self, capacity: int, obs_size: int, history: int):
         if capacity <= 0 or history <= 0:
@@ -42,6 +43,7 @@ class EpisodicReplayBuffer:
         self.reward_option = np.zeros(capacity, dtype=np.float32)
         self.reward_planner = np.zeros(capacity, dtype=np.float32)
         self.terminated = np.zeros(capacity, dtype=np.float32)
+        self.duration = np.zeros(capacity, dtype=np.float32)
         self.pos = 0  # next slot to write
         self.size = 0  # transitions stored
         self.episodes: list[tuple[int, int]] = []  # (start slot, length), oldest first
@@ -56,7 +58,7 @@ class EpisodicReplayBuffer:
 
     def add_episode(self, obs: np.ndarray, next_obs: np.ndarray, option: np.ndarray,
                     choice: np.ndarray, reward_option: np.ndarray, reward_planner: np.ndarray,
-                    terminated: np.ndarray) -> None:
+                    terminated: np.ndarray, duration: np.ndarray) -> None:
         n = len(obs)
         if not 0 < n <= self.capacity:
             raise ValueError(f"episode of {n} steps does not fit a buffer of {self.capacity}")
@@ -64,7 +66,7 @@ class EpisodicReplayBuffer:
             self.size -= self.episodes.pop(0)[1]
         slots = (self.pos + np.arange(n)) % self.capacity
         for name, values in zip(self.ARRAYS, (obs, next_obs, option, choice, reward_option,
-                                              reward_planner, terminated)):
+                                              reward_planner, terminated, duration)):
             getattr(self, name)[slots] = values
         self.episodes.append((self.pos, n))
         self._table = None
@@ -95,6 +97,7 @@ class EpisodicReplayBuffer:
             reward_planner=torch.from_numpy(self.reward_planner[slot]),
             next_history=torch.from_numpy(next_history),
             terminated=torch.from_numpy(self.terminated[slot]),
+            duration=torch.from_numpy(self.duration[slot]),
         )
 
     # --- checkpoints: plain tensors and ints only ------------------------------------------

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .statistics import mean_ci
+from .statistics import bootstrap_ci, bootstrap_difference, finite, verdict
 
 COLUMNS = (  # (metrics key, column title, decimals)
     ("total_average_reward", "Total average reward", 0),
@@ -49,8 +49,9 @@ def convergence_episode(progress: Sequence[Mapping[str, str]], warmup: int,
 
 def summarise(results: Sequence[Mapping[str, Any]], methods: Sequence[str],
               paper: Mapping[tuple[str, bool], PaperRow]) -> list[dict[str, Any]]:
-    """One row per (method, noise) present, in ``methods`` order: (mean, CI half-width) per
-    column, the number of seeds and the paper's row (or None)."""
+    """One row per (method, noise) present, in ``methods`` order: (mean, low, high) per column
+    (95% bootstrap over seeds, eval/statistics.py), the seed values behind them, the number of
+    seeds and the paper's row (or None)."""
     rows = []
     for method in methods:
         for noise in (False, True):
@@ -58,88 +59,92 @@ def summarise(results: Sequence[Mapping[str, Any]], methods: Sequence[str],
                      and r["cell"]["noise"] == noise]
             if not cells:
                 continue
-            row: dict[str, Any] = {"method": method, "noise": noise, "seeds": len(cells)}
+            row: dict[str, Any] = {"method": method, "noise": noise, "seeds": len(cells),
+                                   "values": {}}
             for key, _, _ in COLUMNS:
-                row[key] = mean_ci([c["metrics"].get(key) for c in cells])
+                values = [c["metrics"].get(key) for c in cells]
+                row["values"][key] = values
+                row[key] = bootstrap_ci(values)
             row["paper"] = paper.get((method, noise))
             rows.append(row)
     return rows
 
 
-def _fmt(value: tuple[float, float], decimals: int) -> str:
-    mean, half = value
+def _fmt(value: tuple[float, float, float], decimals: int) -> str:
+    mean, lo, hi = value
     if not math.isfinite(mean):
         return "n/a"
     text = f"{mean:.{decimals}f}"
-    return text if not math.isfinite(half) else f"{text} ± {half:.{decimals}f}"
+    if lo == hi:
+        return text
+    return f"{text} [{lo:.{decimals}f}, {hi:.{decimals}f}]"
 
 
 def _row(rows, method, noise):
     return next((r for r in rows if r["method"] == method and r["noise"] == noise), None)
 
 
-def _interval(r: Mapping[str, Any], key: str) -> tuple[float, float]:
-    m, h = r[key]
-    h = 0.0 if not math.isfinite(h) else h
-    return m - h, m + h
+def _difference_text(label: str, d: tuple[float, float, float], decimals: int = 1) -> str:
+    mean, lo, hi = d
+    return f"{label} {mean:+.{decimals}f} [{lo:+.{decimals}f}, {hi:+.{decimals}f}]"
+
+
+def _pid_rows(rows):
+    return [r for r in rows if r["method"].endswith("pid") or r["method"] == "hddqn-pid-lstm"]
 
 
 def check_claims(rows: Sequence[Mapping[str, Any]]) -> list[tuple[str, str, str]]:
-    """The paper's claims: (claim, verdict, the figures behind it)."""
+    """The paper's claims, each judged on the bootstrap of the difference of seed means:
+    (claim, verdict, the figures behind it)."""
     claims = []
-    pid = [r for r in rows if r["method"].endswith("pid") or r["method"] == "hddqn-pid-lstm"]
-    direct = [r for r in rows if r["method"] == "hddqn"]
-    if pid and direct:
-        worst_pid = max(_interval(r, "lane_invasion_rate")[1] for r in pid)
-        direct_lo = min(_interval(r, "lane_invasion_rate")[0] for r in direct)
-        direct_mean = min(r["lane_invasion_rate"][0] for r in direct)
-        verdict = ("does not hold" if worst_pid > 0.0 or direct_mean == 0.0
-                   else "holds" if direct_lo > 0.0 else "not significant")
-        claims.append(("PID rows show no lane invasions while direct control does", verdict,
-                       (f"PID upper bound {worst_pid:.1f}%, direct control mean "
-                        f"{direct_mean:.1f}%, lower bound {direct_lo:.1f}%")))
+    direct = _row(rows, "hddqn", False)
+    pid = [r for r in _pid_rows(rows) if not r["noise"]]
+    if direct and pid:
+        invasions = [x for r in pid for x in finite(r["values"]["lane_invasion_rate"])]
+        diffs = [bootstrap_difference(direct["values"]["lane_invasion_rate"],
+                                      r["values"]["lane_invasion_rate"]) for r in pid]
+        if any(x > 0.0 for x in invasions):
+            v = "does not hold (a PID row has lane invasions)"
+        else:
+            v = verdict(min(diffs, key=lambda d: d[1]))
+        claims.append(("PID rows show no lane invasions while direct control does (no noise)",
+                       v, "; ".join(_difference_text(f"hddqn - {r['method']}", d)
+                                    for r, d in zip(pid, diffs))))
+        diffs = [bootstrap_difference(direct["values"]["jerk_lat_rms"],
+                                      r["values"]["jerk_lat_rms"]) for r in pid]
+        v = verdict(min(diffs, key=lambda d: d[1]))
+        claims.append(("PID tracking is smoother than direct control: lateral jerk RMS "
+                       "(no noise)", v, "; ".join(_difference_text(
+                           f"hddqn - {r['method']}", d, 2) for r, d in zip(pid, diffs))))
     h, f = _row(rows, "hddqn-pid", False), _row(rows, "ddqn-pid", False)
     if h and f:
-        h_lo, _ = _interval(h, "success_rate")
-        _, f_hi = _interval(f, "success_rate")
-        verdict = ("holds" if h_lo > f_hi else "does not hold"
-                   if h["success_rate"][0] <= f["success_rate"][0] else "not significant")
-        claims.append(("the hierarchy beats flat DDQN on success (no noise)", verdict,
-                       (f"hddqn-pid {_fmt(h['success_rate'], 1)}%, ddqn-pid "
-                        f"{_fmt(f['success_rate'], 1)}%")))
-        hc, fc = h["convergence_episode"][0], f["convergence_episode"][0]
-        if math.isfinite(hc) and math.isfinite(fc):
-            _, h_hi = _interval(h, "convergence_episode")
-            f_lo, _ = _interval(f, "convergence_episode")
-            verdict = ("does not hold" if hc >= fc else "holds" if h_hi < f_lo
-                       else "not significant")
-        else:
-            verdict = "undecided (a method never reached 90%)"
-        claims.append(("the hierarchy converges in fewer episodes than flat DDQN", verdict,
-                       (f"episodes to 90%: hddqn-pid {_fmt(h['convergence_episode'], 0)}, "
-                        f"ddqn-pid {_fmt(f['convergence_episode'], 0)}")))
+        d = bootstrap_difference(h["values"]["success_rate"], f["values"]["success_rate"])
+        claims.append(("the hierarchy beats flat DDQN on success (no noise)", verdict(d),
+                       _difference_text("hddqn-pid - ddqn-pid, success %", d)))
+        d = bootstrap_difference(f["values"]["convergence_episode"],
+                                 h["values"]["convergence_episode"])
+        claims.append(("the hierarchy converges in fewer episodes than flat DDQN", verdict(d),
+                       _difference_text("ddqn-pid - hddqn-pid, episodes to 90%", d, 0)))
     lstm = _row(rows, "hddqn-pid-lstm", True)
     for other in ("hddqn-pid", "slot-pid"):
         o = _row(rows, other, True)
         if lstm and o:
-            l_lo, _ = _interval(lstm, "success_rate")
-            _, o_hi = _interval(o, "success_rate")
-            verdict = ("holds" if l_lo > o_hi else "does not hold"
-                       if lstm["success_rate"][0] <= o["success_rate"][0] else "not significant")
-            claims.append((f"under noise the LSTM variant beats {other} on success", verdict,
-                           (f"hddqn-pid-lstm {_fmt(lstm['success_rate'], 1)}%, {other} "
-                            f"{_fmt(o['success_rate'], 1)}%")))
+            d = bootstrap_difference(lstm["values"]["success_rate"], o["values"]["success_rate"])
+            claims.append((f"under noise the LSTM variant beats {other} on success", verdict(d),
+                           _difference_text(f"hddqn-pid-lstm - {other}, success %", d)))
     return claims
 
 
 def table_markdown(rows: Sequence[Mapping[str, Any]], settings: Mapping[str, Any],
                    command: str) -> str:
+    scenario = settings.get("scenario") or {}
     lines = ["# Table I, reproduced in MuJoCo\n",
              f"Command: `{command}`\n",
              (f"{settings['episodes']} training episodes and {settings['eval_episodes']} "
-              f"evaluation episodes per cell; mean ± 95% confidence interval over seeds "
-              f"(Student t); noise_std {settings['noise_std']} on the noisy rows. Paper: one run "
-              f"each, in CARLA.\n"),
+              f"evaluation episodes per cell; mean over seeds [95% bootstrap interval over "
+              f"seeds]; noise_std {settings['noise_std']} on the noisy rows"
+              + (f"; scenario {scenario}" if scenario else "")
+              + ". Paper: one run each, in CARLA.\n"),
              "| Method | Noise | Seeds | " + " | ".join(t for _, t, _ in COLUMNS)
              + " | Paper: reward / invasion / collision / success |",
              "|" + " --- |" * (len(COLUMNS) + 4)]
@@ -147,7 +152,10 @@ def table_markdown(rows: Sequence[Mapping[str, Any]], settings: Mapping[str, Any
         paper = ("{:.0f} / {} / {} / {}".format(*r["paper"]) if r["paper"] else "not in paper")
         lines.append(f"| {r['method']} | {'yes' if r['noise'] else 'no'} | {r['seeds']} | "
                      + " | ".join(_fmt(r[k], d) for k, _, d in COLUMNS) + f" | {paper} |")
-    lines += ["", "## The paper's claims", "", "| Claim | Verdict | Figures |",
+    lines += ["", "## The paper's claims", "",
+              "Each judged on the 95% bootstrap interval of the difference of seed means: "
+              "holds when it lies above zero, does not hold when below, not significant when "
+              "it holds zero.", "", "| Claim | Verdict | Difference [95% interval] |",
               "| --- | --- | --- |"]
     claims = check_claims(rows)
     lines += [f"| {c} | {v} | {f} |" for c, v, f in claims]
@@ -159,7 +167,7 @@ def table_markdown(rows: Sequence[Mapping[str, Any]], settings: Mapping[str, Any
 
 def table_csv(rows: Sequence[Mapping[str, Any]]) -> str:
     header = ["method", "noise", "seeds"] + [f"{k}{s}" for k, _, _ in COLUMNS
-                                              for s in ("_mean", "_ci95")]
+                                              for s in ("_mean", "_lo", "_hi")]
     lines = [",".join(header)]
     for r in rows:
         values = [r["method"], str(int(r["noise"])), str(r["seeds"])]

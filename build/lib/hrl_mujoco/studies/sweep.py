@@ -47,13 +47,13 @@ def parse_param(text: str) -> tuple[str, list[float]]:
 
 @dataclass(frozen=True)
 class Point:
-    policy: str  # 'slot-pid' or a run folder
+    policy: str  # a rule method ('slot-pid', 'slot-direct') or a run folder
     values: tuple[tuple[str, float], ...]
 
     @property
     def name(self) -> str:
         digest = hashlib.sha1(self.policy.encode()).hexdigest()[:8]
-        label = Path(self.policy).name if self.policy != "slot-pid" else "slot-pid"
+        label = Path(self.policy).name
         cond = "_".join(f"{k}={v:g}" for k, v in self.values)
         return f"{label}-{digest}__{cond}"
 
@@ -82,7 +82,7 @@ def run_point(point: Point, episodes: int, seed: int, out: str,
     done = point_file(out, point)
     if done.exists():
         return read_json(done, "sweep point", "delete it to recompute the point")
-    label, policy, overrides = load_policy(point.policy)
+    label, policy, overrides = load_policy(point.policy, scenario)
     scenario = {"noise_std": 0.0, **overrides, **(scenario or {}), **dict(point.values)}
     metrics = evaluate(lambda: LaneChangeEnv(**scenario), policy, episodes, seed,
                        progress=False, desc=point.name, detailed=True)
@@ -109,7 +109,7 @@ def run_sweep(out: str, policies: list[str], params: list[tuple[str, list[float]
               progress: bool, command: str) -> dict[str, Any]:
     from hrl_mujoco.policies import load_policy
 
-    labels = [load_policy(p)[0] for p in policies]  # a bad checkpoint fails before any work
+    labels = [load_policy(p, scenario)[0] for p in policies]  # a bad one fails before any work
     if len(set(labels)) != len(labels):
         raise UserError(f"two policies share the label {labels}; give distinct run folders")
     pts = points(policies, params)
