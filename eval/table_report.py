@@ -113,8 +113,8 @@ def check_claims(rows: Sequence[Mapping[str, Any]]) -> list[tuple[str, str, str]
         diffs = [bootstrap_difference(direct["values"]["jerk_lat_rms"],
                                       r["values"]["jerk_lat_rms"]) for r in pid]
         v = verdict(min(diffs, key=lambda d: d[1]))
-        claims.append(("PID tracking is smoother than direct control: lateral jerk RMS "
-                       "(no noise)", v, "; ".join(_difference_text(
+        claims.append((("PID tracking is smoother than direct control: lateral jerk RMS "
+                        "(no noise)"), v, "; ".join(_difference_text(
                            f"hddqn - {r['method']}", d, 2) for r, d in zip(pid, diffs))))
     h, f = _row(rows, "hddqn-pid", False), _row(rows, "ddqn-pid", False)
     if h and f:
@@ -153,9 +153,9 @@ def table_markdown(rows: Sequence[Mapping[str, Any]], settings: Mapping[str, Any
         lines.append(f"| {r['method']} | {'yes' if r['noise'] else 'no'} | {r['seeds']} | "
                      + " | ".join(_fmt(r[k], d) for k, _, d in COLUMNS) + f" | {paper} |")
     lines += ["", "## The paper's claims", "",
-              "Each judged on the 95% bootstrap interval of the difference of seed means: "
-              "holds when it lies above zero, does not hold when below, not significant when "
-              "it holds zero.", "", "| Claim | Verdict | Difference [95% interval] |",
+              ("Each judged on the 95% bootstrap interval of the difference of seed means: "
+               "holds when it lies above zero, does not hold when below, not significant when "
+               "it holds zero."), "", "| Claim | Verdict | Difference [95% interval] |",
               "| --- | --- | --- |"]
     claims = check_claims(rows)
     lines += [f"| {c} | {v} | {f} |" for c, v, f in claims]

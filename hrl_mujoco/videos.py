@@ -22,8 +22,8 @@ def render_video(out: str | Path, specs: list[str], scenario: dict[str, Any], *,
     """Renders ``episodes`` seeded episodes of each policy (``slot-pid`` or run folders) into
     ``out``; ``scenario``: env overrides on top of each policy's own. Returns a summary."""
     from hrl_mujoco.env import TRACE_FIELDS, LaneChangeEnv
-    from hrl_mujoco.policies import load_policy
     from hrl_mujoco.planner import decision_labels
+    from hrl_mujoco.policies import load_policy
     from hrl_mujoco.rendering import EpisodeRenderer, RenderError, select_backend
     from hrl_mujoco.rollout import rollout
 
