@@ -33,6 +33,8 @@ class EvaluateArgs(ScenarioArgs, NoiseArgs):
     method: Literal["slot-pid", "slot-direct"] = arg(
         "slot-pid", "rule policy to evaluate (without --checkpoint)")
     checkpoint: str | None = arg(None, "a trained run folder (hrl-mujoco train --out DIR)")
+    policy: str | None = arg(None, "an outside policy: module:callable (observation -> action, "
+                                   "or an object with predict) or sb3:PATH.zip (Stable-Baselines3)")
     episodes: int = arg(200, "number of evaluation episodes")
     seed: int = arg(0, "seed of the first episode (episode k uses seed + k)")
     json: str | None = arg(None, "also write the metrics to this JSON file")
@@ -47,6 +49,8 @@ class RenderArgs(ScenarioArgs, NoiseArgs):
     method: Literal["slot-pid", "slot-direct"] = arg(
         "slot-pid", "rule policy to render (without --checkpoint)")
     checkpoint: str | None = arg(None, "a trained run folder (hrl-mujoco train --out DIR)")
+    policy: str | None = arg(None, "an outside policy: module:callable (observation -> action, "
+                                   "or an object with predict) or sb3:PATH.zip (Stable-Baselines3)")
     camera: Literal["chase", "top"] = arg("chase", "camera: chase (behind the ego) or top")
     seed: int = arg(0, "seed of the first episode (episode k uses seed + k)")
     episodes: int = arg(1, "episodes, one after the other in the video")
@@ -85,6 +89,8 @@ class TableArgs(ScenarioArgs):
     address: str | None = arg(None, "Ray cluster address (default: a local Ray runtime)")
     workers: int = arg(0, "parallel cells (0: all cores)")
     report_only: bool = arg(False, "only summarise the cells already finished in --out")
+    track: bool = arg(False, "log the cells' training to Weights & Biases too (offline unless "
+                             "WANDB_MODE says otherwise)")
     reevaluate: bool = arg(False, "score the finished cells' kept policies again on other "
                                   "evaluation seeds (--eval-seed), without retraining")
     eval_seed: int = arg(0, "first evaluation seed: cell seed s evaluates eval-seed + "
@@ -118,6 +124,8 @@ class SweepArgs(ScenarioArgs):
     method: Literal["slot-pid", "slot-direct", "none"] = arg(
         "slot-pid", "rule policy to include ('none': only --checkpoint runs)")
     checkpoint: list[str] | None = arg(None, "a trained run folder (repeatable)")
+    policy: list[str] | None = arg(None, "an outside policy, module:callable or sb3:PATH.zip "
+                                         "(repeatable)")
     episodes: int = arg(100, "seeded evaluation episodes per point")
     seed: int = arg(0, "seed of the first evaluation episode")
     runner: Literal["local", "ray"] = arg("local", "local process pool, or Ray tasks")
@@ -185,8 +193,8 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
 
     _check_positive("episodes", a.episodes)
     check_writable(a.json)
-    metrics = evaluate_policy(a.checkpoint or a.method, a.episodes, a.seed, _scenario(a),
-                              progress=not a.quiet)
+    metrics = evaluate_policy(a.policy or a.checkpoint or a.method, a.episodes, a.seed,
+                              _scenario(a), progress=not a.quiet)
     _print_json(metrics)
     if a.json:
         write_json(a.json, metrics)
@@ -202,7 +210,7 @@ def cmd_render(a: RenderArgs) -> int:
     check_writable(out)
     _check_positive("episodes", a.episodes)
     specs = ([s.strip() for s in a.compare.split(",")] if a.compare
-             else [a.checkpoint or a.method])
+             else [a.policy or a.checkpoint or a.method])
     if any(not s for s in specs):
         raise UserError(f"--compare has an empty entry: '{a.compare}'")
     _print_json(render_video(out, specs, _scenario(a), camera=a.camera, width=a.width,
@@ -253,7 +261,8 @@ def cmd_table(a: TableArgs) -> int:
     if a.reevaluate and a.report_only:
         raise UserError("--reevaluate and --report-only exclude each other")
     settings = GridSettings(episodes=a.episodes, eval_episodes=a.eval_episodes,
-                            eval_seed=0 if a.reevaluate else a.eval_seed, scenario=_scenario(a))
+                            eval_seed=0 if a.reevaluate else a.eval_seed, scenario=_scenario(a),
+                            track=a.track)
     summary = run_table(a.out, methods, a.seeds, settings, a.runner,  # type: ignore[arg-type]
                         a.workers or os.cpu_count() or 1, a.address, a.report_only,
                         not a.quiet, _command(),
@@ -269,9 +278,11 @@ def cmd_sweep(a: SweepArgs) -> int:
     _check_positive("episodes", a.episodes)
     _check_runner(a)
     params = [parse_param(p) for p in a.param or []]  # ValueError names the bad one
-    policies = ([] if a.method == "none" else [a.method]) + list(a.checkpoint or [])
+    policies = (([] if a.method == "none" else [a.method]) + list(a.checkpoint or [])
+                + list(a.policy or []))
     if not policies:
-        raise UserError("nothing to sweep: give --checkpoint DIR or leave --method slot-pid")
+        raise UserError("nothing to sweep: give --checkpoint DIR or --policy, or leave --method "
+                        "slot-pid")
     summary = run_sweep(a.out, policies, params, a.episodes, a.seed,  # type: ignore[arg-type]
                         _scenario(a), a.runner, a.workers or os.cpu_count() or 1, a.address, not a.quiet,
                         _command())

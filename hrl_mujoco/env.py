@@ -53,16 +53,33 @@ def obs_scale(cfg: ScenarioConfig) -> np.ndarray:
 class LaneChangeEnv(gym.Env):
     """Urban lane change around a parked car with traffic in the target lane (MultiDiscrete)."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"]}
+    # render_fps: one frame per control period (the instance's metadata has its own rate).
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array", "rgb_array_list"],
+                                          "render_fps": 20}
     action_type_class: ClassVar[type] = HierarchicalActions
 
-    def __init__(self, render_mode: str | None = None, **overrides: Any):
+    def __init__(self, render_mode: str | None = None, camera: str = "chase", width: int = 640,
+                 height: int = 480, **overrides: Any):
+        """``render_mode``: None, 'rgb_array' (render() gives the current frame),
+        'rgb_array_list' (the frames since the last render(), one per control period) or
+        'human' (a MuJoCo viewer window, updated every control period); ``camera`` 'chase' or
+        'top' and the frame size in pixels; every other keyword is a scenario field."""
         self.config = ScenarioConfig.from_overrides(**overrides)
         cfg = self.config
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode {render_mode!r} is not one of "
+                             f"{', '.join(self.metadata['render_modes'])}")
+        if camera not in ("chase", "top"):
+            raise ValueError(f"camera {camera!r} is not one of chase, top")
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / cfg.control_period}
+        self._view = (camera, int(width), int(height))
+        self._frames: list[np.ndarray] = []  # rgb_array_list: since the last render()
+        self._viewer = None
         self.vehicle = load_vehicle(cfg.vehicle)
         self.physics = ScenePhysics(cfg.lane_width, cfg.road_length, cfg.road_start,
                                     cfg.physics_dt, self.vehicle, cfg.control_period)
         self.physics.set_conditions(cfg.tyre_friction, cfg.ego_mass_scale)
+        self._standing = cfg  # the conditions an episode starts from (set_conditions)
         self.task = LaneChangeTask(cfg, self.physics)
         self.action_type = self.action_type_class()
         self.action_space = self.action_type.space
@@ -93,19 +110,31 @@ class LaneChangeEnv(gym.Env):
         return getattr(self.controller, "gains", None)
 
     def set_conditions(self, **fields: Any) -> None:
-        """Change physics and sensing conditions (CONDITION_FIELDS) for the next episode."""
+        """Change physics and sensing conditions (CONDITION_FIELDS) from the next episode on
+        (``reset(options=...)`` changes them for one episode)."""
+        self._standing = self._with_conditions(self._standing, fields)
+        self._use_config(self._standing)
+
+    @staticmethod
+    def _with_conditions(config: ScenarioConfig, fields: dict[str, Any]) -> ScenarioConfig:
         bad = [k for k in fields if k not in CONDITION_FIELDS]
         if bad:
             raise ValueError(f"'{bad[0]}' is not a condition field (known: "
                              f"{', '.join(CONDITION_FIELDS)})")
-        self.config = self.config.replace(**fields)
-        self.task.cfg = self.config
-        self.controller.cfg = self.config
-        self.physics.set_conditions(self.config.tyre_friction, self.config.ego_mass_scale)
+        return config.replace(**fields) if fields else config
+
+    def _use_config(self, config: ScenarioConfig) -> None:
+        self.config = config
+        self.task.cfg = config
+        self.controller.cfg = config
+        self.physics.set_conditions(config.tyre_friction, config.ego_mass_scale)
 
     # --- gymnasium API ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """``options``: condition fields (CONDITION_FIELDS) for this episode only."""
         super().reset(seed=seed)
+        if options or self.config is not self._standing:
+            self._use_config(self._with_conditions(self._standing, dict(options or {})))
         cfg, rng = self.config, self.np_random
         obstacle_x = float(rng.uniform(cfg.obstacle_distance_min, cfg.obstacle_distance_max))
         speeds = rng.uniform(cfg.traffic_speed_min, cfg.traffic_speed_max, size=2)
@@ -126,7 +155,11 @@ class LaneChangeEnv(gym.Env):
         self._delayed = deque([(0.0, 0.0, 1.0)] * cfg.delay_periods)  # braked until it arrives
         self._last_obs = None
         ego = self.physics.ego()
-        return self._observe(ego), self._info(ego, None, {}, {}, None)
+        obs = self._observe(ego)
+        if self.render_mode in ("rgb_array_list", "human"):
+            self._frames = []
+            self._render_period()
+        return obs, self._info(ego, None, {}, {}, None)
 
     def step(self, action):
         if self._done:
@@ -162,16 +195,44 @@ class LaneChangeEnv(gym.Env):
         return obs, float(reward), terminated, truncated, info
 
     def render(self):
+        """As ``render_mode`` says (None: nothing, returns None)."""
+        if self.render_mode == "rgb_array":
+            return self._frame()
+        if self.render_mode == "rgb_array_list":
+            frames, self._frames = self._frames, []
+            return frames
+        if self.render_mode == "human":
+            self._show()
+        return None
+
+    def _frame(self) -> np.ndarray:
         if self._renderer is None:
             from hrl_mujoco.rendering import EpisodeRenderer  # rendering loads OpenGL
 
-            self._renderer = EpisodeRenderer(self)
+            self._renderer = EpisodeRenderer(self, *self._view)
         return self._renderer.frame()
+
+    def _show(self) -> None:
+        if self._viewer is None:
+            from hrl_mujoco.rendering import open_viewer
+
+            self._viewer = open_viewer(self.physics.model, self.physics.data)
+        self._viewer.sync()
+
+    def _render_period(self) -> None:
+        """After reset and every control period: the frame for rgb_array_list, the window."""
+        if self.render_mode == "rgb_array_list":
+            self._frames.append(self._frame())
+        elif self.render_mode == "human":
+            self._show()
 
     def close(self):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
 
     # --- hooks ------------------------------------------------------------------------------
     def _control_step(self, ego: EgoState, controls: tuple[float, float, float],
@@ -203,6 +264,8 @@ class LaneChangeEnv(gym.Env):
         if self.record_trace:
             events.trace.append((phys.time, ego.x, ego.y, ego.yaw, ego.speed, ego.lateral_speed,
                                  ego.yaw_rate, steer, throttle, brake, *self.decision))
+        if self.render_mode in ("rgb_array_list", "human"):
+            self._render_period()
         if self.control_callback is not None:
             self.control_callback(self)
         return ego

@@ -83,6 +83,18 @@ def save_figure(fig: Any, path: str | os.PathLike, dpi: int = 100) -> str:
     return str(path)
 
 
+def read_kept(path: str | os.PathLike, what: str) -> Any | None:
+    """A kept result the project can recompute: its content, or None (and a line on stderr)
+    when it is damaged, so the caller recomputes it from its intact inputs."""
+    import sys
+
+    try:
+        return read_json(path, what, "")
+    except UserError:
+        print(f"hrl-mujoco: {path} is damaged: recomputing it", file=sys.stderr)
+        return None
+
+
 def read_json(path: str | os.PathLike, what: str, remedy: str) -> Any:
     """A JSON file the project wrote earlier; a damaged one is a UserError naming the file,
     what it is, and the way out (``remedy``)."""

@@ -15,6 +15,7 @@ import numpy as np
 
 from hrl_mujoco import planner
 from hrl_mujoco.config import ScenarioConfig
+from hrl_mujoco.errors import UserError
 from hrl_mujoco.mjcf_scenes import traffic_footprint
 from hrl_mujoco.vehicle import load_vehicle
 
@@ -175,6 +176,108 @@ def rule_policy(rule: str, config: ScenarioConfig | None = None) -> SlotPolicy |
     return DirectSlotPolicy(config) if rule == "direct-slot" else SlotPolicy(config)
 
 
+class ExternalPolicy:
+    """A policy from outside the project, as (option, choice): a function from observation to
+    action, or an object with ``predict(obs)`` (an SB3 model's returns (action, state)). An
+    action is a pair (option, choice) or a flat index option * 3 + choice."""
+
+    def __init__(self, act: Any, label: str):
+        self._act, self.label = act, label
+        self._reset = getattr(act, "reset", None)
+
+    def reset(self) -> None:
+        if callable(self._reset):
+            self._reset()
+
+    def __call__(self, obs: np.ndarray) -> tuple[int, int]:
+        if hasattr(self._act, "predict"):
+            action = self._act.predict(obs)
+            # SB3's predict gives (action, recurrent state); the state is None or an array.
+            if (isinstance(action, tuple) and len(action) == 2
+                    and (action[1] is None or np.ndim(action[1]) > 0)):
+                action = action[0]
+        else:
+            action = self._act(obs)
+        a = np.asarray(action).reshape(-1)
+        if a.size == 1:
+            return divmod(int(a[0]), 3)
+        return int(a[0]), int(a[1])
+
+
+class _DeterministicSB3:
+    def __init__(self, model: Any):
+        self.model = model
+
+    def predict(self, obs: np.ndarray) -> Any:
+        return self.model.predict(obs, deterministic=True)[0]
+
+
+def load_sb3_model(path: str) -> Any:
+    """A Stable-Baselines3 model from its .zip, without running code from the file: SB3
+    cloudpickles some of a model's settings into it (the policy class, the spaces, schedules),
+    so every such entry is replaced by a known object before SB3 reads the file; the weights
+    are read with torch.load(weights_only=True) by SB3 itself."""
+    import json
+    import zipfile
+
+    try:
+        import stable_baselines3 as sb3
+        from stable_baselines3.common.buffers import ReplayBuffer
+        from stable_baselines3.common.type_aliases import TrainFreq, TrainFrequencyUnit
+    except ImportError:
+        raise UserError("--policy sb3:... needs Stable-Baselines3: pip install "
+                        "'hrl-mujoco[sb3]'") from None
+    from hrl_mujoco.env import LaneChangeEnv, LaneChangeFlatEnv
+
+    try:
+        with zipfile.ZipFile(path) as archive:
+            data = json.loads(archive.read("data"))
+    except (OSError, KeyError, zipfile.BadZipFile, ValueError) as exc:
+        raise UserError(f"{path} is not a Stable-Baselines3 model (.zip): {exc}") from None
+    module = str(data.get("policy_class", {}).get("__module__", ""))
+    parts = module.split(".")
+    algorithm = getattr(sb3, parts[1].upper(), None) if len(parts) > 2 else None
+    if algorithm is None or parts[0] != "stable_baselines3":
+        raise UserError(f"{path}: not a model of a Stable-Baselines3 algorithm ({module!r})")
+    kind = str(data.get("action_space", {}).get(":type:", ""))
+    env_class = LaneChangeFlatEnv if "Discrete'" in kind and "Multi" not in kind \
+        else LaneChangeEnv
+    env = env_class()
+    known: dict[str, Any] = {
+        "policy_class": algorithm.policy_aliases["MlpPolicy"],
+        "observation_space": env.observation_space, "action_space": env.action_space,
+        "lr_schedule": lambda _: 0.0, "exploration_schedule": lambda _: 0.0,
+        "clip_range": lambda _: 0.2, "clip_range_vf": None,
+        "train_freq": TrainFreq(1, TrainFrequencyUnit.STEP), "replay_buffer_class": ReplayBuffer}
+    custom = {k: known.get(k) for k, v in data.items()
+              if isinstance(v, dict) and ":serialized:" in v}
+    try:
+        return algorithm.load(path, custom_objects=custom, device="cpu")
+    except Exception as exc:  # noqa: BLE001 - SB3's load raises many kinds
+        raise UserError(f"{path}: Stable-Baselines3 could not load it: {exc}") from None
+
+
+def load_external_policy(spec: str) -> ExternalPolicy:
+    """'sb3:PATH.zip' or 'module:callable' (a module importable from here)."""
+    import importlib
+
+    if spec.startswith("sb3:"):
+        path = spec[len("sb3:"):]
+        if not Path(path).is_file():
+            raise UserError(f"--policy {spec}: no such file {path}")
+        return ExternalPolicy(_DeterministicSB3(load_sb3_model(path)), spec)
+    module_name, _, attribute = spec.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise UserError(f"--policy {spec}: cannot import {module_name} ({exc})") from None
+    act = getattr(module, attribute, None)
+    if act is None or not (callable(act) or hasattr(act, "predict")):
+        raise UserError(f"--policy {spec}: {module_name} has no callable or predict() "
+                        f"object '{attribute}'")
+    return ExternalPolicy(act, spec)
+
+
 def load_policy(spec: str, scenario: dict[str, Any] | None = None
                 ) -> tuple[str, Any, dict[str, Any]]:
     """A rule method's name or a trained run folder -> (label, policy, the scenario fields it
@@ -191,6 +294,8 @@ def load_policy(spec: str, scenario: dict[str, Any] | None = None
         overrides = dict(method.env_overrides)
         config = ScenarioConfig.from_overrides(**{**(scenario or {}), **overrides})
         return spec, rule_policy(method.rule, config), overrides
+    if spec.startswith("sb3:") or (":" in spec and not Path(spec).exists()):
+        return spec, load_external_policy(spec), {}
     from hrl_mujoco.agent.greedy import load_checkpoint_policy
     from hrl_mujoco.env import OBS_SIZE
 

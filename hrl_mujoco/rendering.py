@@ -243,3 +243,19 @@ class EpisodeRenderer:
         self.renderer.update_scene(self.env.physics.data, self.camera_id)
         self._markers()
         return self._text(self.renderer.render())
+
+
+def open_viewer(model: mujoco.MjModel, data: mujoco.MjData):
+    """MuJoCo's passive viewer window (render_mode 'human'); RenderError where there is no
+    display to open it on."""
+    if platform.system() == "Linux" and not (os.environ.get("DISPLAY")
+                                             or os.environ.get("WAYLAND_DISPLAY")):
+        raise RenderError("render_mode 'human' needs a display (DISPLAY is not set); use "
+                          "'rgb_array' or 'rgb_array_list' to record frames instead")
+    import mujoco.viewer
+
+    try:
+        return mujoco.viewer.launch_passive(model, data, show_left_ui=False,
+                                            show_right_ui=False)
+    except Exception as exc:  # noqa: BLE001 - GLFW and platform errors vary
+        raise RenderError(f"render_mode 'human' could not open a window: {exc}") from None

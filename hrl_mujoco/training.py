@@ -78,6 +78,8 @@ class TrainArgs(ScenarioArgs, NoiseArgs):
     resume: bool = arg(False, "continue the run in --out from its checkpoint")
     checkpoint_every: int = arg(100, "write the checkpoint every K episodes (and at the end)")
     quiet: bool = arg(False, "no progress bar")
+    track: bool = arg(False, "also log to Weights & Biases (offline unless WANDB_MODE says "
+                             "otherwise; pip install 'hrl-mujoco[wandb]')")
     # --- hyperparameters ---------------------------------------------------------------------
     warmup_episodes: int = arg(100, "first episodes acted by the slot rule, replay only (paper)")
     gamma: float = arg(0.9394, "discount per second of simulated time: 0.8 per decision of "
@@ -90,6 +92,11 @@ class TrainArgs(ScenarioArgs, NoiseArgs):
     epsilon_schedule: Literal["episode", "step"] = arg(
         "episode", "decay epsilon after every learning episode (ours, measured), or every step")
     epsilon_min: float = arg(0.01, "epsilon floor")
+    exploration_seconds: float = arg(3.57, "s: epsilon is the chance of a random decision per "
+                                           "this much driving; a decision of nominal length d "
+                                           "explores with 1 - (1 - epsilon)^(d / this). 3.57 s "
+                                           "is the slot rule's mean waypoint step, so waypoint "
+                                           "decisions explore with epsilon itself")
     updates_per_step: float = arg(1.0, "gradient updates per env step collected, run after "
                                        "each episode (fractions carry over)")
     target_update_every: int = arg(100, "updates between target-network syncs")
@@ -102,7 +109,7 @@ class TrainArgs(ScenarioArgs, NoiseArgs):
 
 
 # Arguments that may change between a run and its --resume without changing its result.
-RESUME_FREE = ("episodes", "out", "resume", "checkpoint_every", "quiet")
+RESUME_FREE = ("episodes", "out", "resume", "checkpoint_every", "quiet", "track")
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -188,6 +195,8 @@ def check_args(a: TrainArgs) -> None:
     need(finite("reward_scale") and a.reward_scale > 0.0, "reward_scale", "> 0")
     need(finite("max_grad_norm") and a.max_grad_norm >= 0.0, "max_grad_norm", ">= 0")
     need(a.threads >= 1, "threads", ">= 1")
+    need(finite("exploration_seconds") and a.exploration_seconds > 0.0, "exploration_seconds",
+         "> 0")
     if a.noise_std is not None:
         need(finite("noise_std") and a.noise_std >= 0.0, "noise_std", ">= 0")
     try:
@@ -232,18 +241,16 @@ def sigint_deferred() -> Iterator[None]:
 
 
 class RunLog:
-    """progress.csv (one row per episode) and TensorBoard scalars, resumable at an episode."""
+    """progress.csv (one row per episode), TensorBoard scalars and, when tracking, Weights &
+    Biases (the same scalar names); resumable at an episode."""
 
-    def __init__(self, out: Path, columns: list[str], start_episode: int):
+    def __init__(self, out: Path, columns: list[str], start_episode: int,
+                 track: dict[str, Any] | None = None):
         self.columns = columns
         path = out / CSV_NAME
         kept: list[str] = []
-        if start_episode > 0 and path.exists():  # drop rows newer than the checkpoint
-            with open(path, newline="") as f:
-                lines = f.read().splitlines()
-            if lines and lines[0].split(",") == columns:
-                kept = [ln for ln in lines[1:] if ln.split(",", 1)[0].isdigit()
-                        and int(ln.split(",", 1)[0]) < start_episode][:start_episode]
+        if start_episode > 0:  # the rows up to the checkpoint, whole, or the run is damaged
+            kept = self._rows_before(path, columns, start_episode)
         # Rewritten atomically (a kill now keeps the old log), then appended row by row.
         write_text(path, ",".join(columns) + "\n" + "".join(ln + "\n" for ln in kept))
         self.file = open(path, "a", newline="")  # noqa: SIM115 - open for the run, see close()
@@ -255,6 +262,29 @@ class RunLog:
             self.tb = SummaryWriter(str(out / TB_NAME), purge_step=start_episode or None)
         except ImportError:  # tensorboard is optional
             pass
+        self.wandb = None
+        if track is not None:
+            self.wandb = _start_wandb(out, track)
+
+    @staticmethod
+    def _rows_before(path: Path, columns: list[str], start_episode: int) -> list[str]:
+        remedy = ("resume needs every row before the checkpoint: restore the file, or train "
+                  "again into another --out")
+        try:
+            lines = path.read_text().splitlines()
+        except FileNotFoundError:
+            raise UserError(f"{path}: the training log is missing; {remedy}") from None
+        if not lines or lines[0].split(",") != columns:
+            raise UserError(f"{path}: damaged training log (its header is not this run's); "
+                            f"{remedy}")
+        kept = [ln for ln in lines[1:] if ln.split(",", 1)[0].isdigit()
+                and int(ln.split(",", 1)[0]) < start_episode]
+        whole = [ln for ln in kept if len(next(csv.reader([ln]))) == len(columns)]
+        if len(whole) != start_episode or [int(ln.split(",", 1)[0]) for ln in whole] != list(
+                range(start_episode)):
+            raise UserError(f"{path}: damaged training log ({len(whole)} whole rows of the "
+                            f"{start_episode} before the checkpoint); {remedy}")
+        return whole
 
     def row(self, values: dict[str, Any]) -> None:
         self.writer.writerow([_fmt(values[c]) for c in self.columns])
@@ -264,11 +294,27 @@ class RunLog:
         if self.tb is not None:
             for name, value in values.items():
                 self.tb.add_scalar(name, value, step)
+        if self.wandb is not None:
+            self.wandb.log(values, step=step)
 
     def close(self) -> None:
         self.file.close()
         if self.tb is not None:
             self.tb.close()
+        if self.wandb is not None:
+            self.wandb.finish()
+
+
+def _start_wandb(out: Path, config: dict[str, Any]) -> Any:
+    """A Weights & Biases run in the run folder: offline (no network needed; ``wandb sync``
+    uploads it later) unless WANDB_MODE says otherwise."""
+    try:
+        import wandb
+    except ImportError:
+        raise UserError("--track needs Weights & Biases: pip install 'hrl-mujoco[wandb]'") from None
+    return wandb.init(project=os.environ.get("WANDB_PROJECT", "hrl-mujoco"),
+                      name=out.name, dir=str(out), config=config,
+                      mode=os.environ.get("WANDB_MODE", "offline"), reinit="create_new")
 
 
 def _fmt(value: Any) -> str:
@@ -287,16 +333,24 @@ class ExplorationPolicy:
         self.trainer, self.warm = trainer, warm
         self.history = trainer.new_history()
         self.epsilon = trainer.epsilon
+        # A direct-control primitive is held for direct_hold_time; a waypoint step's length
+        # is only known afterwards, so it counts as the nominal exploration_seconds.
+        cfg, a = trainer.env.config, trainer.args
+        nominal = cfg.direct_hold_time if cfg.control == "direct" else a.exploration_seconds
+        self._exponent = nominal / a.exploration_seconds
 
     def reset(self) -> None:
         self.history.clear()
+        self.trainer.warm_policy.reset()  # a rule may keep state (the direct rule's estimate)
 
     def __call__(self, obs: np.ndarray) -> tuple[int, int]:
         t, a = self.trainer, self.trainer.args
         history = self.history.observe(obs)
         if self.warm:
             return t.warm_policy(obs)
-        action = t.agent.act(history, 1.0 if self.warm else self.epsilon, t.rng)
+        explore = 1.0 if self.warm else (self.epsilon if self._exponent == 1.0 else
+                                         1.0 - (1.0 - self.epsilon) ** self._exponent)
+        action = t.agent.act(history, explore, t.rng)
         if not self.warm and a.epsilon_schedule == "step":
             self.epsilon = max(a.epsilon_min, self.epsilon * a.epsilon_decay)
         return action
@@ -381,6 +435,7 @@ class Trainer:
             if changed:
                 raise UserError(f"{out} was trained in another scenario (fields "
                                 f"{', '.join(changed)}); it cannot be resumed exactly")
+            RunLog._rows_before(out / CSV_NAME, self._columns(), int(ckpt["episode"]))
         try:
             out.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -441,7 +496,8 @@ class Trainer:
             "args": dataclasses.asdict(a), "method": dataclasses.asdict(self.spec),
             "env_overrides": self.env_overrides, "scenario": self.scenario,
             "history": self.history_length})
-        self.log = RunLog(self.out, self._columns(), self.start)
+        self.log = RunLog(self.out, self._columns(), self.start,
+                          track=dataclasses.asdict(a) if a.track else None)
         bar = tqdm(range(self.start, a.episodes), initial=self.start, total=a.episodes,
                    desc=a.method, unit="ep", disable=a.quiet, dynamic_ncols=True)
         self.wall0, episode, completed = time.perf_counter(), self.start, self.start

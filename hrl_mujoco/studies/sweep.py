@@ -19,7 +19,7 @@ from typing import Any
 from hrl_mujoco.config import CONDITION_FIELDS, ScenarioConfig
 from hrl_mujoco.errors import UserError
 from hrl_mujoco.eval import sweep_report
-from hrl_mujoco.files import read_json, save_figure, write_json, write_text
+from hrl_mujoco.files import read_json, read_kept, save_figure, write_json, write_text
 from hrl_mujoco.studies.runner import Unit, run_units
 
 
@@ -80,8 +80,8 @@ def run_point(point: Point, episodes: int, seed: int, out: str,
 
     torch.set_num_threads(1)
     done = point_file(out, point)
-    if done.exists():
-        return read_json(done, "sweep point", "delete it to recompute the point")
+    if done.exists() and (kept := read_kept(done, "sweep point")) is not None:
+        return kept
     label, policy, overrides = load_policy(point.policy, scenario)
     scenario = {"noise_std": 0.0, **overrides, **(scenario or {}), **dict(point.values)}
     metrics = evaluate(lambda: LaneChangeEnv(**scenario), policy, episodes, seed,

@@ -15,7 +15,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -23,7 +22,7 @@ from typing import Any
 from hrl_mujoco.config import NOISE_STD, ScenarioConfig
 from hrl_mujoco.errors import UserError
 from hrl_mujoco.eval import table_report
-from hrl_mujoco.files import read_json, save_figure, write_json, write_text
+from hrl_mujoco.files import read_json, read_kept, save_figure, write_json, write_text
 from hrl_mujoco.methods import METHODS, PAPER_TABLE_I
 from hrl_mujoco.studies.runner import Unit, run_units
 
@@ -46,6 +45,7 @@ class GridSettings:
     eval_seed: int = 0  # training seeds are >= 2^31, so evaluation scenarios are never trained on
     noise_std: float = NOISE_STD  # observation noise of the noisy rows
     scenario: dict = dataclasses.field(default_factory=dict)  # scenario fields of every cell
+    track: bool = False  # log the cells' training to Weights & Biases (not a result setting)
 
 
 def warmup_episodes(episodes: int) -> int:
@@ -58,15 +58,6 @@ POLICY_FILE = "policy.pt"  # a trained cell's greedy weights, small enough to co
 
 def cell_file(out: str | os.PathLike, cell: Cell) -> Path:
     return Path(out) / "cells" / cell.name / "cell.json"
-
-
-def _kept(path: Path, what: str) -> dict[str, Any] | None:
-    """A kept result, or None when it is damaged (then it is recomputed from its inputs)."""
-    try:
-        return read_json(path, what, "")
-    except UserError:
-        print(f"hrl-mujoco: {path} is damaged: recomputing it", file=sys.stderr)
-        return None
 
 
 def _cell_policy(cell: Cell, settings: GridSettings, folder: Path
@@ -95,8 +86,8 @@ def _cell_policy(cell: Cell, settings: GridSettings, folder: Path
             method=cell.method, noise=cell.noise, noise_std=noise_std if cell.noise else None,
             episodes=settings.episodes, seed=cell.seed, out=str(run),
             resume=(run / "checkpoint.pt").exists(), quiet=True,
-            checkpoint_every=max(1, settings.episodes // 10), warmup_episodes=warmup),
-            scenario=settings.scenario)
+            checkpoint_every=max(1, settings.episodes // 10), warmup_episodes=warmup,
+            track=settings.track), scenario=settings.scenario)
     if (run / "checkpoint.pt").exists():
         export_policy(run / "checkpoint.pt", kept)  # the weights alone, committed with results
     policy = load_checkpoint_policy(kept)
@@ -120,7 +111,7 @@ def run_cell(cell: Cell, settings: GridSettings, out: str) -> dict[str, Any]:
 
     torch.set_num_threads(1)  # one core per cell: the runner spreads the grid over the cores
     done = cell_file(out, cell)
-    if done.exists() and (kept := _kept(done, "cell result")) is not None:
+    if done.exists() and (kept := read_kept(done, "cell result")) is not None:
         return kept
     folder = done.parent
     folder.mkdir(parents=True, exist_ok=True)
@@ -154,7 +145,7 @@ def reevaluate_cell(cell: Cell, settings: GridSettings, out: str, eval_seed: int
     torch.set_num_threads(1)
     folder = cell_file(out, cell).parent
     done = folder / f"reevaluated_seed{eval_seed}.json"
-    if done.exists() and (kept := _kept(done, "re-evaluated cell")) is not None:
+    if done.exists() and (kept := read_kept(done, "re-evaluated cell")) is not None:
         return kept
     original = read_json(cell_file(out, cell), "cell result",
                          "run the grid first (without --reevaluate)")
@@ -217,7 +208,9 @@ def run_table(out: str, methods: list[str], seeds: int, settings: GridSettings, 
         before = read_json(saved, "grid settings file", "delete it, or use another --out")
         # A folder made before a setting existed holds that setting's default.
         before = {**dataclasses.asdict(GridSettings()), **before}
-        if before != dataclasses.asdict(settings):
+        mine = dataclasses.asdict(settings)
+        before["track"] = mine["track"]  # how a run is logged does not change its results
+        if before != mine:
             raise UserError(f"{folder} holds a grid with other settings {before}; use another "
                             f"--out")
     else:

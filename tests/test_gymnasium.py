@@ -1,0 +1,184 @@
+"""Gymnasium users: rendering modes, videos in simulated time, per-episode conditions, outside
+policies (a function, an object with predict, an SB3 model), experiment tracking."""
+
+import json
+import sys
+import textwrap
+
+import gymnasium as gym
+import pytest
+
+import hrl_mujoco  # noqa: F401  (registers the ids)
+from hrl_mujoco.cli import main
+from hrl_mujoco.rendering import RenderError, select_backend
+
+
+@pytest.fixture(scope="module")
+def backend():
+    try:
+        return select_backend()
+    except RenderError as exc:
+        pytest.skip(f"no OpenGL backend on this machine: {exc}")
+
+
+def test_render_modes_and_frame_rate(backend):
+    env = gym.make("hrl_mujoco/LaneChange-v0", render_mode="rgb_array_list", camera="top",
+                   width=96, height=64)
+    assert env.metadata["render_fps"] == 20.0  # 1 / control period
+    env.reset(seed=0)
+    _, _, _, _, info = env.step((0, 2))  # wait: 0.65 s, 13 control periods
+    frames = env.render()
+    assert len(frames) == 1 + round(info["step_duration"] / 0.05)  # the reset frame + periods
+    assert frames[0].shape == (64, 96, 3) and env.render() == []  # drained
+    single = gym.make("hrl_mujoco/LaneChange-v0", render_mode="rgb_array", width=80, height=60)
+    single.reset(seed=0)
+    assert single.render().shape == (60, 80, 3)
+    quiet = gym.make("hrl_mujoco/LaneChange-v0")
+    quiet.reset(seed=0)
+    assert quiet.render() is None
+    with pytest.raises(ValueError, match="camera 'side'"):
+        gym.make("hrl_mujoco/LaneChange-v0", camera="side")
+
+
+def test_human_mode_needs_a_display(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    env = gym.make("hrl_mujoco/LaneChange-v0", render_mode="human")
+    if sys.platform.startswith("linux"):
+        with pytest.raises(RenderError, match="needs a display"):
+            env.reset(seed=0)
+
+
+def test_record_video_plays_in_simulated_time(tmp_path, backend):
+    pytest.importorskip("moviepy")
+    import imageio_ffmpeg
+
+    from hrl_mujoco.wrappers import RecordVideo
+
+    env = gym.make("hrl_mujoco/LaneChange-v0", render_mode="rgb_array_list", width=96,
+                   height=64, time_limit=4.0)
+    env = RecordVideo(env, str(tmp_path), episode_trigger=lambda k: True, disable_logger=True)
+    env.reset(seed=0)
+    done = False
+    while not done:
+        _, _, terminated, truncated, info = env.step((0, 1))
+        done = terminated or truncated
+    recorded = len(env.recorded_frames)
+    env.close()
+    # The reset frame and one per control period: the video lasts the simulated time.
+    assert recorded == 1 + round(info["sim_time"] / 0.05) == 81
+    (video,) = tmp_path.glob("*.mp4")
+    reader = imageio_ffmpeg.read_frames(str(video))
+    meta = next(reader)
+    frames = sum(1 for _ in reader)
+    assert meta["fps"] == pytest.approx(20.0)
+    assert recorded - 1 <= frames <= recorded  # moviepy may drop the last frame
+    assert meta["duration"] == pytest.approx(info["sim_time"], abs=0.06)
+
+
+def test_reset_options_set_conditions_for_one_episode():
+    env = gym.make("hrl_mujoco/LaneChange-v0")
+    env.reset(seed=0, options={"tyre_friction": 0.3, "noise_std": 0.1})
+    physics = env.unwrapped.physics
+    assert env.unwrapped.config.noise_std == 0.1 and physics.model.pair_friction[0, 0] == 0.3
+    env.reset(seed=0)
+    assert env.unwrapped.config.noise_std == 0.0 and physics.model.pair_friction[0, 0] == 1.0
+    with pytest.raises(ValueError, match="'lane_width' is not a condition field"):
+        env.reset(seed=0, options={"lane_width": 3.0})
+    with pytest.raises(ValueError, match="tyre_friction"):
+        env.reset(seed=0, options={"tyre_friction": 9.0})
+
+
+@pytest.fixture()
+def policy_module(tmp_path, monkeypatch):
+    (tmp_path / "my_policies.py").write_text(textwrap.dedent("""
+        def always_wait(obs):
+            return (0, 2)
+
+        class Flat:
+            def predict(self, obs):
+                return 1, None  # (action, state) like SB3: follow, short
+
+        flat = Flat()
+    """))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    return "my_policies"
+
+
+def test_outside_policies_are_evaluated(policy_module, capsys):
+    assert main(["evaluate", "--policy", f"{policy_module}:always_wait", "--episodes", "2",
+                 "--quiet"]) == 0
+    waiting = json.loads(capsys.readouterr().out)
+    assert waiting["terminations"] == {"timeout": 2} and waiting["policy"].endswith("always_wait")
+    assert main(["evaluate", "--policy", f"{policy_module}:flat", "--episodes", "2",
+                 "--quiet"]) == 0
+    assert json.loads(capsys.readouterr().out)["mean_decisions"] > 1
+    assert main(["evaluate", "--policy", f"{policy_module}:nothing", "--episodes", "1"]) == 2
+    assert "has no callable or predict() object 'nothing'" in capsys.readouterr().err
+
+
+def test_an_sb3_model_is_loaded_without_running_code_from_it(tmp_path, monkeypatch, capsys):
+    sb3 = pytest.importorskip("stable_baselines3")
+    import cloudpickle
+
+    env = gym.make("hrl_mujoco/LaneChangeFlat-v0")
+    model = sb3.DQN("MlpPolicy", env, learning_starts=5, seed=0, verbose=0)
+    model.learn(20)
+    path = tmp_path / "dqn.zip"
+    model.save(path)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("code from the model file would run")
+
+    monkeypatch.setattr(cloudpickle, "loads", refuse)
+    assert main(["evaluate", "--policy", f"sb3:{path}", "--episodes", "2", "--quiet"]) == 0
+    metrics = json.loads(capsys.readouterr().out)
+    assert metrics["episodes"] == 2 and metrics["policy"] == f"sb3:{path}"
+    (tmp_path / "bad.zip").write_text("not a zip")
+    assert main(["evaluate", "--policy", f"sb3:{tmp_path / 'bad.zip'}", "--episodes", "1"]) == 2
+    assert "is not a Stable-Baselines3 model" in capsys.readouterr().err
+
+
+def test_set_and_scenario_files_reach_the_run_config(tmp_path, capsys):
+    scenario = tmp_path / "long.toml"
+    scenario.write_text('goal_distance = 100.0\nreward_time = -2.0\n')
+    out = tmp_path / "run"
+    assert main(["train", "--scenario", str(scenario), "--set", "traffic_speed_max=5.5",
+                 "--episodes", "2", "--warmup-episodes", "1", "--lstm-size", "8",
+                 "--hidden", "8", "--out", str(out), "--quiet"]) == 0
+    config = json.loads((out / "config.json").read_text())["scenario"]
+    assert (config["goal_distance"], config["reward_time"], config["traffic_speed_max"]) == (
+        100.0, -2.0, 5.5)
+    capsys.readouterr()
+    for argv, fragment in [(["--set", "grip=1"], "unknown scenario field 'grip'"),
+                           (["--set", "goal_distance=far"], "goal_distance=far: not a valid"),
+                           (["--set", "goal_distance=5000"], "'goal_distance'"),
+                           (["--scenario", "rainy"], "unknown scenario 'rainy'")]:
+        assert main(["evaluate", *argv, "--episodes", "1"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and fragment in err[0]
+
+
+def test_training_is_tracked_offline(tmp_path, monkeypatch):
+    pytest.importorskip("wandb")
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    monkeypatch.setenv("WANDB_SILENT", "true")
+    out = tmp_path / "run"
+    assert main(["train", "--track", "--episodes", "2", "--warmup-episodes", "1",
+                 "--lstm-size", "8", "--hidden", "8", "--out", str(out), "--quiet"]) == 0
+    runs = list((out / "wandb").glob("offline-run-*"))
+    assert len(runs) == 1 and list(runs[0].glob("*.wandb"))
+
+
+def test_a_damaged_training_log_stops_a_resume_with_its_name(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["train", "--episodes", "4", "--warmup-episodes", "1", "--lstm-size", "8",
+            "--hidden", "8", "--checkpoint-every", "2", "--out", str(out), "--quiet"]
+    assert main([*args[:2], "2", *args[3:]]) == 0  # two episodes, a checkpoint
+    log = out / "progress.csv"
+    log.write_text(log.read_text()[:-40])  # the last row cut short
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    assert main([*args, "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert f"{log}: damaged training log" in err and "restore the file" in err
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
