@@ -72,6 +72,17 @@ def verdict(difference: tuple[float, float, float]) -> str:
     return "not significant"
 
 
+def format_interval(value: tuple[float, float, float], decimals: int) -> str:
+    """'mean [low, high]' (only the mean when the interval is a point; 'n/a' without values)."""
+    mean, lo, hi = value
+    if not math.isfinite(mean):
+        return "n/a"
+    text = f"{mean:.{decimals}f}"
+    if lo == hi:
+        return text
+    return f"{text} [{lo:.{decimals}f}, {hi:.{decimals}f}]"
+
+
 def mean_ci(values: Iterable[float | None]) -> tuple[float, float]:
     """Mean and the half-width of its 95% Student-t interval over seeds (for figures that are
     not rates; kept beside the bootstrap for comparison)."""

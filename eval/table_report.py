@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .statistics import bootstrap_ci, bootstrap_difference, finite, verdict
+from .statistics import bootstrap_ci, bootstrap_difference, finite, format_interval, verdict
 
 COLUMNS = (  # (metrics key, column title, decimals)
     ("total_average_reward", "Total average reward", 0),
@@ -68,16 +68,6 @@ def summarise(results: Sequence[Mapping[str, Any]], methods: Sequence[str],
             row["paper"] = paper.get((method, noise))
             rows.append(row)
     return rows
-
-
-def _fmt(value: tuple[float, float, float], decimals: int) -> str:
-    mean, lo, hi = value
-    if not math.isfinite(mean):
-        return "n/a"
-    text = f"{mean:.{decimals}f}"
-    if lo == hi:
-        return text
-    return f"{text} [{lo:.{decimals}f}, {hi:.{decimals}f}]"
 
 
 def _row(rows, method, noise):
@@ -151,7 +141,7 @@ def table_markdown(rows: Sequence[Mapping[str, Any]], settings: Mapping[str, Any
     for r in rows:
         paper = ("{:.0f} / {} / {} / {}".format(*r["paper"]) if r["paper"] else "not in paper")
         lines.append(f"| {r['method']} | {'yes' if r['noise'] else 'no'} | {r['seeds']} | "
-                     + " | ".join(_fmt(r[k], d) for k, _, d in COLUMNS) + f" | {paper} |")
+                     + " | ".join(format_interval(r[k], d) for k, _, d in COLUMNS) + f" | {paper} |")
     lines += ["", "## The paper's claims", "",
               ("Each judged on the 95% bootstrap interval of the difference of seed means: "
                "holds when it lies above zero, does not hold when below, not significant when "

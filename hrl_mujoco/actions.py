@@ -70,6 +70,7 @@ class WaypointControl:
         self.gains = gains
         self.tracker = WaypointTracker(gains, cfg.control_period, cfg.max_accel, cfg.max_decel,
                                        cfg.lookahead_time, cfg.lookahead_min, cfg.max_jerk)
+        self.choices = cfg.choices
 
     def reset(self, speed: float) -> None:
         self.tracker.reset(speed)
@@ -78,7 +79,7 @@ class WaypointControl:
         cfg = self.cfg
         sub = planner.plan(option, choice, ego.x, ego.y, ego.speed, ego_lane, cfg.target_lane,
                            cfg.lane_width, cfg.max_accel, cfg.max_decel,
-                           cfg.max_subtrajectory_time, cfg.wait_time)
+                           cfg.max_subtrajectory_time, cfg.wait_time, self.choices)
         self.tracker.set_target(sub.path, sub.target_speed)
         return StepPlan(sub.end_x - cfg.waypoint_tolerance, sub.time_bound, sub.lane,
                         sub.follow_from_x, sub)

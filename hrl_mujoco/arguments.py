@@ -58,13 +58,16 @@ GAINS_HELP = "PID gains file (default: the committed tuned gains of the vehicle)
 class ScenarioArgs:
     """The scenario flags of every verb that builds an env."""
 
-    scenario: str = arg("paper", "scenario preset (paper) or a .toml/.json file of scenario "
-                                 "fields")
+    scenario: str = arg("paper", "scenario preset (paper, dense, urban50, wet, icy) or a "
+                                 ".toml/.json file of scenario fields")
     set: list[str] | None = arg(None, "FIELD=VALUE (repeatable): any scenario field, e.g. "
                                       "goal_distance=120 (hrl_mujoco/config.py lists them)")
     vehicle: str = arg("default", "vehicle: default, ford_escort, bmw_320i, vw_vanagon, or a "
                                   ".json/.toml file of vehicle fields")
     gains: str | None = arg(None, GAINS_HELP)
+    dynamics: Literal["mujoco", "single_track", "kinematic"] = arg(
+        "mujoco", "vehicle model: MuJoCo contact physics, or CommonRoad's single-track (ST) or "
+                  "kinematic (KS) model")
 
     def scenario_overrides(self) -> dict[str, Any]:
         """The scenario fields these flags set, validated (ValueError naming the field): the
@@ -77,6 +80,8 @@ class ScenarioArgs:
             out["vehicle"] = self.vehicle
         if self.gains is not None:
             out["gains"] = self.gains
+        if self.dynamics != "mujoco":
+            out["dynamics"] = self.dynamics
         from hrl_mujoco.config import ScenarioConfig
 
         ScenarioConfig.from_overrides(**out)

@@ -1,8 +1,9 @@
-"""``hrl-mujoco bench``: simulated seconds per wall second, ours against bare MuJoCo and highway-env.
+"""``hrl-mujoco bench``: simulated seconds per wall second, ours against bare MuJoCo and highway-env,
+and the env on each rung of the fidelity ladder (MuJoCo, CommonRoad ST, KS).
 
 A benchmark, not a test: it measures and prints. Everything runs in this one process on one core
 (MuJoCo and the env are single-threaded; highway-env is pure Python). The machines are shared
-and noisy, so the three measurements are interleaved in rounds and the ratios are the medians
+and noisy, so the measurements are interleaved in rounds and the ratios are the medians
 of the per-round ratios: a slow patch of the machine then hits all three alike.
 """
 
@@ -94,13 +95,20 @@ def render_fps(width: int = 640, height: int = 480, frames: int = 200,
             "render_size": f"{width}x{height}"}
 
 
+REDUCED = ("single_track", "kinematic")  # the fidelity ladder's cheaper rungs
+
+
 def run_bench(episodes: int = 20, rounds: int = 3,
               scenario: dict[str, Any] | None = None) -> dict[str, Any]:
-    env = LaneChangeEnv(**(scenario or {}))
+    scenario = {**(scenario or {}), "dynamics": "mujoco"}
+    env = LaneChangeEnv(**scenario)
+    reduced = {name: LaneChangeEnv(**{**scenario, "dynamics": name}) for name in REDUCED}
     highway = make_highway_env()
     per_round = max(1, episodes // rounds)
     totals = {"env_wall": 0.0, "raw_wall": 0.0, "sim": 0.0, "hw_wall": 0.0, "hw_sim": 0.0}
+    reduced_totals = {name: [0.0, 0.0] for name in REDUCED}  # wall, simulated seconds
     raw_ratios, hw_ratios = [], []
+    reduced_ratios: dict[str, list[float]] = {name: [] for name in REDUCED}
     for r in range(rounds):
         seeds = list(range(r * per_round, (r + 1) * per_round))
         env_wall, seconds = env_episodes(env, seeds)
@@ -110,6 +118,11 @@ def run_bench(episodes: int = 20, rounds: int = 3,
         totals["raw_wall"] += raw_wall
         totals["sim"] += sim
         raw_ratios.append(raw_wall / env_wall)
+        for name, other in reduced.items():  # the same seeds on each rung
+            wall, other_seconds = env_episodes(other, seeds)
+            reduced_totals[name][0] += wall
+            reduced_totals[name][1] += sum(other_seconds)
+            reduced_ratios[name].append((sum(other_seconds) / wall) / (sim / env_wall))
         if highway is not None:
             hw_wall, hw_sim = highway_episodes(highway, seeds[: max(1, len(seeds) // 3)])
             totals["hw_wall"] += hw_wall
@@ -122,6 +135,8 @@ def run_bench(episodes: int = 20, rounds: int = 3,
                                         if highway is not None else None),
         "env_over_raw": statistics.median(raw_ratios),
         "env_over_highway_env": statistics.median(hw_ratios) if hw_ratios else None,
+        **{f"{name}_realtime_factor": sim / wall for name, (wall, sim) in reduced_totals.items()},
+        **{f"{name}_over_mujoco": statistics.median(reduced_ratios[name]) for name in REDUCED},
         "episodes": per_round * rounds,
         "rounds": rounds,
         "simulated_seconds": totals["sim"],

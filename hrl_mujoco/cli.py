@@ -99,6 +99,35 @@ class TableArgs(ScenarioArgs):
 
 
 @dataclasses.dataclass
+class TransferArgs:
+    """Train each method on each vehicle model, evaluate every policy on every model."""
+
+    out: str | None = arg(None, "results folder; finished units are kept and skipped",
+                          required=True)
+    methods: str = arg("slot-pid,hddqn-pid-lstm", "comma-separated methods (rules are "
+                                                  "evaluated, not trained)")
+    dynamics: str = arg("mujoco,single_track,kinematic", "comma-separated vehicle models to "
+                                                        "train on")
+    evaluate_on: str = arg("mujoco,single_track,kinematic", "comma-separated vehicle models "
+                                                            "to evaluate on")
+    scenarios: str = arg("paper", "comma-separated scenario presets (paper, dense, urban50, "
+                                  "wet, icy)")
+    seeds: int = arg(3, "seeds per method, scenario and model")
+    episodes: int = arg(2000, "training episodes per unit (paper: 2000)")
+    eval_episodes: int = arg(200, "evaluation episodes per unit and model (paper: 200)")
+    eval_seed: int = arg(0, "first evaluation seed: unit seed s evaluates eval-seed + "
+                            "s * eval-episodes onwards (training seeds are >= 2^31)")
+    set: list[str] | None = arg(None, "FIELD=VALUE (repeatable): a scenario field for every "
+                                      "unit, e.g. noise_std=0.1")
+    vehicle: str = arg("default", "vehicle: default, ford_escort, bmw_320i, vw_vanagon, or a "
+                                  ".json/.toml file of vehicle fields")
+    runner: Literal["local", "ray"] = arg("local", "local process pool, or Ray tasks")
+    address: str | None = arg(None, "Ray cluster address (default: a local Ray runtime)")
+    workers: int = arg(0, "parallel units (0: all cores)")
+    quiet: bool = arg(False, "no progress bar")
+
+
+@dataclasses.dataclass
 class PipelineArgs(ScenarioArgs):
     """The main job on the default scenario: gains, train, evaluate, render, in one folder."""
 
@@ -272,6 +301,39 @@ def cmd_table(a: TableArgs) -> int:
     return 0
 
 
+def cmd_transfer(a: TransferArgs) -> int:
+    from hrl_mujoco.config import DYNAMICS
+    from hrl_mujoco.methods import METHODS
+    from hrl_mujoco.scenarios import PRESETS, parse_set
+    from hrl_mujoco.studies.transfer import TransferSettings, parse_list, run_transfer
+
+    for name in ("seeds", "episodes", "eval_episodes"):
+        _check_positive(name, getattr(a, name))
+    _check_runner(a)
+    if a.eval_seed < 0 or a.eval_seed + a.seeds * a.eval_episodes > 2 ** 31:
+        raise UserError("--eval-seed must keep the evaluation seeds in [0, 2^31): training "
+                        "seeds are above")
+    methods = parse_list("methods", a.methods, list(METHODS))
+    dynamics = parse_list("dynamics", a.dynamics, DYNAMICS)
+    evaluate_on = parse_list("evaluate-on", a.evaluate_on, DYNAMICS)
+    scenarios = parse_list("scenarios", a.scenarios, list(PRESETS))
+    fields = parse_set(a.set or [])
+    if a.vehicle != "default":
+        fields["vehicle"] = a.vehicle
+    for name in ("dynamics", "scenario"):
+        if name in fields:
+            raise UserError(f"--set {name}=...: use --{name}s (or --evaluate-on)")
+    settings = TransferSettings(episodes=a.episodes, eval_episodes=a.eval_episodes,
+                                eval_seed=a.eval_seed, evaluate_on=tuple(evaluate_on),
+                                scenario=fields)
+    workers = a.workers or os.cpu_count() or 1
+    summary = run_transfer(a.out, methods, dynamics, scenarios, a.seeds, settings,  # type: ignore[arg-type]
+                           a.runner, workers, a.address, not a.quiet, _command())
+    _print_json(summary)
+    print(Path(summary["files"][0]).read_text())
+    return 0
+
+
 def cmd_sweep(a: SweepArgs) -> int:
     from hrl_mujoco.studies.sweep import parse_param, run_sweep
 
@@ -365,6 +427,7 @@ def _verbs() -> dict[str, tuple[type, Callable[[Any], int]]]:
         "tune-pid": (TunePidArgs, cmd_tune_pid),
         "table": (TableArgs, cmd_table),
         "sweep": (SweepArgs, cmd_sweep),
+        "transfer": (TransferArgs, cmd_transfer),
         "bench": (BenchArgs, cmd_bench),
         "vehicle-check": (VehicleCheckArgs, cmd_vehicle_check),
     }

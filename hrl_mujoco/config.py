@@ -11,6 +11,8 @@ import dataclasses
 import math
 from typing import Any
 
+from hrl_mujoco.planner import ChoiceTable, choice_table
+
 # The observation noise that --noise switches on (std as a fraction of each value's scale). The
 # paper gives no level; at 0.25 the slot rule loses about as much as the paper's (99% -> 81%).
 NOISE_STD = 0.25
@@ -20,6 +22,9 @@ NOISE_STD = 0.25
 CONDITION_FIELDS = ("tyre_friction", "ego_mass_scale", "actuator_delay", "obs_dropout",
                     "noise_std", "traffic_speed_min", "traffic_speed_max",
                     "obstacle_distance_min", "obstacle_distance_max")
+
+TRAFFIC_MODELS = ("script", "idm")
+DYNAMICS = ("mujoco", "single_track", "kinematic")
 
 # Named reward terms, each with a weight in the config (``reward_<term>``), split between the
 # option (high-level) reward and the planner (low-level) reward as in the paper, section IV-E.
@@ -51,16 +56,22 @@ class ScenarioConfig:
     lookahead_time: float = 0.8  # s, look-ahead point distance per m/s of speed (lateral tracking)
     lookahead_min: float = 4.0  # m, shortest look-ahead distance
     waypoint_tolerance: float = 1.0  # m, a waypoint counts as reached this far before its x
+    speed_limit: float = 17.0 / 3.6  # m/s, the fastest choice's target speed (paper: 17 km/h);
+    #                                  the choices scale with it (hrl_mujoco/planner.py
+    #                                  choice_table: same time headways)
     control: str = "pid"  # 'pid' (waypoints + PID) or 'direct' (held throttle/steer/brake)
     direct_hold_time: float = 0.5  # s, how long one direct-control primitive is held
     gains: str | None = None  # path of a PID gains file; None: the committed gains of the vehicle
     vehicle: str = "default"  # preset (default, ford_escort, bmw_320i, vw_vanagon) or a .json /
     #                          .toml file of vehicle fields (hrl_mujoco/vehicle.py)
+    dynamics: str = "mujoco"  # vehicle model: 'mujoco' (contact physics), 'single_track' or
+    #                           'kinematic' (CommonRoad ST / KS; hrl_mujoco/reduced_physics.py)
 
     # --- scripted traffic -------------------------------------------------------------------
     obstacle_distance_min: float = 29.0  # m ahead of the ego (centre to centre), authors' code
     obstacle_distance_max: float = 59.0  # m, authors' code
-    car_a_offset: float = 0.0  # m, car A starts beside the ego (authors' code)
+    car_a_offset: float = 0.0  # m, car A starts beside the ego (authors' code); it may start
+    #                            behind the road's rear end (traffic cars need no ground)
     car_b_gap: float = 9.0  # m, car B starts this far ahead of car A (authors' code)
     traffic_speed_min: float = 3.5  # m/s (12.6 km/h); ours: urban flow around the ego's
     traffic_speed_max: float = 6.0  # m/s (21.6 km/h)   choice speeds (7 to 17 km/h)
@@ -68,6 +79,21 @@ class ScenarioConfig:
     traffic_speed_period: float = 8.0  # s, period of that profile (random phase per car)
     traffic_min_gap: float = 2.0  # m, bumper gap a traffic car keeps at standstill
     traffic_time_gap: float = 1.0  # s, extra gap per m/s of speed (car following)
+    target_lane_cars: int = 2  # cars in the target lane: car A at car_a_offset, then a platoon
+    #                            ahead of it (the observation shows two of them: see env.py)
+    traffic_spacing_min: float = 0.0  # m, centre spacing between successive target-lane cars,
+    traffic_spacing_max: float = 0.0  # m  drawn per gap from [min, max]; 0: car_b_gap (paper)
+    traffic_model: str = "script"  # 'script': keep the gap, match a cutting-in ego at once
+    #                                (paper); 'idm': drivers (IDM with reaction delay and
+    #                                bounded braking, the fields below; hrl_mujoco/traffic.py)
+    idm_time_headway: float = 1.0  # s, T (Treiber & Kesting, "Traffic Flow Dynamics", table
+    idm_min_gap: float = 2.0  # m, s0        11.2, city traffic)
+    idm_accel: float = 1.0  # m/s^2, a
+    idm_comfort_decel: float = 1.5  # m/s^2, b
+    idm_max_decel: float = 4.0  # m/s^2; braking bound, the traffic car's 6 kN force cap (0.4 g)
+    idm_reaction_time: float = 0.6  # s, a driver reacts to the gap as it was this long ago
+    #                                 (0.6 to 1.2 s in Treiber & Kesting's human driver model);
+    #                                 a whole number of control periods
 
     # --- goal and events --------------------------------------------------------------------
     goal_distance: float = 90.0  # m ahead of the ego start, in the target lane (authors' code)
@@ -114,6 +140,16 @@ class ScenarioConfig:
     def delay_periods(self) -> int:
         """Control periods of actuator delay."""
         return round(self.actuator_delay / self.control_period)
+
+    @property
+    def reaction_periods(self) -> int:
+        """Control periods of the IDM drivers' reaction delay."""
+        return round(self.idm_reaction_time / self.control_period)
+
+    @property
+    def choices(self) -> ChoiceTable:
+        """The planner's choices at this speed limit (hrl_mujoco/planner.py choice_table)."""
+        return choice_table(self.speed_limit)
 
     @property
     def substeps(self) -> int:
@@ -164,13 +200,14 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "max_accel": (0.0, 5.0, True),
     "max_decel": (0.0, 8.0, True),
     "max_jerk": (0.0, 100.0, True),
+    "speed_limit": (1.0, 40.0, False),
     "lookahead_time": (0.0, 5.0, False),
     "lookahead_min": (0.5, 50.0, False),
     "waypoint_tolerance": (0.0, 5.0, False),
     "direct_hold_time": (0.0, 5.0, True),
     "obstacle_distance_min": (10.0, 1000.0, False),
     "obstacle_distance_max": (10.0, 1000.0, False),
-    "car_a_offset": (-50.0, 50.0, False),
+    "car_a_offset": (-500.0, 50.0, False),
     "car_b_gap": (4.5, 100.0, False),
     "traffic_speed_min": (0.0, 25.0, False),
     "traffic_speed_max": (0.0, 25.0, False),
@@ -178,6 +215,14 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "traffic_speed_period": (0.0, 1000.0, True),
     "traffic_min_gap": (0.0, 50.0, False),
     "traffic_time_gap": (0.0, 10.0, False),
+    "traffic_spacing_min": (0.0, 200.0, False),
+    "traffic_spacing_max": (0.0, 200.0, False),
+    "idm_time_headway": (0.0, 5.0, False),
+    "idm_min_gap": (0.0, 20.0, False),
+    "idm_accel": (0.0, 5.0, True),
+    "idm_comfort_decel": (0.0, 8.0, True),
+    "idm_max_decel": (0.0, 10.0, True),
+    "idm_reaction_time": (0.0, 3.0, False),
     "goal_distance": (10.0, 1000.0, False),
     "goal_tolerance": (0.0, 100.0, False),
     "safety_margin": (0.0, 5.0, False),
@@ -193,6 +238,13 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
 }
 
 
+def _check_choice(cfg: ScenarioConfig, name: str, known: tuple[str, ...]) -> None:
+    value = getattr(cfg, name)
+    if value not in known:
+        raise ValueError(f"scenario field '{name}' must be one of {', '.join(known)}; got "
+                         f"{value!r}")
+
+
 def _validate(cfg: ScenarioConfig) -> None:
     for name, (lo, hi, lo_open) in _RANGES.items():
         _check_number(cfg, name, lo, hi, lo_open=lo_open)
@@ -201,8 +253,23 @@ def _validate(cfg: ScenarioConfig) -> None:
             _check_number(cfg, f.name, -1e6, 1e6)
     _check_number(cfg, "target_lane", 1, 1, integer=True)
     _check_number(cfg, "obs_history", 1, 100, integer=True)
-    if cfg.control not in ("pid", "direct"):
-        raise ValueError(f"scenario field 'control' must be 'pid' or 'direct', got {cfg.control!r}")
+    _check_number(cfg, "target_lane_cars", 2, 30, integer=True)
+    _check_choice(cfg, "control", ("pid", "direct"))
+    _check_choice(cfg, "traffic_model", TRAFFIC_MODELS)
+    _check_choice(cfg, "dynamics", DYNAMICS)
+    if cfg.control == "direct" and cfg.speed_limit != ScenarioConfig.speed_limit:
+        raise ValueError("scenario field 'speed_limit' cannot change with control='direct': the "
+                         "direct-control primitives are set for the paper's speeds (use "
+                         "control='pid')")
+    if cfg.traffic_spacing_min > cfg.traffic_spacing_max:
+        raise ValueError("scenario field 'traffic_spacing_min' must be <= 'traffic_spacing_max'")
+    if cfg.target_lane_cars > 2 and cfg.traffic_spacing_max < 4.5:
+        raise ValueError(f"scenario field 'target_lane_cars' = {cfg.target_lane_cars} needs "
+                         f"'traffic_spacing_min'/'traffic_spacing_max' (the platoon's spacing, "
+                         f">= 4.5 m: a car length)")
+    if 0.0 < cfg.traffic_spacing_min < 4.5:
+        raise ValueError(f"scenario field 'traffic_spacing_min' = {cfg.traffic_spacing_min} m "
+                         f"is shorter than a car (>= 4.5 m, or 0 for the paper's car_b_gap)")
     if cfg.gains is not None and not isinstance(cfg.gains, str):
         raise ValueError(f"scenario field 'gains' must be a path string or None, got {cfg.gains!r}")
     if not isinstance(cfg.vehicle, str):
@@ -215,6 +282,10 @@ def _validate(cfg: ScenarioConfig) -> None:
     if abs(ratio - round(ratio)) > 1e-9 * ratio:
         raise ValueError(f"scenario field 'control_period' = {cfg.control_period} s must be a whole "
                          f"number of physics steps (physics_dt = {cfg.physics_dt} s)")
+    reaction_periods = cfg.idm_reaction_time / cfg.control_period
+    if abs(reaction_periods - round(reaction_periods)) > 1e-9 * max(reaction_periods, 1.0):
+        raise ValueError(f"scenario field 'idm_reaction_time' = {cfg.idm_reaction_time} s must "
+                         f"be a whole number of control periods ({cfg.control_period} s)")
     delay_periods = cfg.actuator_delay / cfg.control_period
     if abs(delay_periods - round(delay_periods)) > 1e-9 * max(delay_periods, 1.0):
         raise ValueError(f"scenario field 'actuator_delay' = {cfg.actuator_delay} s must be a "

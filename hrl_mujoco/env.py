@@ -31,17 +31,29 @@ from hrl_mujoco.actions import DirectControl, FlatActions, HierarchicalActions, 
 from hrl_mujoco.config import CONDITION_FIELDS, ScenarioConfig
 from hrl_mujoco.controllers.gains import ControllerGains, committed_gains_path, load_gains
 from hrl_mujoco.physics import EgoState, ScenePhysics
-from hrl_mujoco.task import NUM_CARS, LaneChangeTask, LaneWatch, StepEvents
-from hrl_mujoco.traffic import SpeedProfile, traffic_commands
+from hrl_mujoco.scenarios import scenario_fields
+from hrl_mujoco.task import LaneChangeTask, LaneWatch, StepEvents
+from hrl_mujoco.traffic import IDMDrivers, IDMParams, SpeedProfile, traffic_commands
 from hrl_mujoco.vehicle import load_vehicle
 
 OBS_SIZE = 14
 OBS_BOUND = 1000.0
+ABSENT_DISTANCE = 100.0  # m; car A or B where the platoon has none: a parked car this far off
 MAX_HEIGHT_CHANGE = 0.5  # m; the chassis leaving its ride height by more means a flip or a jump
 
 # Per-control-period record fields (when ``record_trace`` is on): used by metrics and videos.
 TRACE_FIELDS = ("t", "x", "y", "yaw", "speed", "lateral_speed", "yaw_rate", "steer", "throttle",
                 "brake", "option", "choice")
+
+
+def make_physics(cfg: ScenarioConfig, vehicle):
+    """The vehicle model the config names: MuJoCo's contact physics, or a reduced model."""
+    if cfg.dynamics == "mujoco":
+        return ScenePhysics(cfg.lane_width, cfg.road_length, cfg.road_start, cfg.physics_dt,
+                            vehicle, cfg.control_period, cfg.target_lane_cars)
+    from hrl_mujoco.reduced_physics import ReducedPhysics
+
+    return ReducedPhysics(cfg, vehicle)
 
 
 def obs_scale(cfg: ScenarioConfig) -> np.ndarray:
@@ -59,12 +71,15 @@ class LaneChangeEnv(gym.Env):
     action_type_class: ClassVar[type] = HierarchicalActions
 
     def __init__(self, render_mode: str | None = None, camera: str = "chase", width: int = 640,
-                 height: int = 480, **overrides: Any):
+                 height: int = 480, scenario: str | None = None, **overrides: Any):
         """``render_mode``: None, 'rgb_array' (render() gives the current frame),
         'rgb_array_list' (the frames since the last render(), one per control period) or
         'human' (a MuJoCo viewer window, updated every control period); ``camera`` 'chase' or
-        'top' and the frame size in pixels; every other keyword is a scenario field."""
-        self.config = ScenarioConfig.from_overrides(**overrides)
+        'top' and the frame size in pixels; ``scenario`` a preset name (hrl_mujoco/scenarios.py:
+        paper, dense, urban50, wet, icy) or a .toml/.json file of fields; every other keyword is
+        a scenario field, over the scenario's."""
+        fields = scenario_fields(scenario) if scenario is not None else {}
+        self.config = ScenarioConfig.from_overrides(**{**fields, **overrides})
         cfg = self.config
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r} is not one of "
@@ -76,8 +91,7 @@ class LaneChangeEnv(gym.Env):
         self._frames: list[np.ndarray] = []  # rgb_array_list: since the last render()
         self._viewer = None
         self.vehicle = load_vehicle(cfg.vehicle)
-        self.physics = ScenePhysics(cfg.lane_width, cfg.road_length, cfg.road_start,
-                                    cfg.physics_dt, self.vehicle, cfg.control_period)
+        self.physics = make_physics(cfg, self.vehicle)
         self.physics.set_conditions(cfg.tyre_friction, cfg.ego_mass_scale)
         self._standing = cfg  # the conditions an episode starts from (set_conditions)
         self.task = LaneChangeTask(cfg, self.physics)
@@ -93,6 +107,10 @@ class LaneChangeEnv(gym.Env):
         self._renderer = None
         self._obs_scale = obs_scale(cfg)
         self._car_length = 2.0 * self.physics.traffic_half_extents[1][0]  # for car following
+        self._drivers = None if cfg.traffic_model == "script" else IDMDrivers(
+            IDMParams(cfg.idm_time_headway, cfg.idm_min_gap, cfg.idm_accel,
+                      cfg.idm_comfort_decel, cfg.idm_max_decel),
+            cfg.reaction_periods, self.physics.traffic_servo_time, self._car_length)
         self.record_trace = False  # set True to get info["trace"] (per control period)
         self.control_callback: Callable[[LaneChangeEnv], None] | None = None  # e.g. video frames
         self._profiles: list[SpeedProfile] = []
@@ -136,14 +154,23 @@ class LaneChangeEnv(gym.Env):
         if options or self.config is not self._standing:
             self._use_config(self._with_conditions(self._standing, dict(options or {})))
         cfg, rng = self.config, self.np_random
+        moving = cfg.target_lane_cars
         obstacle_x = float(rng.uniform(cfg.obstacle_distance_min, cfg.obstacle_distance_max))
-        speeds = rng.uniform(cfg.traffic_speed_min, cfg.traffic_speed_max, size=2)
-        phases = rng.uniform(0.0, 2.0 * math.pi, size=2)
+        speeds = rng.uniform(cfg.traffic_speed_min, cfg.traffic_speed_max, size=moving)
+        phases = rng.uniform(0.0, 2.0 * math.pi, size=moving)
         self._profiles = [SpeedProfile(0.0)] + [
             SpeedProfile(float(s), cfg.traffic_speed_variation, cfg.traffic_speed_period,
                          float(p)) for s, p in zip(speeds, phases)]
-        car_a_x = cfg.car_a_offset
-        xs = [obstacle_x, car_a_x, car_a_x + cfg.car_b_gap]
+        if cfg.traffic_spacing_max > 0.0:  # a platoon with drawn spacings
+            spacings = rng.uniform(cfg.traffic_spacing_min, cfg.traffic_spacing_max,
+                                   size=moving - 1)
+        else:  # the paper's car B, car_b_gap ahead of car A
+            spacings = np.full(moving - 1, cfg.car_b_gap)
+        xs = [obstacle_x, cfg.car_a_offset]
+        for spacing in spacings:
+            xs.append(xs[-1] + float(spacing))
+        if self._drivers is not None:
+            self._drivers.reset()
         self.physics.reset(cfg.ego_start_speed, xs, [p(0.0) for p in self._profiles])
         self._ride_height = self.physics.ego_height()
         self.controller.reset(cfg.ego_start_speed)
@@ -217,6 +244,7 @@ class LaneChangeEnv(gym.Env):
             from hrl_mujoco.rendering import open_viewer
 
             self._viewer = open_viewer(self.physics.model, self.physics.data)
+        self.physics.sync_scene()  # a reduced model writes its state into the drawn scene
         self._viewer.sync()
 
     def _render_period(self) -> None:
@@ -240,10 +268,17 @@ class LaneChangeEnv(gym.Env):
         """Traffic commands, ego commands, ``substeps`` physics steps, then the events."""
         cfg, phys = self.config, self.physics
         t_before = phys.time
-        xs = [phys.traffic_x(i) for i in range(NUM_CARS)]
-        commands = traffic_commands(t_before, xs, self.task.lanes, self._profiles, ego.x,
-                                    self.task.lane_of(ego.y), ego.speed, cfg.traffic_min_gap,
-                                    cfg.traffic_time_gap, self._car_length)
+        cars = range(self.task.num_cars)
+        xs = [phys.traffic_x(i) for i in cars]
+        ego_lane = self.task.lane_of(ego.y)
+        if self._drivers is None:
+            commands = traffic_commands(t_before, xs, self.task.lanes, self._profiles, ego.x,
+                                        ego_lane, ego.speed, cfg.traffic_min_gap,
+                                        cfg.traffic_time_gap, self._car_length)
+        else:
+            commands = self._drivers.commands(t_before, xs, [phys.traffic_speed(i) for i in cars],
+                                              self.task.lanes, self._profiles, ego.x, ego_lane,
+                                              ego.speed)
         for i, v in enumerate(commands):
             phys.set_traffic_speed(i, v)
         steer, throttle, brake = controls
@@ -278,7 +313,11 @@ class LaneChangeEnv(gym.Env):
             return self._last_obs  # the observation is missing: the last one is kept
         phys, task = self.physics, self.task
         values = [ego.speed, float(task.lane_of(ego.y))]
-        for i in range(NUM_CARS):
+        for slot, i in enumerate(task.observed_cars(ego.x)):
+            if i is None:  # no car A (behind) or B (ahead) in the platoon
+                d = ABSENT_DISTANCE if slot == 2 else -ABSENT_DISTANCE
+                values += [0.0, d, d / task.safe[slot], float(cfg.target_lane)]
+                continue
             d = phys.traffic_x(i) - ego.x
             values += [phys.traffic_speed(i), d, d / task.safe[i], float(task.lanes[i])]
         obs = np.array(values, dtype=np.float64)

@@ -35,6 +35,7 @@ def write_atomic(path: str | os.PathLike, write: Callable[[Path], None], *,
     """``write(tmp)`` fills a temporary file (same folder, same suffix, already created with
     the umask's mode), which then replaces ``path``. Returns ``path``."""
     path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.{secrets.token_hex(4)}.partial{path.suffix}")
     os.close(os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
     try:

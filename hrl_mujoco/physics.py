@@ -21,9 +21,13 @@ import numpy as np
 
 from hrl_mujoco.chassis import Chassis
 from hrl_mujoco.mjcf_scenes import WHEELS, SceneSpec, TrafficCarSpec, build_model
+from hrl_mujoco.reference_models import CarGeometry
 from hrl_mujoco.vehicle import DEFAULT, VehicleParams
 
-TRAFFIC_NAMES = ("obstacle", "car_a", "car_b")
+
+def traffic_names(target_lane_cars: int = 2) -> tuple[str, ...]:
+    """The obstacle, then the target-lane cars car_a, car_b, car_c, ..."""
+    return ("obstacle",) + tuple(f"car_{chr(ord('a') + k)}" for k in range(target_lane_cars))
 
 
 @dataclass
@@ -41,28 +45,29 @@ class ScenePhysics:
 
     def __init__(self, lane_width: float, road_length: float, road_start: float,
                  physics_dt: float, vehicle: VehicleParams = DEFAULT,
-                 control_period: float = 0.05):
+                 control_period: float = 0.05, target_lane_cars: int = 2):
         self.vehicle = vehicle
+        names = self.traffic_names = traffic_names(target_lane_cars)
         self.spec = SceneSpec(road_length=road_length, road_start=road_start,
                               lane_width=lane_width, timestep=physics_dt,
                               ego=vehicle.car_spec(),
-                              traffic=(TrafficCarSpec("obstacle", 0, parked=True),
-                                       TrafficCarSpec("car_a", 1), TrafficCarSpec("car_b", 1)))
+                              traffic=(TrafficCarSpec(names[0], 0, parked=True),
+                                       *(TrafficCarSpec(n, 1) for n in names[1:])))
         self.model = build_model(self.spec)
         self.data = mujoco.MjData(self.model)
         m = self.model
         ego_joint = m.joint("ego/ego_root/")
         self._ego_qpos = int(ego_joint.qposadr[0])
         self._ego_qvel = int(ego_joint.dofadr[0])
-        self._traffic_qpos = [int(m.joint(f"{n}/drive").qposadr[0]) for n in TRAFFIC_NAMES]
-        self._traffic_qvel = [int(m.joint(f"{n}/drive").dofadr[0]) for n in TRAFFIC_NAMES]
-        self._traffic_act = [int(m.actuator(f"{n}/speed").id) for n in TRAFFIC_NAMES]
+        self._traffic_qpos = [int(m.joint(f"{n}/drive").qposadr[0]) for n in names]
+        self._traffic_qvel = [int(m.joint(f"{n}/drive").dofadr[0]) for n in names]
+        self._traffic_act = [int(m.actuator(f"{n}/speed").id) for n in names]
         self.traffic_lane_y = [self.spec.lane_center(c.lane) for c in self.spec.traffic]
         self._ego_root = int(m.body("ego/").id)
         self._ego_geoms = frozenset(
             g for g in range(m.ngeom) if m.body_rootid[m.geom_bodyid[g]] == self._ego_root)
         self._car_geoms = frozenset(
-            int(m.geom(f"{n}/chassis").id) for n in TRAFFIC_NAMES)
+            int(m.geom(f"{n}/chassis").id) for n in names)
         self._fault_warnings = np.array([
             mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
             mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_CONTACTFULL,
@@ -75,7 +80,11 @@ class ScenePhysics:
         # Footprints (half extents in x and y, m) from the chassis boxes of the model.
         self.ego_half_extents = tuple(float(v) for v in m.geom("ego/chassis_body").size[:2])
         self.traffic_half_extents = [tuple(float(v) for v in m.geom(f"{n}/chassis").size[:2])
-                                     for n in TRAFFIC_NAMES]
+                                     for n in names]
+        # Time constant [s] of a traffic car's speed servo: mass / kv (traffic_car.xml).
+        act = self._traffic_act[1]
+        self.traffic_servo_time = float(
+            m.body_subtreemass[m.body(f"{names[1]}/").id] / m.actuator_gainprm[act, 0])
         front = m.body("ego/front_left_knuckle").pos[0]
         rear = m.body("ego/rear_left_knuckle").pos[0]
         self.wheelbase = float(front - rear)  # m
@@ -124,6 +133,54 @@ class ScenePhysics:
         self._controls = (0.0, 0.0, 0.0)
         self.chassis.reset()
         mujoco.mj_forward(m, d)
+
+    def car_geometry(self) -> CarGeometry:
+        """Mass, axle distances, yaw inertia and CoG height of the ego car as the compiled model
+        (with the current mass scale) has them, at rest; what the reference and reduced models
+        take. Leaves the scene reset."""
+        m, d = self.model, self.data
+        n = len(self._traffic_qpos)
+        self.reset(0.0, [1e4 + 10.0 * i for i in range(n)], [0.0] * n)  # traffic far away
+        root = self._ego_root
+        com = d.subtree_com[root].copy()
+        x_front = float(d.xpos[m.body("ego/front_left_knuckle").id][0])
+        x_rear = float(d.xpos[m.body("ego/rear_left_knuckle").id][0])
+        yaw_inertia = 0.0
+        for body in range(m.nbody):
+            if m.body_rootid[body] != root:
+                continue
+            rot = d.ximat[body].reshape(3, 3)
+            inertia = rot @ np.diag(m.body_inertia[body]) @ rot.T
+            r = d.xipos[body] - com
+            yaw_inertia += inertia[2, 2] + m.body_mass[body] * (r[0] ** 2 + r[1] ** 2)
+        v = self.vehicle
+        return CarGeometry(mass=float(m.body_subtreemass[root]), a=x_front - float(com[0]),
+                           b=float(com[0]) - x_rear, yaw_inertia=float(yaw_inertia),
+                           cg_height=float(com[2]), wheel_radius=self.wheel_radius,
+                           brake_torque=v.brake_torque, brake_front_share=v.brake_front_share,
+                           drive_torque=v.drive_torque, drive_front_share=v.drive_front_share,
+                           power_speed=v.power_speed)
+
+    def sync_scene(self) -> None:
+        """Nothing to do: the MuJoCo state is the scene that rendering draws."""
+
+    def show_state(self, x: float, y: float, yaw: float, steer: float, spin_angle: float,
+                   traffic_x: list[float], time: float) -> None:
+        """Poses only, for drawing a state that another model computed (reduced_physics.py):
+        the ego at (x, y, yaw) at its reset height, the front wheels at ``steer`` [rad], every
+        wheel turned by ``spin_angle`` [rad], the traffic cars at ``traffic_x``."""
+        m, d = self.model, self.data
+        q = self._ego_qpos
+        d.qpos[q:q + 3] = (x, y, 0.0)
+        d.qpos[q + 3:q + 7] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
+        for adr in self._steer_qpos:
+            d.qpos[adr] = steer
+        for w in WHEELS:
+            d.qpos[m.joint(f"ego/{w}_spin").qposadr[0]] = spin_angle
+        for adr, tx in zip(self._traffic_qpos, traffic_x):
+            d.qpos[adr] = tx
+        d.time = time
+        mujoco.mj_kinematics(m, d)
 
     # --- reading ----------------------------------------------------------------------------
     @property

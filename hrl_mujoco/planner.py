@@ -26,6 +26,33 @@ WAIT = 2
 # 0.59 rad of steering and a 22 m/s^3 lateral jerk peak by its own geometry.)
 LANE_CHANGE_CHOICES = ((10.0, 13.0 * KMH), (12.0, 15.0 * KMH), (14.0, 17.0 * KMH))
 FOLLOW_POINT_DISTANCE = 16.0  # m past the lane-change waypoint, the safety follow point
+PAPER_SPEED_LIMIT = 17.0 * KMH  # m/s, the fastest choice's speed: the paper's urban street
+
+
+@dataclass(frozen=True)
+class ChoiceTable:
+    """The choices at one speed limit: (distance [m], target speed [m/s]) per choice."""
+
+    follow: tuple[tuple[float, float], ...]
+    lane_change: tuple[tuple[float, float], ...]
+    follow_point_distance: float  # m past the lane-change waypoint
+
+
+def choice_table(speed_limit: float = PAPER_SPEED_LIMIT) -> ChoiceTable:
+    """The paper's choices on a road with another speed limit [m/s].
+
+    Every target speed scales by k = speed_limit / 17 km/h and every distance by the same k,
+    so each choice keeps its time headway (distance / speed, 2.6 to 4.9 s) and a step lasts as
+    long as in the paper; the option/choice structure is unchanged. At the paper's limit k = 1
+    exactly, so the table is the authors' numbers.
+    """
+    k = speed_limit / PAPER_SPEED_LIMIT
+    return ChoiceTable(tuple((d * k, v * k) for d, v in FOLLOW_CHOICES),
+                       tuple((d * k, v * k) for d, v in LANE_CHANGE_CHOICES),
+                       FOLLOW_POINT_DISTANCE * k)
+
+
+PAPER_CHOICES = choice_table()
 
 # Direct control (no PID, the paper's hDDQN row): (steer [rad], throttle [0..1], brake [0..1])
 # held for direct_hold_time. Option 0 drives with the wheel straight: accelerate / cruise /
@@ -51,15 +78,15 @@ def decision_labels(control: str) -> list[str]:
     return [f"{options[o]}/{choices[o][c]}" for o in range(2) for c in range(3)]
 
 
-def choices_by_speed_fit(speed: float) -> list[int]:
+def choices_by_speed_fit(speed: float, table: ChoiceTable = PAPER_CHOICES) -> list[int]:
     """Lane-change choices ordered by how near their target speed is to ``speed`` [m/s]."""
-    speeds = [v for _, v in LANE_CHANGE_CHOICES]
+    speeds = [v for _, v in table.lane_change]
     return sorted(range(len(speeds)), key=lambda k: abs(speeds[k] - speed))
 
 
-def speed_fit_choice(speed: float) -> int:
+def speed_fit_choice(speed: float, table: ChoiceTable = PAPER_CHOICES) -> int:
     """The lane-change choice whose target speed is nearest ``speed``: a smooth change."""
-    return choices_by_speed_fit(speed)[0]
+    return choices_by_speed_fit(speed, table)[0]
 
 
 @dataclass(frozen=True)
@@ -78,9 +105,10 @@ class SubTrajectory:
 
 def plan(option: int, choice: int, ego_x: float, ego_y: float, ego_speed: float, ego_lane: int,
          target_lane: int, lane_width: float, max_accel: float, max_decel: float,
-         max_time: float, wait_time: float) -> SubTrajectory:
+         max_time: float, wait_time: float,
+         table: ChoiceTable = PAPER_CHOICES) -> SubTrajectory:
     if option == FOLLOW:
-        distance, speed = FOLLOW_CHOICES[choice]
+        distance, speed = table.follow[choice]
         lane = ego_lane
         y = lane * lane_width
         path = LanePath(ego_x, y, ego_x, y)
@@ -91,15 +119,15 @@ def plan(option: int, choice: int, ego_x: float, ego_y: float, ego_speed: float,
         else:
             bound = _time_bound(distance, ego_speed, speed, max_accel, max_decel, max_time)
     else:
-        distance, speed = LANE_CHANGE_CHOICES[choice]
+        distance, speed = table.lane_change[choice]
         lane = target_lane
         y_end = lane * lane_width
         x_waypoint = ego_x + distance
         # Already in the target lane: the 'change' blends back to its centre line.
         path = LanePath(ego_x, ego_y, x_waypoint, y_end)
-        end_x = x_waypoint + FOLLOW_POINT_DISTANCE
+        end_x = x_waypoint + table.follow_point_distance
         follow_from = x_waypoint
-        bound = _time_bound(distance + FOLLOW_POINT_DISTANCE, ego_speed, speed, max_accel,
+        bound = _time_bound(distance + table.follow_point_distance, ego_speed, speed, max_accel,
                             max_decel, max_time)
     return SubTrajectory(option, choice, path, speed, end_x, follow_from, lane, bound)
 

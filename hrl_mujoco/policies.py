@@ -39,6 +39,7 @@ class SlotPolicy:
         self.target_lane = config.target_lane
         self.max_decel = config.max_decel
         self.max_jerk = config.max_jerk
+        self.choices = config.choices
         # Centre-to-centre distance at which the ego's front meets the obstacle's rear.
         self.bumper_distance = 0.5 * load_vehicle(config.vehicle).length + traffic_footprint()[0]
 
@@ -60,7 +61,7 @@ class SlotPolicy:
     def _follow_choice(self, v_e: float, leader_d: float, leader_v: float, safe: float) -> int:
         """The longest follow choice that still ends (and can stop) outside the safe range."""
         for choice in (0, 1):
-            distance, speed = planner.FOLLOW_CHOICES[choice]
+            distance, speed = self.choices.follow[choice]
             duration = distance / max(0.5 * (v_e + speed), 0.5)
             gap_after = leader_d + leader_v * duration - distance
             # Braking distance with the jerk-limited reference: the ramp into full deceleration
@@ -83,8 +84,8 @@ class SlotPolicy:
             return planner.FOLLOW, self._follow_choice(v_e, d, v, self.safe_moving)
         d_obstacle = float(obs[OBSTACLE + 1])
         if d_obstacle > 0.0 and self.slot_free(obs):
-            for choice in planner.choices_by_speed_fit(v_e):
-                distance = planner.LANE_CHANGE_CHOICES[choice][0]
+            for choice in planner.choices_by_speed_fit(v_e, self.choices):
+                distance = self.choices.lane_change[choice][0]
                 if d_obstacle - self.bumper_distance >= LANE_CHANGE_CLEAR_FRACTION * distance:
                     return planner.LANE_CHANGE, choice
         if d_obstacle <= 0.0:

@@ -32,7 +32,8 @@ class CarGeometry:
     power_speed: float  # m/s, CommonRoad v_switch (inf: none)
 
 
-def _parameters(car: CarGeometry):
+def commonroad_parameters(car: CarGeometry):
+    """CommonRoad's BMW 320i parameter set with our car's numbers put in (a copy)."""
     from vehiclemodels.parameters_vehicle2 import parameters_vehicle2
 
     p = copy.deepcopy(parameters_vehicle2())
@@ -51,7 +52,7 @@ def simulate_single_track(car: CarGeometry, t: np.ndarray, steer: np.ndarray, v0
     samples) at constant speed (no longitudinal acceleration)."""
     from vehiclemodels.vehicle_dynamics_st import vehicle_dynamics_st
 
-    p = _parameters(car)
+    p = commonroad_parameters(car)
     n = int((t[-1] - t[0]) / dt + 0.5)
     ts = t[0] + dt * np.arange(n + 1)
     delta = np.interp(ts, t, steer)
@@ -80,7 +81,7 @@ def _multi_body(car: CarGeometry, v0: float, accel: float, t_end: float, dt: flo
     from vehiclemodels.init_mb import init_mb
     from vehiclemodels.vehicle_dynamics_mb import vehicle_dynamics_mb
 
-    p = _parameters(car)
+    p = commonroad_parameters(car)
     # Our brake or drive torque as MB's longitudinal acceleration limit (MB turns its
     # acceleration input into wheel torque m R_w u); the tyres' peak friction scaled by mu.
     p.longitudinal.a_max = max(car.brake_torque, car.drive_torque) / (car.mass * car.wheel_radius)

@@ -16,9 +16,55 @@ from typing import Any
 
 from hrl_mujoco.config import ScenarioConfig
 
+KMH = 1.0 / 3.6  # m/s per km/h
+
+
+def at_speed_limit(speed_limit: float) -> dict[str, Any]:
+    """The paper's scenario on a road with another speed limit [m/s].
+
+    The rule: k = speed_limit / 17 km/h (the paper's fastest choice). Speeds scale by k (the
+    choices, through ``speed_limit``; the traffic's speeds and their variation), and so does
+    every length that the paper ties to speed, so that each keeps its time headway: the
+    obstacle and goal distances, car B's gap, the safe ranges, the unsafe-penalty scales and
+    the goal tolerance; the road grows to hold them. The progress reward per metre falls by k,
+    so an episode pays what it pays in the paper. Unchanged: the ego's acceleration, braking
+    and jerk limits (the car and comfort do not change with the road), time headways of the
+    traffic, the lane width, the time limit and every other reward.
+    """
+    base = ScenarioConfig()
+    k = speed_limit / base.speed_limit
+    scaled = ("obstacle_distance_min", "obstacle_distance_max", "car_b_gap", "goal_distance",
+              "goal_tolerance", "traffic_speed_min", "traffic_speed_max",
+              "traffic_speed_variation", "safe_distance_stopped", "safe_distance_moving",
+              "unsafe_scale_stopped", "unsafe_scale_moving")
+    fields: dict[str, Any] = {name: getattr(base, name) * k for name in scaled}
+    fields["speed_limit"] = speed_limit
+    fields["reward_progress"] = base.reward_progress / k
+    # The road: from its rear end past the goal with the same 20 m to spare as the check asks.
+    fields["road_length"] = fields["goal_distance"] + 40.0 - base.road_start
+    return fields
+
+
+URBAN50 = at_speed_limit(50.0 * KMH)
+
+# Dense target-lane traffic at the paper's speeds: a platoon of 14 IDM drivers, long enough to
+# fill the target lane beside the ego for the whole time limit (it starts 190 m behind and
+# passes at about 4.75 m/s). The spacings (centre to centre) are drawn around what a lane
+# change needs: the ego (4.5 m) between two cars, each keeping IDM's gap s0 + v T (2 + 4.5 m
+# at 4.5 m/s), takes about 4.5 + 2 * 6.5 + 4.5 = 22 m; the draws span 10 to 30 m, so some gaps
+# are too small for a cut-in and some are enough.
+DENSE = {"target_lane_cars": 14, "car_a_offset": -190.0, "traffic_spacing_min": 10.0,
+         "traffic_spacing_max": 30.0, "traffic_model": "idm"}
+
 # name: (fields over the defaults, what it is)
 PRESETS: dict[str, tuple[dict[str, Any], str]] = {
     "paper": ({}, "the paper's urban lane change (the defaults)"),
+    "dense": (DENSE, ("the paper's speeds, a platoon of 14 IDM drivers in the target lane "
+                      "with reaction delay and bounded braking")),
+    "urban50": (URBAN50, ("a 50 km/h arterial: the paper's scenario scaled by the speed limit "
+                          "(scenarios.at_speed_limit)")),
+    "wet": ({**URBAN50, "tyre_friction": 0.5}, "urban50 on a wet road (mu 0.5)"),
+    "icy": ({**URBAN50, "tyre_friction": 0.2}, "urban50 on an icy road (mu 0.2)"),
 }
 
 

@@ -14,7 +14,7 @@ from hrl_mujoco import planner
 from hrl_mujoco.config import OPTION_REWARD_TERMS, PLANNER_REWARD_TERMS, ScenarioConfig
 from hrl_mujoco.physics import EgoState, ScenePhysics
 
-NUM_CARS = 3  # obstacle, car A, car B
+OBSERVED_CARS = 3  # the observation's cars: the obstacle, car A, car B
 
 
 @dataclass
@@ -51,11 +51,14 @@ class LaneChangeTask:
     def __init__(self, cfg: ScenarioConfig, physics: ScenePhysics):
         self.cfg = cfg
         self.physics = physics
-        self.lanes = [0, cfg.target_lane, cfg.target_lane]
-        self.safe = (cfg.safe_distance_stopped, cfg.safe_distance_moving,
-                     cfg.safe_distance_moving)
-        self.unsafe_scale = (cfg.unsafe_scale_stopped, cfg.unsafe_scale_moving,
-                             cfg.unsafe_scale_moving)
+        # Car 0 is the parked obstacle in the ego lane, cars 1.. the target-lane traffic.
+        moving = cfg.target_lane_cars
+        self.num_cars = 1 + moving
+        self.lanes = [0] + [cfg.target_lane] * moving
+        self.safe = (cfg.safe_distance_stopped,) + (cfg.safe_distance_moving,) * moving
+        self.unsafe_scale = (cfg.unsafe_scale_stopped,) + (cfg.unsafe_scale_moving,) * moving
+        self.choices = cfg.choices
+        self.follow_horizon = cfg.safe_distance_stopped + self.choices.follow[1][0]
         self.goal_x = cfg.goal_distance
         self.road_end = cfg.road_start + cfg.road_length
         self.collided = False  # in this episode
@@ -81,6 +84,22 @@ class LaneChangeTask:
         centre = lane * self.cfg.lane_width
         return abs(ego.y - centre) + half_y <= 0.5 * self.cfg.lane_width
 
+    def observed_cars(self, ego_x: float) -> tuple[int, int | None, int | None]:
+        """The cars the observation shows: the obstacle, car A and car B. With the paper's two
+        target-lane cars these are those two; with a platoon, car A is the target-lane car
+        nearest behind the ego (x <= the ego's: the follower of the gap beside it) and car B the
+        nearest ahead (None where there is none)."""
+        if self.num_cars == OBSERVED_CARS:
+            return 0, 1, 2
+        behind, ahead = None, None
+        for i in range(1, self.num_cars):
+            x = self.physics.traffic_x(i)
+            if x <= ego_x and (behind is None or x > self.physics.traffic_x(behind)):
+                behind = i
+            if x > ego_x and (ahead is None or x < self.physics.traffic_x(ahead)):
+                ahead = i
+        return 0, behind, ahead
+
     # --- events -------------------------------------------------------------------------------
     def control_period_events(self, ego: EgoState, events: StepEvents) -> None:
         """Gaps, the unsafe integral, collision and leaving the road, after one control period."""
@@ -88,7 +107,7 @@ class LaneChangeTask:
         ego_lane = self.lane_of(ego.y)
         half_x, half_y = self.ego_half_extents(ego)
         unsafe = 0.0
-        for i in range(NUM_CARS):
+        for i in range(self.num_cars):
             car_half_x, car_half_y = phys.traffic_half_extents[i]
             dx = abs(phys.traffic_x(i) - ego.x) - half_x - car_half_x
             dy = abs(phys.traffic_lane_y[i] - ego.y) - half_y - car_half_y
@@ -134,14 +153,13 @@ class LaneChangeTask:
         cfg, phys = self.cfg, self.physics
         ego_lane = self.lane_of(ego.y)
         clear = True
-        horizon = cfg.safe_distance_stopped + planner.FOLLOW_CHOICES[1][0]
-        for i in range(NUM_CARS):
+        for i in range(self.num_cars):
             ahead = phys.traffic_x(i) - ego.x
-            if self.lanes[i] == ego_lane and 0.0 < ahead < horizon:
+            if self.lanes[i] == ego_lane and 0.0 < ahead < self.follow_horizon:
                 clear = False
         return {"x": ego.x, "in_target_lane": ego_lane == cfg.target_lane,
                 "lane_ahead_clear": clear,
-                "speed_fit_choice": planner.speed_fit_choice(ego.speed)}
+                "speed_fit_choice": planner.speed_fit_choice(ego.speed, self.choices)}
 
     def rewards(self, option: int, choice: int, ego: EgoState, context: dict[str, Any],
                 events: StepEvents, success: bool) -> tuple[dict[str, float], dict[str, float]]:

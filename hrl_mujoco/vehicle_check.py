@@ -72,33 +72,11 @@ class ScriptedDrive:
         self.physics.set_conditions(mu, 1.0)
         m = self.physics.model
         self._root = int(m.body("ego/").id)
-        front = int(m.body("ego/front_left_knuckle").id)
-        rear = int(m.body("ego/rear_left_knuckle").id)
-        self._axles = (front, rear)
         self.mass = float(m.body_subtreemass[self._root])
 
     def geometry(self) -> CarGeometry:
         """Mass, axle distances, yaw inertia and CoG height as the compiled model has them."""
-        phys, v = self.physics, self.vehicle
-        phys.reset(0.0, [2900.0, -40.0, -45.0], [0.0, 0.0, 0.0])
-        m, d = phys.model, phys.data
-        com = d.subtree_com[self._root].copy()
-        x_front = float(d.xpos[self._axles[0]][0])
-        x_rear = float(d.xpos[self._axles[1]][0])
-        yaw_inertia = 0.0
-        for body in range(m.nbody):
-            if m.body_rootid[body] != self._root:
-                continue
-            rot = d.ximat[body].reshape(3, 3)
-            inertia = rot @ np.diag(m.body_inertia[body]) @ rot.T
-            r = d.xipos[body] - com
-            yaw_inertia += inertia[2, 2] + m.body_mass[body] * (r[0] ** 2 + r[1] ** 2)
-        return CarGeometry(mass=self.mass, a=x_front - float(com[0]), b=float(com[0]) - x_rear,
-                           yaw_inertia=float(yaw_inertia), cg_height=float(com[2]),
-                           wheel_radius=phys.wheel_radius, brake_torque=v.brake_torque,
-                           brake_front_share=v.brake_front_share,
-                           drive_torque=v.drive_torque, drive_front_share=v.drive_front_share,
-                           power_speed=v.power_speed)
+        return self.physics.car_geometry()
 
     def run(self, v0: float, seconds: float, steer: Callable[[float], float],
             brake: Callable[[float], float] = lambda t: 0.0, hold_speed: float | None = None,

@@ -77,7 +77,7 @@ def help_text(verb: str) -> str:
 
 def test_help_shows_required_flags_as_required_and_real_values():
     text = help_text("render")
-    usage = text.split("\n\n")[0]
+    usage = " ".join(text.split("\n\n")[0].split())  # the wrapping does not matter
     assert "--out OUT" in usage and "[--out OUT]" not in usage
     assert "(default: None)" not in text and "(default: chase)" in text
     assert "(default: 640)" in text and text.count("(default: 640)") == 1

@@ -1,0 +1,291 @@
+"""The reduced rungs of the fidelity ladder: CommonRoad's single-track (ST) and kinematic (KS)
+models behind the physics interface of hrl_mujoco/physics.py.
+
+``ReducedPhysics`` has ScenePhysics's reading and writing methods, so the env, task, traffic,
+controllers, observation and rewards are the same code for every rung. What differs:
+
+- the ego car: CommonRoad's ``vehicle_dynamics_st`` (linear tyres, their force mu C F_z alpha;
+  a kinematic model below 0.1 m/s) or ``vehicle_dynamics_ks_cog`` (no tyres: the wheels roll
+  where they point), from the ``vehiclemodels`` package, with the parameters the reference
+  models of ``vehicle-check`` use (hrl_mujoco/reference_models.py: CommonRoad's BMW 320i set
+  with our car's mass, axle distances, yaw inertia and CoG height measured on the compiled
+  MuJoCo model), integrated with RK4;
+- the running gear in front of them, ours, the same limits as hrl_mujoco/chassis.py: the
+  steering servo (a first-order lag, the angle and rate limits), the pedals into a
+  longitudinal acceleration (drive torque with the power limit, brake torque, rolling
+  resistance). ST's tyres give at most mu g of it (the friction limit; with ABS the MuJoCo car
+  brakes at 0.95 to 1.0 of mu g, vehicle-check), on the driven axles' share of the load when
+  driving; KS has no tyres and no friction limit;
+- the traffic cars: their velocity servo as a first-order lag with its force cap, no contacts;
+- collisions: the footprints overlap (separating axes on the ego's rotated rectangle).
+
+The MuJoCo scene is still built, for its geometry and to draw: ``sync_scene`` writes the state
+into it before a frame is rendered.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import mujoco
+
+from hrl_mujoco.config import ScenarioConfig
+from hrl_mujoco.physics import EgoState, ScenePhysics
+from hrl_mujoco.reference_models import commonroad_parameters
+from hrl_mujoco.vehicle import G, VehicleParams
+
+# The MuJoCo car's steering, identified by tune-pid (controllers/default_gains.json provenance:
+# a 0.021 s lag after a 0.022 s dead time); one lag of their sum here.
+STEER_LAG = 0.043  # s
+# RK4 step: at most one control period. Measured on three slot-rule episodes against steps of
+# 2 ms: the lateral position differs by at most 0.2 mm.
+MAX_SUBSTEP = 0.05  # s
+# RK4 is stable for |lambda dt| < 2.8; ST's fastest mode (yaw and sideslip) has
+# lambda ~ k / v, so its step is kept below STIFF_MARGIN v / k.
+STIFF_MARGIN = 2.5
+ST_LOW_SPEED = 0.1  # m/s, below it CommonRoad's ST is kinematic (not stiff)
+
+
+def _rk4(f: Callable[[list[float]], list[float]], x: list[float], dt: float) -> list[float]:
+    """One RK4 step on plain lists (numpy is slower at seven numbers)."""
+    k1 = f(x)
+    k2 = f([xi + 0.5 * dt * ki for xi, ki in zip(x, k1)])
+    k3 = f([xi + 0.5 * dt * ki for xi, ki in zip(x, k2)])
+    k4 = f([xi + dt * ki for xi, ki in zip(x, k3)])
+    return [xi + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d)
+            for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
+
+
+def footprints_overlap(ax: float, ay: float, yaw: float, half_l: float, half_w: float,
+                       bx: float, by: float, b_half_l: float, b_half_w: float) -> bool:
+    """A rectangle at (ax, ay) rotated by yaw against an axis-aligned one (separating axes)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    dx, dy = bx - ax, by - ay
+    # Axes of the axis-aligned rectangle: x and y.
+    if abs(dx) > b_half_l + half_l * abs(c) + half_w * abs(s):
+        return False
+    if abs(dy) > b_half_w + half_l * abs(s) + half_w * abs(c):
+        return False
+    # Axes of the rotated one: its heading and its normal.
+    if abs(dx * c + dy * s) > half_l + b_half_l * abs(c) + b_half_w * abs(s):
+        return False
+    return abs(-dx * s + dy * c) <= half_w + b_half_l * abs(s) + b_half_w * abs(c)
+
+
+class ReducedPhysics:
+    """CommonRoad's ST or KS ego car and first-order traffic, read and written as ScenePhysics."""
+
+    def __init__(self, cfg: ScenarioConfig, vehicle: VehicleParams):
+        if cfg.dynamics not in ("single_track", "kinematic"):
+            raise ValueError(f"ReducedPhysics runs 'single_track' or 'kinematic', not "
+                             f"{cfg.dynamics!r}")
+        self.kinematic = cfg.dynamics == "kinematic"
+        self.vehicle = vehicle
+        self.dt = cfg.physics_dt
+        self._scene = ScenePhysics(cfg.lane_width, cfg.road_length, cfg.road_start,
+                                   cfg.physics_dt, vehicle, cfg.control_period,
+                                   cfg.target_lane_cars)
+        scene = self._scene
+        self.spec, self.model = scene.spec, scene.model
+        self.traffic_lane_y = scene.traffic_lane_y
+        self.ego_half_extents = scene.ego_half_extents
+        self.traffic_half_extents = scene.traffic_half_extents
+        self.traffic_servo_time = scene.traffic_servo_time
+        self.wheel_radius = scene.wheel_radius
+        m = self.model
+        self._traffic_accel_cap = [
+            float(m.actuator_forcerange[a, 1] / m.body_subtreemass[m.body(f"{n}/").id])
+            for a, n in zip(scene._traffic_act, scene.traffic_names)]
+        self._rolling_torque = 4.0 * scene.chassis.rolling_resistance  # N m, four wheels
+        self._mu, self._mass_scale = 1.0, None
+        self._n = len(self.traffic_lane_y)
+        self._ride = 0.0  # m, the chassis height as ScenePhysics.reset puts it (drawing)
+        self.set_conditions(cfg.tyre_friction, cfg.ego_mass_scale)
+        self.reset(0.0, [0.0] * self._n, [0.0] * self._n)
+
+    # --- conditions -------------------------------------------------------------------------
+    def set_conditions(self, tyre_friction: float, ego_mass_scale: float) -> None:
+        """Friction (ST's tyres: their force mu C F_z alpha; the friction limit on the
+        longitudinal acceleration) and the ego's chassis mass, as ScenePhysics's."""
+        if ego_mass_scale != self._mass_scale:
+            self._scene.set_conditions(tyre_friction, ego_mass_scale)
+            self.car = self._scene.car_geometry()
+            self._mass_scale = ego_mass_scale
+        self._mu = tyre_friction
+        p = commonroad_parameters(self.car)
+        p.tire.p_dy1 *= tyre_friction  # ST: mu = p_dy1, C_S = -p_ky1 / p_dy1
+        p.tire.p_ky1 *= tyre_friction
+        p.longitudinal.a_max, p.longitudinal.v_switch = 1e3, 1e3  # our limits apply (below)
+        p.longitudinal.v_min, p.longitudinal.v_max = 0.0, 1e3  # no reversing
+        self.params = p
+        car, v = self.car, self.vehicle
+        wheelbase = car.a + car.b
+        self.wheelbase = wheelbase
+        self._accel_per_throttle = car.drive_torque / (car.mass * car.wheel_radius)
+        self._decel_per_brake = car.brake_torque / (car.mass * car.wheel_radius)
+        self._rolling_decel = self._rolling_torque / (car.mass * car.wheel_radius)
+        front_load, rear_load = car.b / wheelbase, car.a / wheelbase
+        driven = ((front_load if v.drive_front_share > 0.0 else 0.0)
+                  + (rear_load if v.drive_front_share < 1.0 else 0.0))
+        self._drive_cap = tyre_friction * G * driven
+        self._brake_cap = tyre_friction * G
+        # ST's fastest mode, lambda ~ k / v with k from the axles' cornering stiffness.
+        c = -p.tire.p_ky1 * car.mass * G  # N/rad per unit load share
+        cf, cr = c * front_load, c * rear_load
+        self._stiffness = max((cf + cr) / car.mass,
+                              (car.a ** 2 * cf + car.b ** 2 * cr) / car.yaw_inertia)
+
+    # --- episode set-up ---------------------------------------------------------------------
+    def reset(self, ego_speed: float, traffic_x: list[float], traffic_speed: list[float]) -> None:
+        # ST state: x, y (CoG), steer, speed, yaw, yaw rate, slip angle; KS the first five.
+        self._x = [0.0, 0.0, 0.0, float(ego_speed), 0.0, 0.0, 0.0]
+        self._time = 0.0
+        self._controls = (0.0, 0.0, 0.0)
+        self._steer_cmd = 0.0
+        self._spin_angle = 0.0
+        self._tx = [float(x) for x in traffic_x]
+        self._tv = [float(v) for v in traffic_speed]
+        self._tcmd = list(self._tv)
+        self._fault = False
+        self._synced_at = None
+
+    # --- reading ----------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return self._time
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """The MuJoCo scene, with this model's state written in (for drawing and tools)."""
+        self.sync_scene()
+        return self._scene.data
+
+    def ego(self) -> EgoState:
+        x = self._x
+        if self.kinematic:
+            beta = math.atan(math.tan(x[2]) * self.car.b / self.wheelbase)
+            yaw_rate = x[3] * math.cos(beta) * math.tan(x[2]) / self.wheelbase
+        else:
+            beta, yaw_rate = x[6], x[5]
+        return EgoState(x=x[0], y=x[1], yaw=x[4], speed=x[3] * math.cos(beta),
+                        lateral_speed=x[3] * math.sin(beta), yaw_rate=yaw_rate)
+
+    def ego_height(self) -> float:
+        return self._ride
+
+    def steer_angle(self) -> float:
+        return self._x[2]
+
+    def traffic_x(self, i: int) -> float:
+        return self._tx[i]
+
+    def traffic_speed(self, i: int) -> float:
+        return self._tv[i]
+
+    def ego_car_contact(self) -> bool:
+        """The ego's footprint (at its yaw) overlaps a traffic car's."""
+        x = self._x
+        half_l, half_w = self.ego_half_extents
+        for i in range(self._n):
+            b_half_l, b_half_w = self.traffic_half_extents[i]
+            if footprints_overlap(x[0], x[1], x[4], half_l, half_w, self._tx[i],
+                                  self.traffic_lane_y[i], b_half_l, b_half_w):
+                return True
+        return False
+
+    def diverged(self) -> bool:
+        return self._fault
+
+    # --- writing ----------------------------------------------------------------------------
+    def set_ego_controls(self, steer: float, throttle: float, brake: float) -> None:
+        v = self.vehicle
+        self._steer_cmd = max(-v.steer_max, min(v.steer_max, steer))
+        self._controls = (steer, min(max(throttle, 0.0), 1.0), min(max(brake, 0.0), 1.0))
+
+    def set_traffic_speed(self, i: int, speed: float) -> None:
+        self._tcmd[i] = speed
+
+    def step(self, nstep: int, observe: Callable[[], None] | None = None) -> None:
+        """``nstep`` physics periods of ``physics_dt`` (``observe()`` after each when given)."""
+        if observe is None:
+            self._advance(nstep * self.dt)
+            return
+        for _ in range(nstep):
+            self._advance(self.dt)
+            observe()
+
+    # --- the models -------------------------------------------------------------------------
+    def _longitudinal(self, speed: float) -> float:
+        """The pedals' longitudinal acceleration [m/s^2] at ``speed``."""
+        _, throttle, brake = self._controls
+        v = self.vehicle
+        drive = throttle * self._accel_per_throttle
+        if speed > v.power_speed:
+            drive *= v.power_speed / speed  # the power limit (chassis.py, CommonRoad)
+        resist = brake * self._decel_per_brake + self._rolling_decel
+        if speed <= 1e-3:  # standing: brakes and rolling resistance hold, never push back
+            resist = min(resist, drive)
+        accel = drive - resist
+        if not self.kinematic:
+            accel = min(self._drive_cap, max(-self._brake_cap, accel))
+        return accel
+
+    def _steer_rate(self, steer: float) -> float:
+        rate = (self._steer_cmd - steer) / STEER_LAG
+        limit = self.vehicle.steer_rate_max
+        return max(-limit, min(limit, rate))
+
+    def _advance(self, seconds: float) -> None:
+        from vehiclemodels.utils.vehicle_dynamics_ks_cog import vehicle_dynamics_ks_cog
+        from vehiclemodels.vehicle_dynamics_st import vehicle_dynamics_st
+
+        p = self.params
+        speed = self._x[3]
+        if self.kinematic or speed < ST_LOW_SPEED:
+            n = math.ceil(seconds / MAX_SUBSTEP - 1e-9)
+        else:
+            n = math.ceil(seconds / min(MAX_SUBSTEP, STIFF_MARGIN * speed / self._stiffness)
+                          - 1e-9)
+        dt = seconds / n
+        accel = self._longitudinal(speed)  # the pedals, held over the control period
+
+        if self.kinematic:
+            def f(x):
+                return vehicle_dynamics_ks_cog(x, [self._steer_rate(x[2]), accel], p)
+            state = self._x[:5]
+        else:
+            def f(x):
+                return vehicle_dynamics_st(x, [self._steer_rate(x[2]), accel], p)
+            state = self._x
+        for _ in range(n):
+            state = _rk4(f, state, dt)
+            # Stopped: CommonRoad's constraint stops the input, not the step past zero.
+            state[3] = max(state[3], 0.0)
+        if self.kinematic:
+            state = state + self._x[5:]
+        if not all(math.isfinite(v) for v in state):
+            self._fault = True
+        self._x = state
+        self._spin_angle += 0.5 * (speed + state[3]) * seconds / self.wheel_radius
+        for i in range(self._n):
+            self._traffic_step(i, seconds)
+        self._time += seconds
+
+    def _traffic_step(self, i: int, seconds: float) -> None:
+        """The velocity servo: a first-order lag of the servo's time constant, capped."""
+        v = self._tv[i]
+        cap = self._traffic_accel_cap[i]
+        accel = max(-cap, min(cap, (self._tcmd[i] - v) / self.traffic_servo_time))
+        v_new = max(0.0, v + accel * seconds)
+        self._tx[i] += 0.5 * (v + v_new) * seconds
+        self._tv[i] = v_new
+
+    # --- drawing ----------------------------------------------------------------------------
+    def sync_scene(self) -> None:
+        """Writes the state into the MuJoCo scene (poses only) for rendering."""
+        if self._synced_at == self._time:
+            return
+        self._scene.show_state(self._x[0], self._x[1], self._x[4], self._x[2],
+                               self._spin_angle, self._tx, self._time)
+        self._synced_at = self._time

@@ -1,0 +1,183 @@
+"""``hrl-mujoco transfer``: train on each vehicle model, evaluate on every model.
+
+A unit is (method, scenario, training model, seed): the agent is trained on that scenario with
+that model (a rule method is not trained: its unit is (method, scenario, seed)), and the
+greedy policy is then scored on the same scenario with every evaluation model, on the same
+seeded episodes as every other unit of that seed. Units run on the table's runner
+(hrl_mujoco/studies/runner.py); a finished unit is kept as ``cells/<unit>/cell.json`` with its
+policy (policy.pt) and skipped when the command runs again; an interrupted training resumes.
+
+Outputs in DIR (made by hrl_mujoco.eval.transfer_report): transfer.md (the matrix per
+scenario with intervals, and where fidelity matters, judged on bootstrap differences),
+transfer.csv, heatmaps/<scenario>_<metric>.png and cells.json.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+from typing import Any
+
+from hrl_mujoco.config import DYNAMICS, ScenarioConfig
+from hrl_mujoco.errors import UserError
+from hrl_mujoco.eval import transfer_report
+from hrl_mujoco.files import read_json, read_kept, save_figure, write_json, write_text
+from hrl_mujoco.methods import METHODS
+from hrl_mujoco.scenarios import scenario_fields
+from hrl_mujoco.studies.runner import Unit, run_units
+from hrl_mujoco.studies.table import POLICY_FILE, warmup_episodes
+
+
+@dataclasses.dataclass(frozen=True)
+class TransferUnit:
+    method: str
+    scenario: str  # a preset name (hrl_mujoco/scenarios.py)
+    dynamics: str | None  # the training model; None for a rule
+    seed: int
+
+    @property
+    def name(self) -> str:
+        return f"{self.method}__{self.scenario}__{self.dynamics or 'rule'}__seed{self.seed}"
+
+
+@dataclasses.dataclass(frozen=True)
+class TransferSettings:
+    episodes: int = 2000  # training episodes per unit (warm start included)
+    eval_episodes: int = 200  # evaluation episodes per unit and model
+    eval_seed: int = 0  # seed s evaluates eval_seed + s * eval_episodes onwards
+    evaluate_on: tuple[str, ...] = DYNAMICS  # the evaluation models
+    scenario: dict = dataclasses.field(default_factory=dict)  # fields over every preset (--set)
+
+
+def unit_file(out: str | Path, unit: TransferUnit) -> Path:
+    return Path(out) / "cells" / unit.name / "cell.json"
+
+
+def _scenario(unit: TransferUnit, settings: TransferSettings, dynamics: str) -> dict[str, Any]:
+    """The scenario fields of a unit on one model: the preset, the --set fields, the model."""
+    return {**scenario_fields(unit.scenario), **settings.scenario, "dynamics": dynamics}
+
+
+def _overrides(unit: TransferUnit, settings: TransferSettings, dynamics: str) -> dict[str, Any]:
+    """... with the method's own fields (direct control), as the env takes them."""
+    return {**METHODS[unit.method].env_overrides, **_scenario(unit, settings, dynamics)}
+
+
+def run_transfer_unit(unit: TransferUnit, settings: TransferSettings, out: str
+                      ) -> dict[str, Any]:
+    """Train (unless a rule) and evaluate one unit on every evaluation model; kept on disk."""
+    import torch
+
+    from hrl_mujoco.agent.checkpoint import export_policy
+    from hrl_mujoco.agent.greedy import load_checkpoint_policy
+    from hrl_mujoco.env import LaneChangeEnv
+    from hrl_mujoco.evaluation import evaluate
+    from hrl_mujoco.policies import rule_policy
+    from hrl_mujoco.training import TrainArgs, train
+
+    torch.set_num_threads(1)
+    done = unit_file(out, unit)
+    if done.exists() and (kept := read_kept(done, "transfer unit")) is not None:
+        return kept
+    folder = done.parent
+    folder.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    method = METHODS[unit.method]
+    training: dict[str, Any] = {}
+    if method.trained:
+        run, policy_file = folder / "run", folder / POLICY_FILE
+        training = train(TrainArgs(
+            method=unit.method, episodes=settings.episodes, seed=unit.seed, out=str(run),
+            resume=(run / "checkpoint.pt").exists(), quiet=True,
+            checkpoint_every=max(1, settings.episodes // 10),
+            warmup_episodes=warmup_episodes(settings.episodes)),
+            scenario=_scenario(unit, settings, unit.dynamics))
+        export_policy(run / "checkpoint.pt", policy_file)
+        policy: Any = load_checkpoint_policy(policy_file)
+    evaluations = {}
+    for dynamics in settings.evaluate_on:
+        overrides = _overrides(unit, settings, dynamics)
+        if not method.trained:
+            policy = rule_policy(method.rule, ScenarioConfig.from_overrides(**overrides))
+        evaluations[dynamics] = evaluate(
+            lambda o=overrides: LaneChangeEnv(**o), policy, settings.eval_episodes,
+            settings.eval_seed + unit.seed * settings.eval_episodes, progress=False,
+            desc=f"{unit.name} on {dynamics}", detailed=True)
+    result = {"unit": dataclasses.asdict(unit), "name": unit.name,
+              "settings": dataclasses.asdict(settings), "training": training,
+              "evaluations": evaluations, "wall_seconds": time.perf_counter() - start}
+    write_json(done, result)
+    return read_json(done, "transfer unit", "delete it to recompute the unit")
+
+
+def parse_list(flag: str, text: str, known: tuple[str, ...] | list[str]) -> list[str]:
+    items = [x.strip() for x in text.split(",") if x.strip()]
+    unknown = [x for x in items if x not in known]
+    if unknown or not items:
+        raise UserError(f"--{flag}: unknown name '{(unknown or [text])[0]}' (known: "
+                        f"{', '.join(known)})")
+    return list(dict.fromkeys(items))
+
+
+def plan_units(methods: list[str], dynamics: list[str], scenarios: list[str], seeds: int,
+               settings: TransferSettings) -> list[TransferUnit]:
+    """Every unit, each combination checked before any work (a combination that cannot run,
+    such as direct control on a scenario with another speed limit, is refused here)."""
+    units = []
+    for scenario in scenarios:
+        for method in methods:
+            trained_on = dynamics if METHODS[method].trained else [None]
+            for d in trained_on:
+                unit = TransferUnit(method, scenario, d, 0)
+                for model in {d or DYNAMICS[0], *settings.evaluate_on}:
+                    try:
+                        ScenarioConfig.from_overrides(**_overrides(unit, settings, model))
+                    except ValueError as exc:
+                        raise UserError(f"{method} on scenario {scenario} with {model}: "
+                                        f"{exc}") from None
+                units += [dataclasses.replace(unit, seed=s) for s in range(seeds)]
+    return units
+
+
+def run_transfer(out: str, methods: list[str], dynamics: list[str], scenarios: list[str],
+                 seeds: int, settings: TransferSettings, runner: str, workers: int,
+                 address: str | None, progress: bool, command: str) -> dict[str, Any]:
+    folder = Path(out)
+    if folder.exists() and not folder.is_dir():
+        raise UserError(f"--out {folder} is a file, not a folder")
+    units = plan_units(methods, dynamics, scenarios, seeds, settings)
+    folder.mkdir(parents=True, exist_ok=True)
+    saved = folder / "transfer.json"
+    mine = json_ready(dataclasses.asdict(settings))
+    if saved.exists():
+        before = read_json(saved, "transfer settings file", "delete it, or use another --out")
+        if before != mine:
+            raise UserError(f"{folder} holds a transfer run with other settings {before}; use "
+                            f"another --out")
+    else:
+        write_json(saved, mine)
+    start = time.perf_counter()
+    try:
+        results = run_units([Unit(u.name, (u, settings, str(folder)), unit_file(folder, u))
+                             for u in units], run_transfer_unit, runner, workers, address,
+                            progress, desc="transfer")
+    except RuntimeError as exc:
+        raise UserError(str(exc)) from None
+    unit_seconds = sum(r["wall_seconds"] for r in results)  # one core each
+    rows = transfer_report.summarise(results)
+    written = [str(write_text(folder / "transfer.md", transfer_report.transfer_markdown(
+                   rows, mine, command, unit_seconds, workers))),
+               str(write_text(folder / "transfer.csv", transfer_report.transfer_csv(rows))),
+               str(write_json(folder / "cells.json", {"command": command, "units": results,
+                                                      "rows": rows}))]
+    for scenario, key, fig in transfer_report.heatmap_figures(rows):
+        written.append(save_figure(fig, folder / "heatmaps" / f"{scenario}_{key}.png"))
+    return {"units": len(results), "wall_seconds": time.perf_counter() - start,
+            "unit_seconds": unit_seconds, "files": written}
+
+
+def json_ready(settings: dict[str, Any]) -> dict[str, Any]:
+    """The settings as they read back from JSON (tuples become lists)."""
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in settings.items()}
+
