@@ -115,6 +115,8 @@ class ScenarioConfig:
     safe_distance_moving: float = 9.0  # m, safe range to a moving car (paper)
     noise_std: float = 0.0  # Gaussian noise, std as a fraction of each value's scale (see env)
     obs_history: int = 3  # steps of history the agents stack (paper); the env returns one step
+    observe_pose: bool = False  # also observe the ego's lateral position y [m] and heading
+    #                             [rad] (16 values); ours: the paper's state has neither
 
     # --- rewards (weights; the terms are named in OPTION/PLANNER_REWARD_TERMS) --------------
     reward_progress: float = 5.0  # per m of progress towards the goal (option)
@@ -270,6 +272,9 @@ def _validate(cfg: ScenarioConfig) -> None:
     if 0.0 < cfg.traffic_spacing_min < 4.5:
         raise ValueError(f"scenario field 'traffic_spacing_min' = {cfg.traffic_spacing_min} m "
                          f"is shorter than a car (>= 4.5 m, or 0 for the paper's car_b_gap)")
+    if not isinstance(cfg.observe_pose, bool):
+        raise ValueError(f"scenario field 'observe_pose' must be true or false, got "
+                         f"{cfg.observe_pose!r}")
     if cfg.gains is not None and not isinstance(cfg.gains, str):
         raise ValueError(f"scenario field 'gains' must be a path string or None, got {cfg.gains!r}")
     if not isinstance(cfg.vehicle, str):

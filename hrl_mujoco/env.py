@@ -56,10 +56,15 @@ def make_physics(cfg: ScenarioConfig, vehicle):
     return ReducedPhysics(cfg, vehicle)
 
 
+POSE_SCALE = (1.75, 0.2)  # m (half a lane), rad: the scales of y and yaw (observe_pose)
+
+
 def obs_scale(cfg: ScenarioConfig) -> np.ndarray:
+    """Each observed value's scale (the noise's unit, and the networks' input scaling)."""
     per_car = [(5.0, cfg.safe_distance_stopped, 1.0, 1.0)] + [
         (5.0, cfg.safe_distance_moving, 1.0, 1.0)] * 2
-    return np.array([5.0, 1.0] + [v for car in per_car for v in car], dtype=np.float64)
+    pose = list(POSE_SCALE) if cfg.observe_pose else []
+    return np.array([5.0, 1.0] + [v for car in per_car for v in car] + pose, dtype=np.float64)
 
 
 class LaneChangeEnv(gym.Env):
@@ -101,7 +106,8 @@ class LaneChangeEnv(gym.Env):
         if cfg.control == "pid":
             self.set_gains(load_gains(cfg.gains or committed_gains_path(self.vehicle.name)))
         # Finite bounds far outside anything the scene produces (m, m/s, ratios, lane ids).
-        self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(OBS_SIZE,),
+        self.obs_size = OBS_SIZE + (len(POSE_SCALE) if cfg.observe_pose else 0)
+        self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(self.obs_size,),
                                                 dtype=np.float32)
         self.render_mode = render_mode
         self._renderer = None
@@ -320,9 +326,11 @@ class LaneChangeEnv(gym.Env):
                 continue
             d = phys.traffic_x(i) - ego.x
             values += [phys.traffic_speed(i), d, d / task.safe[i], float(task.lanes[i])]
+        if cfg.observe_pose:
+            values += [ego.y, ego.yaw]
         obs = np.array(values, dtype=np.float64)
         if cfg.noise_std > 0.0:
-            obs += self.np_random.normal(0.0, 1.0, OBS_SIZE) * cfg.noise_std * self._obs_scale
+            obs += self.np_random.normal(0.0, 1.0, self.obs_size) * cfg.noise_std * self._obs_scale
         self._last_obs = np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32)
         return self._last_obs
 

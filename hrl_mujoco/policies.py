@@ -298,9 +298,10 @@ def load_policy(spec: str, scenario: dict[str, Any] | None = None
     if spec.startswith("sb3:") or (":" in spec and not Path(spec).exists()):
         return spec, load_external_policy(spec), {}
     from hrl_mujoco.agent.greedy import load_checkpoint_policy
-    from hrl_mujoco.env import OBS_SIZE
 
-    policy = load_checkpoint_policy(spec, obs_size=OBS_SIZE)
+    # The observation size is checked against the env the policy's own fields make (the
+    # evaluation builds that env), when the env is built.
+    policy = load_checkpoint_policy(spec)
     overrides = {k: v for k, v in policy.env_overrides.items() if k != "noise_std"}
     folder = Path(spec)
     name = folder.parent.name if folder.name == "run" else folder.name  # table cells: <cell>/run

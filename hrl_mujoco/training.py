@@ -370,7 +370,7 @@ class Trainer:
 
         from hrl_mujoco.agent.dqn import make_agent
         from hrl_mujoco.agent.replay import EpisodicReplayBuffer
-        from hrl_mujoco.env import OBS_SIZE, LaneChangeEnv, obs_scale
+        from hrl_mujoco.env import LaneChangeEnv, obs_scale
         from hrl_mujoco.policies import rule_policy
 
         check_args(a)
@@ -394,7 +394,7 @@ class Trainer:
         self.dqn = dqn_config(a)
         self.agent = make_agent(self.spec.hierarchical, self.obs_scale, self.history_length,
                                 self.dqn)
-        self.buffer = EpisodicReplayBuffer(a.buffer_size, OBS_SIZE, self.history_length)
+        self.buffer = EpisodicReplayBuffer(a.buffer_size, self.env.obs_size, self.history_length)
         self.warm_policy = rule_policy(self.spec.rule, self.env.config)
         self.epsilon, self.env_steps, self.credit, self.start = a.epsilon_start, 0, 0.0, 0
         self.recent: deque[tuple[bool, bool, float]] = deque(maxlen=WINDOW)  # success, coll., ret.
@@ -411,7 +411,6 @@ class Trainer:
     def _prepare_out(self) -> dict[str, Any] | None:
         """Check the run folder before anything is written; the checkpoint when resuming."""
         from hrl_mujoco.agent.checkpoint import FILENAME, load_checkpoint
-        from hrl_mujoco.env import OBS_SIZE
 
         a = self.args
         out = self.out = Path(a.out)  # type: ignore[arg-type]
@@ -424,7 +423,7 @@ class Trainer:
                                 f"continue it or another --out")
         else:
             ckpt = load_checkpoint(out if out.is_dir() else out / FILENAME, method=a.method,
-                                   obs_size=OBS_SIZE)
+                                   obs_size=self.env.obs_size)
             mine, theirs = dataclasses.asdict(a), ckpt["args"]
             differ = [k for k in mine if k not in RESUME_FREE and theirs.get(k, mine[k]) != mine[k]]
             if differ:

@@ -198,3 +198,14 @@ def test_collision_by_footprint_when_there_are_no_contacts():
 def test_mujoco_geometry_is_one_source_for_the_reference_and_reduced_models():
     scene = ScenePhysics(3.5, 160.0, -30.0, 0.005)
     assert _reduced("single_track").car == scene.car_geometry()
+
+
+def test_observe_pose_appends_the_lateral_position_and_heading():
+    env = LaneChangeEnv(observe_pose=True)
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.shape == (16,) and obs.shape == (16,)
+    obs, *_ = env.step((1, 1))  # a lane change: the ego ends near the target lane's centre
+    ego = env.physics.ego()
+    assert obs[14] == pytest.approx(ego.y, abs=1e-5) and obs[15] == pytest.approx(ego.yaw, abs=1e-6)
+    assert obs[14] == pytest.approx(env.config.lane_width, abs=0.3)
+    assert LaneChangeEnv().observation_space.shape == (14,)  # the paper's state by default

@@ -27,12 +27,17 @@ class CheckpointPolicy:
         self.noise_std: float = meta["noise_std"]
         self.env_overrides: dict[str, Any] = dict(meta["env_overrides"])
         self.history = History(meta["history"])
+        self.obs_size: int = int(meta["obs_size"])
         self._rng = np.random.default_rng(0)  # unused at epsilon 0; act() wants one
 
     def reset(self) -> None:
         self.history.clear()
 
     def __call__(self, obs: np.ndarray) -> tuple[int, int]:
+        if len(obs) != self.obs_size:
+            raise UserError(f"the {self.method} policy expects observations of size "
+                            f"{self.obs_size}, the environment gives {len(obs)} (run it in the "
+                            f"scenario it was trained in: observe_pose)")
         return self.agent.act(self.history.observe(obs), 0.0, self._rng)
 
 
@@ -53,7 +58,7 @@ def load_checkpoint_policy(path: str | os.PathLike, method: str | None = None,
         agent.load_policy_state({name: level["online"]
                                  for name, level in ckpt["agent"]["levels"].items()})
         meta = {k: ckpt[k] for k in ("method", "noise_std", "env_overrides", "history",
-                                     "episode", "args")}
+                                     "episode", "args", "obs_size")}
     except (KeyError, TypeError, ValueError, RuntimeError) as exc:
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise UserError(f"{file} does not match its method {ckpt['method']}: "
