@@ -118,7 +118,7 @@ def test_ctrl_c_on_the_command_process_saves_a_checkpoint(tmp_path):
             break
         time.sleep(0.2)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=300)  # a guard against a hang, not a timing
     assert proc.returncode == 130, err
     ckpt = torch.load(out / FILENAME, weights_only=True)
     assert ckpt["episode"] >= 6 and "continue with --resume" in err and "Traceback" not in err

@@ -72,8 +72,10 @@ def load_checkpoint(path: str | os.PathLike, method: str | None = None,
         ckpt = torch.load(file, map_location="cpu", weights_only=True)
     except Exception as exc:  # noqa: BLE001 - truncated zip, bad pickle, foreign objects...
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        reason = reason.split(". ")[0]  # torch's first sentence says what failed
         raise UserError(f"{file} is not a readable checkpoint (truncated or corrupted?): "
-                         f"{reason[:160]}") from None
+                        f"{reason[:160]}; restore it, or train again into another --out"
+                        ) from None
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
         raise UserError(f"{file} is not an hrl-mujoco checkpoint")
     if ckpt.get("version") != VERSION:
