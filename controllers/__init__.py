@@ -1,10 +1,12 @@
-"""Controllers: the PID law, waypoint tracking and offline gain design (pure numerical code).
+"""Controllers: the PID law, waypoint tracking, model predictive tracking and offline gain
+design (pure numerical code).
 
 Nothing here knows MuJoCo: the simulator side (hrl_mujoco) passes signals in and applies the
 commands; identification and design work on arrays.
 """
 
 from .gains import ControllerGains, GainsError, gains_to_dict, load_gains
+from .mpc import MPCTracker, TrackingMPC
 from .pid import PID, PIDGains
 from .tracking import LanePath, SpeedReference, WaypointTracker
 
@@ -13,8 +15,10 @@ __all__ = [
     "ControllerGains",
     "GainsError",
     "LanePath",
+    "MPCTracker",
     "PIDGains",
     "SpeedReference",
+    "TrackingMPC",
     "WaypointTracker",
     "gains_to_dict",
     "load_gains",

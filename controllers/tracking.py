@@ -1,13 +1,16 @@
 """Waypoint tracking: a smooth path to the target waypoint, a speed reference, two PID loops.
 
-Pure numerical code on scalars: the environment passes the ego's state in and applies the
-commands it gets back. Units: m, m/s, rad.
+Pure numerical code on scalars (and on arrays where the MPC samples its horizon): the
+environment passes the ego's state in and applies the commands it gets back. Units: m, m/s,
+rad.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+import numpy as np
 
 from .gains import ControllerGains
 from .pid import PID
@@ -54,6 +57,31 @@ class LanePath:
         if span <= 0.0:
             return 0.0
         return (self.y_end - self.y_start) / span * smoothstep5_slope((x - self.x_start) / span)
+
+    def sample(self, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(y [m], heading [rad], curvature [1/m]) at the points ``xs`` [m], vectorised: the
+        blend's polynomials on s clipped to [0, 1] are the straight parts outside it."""
+        span = self.x_end - self.x_start
+        if span <= 0.0:
+            zero = np.zeros_like(xs)
+            return zero + self.y_end, zero, zero
+        s = np.clip((xs - self.x_start) / span, 0.0, 1.0)
+        dy = (self.y_end - self.y_start) / span
+        slope = dy * 30.0 * s * s * (1.0 - s) * (1.0 - s)
+        second = dy / span * 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)
+        y = self.y_start + (self.y_end - self.y_start) * s ** 3 * (10.0 + s * (-15.0 + 6.0 * s))
+        return y, np.arctan(slope), second / (1.0 + slope * slope) ** 1.5
+
+    def project(self, x: float, y: float) -> tuple[float, float]:
+        """(x of the nearest path point, signed distance of (x, y) from the path [m], left +).
+
+        One Newton step from the point at the same x: exact on straight parts, and within
+        millimetres on the lane-change blends (curvature <= 0.2 1/m, offsets < 1 m).
+        """
+        slope = self.slope_at(x)
+        x_on = x + (y - self.y_at(x)) * slope / (1.0 + slope * slope)
+        heading = math.atan(self.slope_at(x_on))
+        return x_on, (y - self.y_at(x_on)) * math.cos(heading) - (x - x_on) * math.sin(heading)
 
 
 SNAP_SPEED = 0.005  # m/s; closer than this the reference takes the target exactly

@@ -1,0 +1,597 @@
+"""Tracking model predictive control: the alternative to the PID pair (issue 15).
+
+The MPC follows the same sub-trajectory as the PID tracker (the planner's ``LanePath`` and the
+jerk-limited ``SpeedReference``) and keeps the steering angle, steering rate, acceleration and
+jerk of its commands inside limits. Pure numerical code (numpy, python-control, OSQP): the env
+passes the ego's state in and applies the commands it gets back; the plant models come in as
+numbers (the gains file's provenance, written by ``hrl-mujoco tune-pid``).
+
+The model, at the MPC's sample period dt, for commands held over a period (rate form: the
+inputs are the commands' changes, so the steer-rate and jerk limits are bounds on inputs and
+the steer and acceleration limits bounds on states; every constraint is a simple bound):
+
+Longitudinal, linear time-invariant; the identified speed loop (see SpeedModel) with the
+pedal chosen to give the planned acceleration:
+    state [v (m/s), a (m/s^2): the acceleration command held over the last period]
+    input d_a (m/s^2)          v' = a_cmd,  a_cmd = a + d_a
+
+Lateral, linear time-varying: linearised along the reference path at the speeds the
+longitudinal plan predicts (one set of matrices per stage of the horizon):
+    state [e_y (m): cross-track error of the centre of gravity (CG), left +,
+           e_psi (rad): heading error to the path's tangent,
+           delta_eff (rad): front-wheel angle after the steering actuator's lag,
+           delta (rad): steering command held over the last period]
+    input d_delta (rad)        delta_cmd = delta + d_delta
+    steering lag (identified; its dead time folded into the lag, tau + theta = 42 ms):
+        delta_eff' = (delta_cmd - delta_eff) / (tau + theta)
+    kinematic bicycle at the CG (wheelbase L identified, CG to rear axle b the vehicle's),
+    linearised about the path's own steering delta_r = atan(L kappa) at stage speed u_k:
+        e_psi' = g (delta_eff - delta_r),              g = u_k / (L cos^2 delta_r)
+        e_y'   = u_k e_psi + b g (delta_eff - delta_r) + b u_k kappa    (the CG's side-slip)
+
+Discretisation is exact for held commands (zero-order hold): python-control's ``c2d`` of the
+lag with two integrators behind it gives the integral and double integral of delta_eff over a
+period, which enter e_psi and e_y with the stage's u_k and g; so every stage's matrices are
+exact without a matrix exponential per stage. Terminal costs are discrete Riccati solutions
+(``control.dare``) of the straight-road model: the longitudinal one once, the lateral one on a
+grid of speeds (solved when first needed, then interpolated).
+
+Each sample period is two QPs solved with OSQP (benchmarks/mpc_solvers.py measures the choice
+against Clarabel and python-control's own nonlinear MPC): their sparsity is fixed, so each is
+set up once; a period updates matrix values (lateral only), linear costs and bounds, and
+starts from the last solution shifted by a period. The longitudinal QP's matrices never
+change, so OSQP never refactorises it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import control as ct
+import numpy as np
+import osqp
+from scipy import sparse
+
+from .tracking import HOLD_SPEED, LanePath, SpeedReference
+
+EY, EPSI, DEFF, STEER = range(4)  # lateral states
+SPEED, ACCEL = range(2)  # longitudinal states
+
+# Entries of a lateral stage's A and B that can be other than zero (the rest always are).
+LATERAL_A = ((EY, EY), (EY, EPSI), (EY, DEFF), (EY, STEER), (EPSI, EPSI), (EPSI, DEFF),
+             (EPSI, STEER), (DEFF, DEFF), (DEFF, STEER), (STEER, STEER))
+LATERAL_B = ((EY, 0), (EPSI, 0), (DEFF, 0), (STEER, 0))
+LONGITUDINAL_A = ((SPEED, SPEED), (SPEED, ACCEL), (ACCEL, ACCEL))
+LONGITUDINAL_B = ((SPEED, 0), (ACCEL, 0))
+
+# Lateral terminal costs are solved at these speeds [m/s] when the MPC is built (about 15 ms
+# each) and interpolated: geometric, 20% apart, 0.5 to 30 m/s. Below 0.5 m/s the lateral
+# states can hardly be steered (none at 0 m/s: no Riccati solution), and the terminal cost of
+# 0.5 m/s stands for slower ones.
+TERMINAL_SPEED_MIN, TERMINAL_SPEED_RATIO, TERMINAL_SPEEDS = 0.5, 1.2, 24
+
+# OSQP settings (ours): tolerances far below what the commands need (1e-4 rad of steer), and
+# a cap on iterations so that a hard problem ends in a fallback rather than a late command.
+# Termination is checked every 5 iterations (OSQP's default 25 is more than a warm-started
+# solve here needs: 10 to 20 iterations).
+OSQP_SETTINGS: dict[str, Any] = {"eps_abs": 1e-5, "eps_rel": 1e-5, "max_iter": 4000,
+                                 "check_termination": 5, "polishing": False,
+                                 "warm_starting": True, "verbose": False}
+ACCEPTED = ("solved", "solved inaccurate")  # OSQP statuses whose solution is used
+
+
+@dataclass(frozen=True)
+class SpeedModel:
+    """The identified speed loop (FOPDT, controllers/identification.py) as the gains file's
+    ``provenance.speed_model_median`` holds it, with the brake's own gain:
+
+        v'(t) = (K (throttle(t - theta) - u0) - (v(t) - y0)) / tau - brake_gain brake(t)
+
+    K in (m/s) per unit pedal, tau in s, u0 the pedal that held the speed y0 [m/s] in the
+    experiments; the pedal is in [-1, 1], positive throttle, negative brake. Assumed here:
+
+    - the pedal acts at once (the identified dead time is 5 ms, a tenth of a period);
+    - above zero pedal the identified model holds: about 3.1 m/s^2 per unit throttle, less
+      the drag term (v - y0) / tau;
+    - below it the brake acts at ``brake_gain`` [m/s^2 per unit brake], the vehicle's brake
+      torque over wheel radius and mass (13 m/s^2 for today's car), not the identified K:
+      tune-pid's brake steps (-0.1 from the hold pedal of about 0.08) mostly release the
+      throttle and reach only 0.02 of brake, so the fit does not see the brake's gain; with
+      the fitted gain on the brake the car braked 2.5 times harder than planned (measured:
+      10 m/s^3 jerk spikes where the plan had 2.6).
+
+    The MPC plans accelerations and turns them into a pedal with ``pedal``."""
+
+    K: float  # (m/s) per unit pedal
+    tau: float  # s
+    u0: float  # pedal
+    y0: float  # m/s
+    brake_gain: float  # m/s^2 per unit brake pedal
+
+    def pedal(self, accel: float, speed: float) -> float:
+        """The pedal whose model acceleration at ``speed`` [m/s] is ``accel`` [m/s^2]."""
+        throttle = self.u0 + (self.tau * accel + speed - self.y0) / self.K
+        if throttle >= 0.0:
+            return throttle
+        return (accel - self.accel(0.0, speed)) / self.brake_gain  # below coasting: brake
+
+    def accel(self, pedal: float, speed: float) -> float:
+        """The model acceleration [m/s^2] of a pedal at ``speed`` [m/s]."""
+        coast = (self.K * (max(pedal, 0.0) - self.u0) - (speed - self.y0)) / self.tau
+        return coast + self.brake_gain * min(pedal, 0.0)
+
+
+@dataclass(frozen=True)
+class SteeringModel:
+    """The identified steering (``provenance.steering_model_median``): a lag tau [s] after a
+    dead time theta [s], then a kinematic bicycle of wheelbase L [m]. ``cg_to_rear`` [m] is
+    the vehicle's own (not identified): where the CG sits sets its side-slip."""
+
+    L: float
+    tau: float
+    theta: float
+    cg_to_rear: float
+
+
+def models_from_provenance(provenance: Mapping[str, Any], cg_to_rear: float,
+                           brake_gain: float) -> tuple[SpeedModel, SteeringModel]:
+    """The two identified plants from a gains file's provenance (ValueError if absent), with
+    the vehicle's CG to rear axle [m] and brake gain [m/s^2 per unit brake]."""
+    try:
+        s, d = provenance["speed_model_median"], provenance["steering_model_median"]
+        speed = SpeedModel(float(s["K"]), float(s["tau"]), float(s["u0"]), float(s["y0"]),
+                           float(brake_gain))
+        steering = SteeringModel(float(d["L"]), float(d["tau"]), float(d["theta"]),
+                                 float(cg_to_rear))
+    except (KeyError, TypeError, ValueError):
+        raise ValueError("the gains file's provenance has no identified speed_model_median (K, "
+                         "tau, u0, y0) and steering_model_median (L, tau, theta), which the "
+                         "MPC is built from: use a gains file that hrl-mujoco tune-pid "
+                         "wrote") from None
+    if not (speed.K > 0 and speed.tau > 0 and speed.brake_gain > 0 and steering.L > 0 and steering.tau >= 0
+            and steering.theta >= 0 and steering.tau + steering.theta > 0):
+        raise ValueError(f"identified models out of range for the MPC: {speed}, {steering}")
+    return speed, steering
+
+
+@dataclass(frozen=True)
+class MPCWeights:
+    """Stage-cost weights, each 1 / scale^2 of its term: an error of one scale costs 1."""
+
+    lateral: float  # 1/m^2, cross-track error
+    heading: float  # 1/rad^2, heading error (to the tangent less the CG's side-slip)
+    steer: float  # 1/rad^2, steering command off the path's own steering
+    steer_rate: float  # s^2/rad^2
+    speed: float  # s^2/m^2, speed off the reference
+    accel: float  # s^4/m^2, acceleration command off the reference's
+    jerk: float  # s^6/m^2
+
+
+@dataclass(frozen=True)
+class MPCLimits:
+    """Bounds on the commands (hard constraints of the QPs)."""
+
+    steer: float  # rad, |steering command|
+    steer_rate: float  # rad/s
+    accel: float  # m/s^2, the acceleration command is at most this
+    decel: float  # m/s^2, ... and at least -decel
+    jerk: float  # m/s^3
+
+
+@dataclass
+class MPCResult:
+    """One solve: the commands for the next sample period, or why there are none."""
+
+    ok: bool  # False: no usable solution (``status`` says why; the caller falls back)
+    status: str
+    steer: float = 0.0  # rad, steering command held over the next period
+    accel: float = 0.0  # m/s^2, acceleration command held over the next period
+    predicted: np.ndarray | None = None  # (steps + 1, 2): x, y [m] of the CG along the horizon
+    seconds: float = 0.0  # wall time of the whole solve (reference, updates, both QPs)
+    cpu_seconds: float = 0.0  # the same in this thread's CPU time (without the time other
+    #                           processes had the core: what a core of its own would take)
+
+
+class _Clock:
+    """Wall and thread CPU time since it was made."""
+
+    def __init__(self) -> None:
+        self.wall, self.cpu = time.perf_counter(), time.thread_time()
+
+    def stamp(self, result: MPCResult) -> MPCResult:
+        result.seconds = time.perf_counter() - self.wall
+        result.cpu_seconds = time.thread_time() - self.cpu
+        return result
+
+
+def wrap_angle(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class HorizonQP:
+    """One MPC problem over N stages, as an OSQP problem set up once:
+
+        min  sum_{k=1..N} 1/2 (x_k - r_k)' W_k (x_k - r_k) + sum_{k=0..N-1} 1/2 u_k' R u_k
+        s.t. x_{k+1} = A_k x_k + B_k u_k + c_k  (x_0 given),
+             lower <= x_k[i] <= upper for the bounded states i, and the same for every input,
+
+    W_k = Q before the last stage and the terminal cost at it. Variables z = [x_1 .. x_N,
+    u_0 .. u_{N-1}]; rows: the dynamics (x_0's part on the right-hand side), then the bounds.
+    ``a_pattern`` / ``b_pattern``: the entries of A_k and B_k that can be nonzero;
+    ``fixed``: (A, B, terminal) of a time-invariant problem, whose matrices are then never
+    updated (OSQP keeps its factorisation).
+    """
+
+    def __init__(self, steps: int, Q: np.ndarray, R: np.ndarray,
+                 a_pattern: Sequence[tuple[int, int]], b_pattern: Sequence[tuple[int, int]],
+                 state_bounds: Mapping[int, tuple[float, float]],
+                 input_bounds: Sequence[tuple[float, float]],
+                 fixed: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None):
+        N, nx, nu = steps, Q.shape[0], R.shape[0]
+        self.steps, self.nx, self.nu, self.Q = N, nx, nu, Q
+        self._a_index = tuple(zip(*a_pattern))
+        self._b_index = tuple(zip(*b_pattern))
+        n_var = N * (nx + nu)
+        rows = list(range(N * nx))  # identity on x_{k+1}
+        cols = list(range(N * nx))
+        for k in range(1, N):  # -A_k on x_k
+            rows += [k * nx + i for i, _ in a_pattern]
+            cols += [(k - 1) * nx + j for _, j in a_pattern]
+        for k in range(N):  # -B_k on u_k
+            rows += [k * nx + i for i, _ in b_pattern]
+            cols += [N * nx + k * nu + j for _, j in b_pattern]
+        self._n_dyn = len(rows)
+        lower, upper = [0.0] * (N * nx), [0.0] * (N * nx)
+        bounded = [(k * nx + i, bound) for i, bound in state_bounds.items() for k in range(N)]
+        bounded += [(N * nx + k * nu + j, bound) for j, bound in enumerate(input_bounds)
+                    for k in range(N)]
+        for column, (lo, hi) in bounded:
+            rows.append(len(lower))
+            cols.append(column)
+            lower.append(lo)
+            upper.append(hi)
+        # The entries' order in OSQP's CSC data: build with their 1-based positions as values.
+        order = sparse.csc_matrix((np.arange(1.0, len(rows) + 1), (rows, cols)),
+                                  shape=(len(lower), n_var))
+        order.sort_indices()
+        self._a_perm = order.data.astype(int) - 1
+        self._values = np.ones(len(rows))
+        self._lower, self._upper = np.array(lower), np.array(upper)
+        # Cost: Q on x_1 .. x_{N-1}; the terminal block on x_N (its upper triangle, updated
+        # per solve unless fixed); R on every input.
+        self._terminal_index = np.triu_indices(nx)
+        t_rows = [(N - 1) * nx + i for i in self._terminal_index[0]]
+        t_cols = [(N - 1) * nx + j for j in self._terminal_index[1]]
+        diag = np.concatenate([np.tile(np.diag(Q), N - 1), np.zeros(nx), np.tile(np.diag(R), N)])
+        P = sparse.diags(diag).tocsc() + sparse.csc_matrix(
+            (np.ones(len(t_rows)), (t_rows, t_cols)), shape=(n_var, n_var))
+        P = sparse.triu(P, format="csc")
+        P.sort_indices()
+        self._p_index = np.array([_csc_position(P, r, c) for r, c in zip(t_rows, t_cols)])
+        self._fixed = fixed
+        if fixed is not None:
+            A, B, terminal = fixed
+            self._fill(np.broadcast_to(A, (N, nx, nx)), np.broadcast_to(B, (N, nx, nu)))
+            P.data[self._p_index] = terminal[self._terminal_index]
+        matrix = order.copy()
+        matrix.data = self._values[self._a_perm]
+        self._solver = osqp.OSQP()
+        self._solver.setup(P, np.zeros(n_var), matrix, self._lower.copy(), self._upper.copy(),
+                           **OSQP_SETTINGS)
+        self._fixed_terminal = fixed[2] if fixed is not None else None
+        self._q = np.zeros(n_var)
+        self._q_weights = np.tile(np.diag(Q), N - 1)
+        # Warm start one period on: states and inputs up a stage, the last state repeated,
+        # the last input zero (index n_var: a zero appended to the solution).
+        X = np.arange(N * nx).reshape(N, nx)
+        U = np.arange(N * nx, n_var).reshape(N, nu)
+        self._shift = np.concatenate([X[1:].ravel(), X[-1], U[1:].ravel(), np.full(nu, n_var)])
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the last solution: the next solve starts cold."""
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _fill(self, A: np.ndarray, B: np.ndarray) -> None:
+        n_id = self.steps * self.nx
+        n_a = (self.steps - 1) * len(self._a_index[0])
+        self._values[n_id:n_id + n_a] = -A[1:, self._a_index[0], self._a_index[1]].ravel()
+        self._values[n_id + n_a:self._n_dyn] = -B[:, self._b_index[0], self._b_index[1]].ravel()
+
+    def solve(self, x0: np.ndarray, c: np.ndarray, x_ref: np.ndarray,
+              A: np.ndarray | None = None, B: np.ndarray | None = None,
+              terminal: np.ndarray | None = None
+              ) -> tuple[str, np.ndarray | None, np.ndarray | None]:
+        """(OSQP status, states x_1..x_N (N, nx), inputs (N, nu)) from ``x0``, the affine
+        terms ``c`` (N, nx) and the references ``x_ref`` (N, nx) of x_1..x_N; a time-varying
+        problem also takes A (N, nx, nx), B (N, nx, nu) and the terminal cost (nx, nx). The
+        solution is None unless OSQP's status is in ACCEPTED."""
+        N, nx = self.steps, self.nx
+        update: dict[str, Any] = {}
+        if self._fixed is None:
+            assert A is not None and B is not None and terminal is not None
+            self._fill(A, B)
+            update.update(Ax=self._values[self._a_perm], Px=terminal[self._terminal_index],
+                          Px_idx=self._p_index)
+            first = A[0]
+        else:
+            first, terminal = self._fixed[0], self._fixed_terminal
+        rhs = np.array(c, dtype=float)
+        rhs[0] += first @ x0
+        self._lower[:N * nx] = self._upper[:N * nx] = rhs.ravel()
+        q = self._q
+        q[:(N - 1) * nx] = -x_ref[:-1].ravel() * self._q_weights
+        q[(N - 1) * nx:N * nx] = -terminal @ x_ref[-1]
+        self._solver.update(q=q, l=self._lower, u=self._upper, **update)
+        if self._last is not None:
+            z_last, y_last = self._last
+            self._solver.warm_start(x=np.append(z_last, 0.0)[self._shift], y=y_last)
+        result = self._solver.solve(raise_error=False)
+        z = result.x
+        if result.info.status not in ACCEPTED or z is None or not np.all(np.isfinite(z)):
+            self.reset()
+            return result.info.status, None, None
+        self._last = (z.copy(), result.y.copy())
+        return (result.info.status, z[:N * nx].reshape(N, nx),
+                z[N * nx:].reshape(N, self.nu))
+
+
+def _csc_position(M: sparse.csc_matrix, row: int, col: int) -> int:
+    start, end = M.indptr[col], M.indptr[col + 1]
+    return int(start + np.nonzero(M.indices[start:end] == row)[0][0])
+
+
+class TrackingMPC:
+    """Both QPs of a sample period; ``solve`` runs the longitudinal one, then the lateral one
+    linearised at the speeds the first predicts."""
+
+    def __init__(self, speed: SpeedModel, steering: SteeringModel, weights: MPCWeights,
+                 limits: MPCLimits, dt: float, steps: int):
+        if dt <= 0 or steps < 2:
+            raise ValueError(f"MPC needs a sample period > 0 s and >= 2 steps, got {dt}, {steps}")
+        self.speed_model, self.steering, self.limits = speed, steering, limits
+        self.dt, self.steps = dt, steps
+        self._discretise(steering, dt)
+        # Rates: d_delta / dt and d_a / dt are the steer rate and the jerk.
+        self.lateral_Q = np.diag([weights.lateral, weights.heading, 0.0, weights.steer])
+        self.lateral_R = np.array([[weights.steer_rate / dt ** 2]])
+        lon_Q = np.diag([weights.speed, weights.accel])
+        lon_R = np.array([[weights.jerk / dt ** 2]])
+        lon_A, lon_B = self._longitudinal
+        lon_P, _, _ = ct.dare(lon_A, lon_B, lon_Q, lon_R)
+        self.longitudinal = HorizonQP(
+            steps, lon_Q, lon_R, LONGITUDINAL_A, LONGITUDINAL_B, {ACCEL: (-limits.decel, limits.accel)},
+            [(-limits.jerk * dt, limits.jerk * dt)], fixed=(lon_A, lon_B, np.asarray(lon_P)))
+        self.lateral = HorizonQP(
+            steps, self.lateral_Q, self.lateral_R, LATERAL_A, LATERAL_B,
+            {STEER: (-limits.steer, limits.steer)},
+            [(-limits.steer_rate * dt, limits.steer_rate * dt)])
+        self._terminal_speeds = TERMINAL_SPEED_MIN * TERMINAL_SPEED_RATIO ** np.arange(
+            TERMINAL_SPEEDS)
+        self._terminal = [self._riccati(v) for v in self._terminal_speeds]
+
+    # --- models -----------------------------------------------------------------------------
+    def _discretise(self, steering: SteeringModel, dt: float) -> None:
+        lag = steering.tau + steering.theta
+        # States: double integral, integral of delta_eff, delta_eff; input delta_cmd (held).
+        chain = ct.ss([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0 / lag]],
+                      [[0.0], [0.0], [1.0 / lag]], np.eye(3), np.zeros((3, 1)))
+        d = ct.c2d(chain, dt, method="zoh")
+        ad, bd = np.asarray(d.A), np.asarray(d.B)[:, 0]
+        # Over one period from (delta_eff0, delta_cmd), the integrals starting at 0:
+        self._i2 = (ad[0, 2], bd[0])  # double integral of delta_eff [rad s^2]
+        self._i1 = (ad[1, 2], bd[1])  # integral of delta_eff [rad s]
+        self._lag = (ad[2, 2], bd[2])  # delta_eff at the end of the period
+        # v' = a_cmd, a_cmd = a + d_a held over the period: states (v, a), input d_a.
+        integrator = ct.c2d(ct.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]]), dt, method="zoh")
+        v_gain = float(np.asarray(integrator.B)[0, 0])  # = dt
+        self._longitudinal = (np.array([[1.0, v_gain], [0.0, 1.0]]),
+                              np.array([[v_gain], [1.0]]))
+
+    def lateral_matrices(self, u: np.ndarray, delta_r: np.ndarray, kappa: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """A (n, 4, 4), B (n, 4, 1), c (n, 4) of x+ = A x + B d_delta + c for stages of speed
+        ``u`` [m/s], path steering ``delta_r`` [rad] and curvature ``kappa`` [1/m]."""
+        n, dt, b = len(u), self.dt, self.steering.cg_to_rear
+        g = u / (self.steering.L * np.cos(delta_r) ** 2)
+        (i2e, i2c), (i1e, i1c), (le, lc) = self._i2, self._i1, self._lag
+        A = np.zeros((n, 4, 4))
+        B = np.zeros((n, 4, 1))
+        c = np.zeros((n, 4))
+        A[:, EY, EY] = A[:, EPSI, EPSI] = A[:, STEER, STEER] = B[:, STEER, 0] = 1.0
+        A[:, EY, EPSI] = u * dt
+        A[:, EY, DEFF] = u * g * i2e + b * g * i1e
+        A[:, EY, STEER] = B[:, EY, 0] = u * g * i2c + b * g * i1c
+        A[:, EPSI, DEFF] = g * i1e
+        A[:, EPSI, STEER] = B[:, EPSI, 0] = g * i1c
+        A[:, DEFF, DEFF] = le
+        A[:, DEFF, STEER] = B[:, DEFF, 0] = lc
+        c[:, EY] = -u * g * delta_r * dt * dt / 2.0 - b * g * delta_r * dt + b * u * kappa * dt
+        c[:, EPSI] = -g * delta_r * dt
+        return A, B, c
+
+    def lateral_terminal_cost(self, speed: float) -> np.ndarray:
+        """The straight-road Riccati cost-to-go at ``speed`` [m/s], interpolated on the grid."""
+        grid = self._terminal_speeds
+        s = min(max(speed, grid[0]), grid[-1])
+        k = min(int(math.log(s / grid[0]) / math.log(TERMINAL_SPEED_RATIO)), len(grid) - 2)
+        w = (s - grid[k]) / (grid[k + 1] - grid[k])
+        return (1.0 - w) * self._terminal[k] + w * self._terminal[k + 1]
+
+    def _riccati(self, speed: float) -> np.ndarray:
+        zero = np.zeros(1)
+        A, B, _ = self.lateral_matrices(np.array([speed]), zero, zero)
+        P, _, _ = ct.dare(A[0], B[0], self.lateral_Q, self.lateral_R)
+        return np.asarray(P)
+
+    def reset(self) -> None:
+        """A new episode: the next solve starts cold."""
+        self.longitudinal.reset()
+        self.lateral.reset()
+
+    # --- one sample period ------------------------------------------------------------------
+    def solve(self, x: float, y: float, yaw: float, speed: float, steer: float, accel: float,
+              steer_lag_state: float, path: LanePath, v_ref: np.ndarray, a_ref: np.ndarray
+              ) -> MPCResult:
+        """One solve from the ego's CG (``x``, ``y`` [m], ``yaw`` [rad], ``speed`` [m/s]), the
+        commands held now (``steer`` [rad], ``accel`` [m/s^2]), the steering lag's state
+        [rad], the path, and the speed reference's next N values [m/s] and accelerations
+        [m/s^2]."""
+        clock = _Clock()
+        N, dt, lim = self.steps, self.dt, self.limits
+        if not all(map(math.isfinite, (x, y, yaw, speed, steer, accel, steer_lag_state))):
+            return clock.stamp(MPCResult(False, "non-finite state"))
+        status, lon, _ = self.longitudinal.solve(np.array([speed, accel]), np.zeros((N, 2)),
+                                                 np.column_stack([v_ref, a_ref]))
+        if lon is None:
+            return clock.stamp(MPCResult(False, f"longitudinal: {status}"))
+        # Stage speeds (at the start of each period), and the path points the car reaches.
+        u = np.maximum(np.concatenate([[speed], lon[:-1, SPEED]]), 0.0)
+        x_on, e_y = path.project(x, y)
+        steps = np.concatenate([[0.0], np.cumsum(u * dt)])
+        _, heading, _ = path.sample(x_on + steps)  # headings at the uncorrected points
+        px = x_on + np.concatenate([[0.0], np.cumsum(u * dt * np.cos(heading[:-1]))])
+        py, heading, kappa = path.sample(px)
+        delta_r = np.arctan(self.steering.L * kappa)
+        A, B, c = self.lateral_matrices(u, delta_r[:-1], kappa[:-1])
+        x_ref = np.zeros((N, 4))  # on the path, heading off it by the CG's side-slip
+        x_ref[:, EPSI] = -self.steering.cg_to_rear * kappa[1:]
+        x_ref[:, DEFF] = x_ref[:, STEER] = delta_r[1:]
+        x0 = np.array([e_y, wrap_angle(yaw - heading[0]), steer_lag_state, steer])
+        status, lat, _ = self.lateral.solve(x0, c, x_ref, A, B,
+                                            self.lateral_terminal_cost(float(u[-1])))
+        if lat is None:
+            self.longitudinal.reset()
+            return clock.stamp(MPCResult(False, f"lateral: {status}"))
+        # The first moves, inside the limits also where OSQP's tolerance left them a hair out.
+        steer_cmd = min(max(float(lat[0, STEER]), -lim.steer), lim.steer)
+        accel_cmd = min(max(float(lon[0, ACCEL]), -lim.decel), lim.accel)
+        e = np.concatenate([[e_y], lat[:, EY]])
+        predicted = np.column_stack([px - e * np.sin(heading), py + e * np.cos(heading)])
+        return clock.stamp(MPCResult(True, status, steer_cmd, accel_cmd, predicted))
+
+
+class MPCTracker:
+    """The MPC in the PID tracker's place (``reset`` / ``set_target`` / ``__call__`` as
+    WaypointTracker's): its own speed reference at the MPC's sample period, one solve per
+    sample period (the commands held in between), the steering lag's state estimated from
+    the commands, and the safe command when a solve fails.
+
+    Fallback (an infeasible or failed solve, or a non-finite state): brake while holding the
+    lane: steer with pure pursuit to the path's look-ahead point and ramp the acceleration
+    command down to -decel at the jerk limit, so the fallback keeps every limit too. Failed
+    solves are counted (``fallbacks``); the next sample period tries the MPC again, cold.
+    """
+
+    def __init__(self, mpc: TrackingMPC, control_period: float, max_accel: float,
+                 max_decel: float, max_jerk: float, lookahead_time: float, lookahead_min: float):
+        periods = mpc.dt / control_period
+        if abs(periods - round(periods)) > 1e-9 * periods or round(periods) < 1:
+            raise ValueError(f"MPC sample period {mpc.dt} s must be a whole number of control "
+                             f"periods ({control_period} s)")
+        self.mpc, self.speed_model = mpc, mpc.speed_model
+        self.every = round(periods)
+        # The lag's decay per control period, for the steering estimate between solves.
+        lag = mpc.steering.tau + mpc.steering.theta
+        self._lag_step = 1.0 - math.exp(-control_period / lag)
+        # The speed reference at the sample period, run N periods ahead (see _reference).
+        self.speed_ref = SpeedReference(max_accel, max_decel, mpc.dt, max_jerk)
+        self.lookahead_time, self.lookahead_min = lookahead_time, lookahead_min
+        self.path = LanePath(0.0, 0.0, 0.0, 0.0)
+        self.target_speed = 0.0
+        # Counted until the caller takes them (hrl_mujoco/actions.py, per env step):
+        self.solve_seconds: list[float] = []  # each solve's wall time
+        self.solve_cpu_seconds: list[float] = []  # ... and CPU time
+        self.fallbacks = 0  # solves that failed (the safe command was used)
+        self.reset(0.0)
+
+    def reset(self, speed: float, steer: float = 0.0) -> None:
+        self.speed_ref.reset(speed)
+        self._reference_now = (speed, 0.0)  # the reference's value and acceleration now
+        self._window: deque[tuple[float, float]] = deque()
+        self._window_target = math.nan
+        self.mpc.reset()
+        self.steer, self.accel, self.pedal = steer, 0.0, 0.0  # commands applied now
+        self._change = (0.0, 0.0)  # per control period, towards the last sample's commands
+        self.steer_lag_state = steer
+        self.predicted: np.ndarray | None = None  # (N + 1, 2) x, y of the last plan
+        self.status = "not run"
+        self._period = 0
+
+    def set_target(self, path: LanePath, target_speed: float) -> None:
+        self.path = path
+        self.target_speed = target_speed
+
+    def __call__(self, x: float, y: float, yaw: float, speed: float) -> tuple[float, float, float]:
+        """(steer [rad], throttle [0..1], brake [0..1]) for one control period."""
+        if self._period % self.every == 0:
+            self._sample(x, y, yaw, speed)
+        self._period += 1
+        # A sample's change spread evenly over its control periods (at once when the sample
+        # period is the control period), so the rate limits hold per control period too.
+        self.steer += self._change[0]
+        self.accel += self._change[1]
+        self.steer_lag_state += (self.steer - self.steer_lag_state) * self._lag_step
+        if self.status == "hold":
+            self.pedal = -1.0
+        else:
+            self.pedal = min(max(self.speed_model.pedal(self.accel, speed), -1.0), 1.0)
+        if self.pedal >= 0.0:
+            return self.steer, self.pedal, 0.0
+        return self.steer, 0.0, -self.pedal
+
+    def _sample(self, x: float, y: float, yaw: float, speed: float) -> None:
+        v_ref, a_ref = self._reference()
+        if v_ref[0] <= 0.0 and speed < HOLD_SPEED:
+            # Stopped with nothing to do: held on the full brake as the PID tracker does (the
+            # car at rest, its model acceleration zero); no solve needed.
+            steer, accel, self.status = self.steer, 0.0, "hold"
+        else:
+            result = self.mpc.solve(x, y, yaw, speed, self.steer, self.accel,
+                                    self.steer_lag_state, self.path, v_ref, a_ref)
+            self.solve_seconds.append(result.seconds)
+            self.solve_cpu_seconds.append(result.cpu_seconds)
+            self.status = result.status
+            if result.ok:
+                steer, accel, self.predicted = result.steer, result.accel, result.predicted
+            else:
+                self.fallbacks += 1
+                steer, accel = self._fallback(x, y, yaw, speed)
+                self.predicted = None
+        self._change = ((steer - self.steer) / self.every, (accel - self.accel) / self.every)
+
+    def _reference(self) -> tuple[np.ndarray, np.ndarray]:
+        """The speed reference's next N values [m/s] and accelerations [m/s^2], one period on
+        from the last sample's: the last window moved on by one step of the reference, which
+        runs at the window's end (the same numbers as N steps from now, at the cost of one);
+        rebuilt from the reference's present state when the target changes."""
+        ref, target = self.speed_ref, self.target_speed
+        if self._window and self._window_target == target:
+            self._window.popleft()
+            self._window.append((ref(target), ref.accel))
+        else:
+            ref.value, ref.accel = self._reference_now
+            self._window = deque((ref(target), ref.accel) for _ in range(self.mpc.steps))
+            self._window_target = target
+        self._reference_now = self._window[0]
+        window = np.array(self._window)
+        return window[:, 0], window[:, 1]
+
+    def _fallback(self, x: float, y: float, yaw: float, speed: float) -> tuple[float, float]:
+        lim, dt = self.mpc.limits, self.mpc.dt
+        accel = max(self.accel - lim.jerk * dt, -lim.decel)
+        if not all(map(math.isfinite, (x, y, yaw, speed))):
+            return self.steer, accel  # nothing to steer by: keep the wheel where it is
+        lookahead = max(self.lookahead_min, self.lookahead_time * speed)
+        x_on, _ = self.path.project(x, y)
+        px = x_on + lookahead
+        alpha = wrap_angle(math.atan2(self.path.y_at(px) - y, px - x) - yaw)
+        wanted = math.atan(2.0 * self.mpc.steering.L * math.sin(alpha) / lookahead)
+        step = lim.steer_rate * dt
+        steer = min(max(wanted, self.steer - step, -lim.steer), self.steer + step, lim.steer)
+        return steer, accel
