@@ -7,13 +7,16 @@ Two parts, held by the env (HighwayEnv's action types, as small classes):
 - a controller turns the decision into a ``StepPlan`` (when the step ends, which lane must be
   held) and then into (steer, throttle, brake) once per control period: ``WaypointControl``
   plans a sub-trajectory (hrl_mujoco/planner.py) and tracks it with the PID pair,
-  ``DirectControl`` holds one of the direct-control primitives (the paper's hDDQN row).
+  ``MPCControl`` tracks the same sub-trajectory with model predictive control (the config's
+  ``controller='mpc'``), ``DirectControl`` holds one of the direct-control primitives (the
+  paper's hDDQN row).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -21,8 +24,16 @@ import numpy as np
 from hrl_mujoco import planner
 from hrl_mujoco.config import ScenarioConfig
 from hrl_mujoco.controllers.gains import ControllerGains
+from hrl_mujoco.controllers.mpc import (
+    MPCLimits,
+    MPCTracker,
+    MPCWeights,
+    TrackingMPC,
+    models_from_provenance,
+)
 from hrl_mujoco.controllers.tracking import WaypointTracker
 from hrl_mujoco.physics import EgoState
+from hrl_mujoco.vehicle import load_vehicle
 
 Controls = tuple[float, float, float]  # steer [rad], throttle [0..1], brake [0..1]
 
@@ -65,14 +76,24 @@ class StepPlan:
 class WaypointControl:
     """Waypoints from the planner geometry, tracked by the longitudinal and lateral PIDs."""
 
+    predicted_path = None  # a PID has no plan to show (MPCControl's: its predicted path)
+
     def __init__(self, cfg: ScenarioConfig, gains: ControllerGains):
         self.cfg = cfg
         self.gains = gains
-        self.tracker = WaypointTracker(gains, cfg.control_period, cfg.max_accel, cfg.max_decel,
-                                       cfg.lookahead_time, cfg.lookahead_min, cfg.max_jerk)
+        self.tracker: WaypointTracker | MPCTracker = self._tracker(cfg, gains)
+
+    def _tracker(self, cfg: ScenarioConfig, gains: ControllerGains
+                 ) -> WaypointTracker | MPCTracker:
+        return WaypointTracker(gains, cfg.control_period, cfg.max_accel, cfg.max_decel,
+                               cfg.lookahead_time, cfg.lookahead_min, cfg.max_jerk)
 
     def reset(self, speed: float) -> None:
         self.tracker.reset(speed)
+
+    def step_info(self) -> dict[str, Any]:
+        """Figures of the last environment step for its ``info`` (none for the PID)."""
+        return {}
 
     def begin(self, option: int, choice: int, ego: EgoState, ego_lane: int) -> StepPlan:
         cfg = self.cfg
@@ -87,8 +108,53 @@ class WaypointControl:
         return self.tracker(ego.x, ego.y, ego.yaw, ego.speed)
 
 
+def mpc_limits(cfg: ScenarioConfig) -> MPCLimits:
+    """The MPC's command limits of a scenario (also what evaluation counts violations of)."""
+    steer = load_vehicle(cfg.vehicle).steer_max if cfg.mpc_steer_max is None else cfg.mpc_steer_max
+    return MPCLimits(steer, cfg.mpc_steer_rate_max, cfg.mpc_accel_max, cfg.mpc_decel_max,
+                     cfg.mpc_jerk_max)
+
+
+class MPCControl(WaypointControl):
+    """The same waypoints and speed reference, tracked by model predictive control
+    (controllers/mpc.py) built from the plants identified in the gains file's provenance."""
+
+    tracker: MPCTracker
+
+    def _tracker(self, cfg: ScenarioConfig, gains: ControllerGains) -> MPCTracker:
+        vehicle = load_vehicle(cfg.vehicle)
+        # The brake's gain: its torque at the wheels' radius on the car's mass.
+        brake_gain = vehicle.brake_torque / (vehicle.wheel_radius * vehicle.mass)
+        speed, steering = models_from_provenance(gains.provenance, vehicle.b, brake_gain)
+        weights = MPCWeights(cfg.mpc_weight_lateral, cfg.mpc_weight_heading,
+                             cfg.mpc_weight_steer, cfg.mpc_weight_steer_rate,
+                             cfg.mpc_weight_speed, cfg.mpc_weight_accel, cfg.mpc_weight_jerk)
+        mpc = TrackingMPC(speed, steering, weights, mpc_limits(cfg), cfg.mpc_sample_period,
+                          cfg.mpc_steps)
+        return MPCTracker(mpc, cfg.control_period, cfg.max_accel, cfg.max_decel, cfg.max_jerk,
+                          cfg.lookahead_time, cfg.lookahead_min)
+
+    @property
+    def predicted_path(self):
+        """(N + 1, 2) x, y [m] of the last plan (None after a fallback)."""
+        return self.tracker.predicted
+
+    def step_info(self) -> dict[str, Any]:
+        """Solves, failed solves (fallbacks) and solve times [ms] (wall and CPU) since the
+        last call."""
+        t = self.tracker
+        wall, cpu = t.solve_seconds, t.solve_cpu_seconds
+        fallbacks = t.fallbacks
+        t.solve_seconds, t.solve_cpu_seconds, t.fallbacks = [], [], 0
+        return {"mpc_solves": len(wall), "mpc_fallbacks": fallbacks,
+                "mpc_solve_ms": [1e3 * s for s in wall],
+                "mpc_solve_cpu_ms": [1e3 * s for s in cpu]}
+
+
 class DirectControl:
     """One primitive of planner.DIRECT_PRIMITIVES held for ``direct_hold_time``."""
+
+    predicted_path = None
 
     def __init__(self, cfg: ScenarioConfig):
         self.cfg = cfg
@@ -106,3 +172,6 @@ class DirectControl:
 
     def __call__(self, ego: EgoState) -> Controls:
         return self.held
+
+    def step_info(self) -> dict[str, Any]:
+        return {}

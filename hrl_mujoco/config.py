@@ -57,6 +57,31 @@ class ScenarioConfig:
     vehicle: str = "default"  # preset (default, ford_escort, bmw_320i, vw_vanagon) or a .json /
     #                          .toml file of vehicle fields (hrl_mujoco/vehicle.py)
 
+    # --- waypoint tracker: the tuned PID pair or model predictive control (issue 15) --------
+    controller: str = "pid"  # 'pid' (speed and heading PIDs, controllers/tracking.py) or 'mpc'
+    #                          (controllers/mpc.py); the tracker of control='pid' waypoints
+    mpc_horizon: float = 1.5  # s, prediction horizon: a whole number of sample periods
+    mpc_sample_period: float = 0.05  # s, one solve per period (commands held in between); a
+    #                                  whole number of control periods
+    # Stage-cost weights, each 1/scale^2 of its term (an error of one scale costs 1); ours,
+    # chosen on the scenario (results/mpc/report.md): the path's tracking error matters most,
+    # steering off the path's own steering and changing it fast cost a little, the speed loop
+    # follows the jerk-limited reference with smooth acceleration changes.
+    mpc_weight_lateral: float = 400.0  # 1/m^2: scale 5 cm of cross-track error
+    mpc_weight_heading: float = 100.0  # 1/rad^2: 0.1 rad of heading error
+    mpc_weight_steer: float = 11.1  # 1/rad^2: 0.3 rad of steering off the path's own
+    mpc_weight_steer_rate: float = 4.0  # s^2/rad^2: 0.5 rad/s of steering rate
+    mpc_weight_speed: float = 25.0  # s^2/m^2: 0.2 m/s off the reference speed
+    mpc_weight_accel: float = 1.0  # s^4/m^2: 1 m/s^2 off the reference's acceleration
+    mpc_weight_jerk: float = 0.25  # s^6/m^2: 2 m/s^3 of jerk
+    # Hard limits on the MPC's commands: above the speed reference's own (max_accel,
+    # max_decel, max_jerk), which leaves room to correct around it.
+    mpc_steer_max: float | None = None  # rad; None: the vehicle's steering limit
+    mpc_steer_rate_max: float = 3.0  # rad/s, as the tuned PID's steering rate limit
+    mpc_accel_max: float = 2.0  # m/s^2
+    mpc_decel_max: float = 3.5  # m/s^2
+    mpc_jerk_max: float = 4.0  # m/s^3, below the 4.13 m/s^3 comfort bound (eval/smoothness.py)
+
     # --- scripted traffic -------------------------------------------------------------------
     obstacle_distance_min: float = 29.0  # m ahead of the ego (centre to centre), authors' code
     obstacle_distance_max: float = 59.0  # m, authors' code
@@ -114,6 +139,11 @@ class ScenarioConfig:
     def delay_periods(self) -> int:
         """Control periods of actuator delay."""
         return round(self.actuator_delay / self.control_period)
+
+    @property
+    def mpc_steps(self) -> int:
+        """Sample periods in the MPC's horizon."""
+        return round(self.mpc_horizon / self.mpc_sample_period)
 
     @property
     def substeps(self) -> int:
@@ -190,7 +220,21 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "obs_dropout": (0.0, 0.9, False),
     "unsafe_scale_stopped": (0.0, 200.0, True),
     "unsafe_scale_moving": (0.0, 200.0, True),
+    "mpc_horizon": (0.0, 10.0, True),
+    "mpc_sample_period": (0.0, 0.5, True),
+    "mpc_weight_lateral": (0.0, 1e8, True),
+    "mpc_weight_heading": (0.0, 1e8, False),
+    "mpc_weight_steer": (0.0, 1e8, False),
+    "mpc_weight_steer_rate": (0.0, 1e8, True),
+    "mpc_weight_speed": (0.0, 1e8, True),
+    "mpc_weight_accel": (0.0, 1e8, False),
+    "mpc_weight_jerk": (0.0, 1e8, True),
+    "mpc_steer_rate_max": (0.0, 100.0, True),
+    "mpc_accel_max": (0.0, 10.0, True),
+    "mpc_decel_max": (0.0, 15.0, True),
+    "mpc_jerk_max": (0.0, 100.0, True),
 }
+CONTROLLERS = ("pid", "mpc")  # values of the 'controller' field
 
 
 def _validate(cfg: ScenarioConfig) -> None:
@@ -208,9 +252,19 @@ def _validate(cfg: ScenarioConfig) -> None:
     if not isinstance(cfg.vehicle, str):
         raise ValueError(f"scenario field 'vehicle' must be a preset name or a file path, got "
                          f"{cfg.vehicle!r}")
+    if cfg.controller not in CONTROLLERS:
+        raise ValueError(f"scenario field 'controller' must be one of "
+                         f"{', '.join(map(repr, CONTROLLERS))}, got {cfg.controller!r}")
+    if cfg.controller == "mpc" and cfg.control == "direct":
+        raise ValueError("scenario field 'controller' = 'mpc' needs control = 'pid': direct "
+                         "control holds primitives and has no waypoints to track")
     from hrl_mujoco.vehicle import load_vehicle
 
-    load_vehicle(cfg.vehicle)  # ValueError: an unknown preset, a bad file or field
+    vehicle = load_vehicle(cfg.vehicle)  # ValueError: an unknown preset, a bad file or field
+    if cfg.mpc_steer_max is not None:
+        _check_number(cfg, "mpc_steer_max", 0.0, vehicle.steer_max, lo_open=True)
+    if cfg.controller == "mpc":
+        _validate_mpc(cfg)
     ratio = cfg.control_period / cfg.physics_dt
     if abs(ratio - round(ratio)) > 1e-9 * ratio:
         raise ValueError(f"scenario field 'control_period' = {cfg.control_period} s must be a whole "
@@ -232,3 +286,22 @@ def _validate(cfg: ScenarioConfig) -> None:
     if cfg.goal_distance + 20.0 > road_end:
         raise ValueError(f"scenario field 'goal_distance' = {cfg.goal_distance} m lies beyond the "
                          f"road (valid range [10, {road_end - 20.0}] m)")
+
+
+def _validate_mpc(cfg: ScenarioConfig) -> None:
+    """The MPC's cross-field checks (only with controller='mpc': they bind no PID run)."""
+    periods = cfg.mpc_sample_period / cfg.control_period
+    if abs(periods - round(periods)) > 1e-9 * periods or round(periods) < 1:
+        raise ValueError(f"scenario field 'mpc_sample_period' = {cfg.mpc_sample_period} s must "
+                         f"be a whole number of control periods ({cfg.control_period} s)")
+    steps = cfg.mpc_horizon / cfg.mpc_sample_period
+    if abs(steps - round(steps)) > 1e-9 * steps or not 2 <= round(steps) <= 200:
+        raise ValueError(f"scenario field 'mpc_horizon' = {cfg.mpc_horizon} s must be 2 to 200 "
+                         f"whole sample periods ({cfg.mpc_sample_period} s)")
+    # The speed reference must be trackable inside the MPC's limits.
+    for limit, reference in (("mpc_accel_max", "max_accel"), ("mpc_decel_max", "max_decel"),
+                             ("mpc_jerk_max", "max_jerk")):
+        if getattr(cfg, limit) < getattr(cfg, reference):
+            raise ValueError(f"scenario field '{limit}' = {getattr(cfg, limit)} must be >= "
+                             f"'{reference}' = {getattr(cfg, reference)} (the speed reference "
+                             f"the MPC tracks)")

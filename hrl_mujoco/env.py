@@ -27,7 +27,13 @@ import gymnasium as gym
 import numpy as np
 
 from hrl_mujoco import planner
-from hrl_mujoco.actions import DirectControl, FlatActions, HierarchicalActions, WaypointControl
+from hrl_mujoco.actions import (
+    DirectControl,
+    FlatActions,
+    HierarchicalActions,
+    MPCControl,
+    WaypointControl,
+)
 from hrl_mujoco.config import CONDITION_FIELDS, ScenarioConfig
 from hrl_mujoco.controllers.gains import ControllerGains, committed_gains_path, load_gains
 from hrl_mujoco.physics import EgoState, ScenePhysics
@@ -40,8 +46,10 @@ OBS_BOUND = 1000.0
 MAX_HEIGHT_CHANGE = 0.5  # m; the chassis leaving its ride height by more means a flip or a jump
 
 # Per-control-period record fields (when ``record_trace`` is on): used by metrics and videos.
+# cross_track [m]: the ego's signed distance from the path it tracks (left +; NaN without a
+# path); lane_change: 1 while a lane change's blend is under way (before its waypoint), else 0.
 TRACE_FIELDS = ("t", "x", "y", "yaw", "speed", "lateral_speed", "yaw_rate", "steer", "throttle",
-                "brake", "option", "choice")
+                "brake", "option", "choice", "cross_track", "lane_change")
 
 
 def obs_scale(cfg: ScenarioConfig) -> np.ndarray:
@@ -83,7 +91,7 @@ class LaneChangeEnv(gym.Env):
         self.task = LaneChangeTask(cfg, self.physics)
         self.action_type = self.action_type_class()
         self.action_space = self.action_type.space
-        self.controller: WaypointControl | DirectControl = DirectControl(cfg)
+        self.controller: WaypointControl | MPCControl | DirectControl = DirectControl(cfg)
         if cfg.control == "pid":
             self.set_gains(load_gains(cfg.gains or committed_gains_path(self.vehicle.name)))
         # Finite bounds far outside anything the scene produces (m, m/s, ratios, lane ids).
@@ -102,8 +110,10 @@ class LaneChangeEnv(gym.Env):
         self._done = True
 
     def set_gains(self, gains: ControllerGains) -> None:
-        """Use these PID gains from the next step on (the config's ``gains`` file by default)."""
-        self.controller = WaypointControl(self.config, gains)
+        """Use these PID gains from the next step on (the config's ``gains`` file by default);
+        with ``controller='mpc'``, the MPC built from the plants in their provenance."""
+        tracker = MPCControl if self.config.controller == "mpc" else WaypointControl
+        self.controller = tracker(self.config, gains)
 
     @property
     def gains(self) -> ControllerGains | None:
@@ -192,6 +202,7 @@ class LaneChangeEnv(gym.Env):
         obs = self._observe(ego) if not events.physics_fault else self._last_obs
         info = self._info(ego, events, option_terms, planner_terms, termination)
         info["success"] = success
+        info.update(self.controller.step_info())
         return obs, float(reward), terminated, truncated, info
 
     def render(self):
@@ -263,7 +274,9 @@ class LaneChangeEnv(gym.Env):
         self.task.control_period_events(ego, events)
         if self.record_trace:
             events.trace.append((phys.time, ego.x, ego.y, ego.yaw, ego.speed, ego.lateral_speed,
-                                 ego.yaw_rate, steer, throttle, brake, *self.decision))
+                                 ego.yaw_rate, steer, throttle, brake, *self.decision,
+                                 *self._tracking(ego)))
+            events.predicted_paths.append(self.controller.predicted_path)
         if self.render_mode in ("rgb_array_list", "human"):
             self._render_period()
         if self.control_callback is not None:
@@ -271,6 +284,14 @@ class LaneChangeEnv(gym.Env):
         return ego
 
     # --- helpers ----------------------------------------------------------------------------
+    def _tracking(self, ego: EgoState) -> tuple[float, float]:
+        """(cross_track, lane_change) of TRACE_FIELDS."""
+        sub = self.subtrajectory
+        if sub is None:
+            return math.nan, 0.0
+        changing = sub.option == planner.LANE_CHANGE and ego.x < sub.path.x_end
+        return sub.path.project(ego.x, ego.y)[1], float(changing)
+
     def _observe(self, ego: EgoState) -> np.ndarray:
         cfg = self.config
         if (cfg.obs_dropout > 0.0 and self._last_obs is not None
@@ -309,6 +330,7 @@ class LaneChangeEnv(gym.Env):
         }
         if self.record_trace and events is not None:
             info["trace"] = events.trace
+            info["predicted_paths"] = events.predicted_paths  # per trace row; None: no plan
         return info
 
 

@@ -37,6 +37,13 @@ class Episode:
     min_gap: float  # m, smallest footprint gap to any car
     trace: list[tuple[float, ...]] = field(default_factory=list)  # per control period
     frames: list[np.ndarray] = field(default_factory=list)  # reset frame + one per period
+    # With controller='mpc': solves, failed ones (the safe command was used), solve times.
+    mpc_solves: int = 0
+    mpc_fallbacks: int = 0
+    mpc_solve_ms: list[float] = field(default_factory=list)
+    mpc_solve_cpu_ms: list[float] = field(default_factory=list)
+    # With the trace: the MPC's predicted path per trace row ((N + 1, 2) x, y; None: no plan).
+    predicted_paths: list[Any] = field(default_factory=list)
 
 
 StepHook = Callable[[np.ndarray, Any, np.ndarray, float, bool, bool, dict[str, Any]], None]
@@ -62,6 +69,10 @@ def rollout(env: Any, policy: Policy, seeds: Iterable[int], *, trace: bool = Fal
         if frame is not None:
             frames.append(frame())
         records: list[tuple[float, ...]] = []
+        predicted: list[Any] = []
+        solves = fallbacks = 0
+        solve_ms: list[float] = []
+        solve_cpu_ms: list[float] = []
         total = option = planner = 0.0
         collided = invaded = False
         min_gap = math.inf
@@ -74,6 +85,12 @@ def rollout(env: Any, policy: Policy, seeds: Iterable[int], *, trace: bool = Fal
                     on_step(obs, action, next_obs, reward, terminated, truncated, info)
                 if trace:
                     records.extend(info["trace"])
+                    predicted.extend(info["predicted_paths"])
+                if "mpc_solves" in info:
+                    solves += info["mpc_solves"]
+                    fallbacks += info["mpc_fallbacks"]
+                    solve_ms.extend(info["mpc_solve_ms"])
+                    solve_cpu_ms.extend(info["mpc_solve_cpu_ms"])
                 total += reward
                 option += info["reward_option"]
                 planner += info["reward_planner"]
@@ -91,4 +108,6 @@ def rollout(env: Any, policy: Policy, seeds: Iterable[int], *, trace: bool = Fal
                       lane_invasion=invaded, total_reward=total, option_reward=option,
                       planner_reward=planner, sim_seconds=info["sim_time"], steps=steps,
                       termination=info["termination"], min_gap=min_gap, trace=records,
-                      frames=frames)
+                      frames=frames, mpc_solves=solves, mpc_fallbacks=fallbacks,
+                      mpc_solve_ms=solve_ms, mpc_solve_cpu_ms=solve_cpu_ms,
+                      predicted_paths=predicted)

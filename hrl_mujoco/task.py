@@ -29,6 +29,7 @@ class StepEvents:
     min_gap: float = math.inf  # m, smallest footprint gap to any car during the step
     duration: float = 0.0  # s of simulated time
     trace: list[tuple[float, ...]] = field(default_factory=list)
+    predicted_paths: list[Any] = field(default_factory=list)  # the MPC's plan per trace row
 
 
 class LaneWatch:

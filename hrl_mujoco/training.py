@@ -67,7 +67,7 @@ CSV_NAME, CONFIG_NAME, TB_NAME = "progress.csv", "config.json", "tb"
 class TrainArgs(ScenarioArgs, NoiseArgs):
     """Train a (hierarchical) Double DQN agent (Algorithm 1) and checkpoint it."""
 
-    method: Literal["hddqn-pid-lstm", "hddqn-pid", "ddqn-pid", "hddqn"] = arg(
+    method: Literal["hddqn-pid-lstm", "hddqn-pid", "ddqn-pid", "hddqn", "hddqn-mpc-lstm"] = arg(
         "hddqn-pid-lstm", "method to train")
     randomize: list[str] | None = arg(None, "NAME=LOW:HIGH (repeatable): a condition drawn "
                                             "uniformly per episode, e.g. tyre_friction=0.4:1.0")
@@ -431,7 +431,10 @@ class Trainer:
                 shown = ", ".join(f"--{k.replace('_', '-')} {theirs[k]!r} (got {mine[k]!r})"
                                   for k in differ)
                 raise UserError(f"{out} was trained with different settings: {shown}")
-            changed = [k for k in self.scenario if ckpt["scenario"].get(k) != self.scenario[k]]
+            # A field the checkpoint lacks was added since, and ran at its default then.
+            defaults = ScenarioConfig().to_dict()
+            changed = [k for k in self.scenario
+                       if ckpt["scenario"].get(k, defaults[k]) != self.scenario[k]]
             if changed:
                 raise UserError(f"{out} was trained in another scenario (fields "
                                 f"{', '.join(changed)}); it cannot be resumed exactly")

@@ -4,6 +4,7 @@ its episode plot beside it. The scene is the env's, with the traffic parked out 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -36,7 +37,7 @@ def _drive(env: LaneChangeEnv, seconds: float, decision: tuple[int, int],
         phys.step(cfg.substeps)
         ego = phys.ego()
         trace.append((phys.time, ego.x, ego.y, ego.yaw, ego.speed, ego.lateral_speed,
-                      ego.yaw_rate, steer, throttle, brake, *decision))
+                      ego.yaw_rate, steer, throttle, brake, *decision, math.nan, 0.0))
         frames.append(renderer.frame())
 
 
