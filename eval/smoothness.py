@@ -66,5 +66,5 @@ def trace_signals(trace: Sequence[Sequence[float]], fields: Sequence[str]) -> di
     cols = trace_array(trace, fields)
     signals = motion_signals(cols["t"], cols["speed"], cols["lateral_speed"], cols["yaw_rate"])
     signals.update({k: cols[k] for k in ("x", "y", "option", "choice", "steer", "throttle",
-                                         "brake")})
+                                         "brake", "cross_track", "lane_change") if k in cols})
     return signals

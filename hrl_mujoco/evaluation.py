@@ -9,41 +9,63 @@ from typing import Any
 
 from tqdm import tqdm
 
+from hrl_mujoco.actions import mpc_limits
 from hrl_mujoco.env import TRACE_FIELDS, LaneChangeEnv
 from hrl_mujoco.eval.metrics import EpisodeResult, aggregate
 from hrl_mujoco.eval.smoothness import smoothness_figures, trace_signals
+from hrl_mujoco.eval.tracking import Limits, limit_violations, tracking_figures
+from hrl_mujoco.planner import CHOICE_NAMES, LANE_CHANGE
 from hrl_mujoco.rollout import Episode, Policy, rollout
 
 
-def episode_result(episode: Episode) -> EpisodeResult:
-    """The metrics record of an episode; with a trace, the smoothness figures
-    (eval/smoothness.py), the minimum gap to any car [m] and, on success, the time to the goal
-    [s] as extras."""
+def episode_result(episode: Episode, limits: Limits | None = None,
+                   mpc: bool = False) -> EpisodeResult:
+    """The metrics record of an episode; with a trace, the smoothness and tracking figures
+    (eval/smoothness.py, eval/tracking.py), the minimum gap to any car [m] and, on success,
+    the time to the goal [s] as extras, and the control periods past ``limits`` as counts;
+    with ``mpc``, the MPC's solves and fallbacks (counts) and solve times (samples)."""
     extra: dict[str, float] = {}
+    counts: dict[str, int] = {}
     if len(episode.trace) >= 3:
-        extra = smoothness_figures(trace_signals(episode.trace, TRACE_FIELDS))
+        signals = trace_signals(episode.trace, TRACE_FIELDS)
+        extra = smoothness_figures(signals)
+        extra.update(tracking_figures(signals["cross_track"], signals["lane_change"],
+                                      signals["choice"], signals["speed"],
+                                      CHOICE_NAMES[LANE_CHANGE]))
         extra["min_gap_m"] = episode.min_gap
         extra["time_to_goal_s"] = episode.sim_seconds if episode.success else math.nan
+        if limits is not None:
+            counts = limit_violations(signals["t"], signals["steer"], signals["accel_long"],
+                                      signals["jerk_long"], limits)
+    samples: dict[str, list[float]] = {}
+    if mpc:
+        counts.update(mpc_solves=episode.mpc_solves, mpc_fallbacks=episode.mpc_fallbacks)
+        samples.update(mpc_solve_ms=episode.mpc_solve_ms,
+                       mpc_solve_cpu_ms=episode.mpc_solve_cpu_ms)
     return EpisodeResult(success=episode.success, collision=episode.collision,
                          lane_invasion=episode.lane_invasion, total_reward=episode.total_reward,
                          option_reward=episode.option_reward,
                          planner_reward=episode.planner_reward, sim_seconds=episode.sim_seconds,
-                         steps=episode.steps, termination=episode.termination, extra=extra)
+                         steps=episode.steps, termination=episode.termination, extra=extra,
+                         counts=counts, samples=samples)
 
 
 def evaluate(make_env: Callable[[], LaneChangeEnv], policy: Policy, episodes: int, seed: int,
              progress: bool = True, desc: str = "evaluate",
              detailed: bool = False) -> dict[str, Any]:
     """Episode k uses seed ``seed + k``: the same seeds give the same episodes for every method.
-    ``detailed`` adds the smoothness, gap and time-to-goal figures."""
+    ``detailed`` adds the smoothness, tracking, gap and time-to-goal figures and the counts of
+    control periods past the MPC's limits (those of the scenario, for any tracker)."""
     if episodes <= 0:
         raise ValueError(f"episodes must be > 0, got {episodes}")
     env = make_env()
+    limits = mpc_limits(env.config) if detailed else None
+    mpc = env.config.controller == "mpc"
     results: list[EpisodeResult] = []
     start = time.perf_counter()
     bar = tqdm(total=episodes, desc=desc, unit="ep", disable=not progress, dynamic_ncols=True)
     for episode in rollout(env, policy, range(seed, seed + episodes), trace=detailed):
-        results.append(episode_result(episode))
+        results.append(episode_result(episode, limits, mpc))
         n = len(results)
         bar.update(1)
         bar.set_postfix(success=f"{100 * sum(r.success for r in results) / n:.0f}%",
