@@ -65,6 +65,8 @@ class ScenarioArgs:
     vehicle: str = arg("default", "vehicle: default, ford_escort, bmw_320i, vw_vanagon, or a "
                                   ".json/.toml file of vehicle fields")
     gains: str | None = arg(None, GAINS_HELP)
+    controller: str | None = arg(None, "waypoint tracker: pid (the tuned PID pair) or mpc "
+                                       "(model predictive control); default: the method's, pid")
 
     def scenario_overrides(self) -> dict[str, Any]:
         """The scenario fields these flags set, validated (ValueError naming the field): the
@@ -77,6 +79,8 @@ class ScenarioArgs:
             out["vehicle"] = self.vehicle
         if self.gains is not None:
             out["gains"] = self.gains
+        if self.controller is not None:
+            out["controller"] = self.controller
         from hrl_mujoco.config import ScenarioConfig
 
         ScenarioConfig.from_overrides(**out)

@@ -1,9 +1,12 @@
-"""``hrl-mujoco bench``: simulated seconds per wall second, ours against bare MuJoCo and highway-env.
+"""``hrl-mujoco bench``: simulated seconds per wall second, ours against bare MuJoCo and highway-env,
+and the env with the MPC tracker (its solve times too).
 
 A benchmark, not a test: it measures and prints. Everything runs in this one process on one core
 (MuJoCo and the env are single-threaded; highway-env is pure Python). The machines are shared
-and noisy, so the three measurements are interleaved in rounds and the ratios are the medians
-of the per-round ratios: a slow patch of the machine then hits all three alike.
+and noisy, so the measurements are interleaved in rounds and the ratios are the medians of the
+per-round ratios: a slow patch of the machine then hits them all alike. Solve times are given
+in wall time and in the thread's CPU time (on a shared machine the wall time also holds the
+time other processes had the core).
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from typing import Any
 import mujoco
 
 from hrl_mujoco.env import LaneChangeEnv
+from hrl_mujoco.eval.metrics import percentile_figures
 from hrl_mujoco.policies import SlotPolicy
 from hrl_mujoco.rollout import rollout
 
@@ -24,6 +28,19 @@ def env_episodes(env: LaneChangeEnv, seeds: list[int]) -> tuple[float, list[floa
     start = time.perf_counter()
     seconds = [episode.sim_seconds for episode in rollout(env, SlotPolicy(env.config), seeds)]
     return time.perf_counter() - start, seconds
+
+
+def mpc_episodes(env: LaneChangeEnv, seeds: list[int]
+                 ) -> tuple[float, float, list[float], list[float], int]:
+    """(wall seconds, simulated seconds, solve times [ms] in wall and CPU time, fallbacks) of
+    the env with controller='mpc' driven by the slot policy."""
+    start = time.perf_counter()
+    episodes = list(rollout(env, SlotPolicy(env.config), seeds))
+    wall = time.perf_counter() - start
+    return (wall, sum(e.sim_seconds for e in episodes),
+            [t for e in episodes for t in e.mpc_solve_ms],
+            [t for e in episodes for t in e.mpc_solve_cpu_ms],
+            sum(e.mpc_fallbacks for e in episodes))
 
 
 def raw_episodes(env: LaneChangeEnv, seeds: list[int], seconds: list[float]) -> float:
@@ -97,10 +114,16 @@ def render_fps(width: int = 640, height: int = 480, frames: int = 200,
 def run_bench(episodes: int = 20, rounds: int = 3,
               scenario: dict[str, Any] | None = None) -> dict[str, Any]:
     env = LaneChangeEnv(**(scenario or {}))
+    # The same scenario with the MPC tracker (none under direct control: nothing to track).
+    mpc = (LaneChangeEnv(**{**(scenario or {}), "controller": "mpc"})
+           if env.config.control == "pid" else None)
     highway = make_highway_env()
     per_round = max(1, episodes // rounds)
-    totals = {"env_wall": 0.0, "raw_wall": 0.0, "sim": 0.0, "hw_wall": 0.0, "hw_sim": 0.0}
-    raw_ratios, hw_ratios = [], []
+    totals = {"env_wall": 0.0, "raw_wall": 0.0, "sim": 0.0, "hw_wall": 0.0, "hw_sim": 0.0,
+              "mpc_wall": 0.0, "mpc_sim": 0.0, "mpc_fallbacks": 0}
+    raw_ratios, hw_ratios, mpc_ratios = [], [], []
+    solve_ms: list[float] = []
+    solve_cpu_ms: list[float] = []
     for r in range(rounds):
         seeds = list(range(r * per_round, (r + 1) * per_round))
         env_wall, seconds = env_episodes(env, seeds)
@@ -110,6 +133,14 @@ def run_bench(episodes: int = 20, rounds: int = 3,
         totals["raw_wall"] += raw_wall
         totals["sim"] += sim
         raw_ratios.append(raw_wall / env_wall)
+        if mpc is not None:
+            mpc_wall, mpc_sim, wall_ms, cpu_ms, fallbacks = mpc_episodes(mpc, seeds)
+            totals["mpc_wall"] += mpc_wall
+            totals["mpc_sim"] += mpc_sim
+            totals["mpc_fallbacks"] += fallbacks
+            solve_ms += wall_ms
+            solve_cpu_ms += cpu_ms
+            mpc_ratios.append((mpc_sim / mpc_wall) / (sim / env_wall))
         if highway is not None:
             hw_wall, hw_sim = highway_episodes(highway, seeds[: max(1, len(seeds) // 3)])
             totals["hw_wall"] += hw_wall
@@ -125,4 +156,12 @@ def run_bench(episodes: int = 20, rounds: int = 3,
         "episodes": per_round * rounds,
         "rounds": rounds,
         "simulated_seconds": totals["sim"],
+        # The same episodes with controller='mpc' (null under direct control).
+        "mpc_realtime_factor": (totals["mpc_sim"] / totals["mpc_wall"]
+                                if mpc is not None else None),
+        "mpc_over_pid": statistics.median(mpc_ratios) if mpc_ratios else None,
+        **percentile_figures("mpc_solve_ms", solve_ms),
+        **percentile_figures("mpc_solve_cpu_ms", solve_cpu_ms),
+        "mpc_solves": len(solve_ms),
+        "mpc_fallbacks": totals["mpc_fallbacks"] if mpc is not None else None,
     }

@@ -30,7 +30,7 @@ DESCRIPTION = ("a MuJoCo testbed for hierarchical RL trajectory planning (urban 
 class EvaluateArgs(ScenarioArgs, NoiseArgs):
     """Evaluate a policy over seeded episodes and print the Table I metrics."""
 
-    method: Literal["slot-pid", "slot-direct"] = arg(
+    method: Literal["slot-pid", "slot-direct", "slot-mpc"] = arg(
         "slot-pid", "rule policy to evaluate (without --checkpoint)")
     checkpoint: str | None = arg(None, "a trained run folder (hrl-mujoco train --out DIR)")
     policy: str | None = arg(None, "an outside policy: module:callable (observation -> action, "
@@ -46,7 +46,7 @@ class RenderArgs(ScenarioArgs, NoiseArgs):
     """Render rollout videos headless (MP4) with an episode plot (PNG) beside each."""
 
     out: str | None = arg(None, "output video, FILE.mp4", required=True)
-    method: Literal["slot-pid", "slot-direct"] = arg(
+    method: Literal["slot-pid", "slot-direct", "slot-mpc"] = arg(
         "slot-pid", "rule policy to render (without --checkpoint)")
     checkpoint: str | None = arg(None, "a trained run folder (hrl-mujoco train --out DIR)")
     policy: str | None = arg(None, "an outside policy: module:callable (observation -> action, "
@@ -121,7 +121,7 @@ class SweepArgs(ScenarioArgs):
     out: str | None = arg(None, "results folder; finished points are kept", required=True)
     param: list[str] | None = arg(None, "NAME=V1,V2,... (repeatable), e.g. "
                                          "tyre_friction=1,0.7,0.4", required=True)
-    method: Literal["slot-pid", "slot-direct", "none"] = arg(
+    method: Literal["slot-pid", "slot-direct", "slot-mpc", "none"] = arg(
         "slot-pid", "rule policy to include ('none': only --checkpoint runs)")
     checkpoint: list[str] | None = arg(None, "a trained run folder (repeatable)")
     policy: list[str] | None = arg(None, "an outside policy, module:callable or sb3:PATH.zip "

@@ -37,6 +37,7 @@ CAMERAS = {"chase": "ego/chase", "top": "ego/top"}
 WAYPOINT_RGBA = (0.1, 0.9, 0.2, 0.9)  # green: the planner's target waypoint
 FOLLOW_POINT_RGBA = (0.2, 0.5, 1.0, 0.9)  # blue: the safety follow point after a lane change
 PATH_RGBA = (1.0, 1.0, 1.0, 0.6)  # the path the lateral controller tracks
+PREDICTED_RGBA = (1.0, 0.2, 0.9, 0.85)  # magenta: the MPC's predicted path (controller='mpc')
 COLLISION_RGBA = (1.0, 0.0, 0.0, 0.45)
 INVASION_RGBA = (1.0, 0.55, 0.0, 0.45)
 EVENT_HOLD = 1.0  # s an event mark stays on screen
@@ -205,6 +206,10 @@ class EpisodeRenderer:
             else:
                 self._add_geom(geom.mjGEOM_SPHERE, (0.45, 0, 0),
                                (sub.end_x, path.y_end, 0.5), WAYPOINT_RGBA)
+        predicted = env.controller.predicted_path
+        if predicted is not None:  # every other stage: about 0.1 s apart at 0.05 s periods
+            for px, py in predicted[2::2]:
+                self._add_geom(geom.mjGEOM_SPHERE, (0.16, 0, 0), (px, py, 0.25), PREDICTED_RGBA)
         t = env.physics.time
         if env.step_events.collision:
             self._collision_until = t + EVENT_HOLD

@@ -199,6 +199,12 @@ def run_table(out: str, methods: list[str], seeds: int, settings: GridSettings, 
               command: str, reevaluate_seed: int | None = None) -> dict[str, Any]:
     """The grid in ``out``: run what is missing (or only report what is there), then write the
     table. A folder made with other settings is refused."""
+    for method in methods:  # every cell's scenario holds, before any cell runs
+        try:
+            ScenarioConfig.from_overrides(**{**METHODS[method].env_overrides,
+                                             **settings.scenario})
+        except ValueError as exc:
+            raise UserError(f"method {method}: {exc}") from None
     folder = Path(out)
     if folder.exists() and not folder.is_dir():
         raise UserError(f"--out {folder} is a file, not a folder")
