@@ -8,7 +8,9 @@ numbers (the gains file's provenance, written by ``hrl-mujoco tune-pid``).
 
 The model, at the MPC's sample period dt, for commands held over a period (rate form: the
 inputs are the commands' changes, so the steer-rate and jerk limits are bounds on inputs and
-the steer and acceleration limits bounds on states; every constraint is a simple bound):
+the steer and acceleration limits bounds on states; every constraint is a simple bound; with
+a sample period of several control periods the tracker spreads each change over them, which
+the model takes as made at the start):
 
 Longitudinal, linear time-invariant; the identified speed loop (see SpeedModel) with the
 pedal chosen to give the planned acceleration:
@@ -280,6 +282,7 @@ class HorizonQP:
             P.data[self._p_index] = terminal[self._terminal_index]
         matrix = order.copy()
         matrix.data = self._values[self._a_perm]
+        self._P, self._A = P, matrix  # the QP's matrices as last solved (see problem())
         self._solver = osqp.OSQP()
         self._solver.setup(P, np.zeros(n_var), matrix, self._lower.copy(), self._upper.copy(),
                            **OSQP_SETTINGS)
@@ -318,6 +321,7 @@ class HorizonQP:
             self._fill(A, B)
             update.update(Ax=self._values[self._a_perm], Px=terminal[self._terminal_index],
                           Px_idx=self._p_index)
+            self._A.data, self._P.data[self._p_index] = update["Ax"], update["Px"]
             first = A[0]
         else:
             first, terminal = self._fixed[0], self._fixed_terminal
@@ -332,6 +336,7 @@ class HorizonQP:
             z_last, y_last = self._last
             self._solver.warm_start(x=np.append(z_last, 0.0)[self._shift], y=y_last)
         result = self._solver.solve(raise_error=False)
+        self.objective = float(result.info.obj_val)  # of the last solve (see problem())
         z = result.x
         if result.info.status not in ACCEPTED or z is None or not np.all(np.isfinite(z)):
             self.reset()
@@ -339,6 +344,14 @@ class HorizonQP:
         self._last = (z.copy(), result.y.copy())
         return (result.info.status, z[:N * nx].reshape(N, nx),
                 z[N * nx:].reshape(N, self.nu))
+
+    def problem(self) -> tuple[sparse.csc_matrix, np.ndarray, sparse.csc_matrix, np.ndarray,
+                               np.ndarray]:
+        """(P, q, A, l, u) of the QP as last solved, min 1/2 z'Pz + q'z s.t. l <= Az <= u (P
+        upper triangular), copies: the same problem for another solver
+        (benchmarks/mpc_solvers.py)."""
+        return (self._P.copy(), self._q.copy(), self._A.copy(), self._lower.copy(),
+                self._upper.copy())
 
 
 def _csc_position(M: sparse.csc_matrix, row: int, col: int) -> int:
@@ -595,3 +608,32 @@ class MPCTracker:
         step = lim.steer_rate * dt
         steer = min(max(wanted, self.steer - step, -lim.steer), self.steer + step, lim.steer)
         return steer, accel
+
+
+@dataclass
+class IdentifiedCar:
+    """The identified plants as a small simulator (the MPC's own model without its
+    linearisation: steering lag, kinematic bicycle at the CG, speed model), integrated in
+    ``substeps`` per period: the tracker checked offline, without MuJoCo (tests, benchmarks)."""
+
+    speed_model: SpeedModel
+    steering: SteeringModel
+    x: float = 0.0  # m
+    y: float = 0.0  # m
+    yaw: float = 0.0  # rad
+    speed: float = 0.0  # m/s
+    delta: float = 0.0  # rad, front-wheel angle after the lag
+
+    def step(self, steer: float, throttle: float, brake: float, dt: float,
+             substeps: int = 10) -> None:
+        st = self.steering
+        accel = self.speed_model.accel(throttle - brake, self.speed)
+        h = dt / substeps
+        decay = 1.0 - math.exp(-h / (st.tau + st.theta))
+        for _ in range(substeps):
+            self.delta += (steer - self.delta) * decay
+            slip = math.atan(st.cg_to_rear / st.L * math.tan(self.delta))
+            self.x += self.speed * math.cos(self.yaw + slip) * h
+            self.y += self.speed * math.sin(self.yaw + slip) * h
+            self.yaw += self.speed * math.cos(slip) * math.tan(self.delta) / st.L * h
+            self.speed = max(self.speed + accel * h, 0.0)

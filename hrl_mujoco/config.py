@@ -61,8 +61,11 @@ class ScenarioConfig:
     controller: str = "pid"  # 'pid' (speed and heading PIDs, controllers/tracking.py) or 'mpc'
     #                          (controllers/mpc.py); the tracker of control='pid' waypoints
     mpc_horizon: float = 1.5  # s, prediction horizon: a whole number of sample periods
-    mpc_sample_period: float = 0.05  # s, one solve per period (commands held in between); a
-    #                                  whole number of control periods
+    mpc_sample_period: float = 0.1  # s, one solve per period, a whole number of control
+    #                                 periods (each change of the commands spread over them).
+    #                                 Ours, measured (results/mpc/report.md): 0.1 s keeps the
+    #                                 env above 100x real time; 0.05 s (one control period)
+    #                                 tracks closer and runs at half the speed
     # Stage-cost weights, each 1/scale^2 of its term (an error of one scale costs 1); ours,
     # chosen on the scenario (results/mpc/report.md): the path's tracking error matters most,
     # steering off the path's own steering and changing it fast cost a little, the speed loop

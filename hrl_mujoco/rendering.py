@@ -207,8 +207,9 @@ class EpisodeRenderer:
                 self._add_geom(geom.mjGEOM_SPHERE, (0.45, 0, 0),
                                (sub.end_x, path.y_end, 0.5), WAYPOINT_RGBA)
         predicted = env.controller.predicted_path
-        if predicted is not None:  # every other stage: about 0.1 s apart at 0.05 s periods
-            for px, py in predicted[2::2]:
+        if predicted is not None:  # a stage about every 0.1 s of the horizon
+            every = max(1, round(0.1 / env.config.mpc_sample_period))
+            for px, py in predicted[every::every]:
                 self._add_geom(geom.mjGEOM_SPHERE, (0.16, 0, 0), (px, py, 0.25), PREDICTED_RGBA)
         t = env.physics.time
         if env.step_events.collision:

@@ -18,6 +18,7 @@ from hrl_mujoco.controllers.mpc import (
     EY,
     SPEED,
     STEER,
+    IdentifiedCar,
     MPCLimits,
     MPCTracker,
     MPCWeights,
@@ -50,24 +51,15 @@ def mpc(models):
     return TrackingMPC(*models, WEIGHTS, LIMITS, DT, 30)
 
 
-def drive(tracker, steering, path, speed, seconds, y0=0.0):
-    """The tracker closed around the identified plants (lag and kinematic bicycle at the CG,
-    the speed model), integrated finely: (cross-track errors, steering commands) per period."""
-    x, y, yaw, v, delta = 0.0, y0, 0.0, speed, 0.0
-    lag = steering.tau + steering.theta
+def drive(tracker, models, path, speed, seconds, y0=0.0):
+    """The tracker closed around the identified plants: (cross-track errors, steering
+    commands) per period."""
+    car = IdentifiedCar(*models, y=y0, speed=speed)
     errors, steers = [], []
     for _ in range(round(seconds / DT)):
-        steer, throttle, brake = tracker(x, y, yaw, v)
-        accel = tracker.speed_model.accel(throttle - brake, v)
-        for _ in range(10):
-            h = DT / 10
-            delta += (steer - delta) * (1.0 - math.exp(-h / lag))
-            slip = math.atan(steering.cg_to_rear / steering.L * math.tan(delta))
-            x += v * math.cos(yaw + slip) * h
-            y += v * math.sin(yaw + slip) * h
-            yaw += v * math.cos(slip) * math.tan(delta) / steering.L * h
-            v = max(v + accel * h, 0.0)
-        errors.append(path.project(x, y)[1])
+        steer, throttle, brake = tracker(car.x, car.y, car.yaw, car.speed)
+        car.step(steer, throttle, brake, DT)
+        errors.append(path.project(car.x, car.y)[1])
         steers.append(steer)
     return np.array(errors), np.array(steers)
 
@@ -120,7 +112,7 @@ def test_closed_loop_closes_a_lane_offset_within_the_steer_rate_bound(mpc, model
     tracker.reset(5.0)
     path = LanePath(0.0, 0.0, 0.0, 0.0)  # the lane centre; the car starts 0.5 m left of it
     tracker.set_target(path, 5.0)
-    errors, steers = drive(tracker, models[1], path, 5.0, 4.0, y0=0.5)
+    errors, steers = drive(tracker, models, path, 5.0, 4.0, y0=0.5)
     assert np.all(np.abs(errors[round(3.0 / DT):]) < 0.02)  # within 2 cm after 3 s
     assert errors.max() <= 0.5 + 1e-9  # no overshoot past the start ...
     assert errors.min() > -0.05  # ... nor across the lane centre by more than 5 cm
@@ -134,7 +126,7 @@ def test_lane_change_is_tracked_within_centimetres(mpc, models):
     tracker.reset(13 / 3.6)
     path = LanePath(5.0, 0.0, 15.0, 3.5)  # the sharp choice: 10 m at 13 km/h
     tracker.set_target(path, 13 / 3.6)
-    errors, _ = drive(tracker, models[1], path, 13 / 3.6, 8.0)
+    errors, _ = drive(tracker, models, path, 13 / 3.6, 8.0)
     assert np.abs(errors).max() < 0.03
     assert tracker.predicted is not None and tracker.predicted.shape == (31, 2)
 
@@ -176,15 +168,36 @@ def test_infeasible_and_failed_solves_fall_back_and_are_counted(mpc):
 
 def test_env_with_mpc_completes_a_seeded_slot_episode():
     env = gym.make("hrl_mujoco/LaneChange-v0", controller="mpc")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step((0, 1))
+    assert info["mpc_fallbacks"] == 0 and info["mpc_solves"] == len(info["mpc_solve_ms"]) > 0
     episode = next(rollout(env, SlotPolicy(), [0], trace=True))
     assert episode.success and episode.mpc_fallbacks == 0
-    assert episode.mpc_solves > 300 and len(episode.mpc_solve_ms) == episode.mpc_solves
+    periods = episode.sim_seconds / CFG.mpc_sample_period  # a solve each, but when held
+    assert 0.7 * periods < episode.mpc_solves <= periods + 1
+    assert len(episode.mpc_solve_ms) == episode.mpc_solves
     rows = np.array(episode.trace)
     cross = rows[:, TRACE_FIELDS.index("cross_track")]
     moving = rows[:, TRACE_FIELDS.index("speed")] > 0.5
     assert np.abs(cross[moving]).max() < 0.05  # the PID's reaches about 0.4 m
     assert len(episode.predicted_paths) == len(episode.trace)
-    assert any(p is not None and p.shape == (31, 2) for p in episode.predicted_paths)
+    assert any(p is not None and p.shape == (CFG.mpc_steps + 1, 2)
+               for p in episode.predicted_paths)
+
+
+def test_render_compare_puts_pid_and_mpc_side_by_side(tmp_path, capsys):
+    from hrl_mujoco.rendering import RenderError, select_backend
+
+    try:
+        select_backend()
+    except RenderError as exc:
+        pytest.skip(f"no OpenGL backend on this machine: {exc}")
+    out = tmp_path / "compare.mp4"
+    assert main(["render", "--compare", "slot-pid,slot-mpc", "--out", str(out), "--width",
+                 "64", "--height", "48", "--set", "time_limit=1"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert [e["policy"] for e in report["episodes"]] == ["slot-pid", "slot-mpc"]
+    assert report["frames"] == 21 and out.stat().st_size > 1000
 
 
 @pytest.mark.parametrize("overrides, field", [
