@@ -9,6 +9,7 @@ tests/test_mpc.py does). Every lateral and longitudinal QP of that run is kept a
 by each solver; the objectives are compared so that all solve the same problem. Times are the
 thread's CPU time (the machine is shared), one core.
 
+    pip install -e ".[bench]"   # Clarabel
     python benchmarks/mpc_solvers.py [--json results/mpc/solvers.json]
 """
 

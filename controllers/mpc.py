@@ -155,8 +155,8 @@ def models_from_provenance(provenance: Mapping[str, Any], cg_to_rear: float,
                          "tau, u0, y0) and steering_model_median (L, tau, theta), which the "
                          "MPC is built from: use a gains file that hrl-mujoco tune-pid "
                          "wrote") from None
-    if not (speed.K > 0 and speed.tau > 0 and speed.brake_gain > 0 and steering.L > 0 and steering.tau >= 0
-            and steering.theta >= 0 and steering.tau + steering.theta > 0):
+    if not (speed.K > 0 and speed.tau > 0 and speed.brake_gain > 0 and steering.L > 0
+            and steering.tau >= 0 and steering.theta >= 0 and steering.tau + steering.theta > 0):
         raise ValueError(f"identified models out of range for the MPC: {speed}, {steering}")
     return speed, steering
 
@@ -378,8 +378,9 @@ class TrackingMPC:
         lon_A, lon_B = self._longitudinal
         lon_P, _, _ = ct.dare(lon_A, lon_B, lon_Q, lon_R)
         self.longitudinal = HorizonQP(
-            steps, lon_Q, lon_R, LONGITUDINAL_A, LONGITUDINAL_B, {ACCEL: (-limits.decel, limits.accel)},
-            [(-limits.jerk * dt, limits.jerk * dt)], fixed=(lon_A, lon_B, np.asarray(lon_P)))
+            steps, lon_Q, lon_R, LONGITUDINAL_A, LONGITUDINAL_B,
+            {ACCEL: (-limits.decel, limits.accel)}, [(-limits.jerk * dt, limits.jerk * dt)],
+            fixed=(lon_A, lon_B, np.asarray(lon_P)))
         self.lateral = HorizonQP(
             steps, self.lateral_Q, self.lateral_R, LATERAL_A, LATERAL_B,
             {STEER: (-limits.steer, limits.steer)},

@@ -1,5 +1,5 @@
-"""``hrl-mujoco bench``: simulated seconds per wall second, ours against bare MuJoCo and highway-env,
-and the env with the MPC tracker (its solve times too).
+"""``hrl-mujoco bench``: simulated seconds per wall second, ours against bare MuJoCo and
+highway-env, and the env with the MPC tracker (its solve times too).
 
 A benchmark, not a test: it measures and prints. Everything runs in this one process on one core
 (MuJoCo and the env are single-threaded; highway-env is pure Python). The machines are shared

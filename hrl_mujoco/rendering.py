@@ -210,7 +210,7 @@ class EpisodeRenderer:
         if predicted is not None:  # a stage about every 0.1 s of the horizon
             every = max(1, round(0.1 / env.config.mpc_sample_period))
             for px, py in predicted[every::every]:
-                self._add_geom(geom.mjGEOM_SPHERE, (0.16, 0, 0), (px, py, 0.25), PREDICTED_RGBA)
+                self._add_geom(geom.mjGEOM_SPHERE, (0.2, 0, 0), (px, py, 0.3), PREDICTED_RGBA)
         t = env.physics.time
         if env.step_events.collision:
             self._collision_until = t + EVENT_HOLD
