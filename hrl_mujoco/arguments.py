@@ -68,6 +68,8 @@ class ScenarioArgs:
     dynamics: Literal["mujoco", "single_track", "kinematic"] = arg(
         "mujoco", "vehicle model: MuJoCo contact physics, or CommonRoad's single-track (ST) or "
                   "kinematic (KS) model")
+    controller: str | None = arg(None, "waypoint tracker: pid (the tuned PID pair) or mpc "
+                                       "(model predictive control); default: the method's, pid")
 
     def scenario_overrides(self) -> dict[str, Any]:
         """The scenario fields these flags set, validated (ValueError naming the field): the
@@ -82,6 +84,8 @@ class ScenarioArgs:
             out["gains"] = self.gains
         if self.dynamics != "mujoco":
             out["dynamics"] = self.dynamics
+        if self.controller is not None:
+            out["controller"] = self.controller
         from hrl_mujoco.config import ScenarioConfig
 
         ScenarioConfig.from_overrides(**out)
