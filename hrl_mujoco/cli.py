@@ -121,6 +121,8 @@ class TransferArgs:
                                       "unit, e.g. noise_std=0.1")
     vehicle: str = arg("default", "vehicle: default, ford_escort, bmw_320i, vw_vanagon, or a "
                                   ".json/.toml file of vehicle fields")
+    controller: str | None = arg(None, "waypoint tracker of every unit: pid or mpc (default: "
+                                       "each method's)")
     runner: Literal["local", "ray"] = arg("local", "local process pool, or Ray tasks")
     address: str | None = arg(None, "Ray cluster address (default: a local Ray runtime)")
     workers: int = arg(0, "parallel units (0: all cores)")
@@ -320,6 +322,8 @@ def cmd_transfer(a: TransferArgs) -> int:
     fields = parse_set(a.set or [])
     if a.vehicle != "default":
         fields["vehicle"] = a.vehicle
+    if a.controller is not None:
+        fields["controller"] = a.controller
     for name in ("dynamics", "scenario"):
         if name in fields:
             raise UserError(f"--set {name}=...: use --{name}s (or --evaluate-on)")
