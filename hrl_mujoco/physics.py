@@ -81,10 +81,11 @@ class ScenePhysics:
         self.ego_half_extents = tuple(float(v) for v in m.geom("ego/chassis_body").size[:2])
         self.traffic_half_extents = [tuple(float(v) for v in m.geom(f"{n}/chassis").size[:2])
                                      for n in names]
-        # Time constant [s] of a traffic car's speed servo: mass / kv (traffic_car.xml).
-        act = self._traffic_act[1]
-        self.traffic_servo_time = float(
-            m.body_subtreemass[m.body(f"{names[1]}/").id] / m.actuator_gainprm[act, 0])
+        # A traffic car's speed servo (traffic_car.xml): its time constant [s], mass / kv, and
+        # the acceleration its force cap allows [m/s^2].
+        act, mass = self._traffic_act[1], float(m.body_subtreemass[m.body(f"{names[1]}/").id])
+        self.traffic_servo_time = mass / float(m.actuator_gainprm[act, 0])
+        self.traffic_accel_cap = float(m.actuator_forcerange[act, 1]) / mass
         front = m.body("ego/front_left_knuckle").pos[0]
         rear = m.body("ego/rear_left_knuckle").pos[0]
         self.wheelbase = float(front - rear)  # m

@@ -29,6 +29,8 @@ import math
 from collections.abc import Callable
 
 import mujoco
+from vehiclemodels.utils.vehicle_dynamics_ks_cog import vehicle_dynamics_ks_cog
+from vehiclemodels.vehicle_dynamics_st import vehicle_dynamics_st
 
 from hrl_mujoco.config import ScenarioConfig
 from hrl_mujoco.physics import EgoState, ScenePhysics
@@ -93,10 +95,7 @@ class ReducedPhysics:
         self.traffic_half_extents = scene.traffic_half_extents
         self.traffic_servo_time = scene.traffic_servo_time
         self.wheel_radius = scene.wheel_radius
-        m = self.model
-        self._traffic_accel_cap = [
-            float(m.actuator_forcerange[a, 1] / m.body_subtreemass[m.body(f"{n}/").id])
-            for a, n in zip(scene._traffic_act, scene.traffic_names)]
+        self.traffic_accel_cap = scene.traffic_accel_cap
         self._rolling_torque = 4.0 * scene.chassis.rolling_resistance  # N m, four wheels
         self._mu, self._mass_scale = 1.0, None
         self._n = len(self.traffic_lane_y)
@@ -237,9 +236,6 @@ class ReducedPhysics:
         return max(-limit, min(limit, rate))
 
     def _advance(self, seconds: float) -> None:
-        from vehiclemodels.utils.vehicle_dynamics_ks_cog import vehicle_dynamics_ks_cog
-        from vehiclemodels.vehicle_dynamics_st import vehicle_dynamics_st
-
         p = self.params
         speed = self._x[3]
         if self.kinematic or speed < ST_LOW_SPEED:
@@ -275,7 +271,7 @@ class ReducedPhysics:
     def _traffic_step(self, i: int, seconds: float) -> None:
         """The velocity servo: a first-order lag of the servo's time constant, capped."""
         v = self._tv[i]
-        cap = self._traffic_accel_cap[i]
+        cap = self.traffic_accel_cap
         accel = max(-cap, min(cap, (self._tcmd[i] - v) / self.traffic_servo_time))
         v_new = max(0.0, v + accel * seconds)
         self._tx[i] += 0.5 * (v + v_new) * seconds
