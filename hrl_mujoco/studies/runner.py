@@ -9,6 +9,9 @@ numbers for the same seeds.
 
 from __future__ import annotations
 
+import os
+import threading
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
@@ -49,7 +52,8 @@ def run_units(units: Sequence[Unit], fn: Callable[..., Any], runner: str = "loca
         import multiprocessing
 
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx) as pool:
+        with ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx,
+                                 initializer=_exit_with_parent, initargs=(os.getpid(),)) as pool:
             pending = {pool.submit(fn, *units[i].args): i for i in todo}
             while pending:
                 ready, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -59,6 +63,19 @@ def run_units(units: Sequence[Unit], fn: Callable[..., Any], runner: str = "loca
     if bar is not None:
         bar.close()
     return [results[i] for i in range(len(units))]
+
+
+def _exit_with_parent(parent: int) -> None:
+    """In a pool worker: exit when the process that started it is gone. A pool's workers
+    outlive a parent killed by a signal (measured: a killed ``table``'s worker trained on for
+    minutes beside the restarted command); the units keep their files atomically, so stopping
+    mid-unit loses only the work since the unit's last checkpoint."""
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="exit-with-parent").start()
 
 
 def _run_ray(units, todo, fn, workers, address, finished) -> None:
