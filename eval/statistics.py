@@ -53,6 +53,8 @@ def bootstrap_difference(a: Iterable[float | None], b: Iterable[float | None]
     x, y = finite(a), finite(b)
     if x.size == 0 or y.size == 0:
         return math.nan, math.nan, math.nan
+    if x.size < 2 or y.size < 2:  # one seed has no spread to resample: no interval, no verdict
+        return float(x.mean() - y.mean()), math.nan, math.nan
     rng = np.random.default_rng(BOOTSTRAP_SEED)
     diff = _resampled_means(x, rng) - _resampled_means(y, rng)
     lo, hi = np.percentile(diff, [2.5, 97.5])
@@ -64,7 +66,7 @@ def verdict(difference: tuple[float, float, float]) -> str:
     better), 'not significant' when it holds zero."""
     _, lo, hi = difference
     if not (math.isfinite(lo) and math.isfinite(hi)):
-        return "undecided (no values)"
+        return "undecided (a side has fewer than 2 seeds)"
     if lo > 0.0:
         return "holds"
     if hi < 0.0:

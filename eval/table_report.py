@@ -76,6 +76,8 @@ def _row(rows, method, noise):
 
 def _difference_text(label: str, d: tuple[float, float, float], decimals: int = 1) -> str:
     mean, lo, hi = d
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return f"{label} {mean:+.{decimals}f} (no interval)"
     return f"{label} {mean:+.{decimals}f} [{lo:+.{decimals}f}, {hi:+.{decimals}f}]"
 
 

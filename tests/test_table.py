@@ -32,6 +32,8 @@ def test_bootstrap_intervals_over_seeds():
 def test_difference_verdicts():
     assert verdict(bootstrap_difference([99, 100, 99, 100, 99], [90, 92, 91, 89, 90])) == "holds"
     assert verdict(bootstrap_difference([90, 92, 91], [99, 100, 99])) == "does not hold"
+    # One seed on a side: a zero-width "interval" would decide a claim on one training run.
+    assert verdict(bootstrap_difference([1.5], [0.0, 0.0, 0.0])).startswith("undecided")
     assert verdict(bootstrap_difference([97, 99, 95, 100], [96, 98, 99, 94])) == \
         "not significant"
 
