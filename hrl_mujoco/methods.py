@@ -21,6 +21,10 @@ class MethodSpec:
     # The rule its warm-start episodes act with (the paper's 100 rule episodes), and the rule a
     # rule method is: the slot rule over PID waypoints, or over the direct-control primitives.
     rule: str = "slot"  # 'slot' (hrl_mujoco.policies.SlotPolicy) or 'direct-slot'
+    # Learning from the warm-start episodes as DQfD does (training.py's --demo-margin and
+    # --pretrain-updates; hrl_mujoco/agent/dqn.py). 0: plain Double DQN.
+    demo_margin: float = 0.0  # in Q's units (reward / reward_scale)
+    pretrain_updates: int = 0
     summary: str = ""
 
 
@@ -28,7 +32,8 @@ class MethodSpec:
 METHODS: dict[str, MethodSpec] = {m.name: m for m in (
     MethodSpec("ddqn-pid", hierarchical=False,
                summary="flat DDQN over the 6 (option, choice) pairs, summed reward, PID tracking"),
-    MethodSpec("hddqn", env_overrides={"control": "direct"}, rule="direct-slot",
+    MethodSpec("hddqn", env_overrides={"control": "direct", "observe_pose": True},
+               rule="direct-slot", demo_margin=0.8, pretrain_updates=2000,
                summary="hierarchical DDQN over held throttle/steer/brake primitives (no PID)"),
     MethodSpec("slot-pid", trained=False,
                summary="slot-based rule: change lanes when the gap is free, PID tracking"),

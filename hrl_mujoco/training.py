@@ -106,6 +106,18 @@ class TrainArgs(ScenarioArgs, NoiseArgs):
     reward_scale: float = arg(100.0, "rewards are divided by this for learning (Q in its units)")
     max_grad_norm: float = arg(10.0, "clip each update's gradient norm to this (0: no clip)")
     threads: int = arg(1, "torch CPU threads (fixed, for reproducible numbers)")
+    # --- learning from the warm-start episodes (DQfD, Hester et al. 2018) ------------------
+    demo_margin: float | None = arg(None, "margin in Q's units (reward / reward_scale) by which "
+                                          "the rule's action must lead the others on the "
+                                          "warm-start episodes, kept in their own replay "
+                                          "(DQfD: 0.8; 0: off). Default: the method's "
+                                          "(hddqn 0.8, the waypoint methods 0)")
+    demo_batch: int = arg(16, "warm-start transitions added to every update's batch when "
+                              "demo_margin > 0")
+    pretrain_updates: int | None = arg(None, "updates on the warm-start episodes alone before "
+                                             "the first learning episode (DQfD's "
+                                             "pre-training). Default: the method's (hddqn "
+                                             "2000, the waypoint methods 0)")
 
 
 # Arguments that may change between a run and its --resume without changing its result.
@@ -195,6 +207,11 @@ def check_args(a: TrainArgs) -> None:
     need(finite("reward_scale") and a.reward_scale > 0.0, "reward_scale", "> 0")
     need(finite("max_grad_norm") and a.max_grad_norm >= 0.0, "max_grad_norm", ">= 0")
     need(a.threads >= 1, "threads", ">= 1")
+    if a.demo_margin is not None:
+        need(finite("demo_margin") and a.demo_margin >= 0.0, "demo_margin", ">= 0")
+    need(a.demo_batch > 0, "demo_batch", "> 0")
+    if a.pretrain_updates is not None:
+        need(a.pretrain_updates >= 0, "pretrain_updates", ">= 0")
     need(finite("exploration_seconds") and a.exploration_seconds > 0.0, "exploration_seconds",
          "> 0")
     if a.noise_std is not None:
@@ -213,6 +230,12 @@ def check_args(a: TrainArgs) -> None:
         raise UserError("invalid arguments: " + "; ".join(problems))
 
 
+def method_default(a: TrainArgs, name: str) -> Any:
+    """The argument ``name`` as given, or the method's own value where it was left out."""
+    value = getattr(a, name)
+    return getattr(METHODS[a.method], name) if value is None else value
+
+
 def dqn_config(a: TrainArgs) -> Any:
     from hrl_mujoco.agent.dqn import DQNConfig, parse_hidden
 
@@ -220,7 +243,7 @@ def dqn_config(a: TrainArgs) -> Any:
                      lstm_size=a.lstm_size if METHODS[a.method].lstm else 0,
                      hidden=parse_hidden(a.hidden), reward_scale=a.reward_scale,
                      max_grad_norm=a.max_grad_norm, target_update_every=a.target_update_every,
-                     tau=a.tau)
+                     tau=a.tau, demo_margin=float(method_default(a, "demo_margin")))
 
 
 @contextlib.contextmanager
@@ -395,6 +418,10 @@ class Trainer:
         self.agent = make_agent(self.spec.hierarchical, self.obs_scale, self.history_length,
                                 self.dqn)
         self.buffer = EpisodicReplayBuffer(a.buffer_size, self.env.obs_size, self.history_length)
+        # The warm-start episodes again, never overwritten by the learner's (demo_margin > 0).
+        self.demos = (EpisodicReplayBuffer(a.buffer_size, self.env.obs_size, self.history_length)
+                      if self.dqn.demo_margin > 0.0 else None)
+        self.pretrain_updates = int(method_default(a, "pretrain_updates"))
         self.warm_policy = rule_policy(self.spec.rule, self.env.config)
         self.epsilon, self.env_steps, self.credit, self.start = a.epsilon_start, 0, 0.0, 0
         self.recent: deque[tuple[bool, bool, float]] = deque(maxlen=WINDOW)  # success, coll., ret.
@@ -454,6 +481,8 @@ class Trainer:
         try:
             self.agent.load_state_dict(ckpt["agent"])
             self.buffer.load_state_dict(ckpt["replay"])
+            if self.demos is not None:
+                self.demos.load_state_dict(ckpt["demo_replay"])
             p = ckpt["progress"]
             self.epsilon, self.env_steps, self.credit, self.start = (
                 p["epsilon"], p["env_steps"], p["update_credit"], ckpt["episode"])
@@ -477,6 +506,7 @@ class Trainer:
             hidden=self.dqn.hidden, env_overrides=self.env_overrides, scenario=self.scenario,
             args=dataclasses.asdict(a), episode=episodes_done, agent=self.agent.state_dict(),
             replay=self.buffer.state_dict(),
+            demo_replay=None if self.demos is None else self.demos.state_dict(),
             progress={"epsilon": self.epsilon, "env_steps": self.env_steps,
                       "update_credit": self.credit,
                       "recent_success": [r[0] for r in recent],
@@ -539,8 +569,12 @@ class Trainer:
                 "success_rate", "collision_rate", "mean_return"]
 
     def _loss_keys(self) -> list[str]:
-        return (["option_td_loss", "planner_td_loss", "option_q_values", "planner_q_values"]
+        keys = (["option_td_loss", "planner_td_loss", "option_q_values", "planner_q_values"]
                 if self.spec.hierarchical else ["td_loss", "q_values"])
+        if float(method_default(self.args, "demo_margin")) > 0.0:  # before self.demos exists
+            keys += (["option_margin_loss", "planner_margin_loss"] if self.spec.hierarchical
+                     else ["margin_loss"])
+        return keys
 
     def _train_episode(self, episode: int, bar: Any) -> None:
         """One episode (Algorithm 1, lines 6-18), then store and train (line 19)."""
@@ -550,6 +584,8 @@ class Trainer:
         warm = episode < a.warmup_episodes
         if episode == a.warmup_episodes:
             self.recent.clear()  # the running figures measure the learner, not the slot rule
+            with sigint_deferred():
+                self._pretrain()
         seed = episode_seed(a.seed, episode)
         if self.randomized:
             self.env.set_conditions(**episode_conditions(self.randomized, a.seed, episode))
@@ -562,7 +598,10 @@ class Trainer:
 
         result = next(rollout(self.env, policy, [seed], on_step=record))
         with sigint_deferred():  # Ctrl-C waits until replay, networks and counters agree
-            self.buffer.add_episode(*(np.array(column) for column in zip(*steps)))
+            columns = [np.array(column) for column in zip(*steps)]
+            self.buffer.add_episode(*columns)
+            if warm and self.demos is not None:
+                self.demos.add_episode(*columns)
             self.env_steps += len(steps)
             losses = [] if warm else self._learn(len(steps))
             eps = policy.epsilon
@@ -581,10 +620,28 @@ class Trainer:
         n_updates = int(self.credit)
         self.credit -= n_updates
         t_update = time.perf_counter()
-        losses = [self.agent.update(self.buffer.sample(a.batch_size, self.rng))
-                  for _ in range(n_updates)]
+        losses = [self._update() for _ in range(n_updates)]
         self.update_seconds += time.perf_counter() - t_update
         return losses
+
+    def _update(self) -> dict[str, float]:
+        """One update: a replay batch, with warm-start transitions at its end if kept."""
+        from hrl_mujoco.agent.replay import concat_samples
+
+        a, batch = self.args, self.buffer.sample(self.args.batch_size, self.rng)
+        if self.demos is None or not len(self.demos):
+            return self.agent.update(batch)
+        demos = self.demos.sample(a.demo_batch, self.rng)
+        return self.agent.update(concat_samples(batch, demos), n_demo=a.demo_batch)
+
+    def _pretrain(self) -> None:
+        """DQfD's pre-training: ``pretrain_updates`` updates on the warm-start episodes alone,
+        once, before the first learning episode."""
+        if self.demos is None or not len(self.demos):
+            return
+        n = self.args.batch_size + self.args.demo_batch
+        for _ in range(self.pretrain_updates):
+            self.agent.update(self.demos.sample(n, self.rng), n_demo=n)
 
     def _log(self, episode: int, seed: int, warm: bool, result: Any,
              losses: list[dict[str, float]], bar: Any) -> None:

@@ -208,3 +208,18 @@ def test_replay_state_dict_round_trip():
     with pytest.raises(ValueError):
         EpisodicReplayBuffer(capacity=8, obs_size=OBS_SIZE, history=3).load_state_dict(
             buf.state_dict())
+
+
+def test_margin_loss_known_answers():
+    """DQfD's margin loss: max_a [Q(s, a) + m (a != a_E)] - Q(s, a_E)."""
+    from hrl_mujoco.agent.dqn import margin_loss
+
+    q = torch.tensor([[1.0, 2.0, 0.0], [1.0, 3.0, 0.5]])
+    # Row 1: the expert's action 0 trails action 1 by 1, plus the margin 0.8: 1.8.
+    assert margin_loss(q[:1], torch.tensor([0]), 0.8).item() == pytest.approx(1.8)
+    # Expert action 1 leads every other by more than the margin: no loss.
+    assert margin_loss(q[1:], torch.tensor([1]), 0.8).item() == pytest.approx(0.0)
+    # Leading by less than the margin still costs the shortfall: 0.8 - (2 - 1.5) = 0.3.
+    close = torch.tensor([[1.5, 2.0, 0.0]])
+    assert margin_loss(close, torch.tensor([1]), 0.8).item() == pytest.approx(0.3)
+    assert margin_loss(q, torch.tensor([0, 1]), 0.8).item() == pytest.approx(0.9)

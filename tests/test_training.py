@@ -176,6 +176,39 @@ def test_the_other_methods_train_and_evaluate(tmp_path):
         assert metrics["episodes"] == 2
 
 
+def test_direct_control_keeps_its_warm_start_episodes_and_resumes_exactly(tmp_path):
+    """hddqn learns from its warm start as DQfD does: the rule's episodes stay in their own
+    replay after the learner's have pushed them out of the main one, the margin losses are
+    logged, and a resumed run equals an uninterrupted one number by number."""
+    from hrl_mujoco.training import Trainer
+
+    kw = {"method": "hddqn", "episodes": 8, "warmup_episodes": 3, "pretrain_updates": 10,
+          "buffer_size": 200, "demo_batch": 4}
+    full = Trainer(small(tmp_path / "full", **kw))
+    full.run()
+    assert full.dqn.demo_margin == 0.8 and full.demos.num_episodes == 3
+    warm_steps = sum(n for _, n in full.demos.episodes)
+    assert full.buffer.num_episodes < 8  # the main replay has dropped early episodes
+    rows = (tmp_path / "full" / CSV_NAME).read_text().splitlines()
+    last = dict(zip(rows[0].split(","), rows[-1].split(",")))
+    assert float(last["option_margin_loss"]) > 0.0 and float(last["planner_margin_loss"]) > 0.0
+    # 10 pre-training updates, then updates_per_step = 2 per collected learning step.
+    learning_steps = sum(int(r.split(",")[10]) for r in rows[1 + 3:])
+    assert int(last["updates"]) == 10 + 2 * learning_steps and warm_steps > 0
+    train(small(tmp_path / "part", **{**kw, "episodes": 5}))
+    train(small(tmp_path / "part", **kw, resume=True))
+    assert ((tmp_path / "part" / CSV_NAME).read_text()
+            == (tmp_path / "full" / CSV_NAME).read_text())
+    a, b = weights(tmp_path / "full"), weights(tmp_path / "part")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_waypoint_methods_keep_plain_double_dqn(trained):
+    ckpt = torch.load(trained / FILENAME, weights_only=True)
+    assert ckpt["demo_replay"] is None and "option_margin_loss" not in (
+        trained / CSV_NAME).read_text().splitlines()[0]
+
+
 def test_noise_run_records_its_noise_level(tmp_path):
     train(small(tmp_path / "n", noise=True, episodes=3))
     policy = load_checkpoint_policy(tmp_path / "n")
@@ -249,6 +282,8 @@ def test_resume_from_a_truncated_checkpoint_touches_nothing(trained, tmp_path):
     ("episodes", 0, "--episodes must be > 0"),
     ("hidden", "64,x", "--hidden must be"),
     ("buffer_size", -5, "--buffer-size must be > 0"),
+    ("demo_margin", -0.1, "--demo-margin must be >= 0"),
+    ("pretrain_updates", -1, "--pretrain-updates must be >= 0"),
 ])
 def test_invalid_hyperparameters_are_refused_up_front(tmp_path, field, value, fragment):
     out = tmp_path / "r"

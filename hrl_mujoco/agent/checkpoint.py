@@ -35,11 +35,13 @@ def training_checkpoint(*, method: str, obs_size: int, obs_scale: Any, history: 
                         lstm_size: int, hidden: tuple[int, ...], env_overrides: dict[str, Any],
                         scenario: dict[str, Any], args: dict[str, Any], episode: int,
                         agent: dict[str, Any], replay: dict[str, Any], progress: dict[str, Any],
-                        rng: dict[str, Any]) -> dict[str, Any]:
+                        rng: dict[str, Any], demo_replay: dict[str, Any] | None = None
+                        ) -> dict[str, Any]:
     """The checkpoint of a training run (the schema, version ``VERSION``): what a greedy policy
     needs (method, observation size and scale, history, network shape, the scenario fields it
     runs with), and what ``--resume`` needs (arguments, scenario, episodes done, agent and
-    replay states, epsilon and counters, RNG states). Plain tensors and Python values only."""
+    replay states (the learner's, and the kept warm-start episodes' or None), epsilon and
+    counters, RNG states). Plain tensors and Python values only."""
     return {
         "format": FORMAT, "version": VERSION, "method": method, "obs_size": obs_size,
         "history": history, "obs_scale": [float(s) for s in obs_scale],
@@ -47,7 +49,7 @@ def training_checkpoint(*, method: str, obs_size: int, obs_scale: Any, history: 
                     "hidden": list(hidden)},
         "env_overrides": env_overrides, "noise_std": env_overrides["noise_std"],
         "scenario": scenario, "args": args, "episode": episode, "agent": agent,
-        "replay": replay, "progress": progress, "rng": rng,
+        "replay": replay, "demo_replay": demo_replay, "progress": progress, "rng": rng,
     }
 
 

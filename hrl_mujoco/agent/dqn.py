@@ -8,6 +8,13 @@ options network and the planner reward trains the planner network.
 Options last one environment step here (one waypoint each), so eq. 2's sum holds one reward.
 The planner's next value is taken under the option the online options network would pick in the
 next state: the option the greedy policy would actually follow there.
+
+With ``demo_margin`` > 0 an update also learns from demonstrations as DQfD does (Hester et al.
+2018): the last ``n_demo`` rows of a batch are warm-start transitions of the rule, and on them a
+large-margin loss ``max_a [Q(s, a) + margin * (a != a_E)] - Q(s, a_E)`` asks the rule's action
+a_E to be valued at least ``margin`` above every other one. The TD loss alone values only the
+actions the replay holds, and a greedy policy then follows whichever unseen action is
+overestimated.
 """
 
 from __future__ import annotations
@@ -37,6 +44,13 @@ def double_dqn_target(reward: torch.Tensor, terminated: torch.Tensor,
     return reward + gamma * (1.0 - terminated) * q_next_target.gather(1, best).squeeze(1)
 
 
+def margin_loss(q: torch.Tensor, expert: torch.Tensor, margin: float) -> torch.Tensor:
+    """DQfD's large-margin loss, mean over rows: max_a [Q(s, a) + margin * (a != a_E)] -
+    Q(s, a_E); zero once the expert's action leads every other one by ``margin``."""
+    penalty = torch.full_like(q, margin).scatter(1, expert[:, None], 0.0)
+    return ((q + penalty).max(dim=1).values - q.gather(1, expert[:, None]).squeeze(1)).mean()
+
+
 def step_discount(gamma_per_second: float, duration: torch.Tensor) -> torch.Tensor:
     """The discount of steps that took ``duration`` seconds of simulated time: a step of the
     PID methods lasts seconds, a direct-control primitive 0.5 s, and a discount per decision
@@ -56,6 +70,7 @@ class DQNConfig:
     max_grad_norm: float = 10.0
     target_update_every: int = 100
     tau: float = 1.0
+    demo_margin: float = 0.0  # DQfD margin in Q's units (reward / reward_scale); 0: no margin loss
 
 
 class Level:
@@ -133,7 +148,9 @@ class HierarchicalDDQN:
             choice = int(self.levels["planner"].online(h, g).argmax(1))
         return option, choice
 
-    def update(self, batch: ReplaySamples) -> dict[str, float]:
+    def update(self, batch: ReplaySamples, n_demo: int = 0) -> dict[str, float]:
+        """One gradient step per level on ``batch``; its last ``n_demo`` rows are
+        demonstrations, which also get the margin loss."""
         cfg, options, planner = self.cfg, self.levels["options"], self.levels["planner"]
         h, h_next, done = batch.history, batch.next_history, batch.terminated
         gamma = step_discount(cfg.gamma, batch.duration)
@@ -142,9 +159,11 @@ class HierarchicalDDQN:
             q_next_online = options.online(h_next)
             y_option = double_dqn_target(batch.reward_option / cfg.reward_scale, done, gamma,
                                          q_next_online, options.target(h_next))
-        q_option = options.online(h).gather(1, batch.option[:, None]).squeeze(1)
+        q_options = options.online(h)
+        q_option = q_options.gather(1, batch.option[:, None]).squeeze(1)
         loss_option = F.mse_loss(q_option, y_option)
-        options.step(loss_option)
+        margin_option = self._margin(q_options, batch.option, n_demo)
+        options.step(loss_option + margin_option)
         # Planner level: eq. 1 with the planner reward, conditioned on the option taken now and
         # on the online network's greedy option in the next state.
         with torch.no_grad():
@@ -153,13 +172,23 @@ class HierarchicalDDQN:
                                           gamma, planner.online(h_next, g_next),
                                           planner.target(h_next, g_next))
         g = _one_hot(batch.option, N_OPTIONS)
-        q_planner = planner.online(h, g).gather(1, batch.choice[:, None]).squeeze(1)
+        q_choices = planner.online(h, g)
+        q_planner = q_choices.gather(1, batch.choice[:, None]).squeeze(1)
         loss_planner = F.mse_loss(q_planner, y_planner)
-        planner.step(loss_planner)
+        margin_planner = self._margin(q_choices, batch.choice, n_demo)
+        planner.step(loss_planner + margin_planner)
         self._after_update()
         return {"option_td_loss": loss_option.item(), "planner_td_loss": loss_planner.item(),
                 "option_q_values": q_option.mean().item(),
-                "planner_q_values": q_planner.mean().item()}
+                "planner_q_values": q_planner.mean().item(),
+                "option_margin_loss": margin_option.item(),
+                "planner_margin_loss": margin_planner.item()}
+
+    def _margin(self, q: torch.Tensor, action: torch.Tensor, n_demo: int) -> torch.Tensor:
+        """The margin loss on the batch's last ``n_demo`` rows (0 without demonstrations)."""
+        if n_demo == 0 or self.cfg.demo_margin == 0.0:
+            return q.new_zeros(())
+        return margin_loss(q[-n_demo:], action[-n_demo:], self.cfg.demo_margin)
 
     def _after_update(self) -> None:
         self.updates += 1
@@ -214,7 +243,7 @@ class FlatDDQN(HierarchicalDDQN):
             action = int(self.levels["flat"].online(torch.from_numpy(history)[None]).argmax(1))
         return divmod(action, N_CHOICES)
 
-    def update(self, batch: ReplaySamples) -> dict[str, float]:
+    def update(self, batch: ReplaySamples, n_demo: int = 0) -> dict[str, float]:
         cfg, flat = self.cfg, self.levels["flat"]
         reward = (batch.reward_option + batch.reward_planner) / cfg.reward_scale
         with torch.no_grad():
@@ -222,11 +251,14 @@ class FlatDDQN(HierarchicalDDQN):
                                   step_discount(cfg.gamma, batch.duration),
                                   flat.online(batch.next_history), flat.target(batch.next_history))
         action = batch.option * N_CHOICES + batch.choice
-        q = flat.online(batch.history).gather(1, action[:, None]).squeeze(1)
+        q_all = flat.online(batch.history)
+        q = q_all.gather(1, action[:, None]).squeeze(1)
         loss = F.mse_loss(q, y)
-        flat.step(loss)
+        margin = self._margin(q_all, action, n_demo)
+        flat.step(loss + margin)
         self._after_update()
-        return {"td_loss": loss.item(), "q_values": q.mean().item()}
+        return {"td_loss": loss.item(), "q_values": q.mean().item(),
+                "margin_loss": margin.item()}
 
 
 def make_agent(hierarchical: bool, obs_scale: np.ndarray, history: int, cfg: DQNConfig,
@@ -244,4 +276,4 @@ def parse_hidden(text: str) -> tuple[int, ...]:
 
 
 __all__: Sequence[str] = ("DQNConfig", "FlatDDQN", "HierarchicalDDQN", "Level",
-                          "double_dqn_target", "make_agent", "parse_hidden")
+                          "double_dqn_target", "make_agent", "margin_loss", "parse_hidden")

@@ -28,6 +28,11 @@ class ReplaySamples(NamedTuple):
     duration: torch.Tensor  # (B,) float32, s of simulated time the step took (for the discount)
 
 
+def concat_samples(first: ReplaySamples, second: ReplaySamples) -> ReplaySamples:
+    """One batch of both: ``first``'s rows, then ``second``'s."""
+    return ReplaySamples(*(torch.cat(pair) for pair in zip(first, second)))
+
+
 class EpisodicReplayBuffer:
     ARRAYS = ("obs", "next_obs", "option", "choice", "reward_option", "reward_planner",
               "terminated", "duration")
