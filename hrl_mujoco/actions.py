@@ -166,10 +166,9 @@ class DirectControl:
 
     def begin(self, option: int, choice: int, ego: EgoState, ego_lane: int) -> StepPlan:
         self.held = planner.DIRECT_PRIMITIVES[option][choice]
-        # Option 0 keeps the lane, so it is judged for lane invasion from the start; a lane
-        # change primitive is not judged at all.
-        follow_lane, follow_from = (ego_lane, -math.inf) if option == 0 else (-1, math.inf)
-        return StepPlan(math.inf, self.cfg.direct_hold_time, follow_lane, follow_from)
+        # No lane to judge per step: the env judges direct control's lane keeping over the
+        # whole episode (task.LaneKeepingWatch), whichever primitive is held.
+        return StepPlan(math.inf, self.cfg.direct_hold_time, -1, math.inf)
 
     def __call__(self, ego: EgoState) -> Controls:
         return self.held

@@ -38,7 +38,7 @@ from hrl_mujoco.config import CONDITION_FIELDS, ScenarioConfig
 from hrl_mujoco.controllers.gains import ControllerGains, committed_gains_path, load_gains
 from hrl_mujoco.physics import EgoState, ScenePhysics
 from hrl_mujoco.scenarios import scenario_fields
-from hrl_mujoco.task import LaneChangeTask, LaneWatch, StepEvents
+from hrl_mujoco.task import LaneChangeTask, LaneKeepingWatch, LaneWatch, StepEvents
 from hrl_mujoco.traffic import IDMDrivers, IDMParams, SpeedProfile, traffic_commands
 from hrl_mujoco.vehicle import load_vehicle
 
@@ -191,6 +191,9 @@ class LaneChangeEnv(gym.Env):
         self._ride_height = self.physics.ego_height()
         self.controller.reset(cfg.ego_start_speed)
         self.task.reset()
+        # Direct control is judged for lane invasion over the whole episode (task.py).
+        self._lane_keeping = (LaneKeepingWatch(self.task) if cfg.control == "direct"
+                              else None)
         self.decision = (0, 0)
         self.subtrajectory = None
         self.step_events = StepEvents()
@@ -214,7 +217,7 @@ class LaneChangeEnv(gym.Env):
         events = self.step_events = StepEvents()  # readable by control_callback (videos)
         plan = self.controller.begin(option, choice, ego, task.lane_of(ego.y))
         self.subtrajectory = plan.subtrajectory
-        watch = LaneWatch(task, ego, plan.follow_lane, plan.follow_from_x)
+        watch = self._lane_keeping or LaneWatch(task, ego, plan.follow_lane, plan.follow_from_x)
         t0 = self.physics.time
         while True:
             ego = self._control_step(ego, self.controller(ego), events)

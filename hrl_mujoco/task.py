@@ -48,6 +48,32 @@ class LaneWatch:
             self.inside = self.inside or inside
 
 
+class LaneKeepingWatch:
+    """Lane invasion under direct control, judged over the whole episode. No option there
+    says when the car means to follow a lane (a steering primitive may be a lane change or a
+    heading correction), so every time the footprint leaves the lane it was last fully inside
+    counts, except when it leaves a lane other than the target lane on the target lane's side
+    (the lane change itself, or a new try after an aborted one)."""
+
+    def __init__(self, task: LaneChangeTask):
+        self.task = task
+        self.home: int | None = None  # the lane the footprint was last fully inside
+
+    def update(self, ego: EgoState, events: StepEvents) -> None:
+        task = self.task
+        lane = task.lane_of(ego.y)
+        if task.footprint_inside(ego, lane):
+            self.home = lane
+            return
+        if self.home is None:
+            return  # already counted (or never inside yet) since it last was inside a lane
+        target = task.cfg.target_lane
+        towards_target = (ego.y - self.home * task.cfg.lane_width) * (target - self.home) > 0
+        if self.home == target or not towards_target:
+            events.lane_invasion = True
+        self.home = None
+
+
 class LaneChangeTask:
     def __init__(self, cfg: ScenarioConfig, physics: ScenePhysics):
         self.cfg = cfg

@@ -219,3 +219,62 @@ def test_direct_control_runs_without_pid():
     _, _, _, _, info = env.step((0, 0))
     assert info["step_duration"] == pytest.approx(0.5)
     assert info["ego_speed"] > 0.3
+
+
+def _drive_direct(primitives, **overrides):
+    """Hold direct-control primitives (option, choice) in turn; (lane invasion seen in any
+    step, the last info)."""
+    env = LaneChangeEnv(control="direct", obstacle_distance_min=59.0,
+                        obstacle_distance_max=59.0, car_a_offset=-40.0, **overrides)
+    env.reset(seed=0)
+    invaded, info = False, {}
+    for action in primitives:
+        _, _, terminated, truncated, info = env.step(action)
+        invaded |= info["lane_invasion"]
+        if terminated or truncated:
+            break
+    return invaded, info
+
+
+def test_direct_control_is_judged_for_lane_keeping_whichever_primitive_is_held():
+    """A steering primitive does not excuse leaving the lane: drifting right out of the start
+    lane with 'slight right' held (option 1) is a lane invasion; the same car changing left
+    into the target lane and settling there is not."""
+    speed_up = [(0, 0)] * 8  # 4 s of 'accelerate': about 2.8 m/s
+    invaded, info = _drive_direct(speed_up + [(1, 2)] * 12)
+    assert invaded and info["ego_y"] < -0.5
+    # Left into the target lane (3.5 m), straightened with 10 small right corrections.
+    change = speed_up + [(1, 0)] * 5 + [(1, 2)] * 10
+    invaded, info = _drive_direct(change + [(0, 1)] * 4)
+    assert not invaded and 3.0 < info["ego_y"] < 4.2, info["ego_y"]
+    # Four more corrections turn it back out of the target lane: that counts.
+    invaded, info = _drive_direct(change + [(1, 2)] * 4 + [(0, 1)] * 4)
+    assert invaded and info["ego_y"] < 3.0
+
+
+def test_lane_keeping_watch_known_answers():
+    """LaneKeepingWatch on a 3.5 m road, a 1.5 m wide footprint, target lane 1 (y = 3.5 m)."""
+    from types import SimpleNamespace
+
+    from hrl_mujoco.task import LaneKeepingWatch
+
+    width, half = 3.5, 0.75
+    task = SimpleNamespace(cfg=SimpleNamespace(target_lane=1, lane_width=width),
+                           lane_of=lambda y: round(y / width),
+                           footprint_inside=lambda ego, lane: abs(ego.y - lane * width)
+                           + half <= 0.5 * width)
+
+    def invasions(ys):
+        watch, count = LaneKeepingWatch(task), 0
+        for y in ys:
+            events = StepEvents()
+            watch.update(SimpleNamespace(y=y), events)
+            count += events.lane_invasion
+        return count
+
+    assert invasions([0.0, 0.5, 1.2, 2.0, 3.5]) == 0  # the lane change
+    assert invasions([0.0, -1.2, -1.3, 0.0]) == 1  # out on the far side, once until back
+    assert invasions([0.0, -1.2, 0.0, -1.2]) == 2
+    assert invasions([0.0, 1.2, 0.0, 1.2, 3.5]) == 0  # an aborted change, then the change
+    assert invasions([0.0, 2.0, 3.5, 2.4]) == 1  # back out of the target lane
+    assert invasions([0.0, 2.0, 3.5, 4.7]) == 1  # out of the target lane on its far side
