@@ -102,12 +102,15 @@ def check_claims(rows: Sequence[Mapping[str, Any]]) -> list[tuple[str, str, str]
         claims.append(("PID rows show no lane invasions while direct control does (no noise)",
                        v, "; ".join(_difference_text(f"hddqn - {r['method']}", d)
                                     for r, d in zip(pid, diffs))))
-        diffs = [bootstrap_difference(direct["values"]["jerk_lat_rms"],
-                                      r["values"]["jerk_lat_rms"]) for r in pid]
-        v = verdict(min(diffs, key=lambda d: d[1]))
-        claims.append((("PID tracking is smoother than direct control: lateral jerk RMS "
-                        "(no noise)"), v, "; ".join(_difference_text(
-                           f"hddqn - {r['method']}", d, 2) for r, d in zip(pid, diffs))))
+        # The paper: "trajectory tracking through PID resulted in smooth and stable
+        # maneuvers, which reduced jerk"; judged on each axis.
+        for key, axis in (("jerk_lat_rms", "lateral"), ("jerk_long_rms", "longitudinal")):
+            diffs = [bootstrap_difference(direct["values"][key], r["values"][key])
+                     for r in pid]
+            v = verdict(min(diffs, key=lambda d: d[1]))
+            claims.append((f"PID tracking is smoother than direct control: {axis} jerk RMS "
+                           f"(no noise)", v, "; ".join(_difference_text(
+                               f"hddqn - {r['method']}", d, 2) for r, d in zip(pid, diffs))))
     h, f = _row(rows, "hddqn-pid", False), _row(rows, "ddqn-pid", False)
     if h and f:
         d = bootstrap_difference(h["values"]["success_rate"], f["values"]["success_rate"])

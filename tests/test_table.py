@@ -39,10 +39,11 @@ def test_difference_verdicts():
 
 
 def row(method, noise, success, invasion=(0.0,) * 5, convergence=(500.0,) * 5,
-        jerk=(0.5,) * 5):
+        jerk=(0.5,) * 5, long_jerk=(0.8,) * 5):
     values = {key: [0.0] * 5 for key, _, _ in table_report.COLUMNS}
     values.update(success_rate=list(success), lane_invasion_rate=list(invasion),
-                  convergence_episode=list(convergence), jerk_lat_rms=list(jerk))
+                  convergence_episode=list(convergence), jerk_lat_rms=list(jerk),
+                  jerk_long_rms=list(long_jerk))
     r = {"method": method, "noise": noise, "seeds": 5, "values": values}
     for key, vals in values.items():
         r[key] = bootstrap_ci(vals)
@@ -52,7 +53,7 @@ def row(method, noise, success, invasion=(0.0,) * 5, convergence=(500.0,) * 5,
 def test_claims_are_judged_on_the_bootstrap_of_the_difference():
     rows = [row("ddqn-pid", False, (90, 91, 89, 90, 92), convergence=(900, 950, 880, 920, 910)),
             row("hddqn", False, (95, 94, 96, 95, 97), invasion=(12, 15, 9, 14, 11),
-                jerk=(2.0, 2.1, 1.9, 2.2, 2.0)),
+                jerk=(2.0, 2.1, 1.9, 2.2, 2.0), long_jerk=(0.5, 0.6, 0.4, 0.5, 0.55)),
             row("hddqn-pid", False, (99, 99.5, 98.5, 99, 100)),
             row("hddqn-pid", True, (96, 97, 96.5, 95.5, 97)),
             row("slot-pid", True, (80, 81, 79, 82, 80)),
@@ -63,6 +64,9 @@ def test_claims_are_judged_on_the_bootstrap_of_the_difference():
         "holds"
     assert verdicts["PID tracking is smoother than direct control: lateral jerk RMS (no noise)"] \
         == "holds"
+    # Direct control with less longitudinal jerk than every PID row (0.5 vs 0.8 m/s^3).
+    assert verdicts[("PID tracking is smoother than direct control: longitudinal jerk RMS "
+                     "(no noise)")] == "does not hold"
     assert verdicts["the hierarchy beats flat DDQN on success (no noise)"] == "holds"
     assert verdicts["the hierarchy converges in fewer episodes than flat DDQN"] == "holds"
     assert verdicts["under noise the LSTM variant beats slot-pid on success"] == "holds"
