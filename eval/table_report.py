@@ -108,9 +108,9 @@ def check_claims(rows: Sequence[Mapping[str, Any]]) -> list[tuple[str, str, str]
             diffs = [bootstrap_difference(direct["values"][key], r["values"][key])
                      for r in pid]
             v = verdict(min(diffs, key=lambda d: d[1]))
-            claims.append((f"PID tracking is smoother than direct control: {axis} jerk RMS "
-                           f"(no noise)", v, "; ".join(_difference_text(
-                               f"hddqn - {r['method']}", d, 2) for r, d in zip(pid, diffs))))
+            claim = f"PID tracking is smoother than direct control: {axis} jerk RMS (no noise)"
+            claims.append((claim, v, "; ".join(_difference_text(f"hddqn - {r['method']}", d, 2)
+                                               for r, d in zip(pid, diffs))))
     h, f = _row(rows, "hddqn-pid", False), _row(rows, "ddqn-pid", False)
     if h and f:
         d = bootstrap_difference(h["values"]["success_rate"], f["values"]["success_rate"])
