@@ -304,5 +304,6 @@ def load_policy(spec: str, scenario: dict[str, Any] | None = None
     policy = load_checkpoint_policy(spec)
     overrides = {k: v for k, v in policy.env_overrides.items() if k != "noise_std"}
     folder = Path(spec)
-    name = folder.parent.name if folder.name == "run" else folder.name  # table cells: <cell>/run
+    # A checkpoint file, or a table cell's <cell>/run, is named by the folder it is in.
+    name = folder.parent.name if folder.name == "run" or folder.is_file() else folder.name
     return f"{policy.method} ({name})", policy, overrides
