@@ -283,9 +283,10 @@ class HorizonQP:
         matrix = order.copy()
         matrix.data = self._values[self._a_perm]
         self._P, self._A = P, matrix  # the QP's matrices as last solved (see problem())
-        self._solver = osqp.OSQP()
-        self._solver.setup(P, np.zeros(n_var), matrix, self._lower.copy(), self._upper.copy(),
-                           **OSQP_SETTINGS)
+        wrapper = osqp.OSQP()
+        wrapper.setup(P, np.zeros(n_var), matrix, self._lower.copy(), self._upper.copy(),
+                      **OSQP_SETTINGS)
+        self._solver = _SolverCalls(wrapper, self._lower, self._upper)
         self._fixed_terminal = fixed[2] if fixed is not None else None
         self._q = np.zeros(n_var)
         self._q_weights = np.tile(np.diag(Q), N - 1)
@@ -294,6 +295,7 @@ class HorizonQP:
         X = np.arange(N * nx).reshape(N, nx)
         U = np.arange(N * nx, n_var).reshape(N, nu)
         self._shift = np.concatenate([X[1:].ravel(), X[-1], U[1:].ravel(), np.full(nu, n_var)])
+        self._shifted = np.zeros(n_var + 1)  # the last solution with that zero appended
         self.reset()
 
     def reset(self) -> None:
@@ -331,19 +333,18 @@ class HorizonQP:
         q = self._q
         q[:(N - 1) * nx] = -x_ref[:-1].ravel() * self._q_weights
         q[(N - 1) * nx:N * nx] = -terminal @ x_ref[-1]
-        self._solver.update(q=q, l=self._lower, u=self._upper, **update)
+        solver = self._solver
+        solver.update(q, self._lower, self._upper, **update)
         if self._last is not None:
             z_last, y_last = self._last
-            self._solver.warm_start(x=np.append(z_last, 0.0)[self._shift], y=y_last)
-        result = self._solver.solve(raise_error=False)
-        self.objective = float(result.info.obj_val)  # of the last solve (see problem())
-        z = result.x
-        if result.info.status not in ACCEPTED or z is None or not np.all(np.isfinite(z)):
+            self._shifted[:-1] = z_last
+            solver.warm_start(self._shifted[self._shift], y_last)
+        status, self.objective, z, y = solver.solve()  # objective: see problem()
+        if status not in ACCEPTED or z is None or not np.isfinite(z).all():
             self.reset()
-            return result.info.status, None, None
-        self._last = (z.copy(), result.y.copy())
-        return (result.info.status, z[:N * nx].reshape(N, nx),
-                z[N * nx:].reshape(N, self.nu))
+            return status, None, None
+        self._last = (z, y)  # OSQP hands out new arrays: nothing else holds them
+        return status, z[:N * nx].reshape(N, nx), z[N * nx:].reshape(N, self.nu)
 
     def problem(self) -> tuple[sparse.csc_matrix, np.ndarray, sparse.csc_matrix, np.ndarray,
                                np.ndarray]:
@@ -352,6 +353,57 @@ class HorizonQP:
         (benchmarks/mpc_solvers.py)."""
         return (self._P.copy(), self._q.copy(), self._A.copy(), self._lower.copy(),
                 self._upper.copy())
+
+
+class _SolverCalls:
+    """A period's calls to OSQP (update, warm start, solve), made on the solver object behind
+    OSQP's Python wrapper. On these small QPs the wrapper's per-call bookkeeping (a derivative
+    cache, bounds clipped to +-OSQP_INFTY in new arrays, a copy of every info field and both
+    infeasibility certificates) took longer than OSQP's own work (docs/DESIGN.md 6): about
+    0.1 ms of a 0.3 ms QP. The arguments and the solver are the wrapper's, so the numbers are
+    the same; set-up, with its checks, stays the wrapper's. Where an OSQP release changes
+    what the wrapper holds, every call goes through the wrapper's public methods instead."""
+
+    def __init__(self, wrapper: osqp.OSQP, lower: np.ndarray, upper: np.ndarray):
+        # The clipping the direct calls skip is a no-op for bounds inside +-OSQP_INFTY (1e30):
+        # the limits are (else the wrapper does it all), and the bounds that change per solve
+        # are the dynamics' right-hand sides (from a finite state: TrackingMPC.solve checks).
+        infinity = wrapper.constant("OSQP_INFTY")
+        solver = getattr(wrapper, "_solver", None)
+        self.direct = (all(hasattr(solver, name) for name in
+                           ("update_data_vec", "update_data_mat", "warm_start", "solve", "info",
+                            "solution"))
+                       and bool(np.all(np.abs(lower) < infinity))
+                       and bool(np.all(np.abs(upper) < infinity)))
+        self.wrapper = wrapper
+        self._solver = solver if self.direct else None
+        self._non_convex = int(osqp.SolverStatus.OSQP_NON_CVX)
+
+    def update(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+               **matrices: np.ndarray) -> None:
+        """New linear cost and bounds, and new matrix values where given (Ax: all of A's,
+        Px at Px_idx)."""
+        if not self.direct:
+            self.wrapper.update(q=q, l=lower, u=upper, **matrices)
+            return
+        self._solver.update_data_vec(q=q, l=lower, u=upper)
+        if matrices:
+            self._solver.update_data_mat(P_x=matrices.get("Px"), P_i=matrices.get("Px_idx"),
+                                         A_x=matrices.get("Ax"), A_i=None)
+
+    def warm_start(self, x: np.ndarray, y: np.ndarray) -> None:
+        (self._solver or self.wrapper).warm_start(x=x, y=y)
+
+    def solve(self) -> tuple[str, float, np.ndarray | None, np.ndarray | None]:
+        """(status, objective (nan for a non-convex problem), x, y)."""
+        if not self.direct:
+            result = self.wrapper.solve(raise_error=False)
+            return result.info.status, float(result.info.obj_val), result.x, result.y
+        solver = self._solver
+        solver.solve()
+        info, solution = solver.info, solver.solution
+        objective = math.nan if info.status_val == self._non_convex else float(info.obj_val)
+        return info.status, objective, solution.x, solution.y
 
 
 def _csc_position(M: sparse.csc_matrix, row: int, col: int) -> int:

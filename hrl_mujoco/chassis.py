@@ -148,8 +148,8 @@ class Chassis:
         if n:
             geom2 = d.contact.geom[:n, 1].tolist()
             address = d.contact.efc_address[:n].tolist()
-            force, velocity = d.efc_force, d.efc_vel
-            mu = m.pair_friction[:, 0]
+            force, velocity = d.efc_force.tolist(), d.efc_vel.tolist()
+            mu = m.pair_friction[:, 0].tolist()
             for i in range(n):
                 k = self._tyre_slot.get(geom2[i], -1)
                 adr = address[i]
@@ -159,13 +159,13 @@ class Chassis:
                     d_imp = self._impedance
                     self._normal_regulariser[k] = (1.0 - d_imp) / d_imp * float(
                         d.efc_diagA[adr])
-                fz = float(force[adr])
+                fz = force[adr]
                 if fz <= 0.0:
                     continue
                 c = c_norm * fz / v
                 b = b_max
-                mu_fz = float(mu[self._pairs[k]]) * fz
-                slip = math.hypot(float(velocity[adr + 1]), float(velocity[adr + 2]))
+                mu_fz = mu[self._pairs[k]] * fz
+                slip = math.hypot(velocity[adr + 1], velocity[adr + 2])
                 if abs_on:
                     slip = max(slip, S_TARGET * v)
                 elif brake * self.brake_max[k] > mu_fz * self.wheel_radius:
@@ -177,7 +177,7 @@ class Chassis:
                     c = c_sliding
                 c_times_r[k] = c * self._normal_regulariser[k]
                 b_wanted[k] = b
-        impratio = max(c_times_r[k] / b_wanted[k] for k in range(4))
+        impratio = max([c / b for c, b in zip(c_times_r, b_wanted)])
         if impratio <= 0.0:
             return  # no tyre on the ground: leave the settings as they are
         m.opt.impratio = impratio

@@ -189,8 +189,9 @@ class ScenePhysics:
         return float(self.data.time)
 
     def ego(self) -> EgoState:
-        q, v, qp, qv = self._ego_qpos, self._ego_qvel, self._qpos, self._qvel
-        w, x, y, z = qp[q + 3], qp[q + 4], qp[q + 5], qp[q + 6]
+        q, v = self._ego_qpos, self._ego_qvel
+        # Plain Python floats (as in chassis.py): numpy scalars cost more and round the same.
+        px, py, _, w, x, y, z = self._qpos[q:q + 7].tolist()
         yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
         c, s = math.cos(yaw), math.sin(yaw)
         # The centre of mass's velocity: the chassis origin's pitches with the body.
@@ -198,9 +199,9 @@ class ScenePhysics:
         vx, vy = self.data.subtree_linvel[self._ego_root, :2].tolist()
         # The free joint's angular velocity is in the body frame; for a car on flat ground its
         # z component is the yaw rate.
-        return EgoState(x=float(qp[q]), y=float(qp[q + 1]), yaw=yaw,
+        return EgoState(x=px, y=py, yaw=yaw,
                         speed=c * vx + s * vy, lateral_speed=-s * vx + c * vy,
-                        yaw_rate=float(qv[v + 5]))
+                        yaw_rate=float(self._qvel[v + 5]))
 
     def ego_height(self) -> float:
         return float(self._qpos[self._ego_qpos + 2])
