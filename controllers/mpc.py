@@ -236,18 +236,20 @@ class HorizonQP:
                  fixed: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None):
         N, nx, nu = steps, Q.shape[0], R.shape[0]
         self.steps, self.nx, self.nu, self.Q = N, nx, nu, Q
-        self._a_index = tuple(zip(*a_pattern))
-        self._b_index = tuple(zip(*b_pattern))
         n_var = N * (nx + nu)
+        # Each entry of the constraint matrix, and where its value comes from in
+        # [1, -A.ravel(), -B.ravel()] (see _a_values): 0 for the constant ones.
         rows = list(range(N * nx))  # identity on x_{k+1}
         cols = list(range(N * nx))
+        source = [0] * (N * nx)
         for k in range(1, N):  # -A_k on x_k
             rows += [k * nx + i for i, _ in a_pattern]
             cols += [(k - 1) * nx + j for _, j in a_pattern]
+            source += [1 + (k * nx + i) * nx + j for i, j in a_pattern]
         for k in range(N):  # -B_k on u_k
             rows += [k * nx + i for i, _ in b_pattern]
             cols += [N * nx + k * nu + j for _, j in b_pattern]
-        self._n_dyn = len(rows)
+            source += [1 + N * nx * nx + (k * nx + i) * nu + j for i, j in b_pattern]
         lower, upper = [0.0] * (N * nx), [0.0] * (N * nx)
         bounded = [(k * nx + i, bound) for i, bound in state_bounds.items() for k in range(N)]
         bounded += [(N * nx + k * nu + j, bound) for j, bound in enumerate(input_bounds)
@@ -255,14 +257,15 @@ class HorizonQP:
         for column, (lo, hi) in bounded:
             rows.append(len(lower))
             cols.append(column)
+            source.append(0)
             lower.append(lo)
             upper.append(hi)
         # The entries' order in OSQP's CSC data: build with their 1-based positions as values.
         order = sparse.csc_matrix((np.arange(1.0, len(rows) + 1), (rows, cols)),
                                   shape=(len(lower), n_var))
         order.sort_indices()
-        self._a_perm = order.data.astype(int) - 1
-        self._values = np.ones(len(rows))
+        self._a_source = np.array(source)[order.data.astype(int) - 1]
+        self._one = np.ones(1)
         self._lower, self._upper = np.array(lower), np.array(upper)
         # Cost: Q on x_1 .. x_{N-1}; the terminal block on x_N (its upper triangle, updated
         # per solve unless fixed); R on every input.
@@ -276,12 +279,13 @@ class HorizonQP:
         P.sort_indices()
         self._p_index = np.array([_csc_position(P, r, c) for r, c in zip(t_rows, t_cols)])
         self._fixed = fixed
+        matrix = order.copy()
+        matrix.data = np.ones(len(self._a_source))  # a time-varying problem's: set per solve
         if fixed is not None:
             A, B, terminal = fixed
-            self._fill(np.broadcast_to(A, (N, nx, nx)), np.broadcast_to(B, (N, nx, nu)))
             P.data[self._p_index] = terminal[self._terminal_index]
-        matrix = order.copy()
-        matrix.data = self._values[self._a_perm]
+            matrix.data = self._a_values(np.broadcast_to(A, (N, nx, nx)),
+                                         np.broadcast_to(B, (N, nx, nu)))
         self._P, self._A = P, matrix  # the QP's matrices as last solved (see problem())
         wrapper = osqp.OSQP()
         wrapper.setup(P, np.zeros(n_var), matrix, self._lower.copy(), self._upper.copy(),
@@ -302,11 +306,10 @@ class HorizonQP:
         """Forget the last solution: the next solve starts cold."""
         self._last: tuple[np.ndarray, np.ndarray] | None = None
 
-    def _fill(self, A: np.ndarray, B: np.ndarray) -> None:
-        n_id = self.steps * self.nx
-        n_a = (self.steps - 1) * len(self._a_index[0])
-        self._values[n_id:n_id + n_a] = -A[1:, self._a_index[0], self._a_index[1]].ravel()
-        self._values[n_id + n_a:self._n_dyn] = -B[:, self._b_index[0], self._b_index[1]].ravel()
+    def _a_values(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """The constraint matrix's values in OSQP's (CSC) order for stage matrices A (N, nx, nx)
+        and B (N, nx, nu): one gather (A_0 is on the right-hand side, never gathered)."""
+        return np.concatenate((self._one, -A.ravel(), -B.ravel()))[self._a_source]
 
     def solve(self, x0: np.ndarray, c: np.ndarray, x_ref: np.ndarray,
               A: np.ndarray | None = None, B: np.ndarray | None = None,
@@ -320,8 +323,7 @@ class HorizonQP:
         update: dict[str, Any] = {}
         if self._fixed is None:
             assert A is not None and B is not None and terminal is not None
-            self._fill(A, B)
-            update.update(Ax=self._values[self._a_perm], Px=terminal[self._terminal_index],
+            update.update(Ax=self._a_values(A, B), Px=terminal[self._terminal_index],
                           Px_idx=self._p_index)
             self._A.data, self._P.data[self._p_index] = update["Ax"], update["Px"]
             first = A[0]
@@ -437,6 +439,8 @@ class TrackingMPC:
             steps, self.lateral_Q, self.lateral_R, LATERAL_A, LATERAL_B,
             {STEER: (-limits.steer, limits.steer)},
             [(-limits.steer_rate * dt, limits.steer_rate * dt)])
+        self._lon_c = np.zeros((steps, 2))  # no affine term in the longitudinal model
+        self._lon_ref = np.zeros((steps, 2))
         self._terminal_speeds = TERMINAL_SPEED_MIN * TERMINAL_SPEED_RATIO ** np.arange(
             TERMINAL_SPEEDS)
         self._terminal = [self._riccati(v) for v in self._terminal_speeds]
@@ -512,16 +516,21 @@ class TrackingMPC:
         N, dt, lim = self.steps, self.dt, self.limits
         if not all(map(math.isfinite, (x, y, yaw, speed, steer, accel, steer_lag_state))):
             return clock.stamp(MPCResult(False, "non-finite state"))
-        status, lon, _ = self.longitudinal.solve(np.array([speed, accel]), np.zeros((N, 2)),
-                                                 np.column_stack([v_ref, a_ref]))
+        lon_ref = self._lon_ref  # read by the solve only, so one array serves every period
+        lon_ref[:, SPEED], lon_ref[:, ACCEL] = v_ref, a_ref
+        status, lon, _ = self.longitudinal.solve(np.array([speed, accel]), self._lon_c, lon_ref)
         if lon is None:
             return clock.stamp(MPCResult(False, f"longitudinal: {status}"))
         # Stage speeds (at the start of each period), and the path points the car reaches.
-        u = np.maximum(np.concatenate([[speed], lon[:-1, SPEED]]), 0.0)
+        u = np.empty(N)
+        u[0], u[1:] = speed, lon[:-1, SPEED]
+        u = np.maximum(u, 0.0)
         x_on, e_y = path.project(x, y)
-        steps = np.concatenate([[0.0], np.cumsum(u * dt)])
+        steps = np.zeros(N + 1)  # the distances covered, from 0
+        np.cumsum(u * dt, out=steps[1:])
         _, heading, _ = path.sample(x_on + steps)  # headings at the uncorrected points
-        px = x_on + np.concatenate([[0.0], np.cumsum(u * dt * np.cos(heading[:-1]))])
+        np.cumsum(u * dt * np.cos(heading[:-1]), out=steps[1:])
+        px = x_on + steps
         py, heading, kappa = path.sample(px)
         delta_r = np.arctan(self.steering.L * kappa)
         A, B, c = self.lateral_matrices(u, delta_r[:-1], kappa[:-1])
@@ -537,8 +546,10 @@ class TrackingMPC:
         # The first moves, inside the limits also where OSQP's tolerance left them a hair out.
         steer_cmd = min(max(float(lat[0, STEER]), -lim.steer), lim.steer)
         accel_cmd = min(max(float(lon[0, ACCEL]), -lim.decel), lim.accel)
-        e = np.concatenate([[e_y], lat[:, EY]])
-        predicted = np.column_stack([px - e * np.sin(heading), py + e * np.cos(heading)])
+        e = np.empty(N + 1)
+        e[0], e[1:] = e_y, lat[:, EY]
+        predicted = np.empty((N + 1, 2))
+        predicted[:, 0], predicted[:, 1] = px - e * np.sin(heading), py + e * np.cos(heading)
         return clock.stamp(MPCResult(True, status, steer_cmd, accel_cmd, predicted))
 
 
