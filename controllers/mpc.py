@@ -358,11 +358,12 @@ class HorizonQP:
 
 
 class _SolverCalls:
-    """A period's calls to OSQP (update, warm start, solve), made on the solver object behind
-    OSQP's Python wrapper. On these small QPs the wrapper's per-call bookkeeping (a derivative
-    cache, bounds clipped to +-OSQP_INFTY in new arrays, a copy of every info field and both
-    infeasibility certificates) took longer than OSQP's own work (docs/DESIGN.md 6): about
-    0.1 ms of a 0.3 ms QP. The arguments and the solver are the wrapper's, so the numbers are
+    """A period's calls to OSQP (update, warm start, solve): update and solve made on the
+    solver object behind OSQP's Python wrapper (its warm start is a plain pass-through). On
+    these small QPs the wrapper's per-call bookkeeping (a derivative cache, bounds clipped to
+    +-OSQP_INFTY in new arrays, a copy of every info field and both infeasibility
+    certificates) took longer than OSQP's own work (docs/DESIGN.md 6): about 0.1 ms of a
+    0.3 ms QP. The arguments and the solver are the wrapper's, so the numbers are
     the same; set-up, with its checks, stays the wrapper's. Where an OSQP release changes
     what the wrapper holds, every call goes through the wrapper's public methods instead."""
 
@@ -394,7 +395,7 @@ class _SolverCalls:
                                          A_x=matrices.get("Ax"), A_i=None)
 
     def warm_start(self, x: np.ndarray, y: np.ndarray) -> None:
-        (self._solver or self.wrapper).warm_start(x=x, y=y)
+        self.wrapper.warm_start(x=x, y=y)  # the wrapper's is a plain pass-through
 
     def solve(self) -> tuple[str, float, np.ndarray | None, np.ndarray | None]:
         """(status, objective (nan for a non-convex problem), x, y)."""
@@ -524,7 +525,7 @@ class TrackingMPC:
         # Stage speeds (at the start of each period), and the path points the car reaches.
         u = np.empty(N)
         u[0], u[1:] = speed, lon[:-1, SPEED]
-        u = np.maximum(u, 0.0)
+        np.maximum(u, 0.0, out=u)
         x_on, e_y = path.project(x, y)
         steps = np.zeros(N + 1)  # the distances covered, from 0
         np.cumsum(u * dt, out=steps[1:])
