@@ -1,15 +1,17 @@
-"""Which solver for the MPC's QPs: OSQP as the MPC uses it (set up once, updated, warm
-started), OSQP cold, Clarabel cold and updated, and python-control's own MPC
-(``control.optimal.create_mpc_iosystem``, scipy's SLSQP), timed on the same problems.
+"""Which solver for the MPC's QPs: DAQP as the MPC uses it (each condensed QP from scratch),
+OSQP and Clarabel on the same condensed problems (cold, and set up once then updated and warm
+started), and python-control's own MPC (``control.optimal.create_mpc_iosystem``, scipy's
+SLSQP).
 
 The QPs are those of a closed loop: the MPC (default weights, limits and horizon of
 hrl_mujoco/config.py, the committed gains file's identified plants) tracking the sharp lane
 change (10 m at 13 km/h) and the lane after it on the identified plants (integrated finely, as
-tests/test_mpc.py does). Every lateral and longitudinal QP of that run is kept and solved again
-by each solver; the objectives are compared so that all solve the same problem. Times are the
-thread's CPU time (the machine is shared), one core.
+tests/test_mpc.py does). Every lateral and longitudinal QP of that run is kept, as
+``HorizonQP.problem`` gives it, and solved again by each solver; the objectives are compared so
+that all solve the same problem. Times are the thread's CPU time (the machine is shared), one
+core.
 
-    pip install -e ".[bench]"   # Clarabel
+    pip install -e ".[bench]"   # OSQP, Clarabel
     python benchmarks/mpc_solvers.py [--json results/mpc/solvers.json]
 """
 
@@ -62,37 +64,76 @@ def closed_loop(cfg: ScenarioConfig) -> tuple[MPCControl, dict[str, list]]:
 
 
 def as_used(cfg: ScenarioConfig) -> list[float]:
-    """CPU ms of each whole MPC solve (reference, updates, both QPs) in the same closed loop,
-    as the env runs it (OSQP set up once, updated, warm started)."""
+    """CPU ms of each whole MPC solve (reference, condensing, both QPs) in the same closed
+    loop, as the env runs it."""
     closed_loop(cfg)  # warm-up of imports and caches
     control, _ = closed_loop(cfg)
     return [1e3 * t for t in control.tracker.solve_cpu_seconds]
 
 
+def daqp_alone(problem) -> float:
+    """CPU ms of DAQP's solve of the condensed problem (what HorizonQP.solve adds to the
+    condensing)."""
+    import daqp
+
+    from hrl_mujoco.controllers.mpc import DAQP_SETTINGS
+
+    H, f, G, lower, upper = problem
+    start = time.thread_time()
+    daqp.solve(H, f, G, upper, lower, **DAQP_SETTINGS)
+    return 1e3 * (time.thread_time() - start)
+
+
+def sparse_form(problem):
+    """(P upper triangle, q, A, l, u) of the condensed problem: the inputs' bounds as identity
+    rows above the state rows."""
+    H, f, G, lower, upper = problem
+    A = sparse.vstack([sparse.eye(H.shape[0]), sparse.csc_matrix(G)]).tocsc()
+    return sparse.triu(sparse.csc_matrix(H), format="csc"), f, A, lower, upper
+
+
+OSQP_SETTINGS = {"eps_abs": 1e-6, "eps_rel": 1e-6, "max_iter": 4000, "polishing": True,
+                 "verbose": False}  # ours: tight, so that the objectives compare
+
+
 def osqp_cold(problem) -> tuple[float, float]:
     import osqp
 
-    from hrl_mujoco.controllers.mpc import OSQP_SETTINGS
-
-    P, q, A, lower, upper = problem
+    P, q, A, lower, upper = sparse_form(problem)
     start = time.thread_time()
     solver = osqp.OSQP()
-    solver.setup(P, q, A, lower, upper, **{**OSQP_SETTINGS, "warm_starting": False})
+    solver.setup(P, q, A, lower, upper, **OSQP_SETTINGS)
     result = solver.solve(raise_error=False)
     return 1e3 * (time.thread_time() - start), float(result.info.obj_val)
 
 
+def osqp_updated(problems) -> list[float]:
+    """OSQP set up once, then each problem's values written in and solved from the last
+    solution (the way sessions 1-5 used it, on the uncondensed problem)."""
+    import osqp
+
+    P, q, A, lower, upper = sparse_form(problems[0])
+    solver = osqp.OSQP()
+    solver.setup(P, q, A, lower, upper, **{**OSQP_SETTINGS, "warm_starting": True})
+    times = []
+    for problem in problems:
+        P, q, A, lower, upper = sparse_form(problem)
+        start = time.thread_time()
+        solver.update(q=q, l=lower, u=upper, Px=P.data, Ax=A.data)
+        solver.solve(raise_error=False)
+        times.append(1e3 * (time.thread_time() - start))
+    return times
+
+
 def clarabel_form(problem):
-    """(P, q, A, b, cones) for Clarabel: l <= Az <= u as equality rows (l = u) in a zero cone
-    and the rest as two one-sided rows in the nonnegative cone."""
+    """(P, q, A, b, cones) for Clarabel: l <= Az <= u as two one-sided rows in the
+    nonnegative cone."""
     import clarabel as cl
 
-    P, q, A, lower, upper = problem
-    eq = lower == upper
-    A = A.tocsr()
-    a_cl = sparse.vstack([A[eq], A[~eq], -A[~eq]]).tocsc()
-    b = np.concatenate([upper[eq], upper[~eq], -lower[~eq]])
-    return P, q, a_cl, b, [cl.ZeroConeT(int(eq.sum())), cl.NonnegativeConeT(int(2 * (~eq).sum()))]
+    P, q, A, lower, upper = sparse_form(problem)
+    a_cl = sparse.vstack([A, -A]).tocsc()
+    b = np.concatenate([upper, -lower])
+    return P, q, a_cl, b, [cl.NonnegativeConeT(int(a_cl.shape[0]))]
 
 
 def clarabel_settings():
@@ -115,8 +156,7 @@ def clarabel(problem) -> tuple[float, float]:
 
 
 def clarabel_updated(problems) -> list[float]:
-    """Clarabel set up once, then each problem's values written in (``update``) and solved:
-    the way the MPC uses OSQP."""
+    """Clarabel set up once, then each problem's values written in (``update``) and solved."""
     import clarabel as cl
 
     P, q, A, b, cones = clarabel_form(problems[0])
@@ -158,14 +198,13 @@ def iosystem(cfg: ScenarioConfig, control: MPCControl) -> dict[str, float]:
         times.append(1e3 * (time.thread_time() - start))
     # The same first move from our QP, for comparison.
     qp = mpc.lateral
-    qp.reset()
     _, _, U = qp.solve(x0, np.zeros((n, 4)), np.zeros((n, 4)), np.repeat(A, n, axis=0),
                        np.repeat(B, n, axis=0), mpc.lateral_terminal_cost(speed))
     return {"create_mpc_iosystem_build_ms": 1e3 * build,
             "create_mpc_iosystem_solve_ms_median": float(np.median(times)),
             "create_mpc_iosystem_solve_ms_max": float(max(times)),
             "create_mpc_iosystem_first_move": float(np.ravel(move)[0]),
-            "osqp_first_move_same_problem": float(U[0, 0])}
+            "daqp_first_move_same_problem": float(U[0, 0])}
 
 
 def summary(name: str, values: list[float]) -> dict[str, float]:
@@ -182,9 +221,10 @@ def main() -> None:
     out.update(summary("mpc_solve_as_used_ms", as_used(cfg)))
     control, kept = closed_loop(cfg)
     for kind, problems in kept.items():
-        out.update(summary(f"{kind}_osqp_as_used_ms", [ms for *_, ms in problems]))
-        cold, cla, gap = [], [], []
-        for problem, objective, _ in problems:  # objective: OSQP's, as the MPC solved it
+        out.update(summary(f"{kind}_condensed_daqp_as_used_ms", [ms for *_, ms in problems]))
+        daqp_ms, cold, cla, gap = [], [], [], []
+        for problem, objective, _ in problems:  # objective: DAQP's, as the MPC solved it
+            daqp_ms.append(daqp_alone(problem))
             t_osqp, obj_osqp = osqp_cold(problem)
             t_cla, obj_cla = clarabel(problem)
             cold.append(t_osqp)
@@ -192,9 +232,11 @@ def main() -> None:
             gap.append(max(abs(obj_cla - objective), abs(obj_osqp - objective))
                        / max(1.0, abs(objective)))
         out[f"{kind}_qps"] = len(problems)
-        out.update(summary(f"{kind}_clarabel_updated_ms",
-                           clarabel_updated([problem for problem, *_ in problems])))
+        just_problems = [problem for problem, *_ in problems]
+        out.update(summary(f"{kind}_daqp_ms", daqp_ms))
+        out.update(summary(f"{kind}_osqp_updated_ms", osqp_updated(just_problems)))
         out.update(summary(f"{kind}_osqp_cold_ms", cold))
+        out.update(summary(f"{kind}_clarabel_updated_ms", clarabel_updated(just_problems)))
         out.update(summary(f"{kind}_clarabel_ms", cla))
         out[f"{kind}_objective_max_rel_gap"] = max(gap)  # the solvers agree
     out.update(iosystem(cfg, control))

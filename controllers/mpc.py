@@ -2,7 +2,7 @@
 
 The MPC follows the same sub-trajectory as the PID tracker (the planner's ``LanePath`` and the
 jerk-limited ``SpeedReference``) and keeps the steering angle, steering rate, acceleration and
-jerk of its commands inside limits. Pure numerical code (numpy, python-control, OSQP): the env
+jerk of its commands inside limits. Pure numerical code (numpy, python-control, DAQP): the env
 passes the ego's state in and applies the commands it gets back; the plant models come in as
 numbers (the gains file's provenance, written by ``hrl-mujoco tune-pid``).
 
@@ -38,11 +38,11 @@ exact without a matrix exponential per stage. Terminal costs are discrete Riccat
 (``control.dare``) of the straight-road model: the longitudinal one once, the lateral one on a
 grid of speeds (solved when first needed, then interpolated).
 
-Each sample period is two QPs solved with OSQP (benchmarks/mpc_solvers.py measures the choice
-against Clarabel and python-control's own nonlinear MPC): their sparsity is fixed, so each is
-set up once; a period updates matrix values (lateral only), linear costs and bounds, and
-starts from the last solution shifted by a period. The longitudinal QP's matrices never
-change, so OSQP never refactorises it.
+Each sample period is two QPs, each condensed to its N inputs (the states eliminated through
+the dynamics, see HorizonQP) and solved from scratch with DAQP, a dual active-set solver for
+small dense QPs (benchmarks/mpc_solvers.py measures the choice against OSQP, Clarabel and
+python-control's own nonlinear MPC on the same problems). The longitudinal QP's matrices never
+change, so its condensed Hessian and constraint rows are computed once.
 """
 
 from __future__ import annotations
@@ -55,21 +55,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import control as ct
+import daqp
 import numpy as np
-import osqp
-from scipy import sparse
 
 from .tracking import HOLD_SPEED, LanePath, SpeedReference
 
 EY, EPSI, DEFF, STEER = range(4)  # lateral states
 SPEED, ACCEL = range(2)  # longitudinal states
-
-# Entries of a lateral stage's A and B that can be other than zero (the rest always are).
-LATERAL_A = ((EY, EY), (EY, EPSI), (EY, DEFF), (EY, STEER), (EPSI, EPSI), (EPSI, DEFF),
-             (EPSI, STEER), (DEFF, DEFF), (DEFF, STEER), (STEER, STEER))
-LATERAL_B = ((EY, 0), (EPSI, 0), (DEFF, 0), (STEER, 0))
-LONGITUDINAL_A = ((SPEED, SPEED), (SPEED, ACCEL), (ACCEL, ACCEL))
-LONGITUDINAL_B = ((SPEED, 0), (ACCEL, 0))
 
 # Lateral terminal costs are solved at these speeds [m/s] when the MPC is built (about 15 ms
 # each) and interpolated: geometric, 20% apart, 0.5 to 30 m/s. Below 0.5 m/s the lateral
@@ -77,14 +69,14 @@ LONGITUDINAL_B = ((SPEED, 0), (ACCEL, 0))
 # 0.5 m/s stands for slower ones.
 TERMINAL_SPEED_MIN, TERMINAL_SPEED_RATIO, TERMINAL_SPEEDS = 0.5, 1.2, 24
 
-# OSQP settings (ours): tolerances far below what the commands need (1e-4 rad of steer), and
-# a cap on iterations so that a hard problem ends in a fallback rather than a late command.
-# Termination is checked every 5 iterations (OSQP's default 25 is more than a warm-started
-# solve here needs: 10 to 20 iterations).
-OSQP_SETTINGS: dict[str, Any] = {"eps_abs": 1e-5, "eps_rel": 1e-5, "max_iter": 4000,
-                                 "check_termination": 5, "polishing": False,
-                                 "warm_starting": True, "verbose": False}
-ACCEPTED = ("solved", "solved inaccurate")  # OSQP statuses whose solution is used
+# DAQP (ours): its default tolerances (primal 1e-6, far below what the commands need: 1e-4 rad
+# of steer), and a cap on iterations so that a hard problem ends in a fallback rather than a
+# late command (the QPs here take 1 to 10).
+DAQP_SETTINGS: dict[str, Any] = {"iter_limit": 1000}
+DAQP_OPTIMAL = 1
+DAQP_STATUS = {1: "solved", 2: "solved with soft constraints", -1: "infeasible", -2: "cycling",
+               -3: "unbounded", -4: "iteration limit", -5: "non-convex",
+               -6: "overdetermined initial working set", -7: "time limit", -8: "unsupported"}
 
 
 @dataclass(frozen=True)
@@ -216,202 +208,117 @@ def wrap_angle(a: float) -> float:
 
 
 class HorizonQP:
-    """One MPC problem over N stages, as an OSQP problem set up once:
+    """One MPC problem over N stages, condensed to its inputs and solved with DAQP:
 
         min  sum_{k=1..N} 1/2 (x_k - r_k)' W_k (x_k - r_k) + sum_{k=0..N-1} 1/2 u_k' R u_k
         s.t. x_{k+1} = A_k x_k + B_k u_k + c_k  (x_0 given),
              lower <= x_k[i] <= upper for the bounded states i, and the same for every input,
 
-    W_k = Q before the last stage and the terminal cost at it. Variables z = [x_1 .. x_N,
-    u_0 .. u_{N-1}]; rows: the dynamics (x_0's part on the right-hand side), then the bounds.
-    ``a_pattern`` / ``b_pattern``: the entries of A_k and B_k that can be nonzero;
-    ``fixed``: (A, B, terminal) of a time-invariant problem, whose matrices are then never
-    updated (OSQP keeps its factorisation).
+    W_k = Q before the last stage and the terminal cost at it. Condensing: the stacked states
+    X = [x_1 .. x_N] = S U + X_free, found by running the dynamics forward once for every
+    input's unit move and once from x_0 with the affine terms (see _propagate); then the QP is
+    in the N nu inputs alone: Hessian H = S' W_bar S + R_bar, linear cost
+    f = S' W_bar (X_free - r), and the state bounds are rows of S. ``fixed``: (A, B, terminal)
+    of a time-invariant problem, whose S, H and constraint rows are then computed once.
     """
 
     def __init__(self, steps: int, Q: np.ndarray, R: np.ndarray,
-                 a_pattern: Sequence[tuple[int, int]], b_pattern: Sequence[tuple[int, int]],
                  state_bounds: Mapping[int, tuple[float, float]],
                  input_bounds: Sequence[tuple[float, float]],
                  fixed: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None):
         N, nx, nu = steps, Q.shape[0], R.shape[0]
         self.steps, self.nx, self.nu, self.Q = N, nx, nu, Q
-        n_var = N * (nx + nu)
-        # Each entry of the constraint matrix, and where its value comes from in
-        # [1, -A.ravel(), -B.ravel()] (see _a_values): 0 for the constant ones.
-        rows = list(range(N * nx))  # identity on x_{k+1}
-        cols = list(range(N * nx))
-        source = [0] * (N * nx)
-        for k in range(1, N):  # -A_k on x_k
-            rows += [k * nx + i for i, _ in a_pattern]
-            cols += [(k - 1) * nx + j for _, j in a_pattern]
-            source += [1 + (k * nx + i) * nx + j for i, j in a_pattern]
-        for k in range(N):  # -B_k on u_k
-            rows += [k * nx + i for i, _ in b_pattern]
-            cols += [N * nx + k * nu + j for _, j in b_pattern]
-            source += [1 + N * nx * nx + (k * nx + i) * nu + j for i, j in b_pattern]
-        lower, upper = [0.0] * (N * nx), [0.0] * (N * nx)
-        bounded = [(k * nx + i, bound) for i, bound in state_bounds.items() for k in range(N)]
-        bounded += [(N * nx + k * nu + j, bound) for j, bound in enumerate(input_bounds)
-                    for k in range(N)]
-        for column, (lo, hi) in bounded:
-            rows.append(len(lower))
-            cols.append(column)
-            source.append(0)
-            lower.append(lo)
-            upper.append(hi)
-        # The entries' order in OSQP's CSC data: build with their 1-based positions as values.
-        order = sparse.csc_matrix((np.arange(1.0, len(rows) + 1), (rows, cols)),
-                                  shape=(len(lower), n_var))
-        order.sort_indices()
-        self._a_source = np.array(source)[order.data.astype(int) - 1]
-        self._one = np.ones(1)
-        self._lower, self._upper = np.array(lower), np.array(upper)
-        # Cost: Q on x_1 .. x_{N-1}; the terminal block on x_N (its upper triangle, updated
-        # per solve unless fixed); R on every input.
-        self._terminal_index = np.triu_indices(nx)
-        t_rows = [(N - 1) * nx + i for i in self._terminal_index[0]]
-        t_cols = [(N - 1) * nx + j for j in self._terminal_index[1]]
-        diag = np.concatenate([np.tile(np.diag(Q), N - 1), np.zeros(nx), np.tile(np.diag(R), N)])
-        P = sparse.diags(diag).tocsc() + sparse.csc_matrix(
-            (np.ones(len(t_rows)), (t_rows, t_cols)), shape=(n_var, n_var))
-        P = sparse.triu(P, format="csc")
-        P.sort_indices()
-        self._p_index = np.array([_csc_position(P, r, c) for r, c in zip(t_rows, t_cols)])
-        self._fixed = fixed
-        matrix = order.copy()
-        matrix.data = np.ones(len(self._a_source))  # a time-varying problem's: set per solve
+        n_u = N * nu
+        self._n_u = n_u
+        # What enters each stage, for every input's unit move and (last column) for the free
+        # response: B_k in input k's columns at stage k + 1; x_0, then the c_k, in the last.
+        self._inputs = np.zeros((N + 1, nx, n_u + 1))
+        k, i, j = np.meshgrid(np.arange(N), np.arange(nx), np.arange(nu), indexing="ij")
+        self._b_at = (((k + 1) * nx + i) * (n_u + 1) + k * nu + j).ravel()
+        self._weights = np.zeros((N * nx, N * nx))  # W_bar, its terminal block set per solve
+        for k in range(N - 1):
+            self._weights[k * nx:(k + 1) * nx, k * nx:(k + 1) * nx] = Q
+        self._terminal_block = slice((N - 1) * nx, N * nx)
+        self._input_weights = np.kron(np.eye(N), R)  # R_bar
+        # Bounds: the inputs' first (DAQP's simple bounds), then the bounded states' rows.
+        self._bounded = np.array([k * nx + i for i in state_bounds for k in range(N)], dtype=int)
+        self._state_lower = np.repeat([lo for lo, _ in state_bounds.values()], N).astype(float)
+        self._state_upper = np.repeat([hi for _, hi in state_bounds.values()], N).astype(float)
+        self._lower = np.concatenate([np.tile([lo for lo, _ in input_bounds], N),
+                                      self._state_lower])
+        self._upper = np.concatenate([np.tile([hi for _, hi in input_bounds], N),
+                                      self._state_upper])
+        self._free_map: np.ndarray | None = None
         if fixed is not None:
             A, B, terminal = fixed
-            P.data[self._p_index] = terminal[self._terminal_index]
-            matrix.data = self._a_values(np.broadcast_to(A, (N, nx, nx)),
-                                         np.broadcast_to(B, (N, nx, nu)))
-        self._P, self._A = P, matrix  # the QP's matrices as last solved (see problem())
-        wrapper = osqp.OSQP()
-        wrapper.setup(P, np.zeros(n_var), matrix, self._lower.copy(), self._upper.copy(),
-                      **OSQP_SETTINGS)
-        self._solver = _SolverCalls(wrapper, self._lower, self._upper)
-        self._fixed_terminal = fixed[2] if fixed is not None else None
-        self._q = np.zeros(n_var)
-        self._q_weights = np.tile(np.diag(Q), N - 1)
-        # Warm start one period on: states and inputs up a stage, the last state repeated,
-        # the last input zero (index n_var: a zero appended to the solution).
-        X = np.arange(N * nx).reshape(N, nx)
-        U = np.arange(N * nx, n_var).reshape(N, nu)
-        self._shift = np.concatenate([X[1:].ravel(), X[-1], U[1:].ravel(), np.full(nu, n_var)])
-        self._shifted = np.zeros(n_var + 1)  # the last solution with that zero appended
-        self.reset()
+            A = np.broadcast_to(A, (N, nx, nx))
+            self._inputs.ravel()[self._b_at] = np.broadcast_to(B, (N, nx, nu)).ravel()
+            S = _propagate(A, self._inputs)[1:, :, :n_u].reshape(N * nx, n_u)
+            self._fixed_states, self._fixed_hessian = S, self._hessian(S, terminal)
+            self._fixed_rows = np.ascontiguousarray(S[self._bounded])
+            # The free response is linear in (x_0, c_0 .. c_{N-1}): its matrix, once.
+            unit = np.eye((N + 1) * nx).reshape(N + 1, nx, (N + 1) * nx)
+            self._free_map = _propagate(A, unit)[1:].reshape(N * nx, (N + 1) * nx)
+        self.objective = math.nan  # DAQP's objective of the last solve (without the constant)
+        self._problem: tuple[np.ndarray, ...] | None = None  # see problem()
 
-    def reset(self) -> None:
-        """Forget the last solution: the next solve starts cold."""
-        self._last: tuple[np.ndarray, np.ndarray] | None = None
-
-    def _a_values(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-        """The constraint matrix's values in OSQP's (CSC) order for stage matrices A (N, nx, nx)
-        and B (N, nx, nu): one gather (A_0 is on the right-hand side, never gathered)."""
-        return np.concatenate((self._one, -A.ravel(), -B.ravel()))[self._a_source]
+    def _hessian(self, S: np.ndarray, terminal: np.ndarray) -> np.ndarray:
+        """H = S' W_bar S + R_bar, with ``terminal`` as W_N; keeps S' W_bar for f."""
+        self._weights[self._terminal_block, self._terminal_block] = terminal
+        self._s_weighted = S.T @ self._weights
+        return self._s_weighted @ S + self._input_weights
 
     def solve(self, x0: np.ndarray, c: np.ndarray, x_ref: np.ndarray,
               A: np.ndarray | None = None, B: np.ndarray | None = None,
               terminal: np.ndarray | None = None
               ) -> tuple[str, np.ndarray | None, np.ndarray | None]:
-        """(OSQP status, states x_1..x_N (N, nx), inputs (N, nu)) from ``x0``, the affine
-        terms ``c`` (N, nx) and the references ``x_ref`` (N, nx) of x_1..x_N; a time-varying
-        problem also takes A (N, nx, nx), B (N, nx, nu) and the terminal cost (nx, nx). The
-        solution is None unless OSQP's status is in ACCEPTED."""
-        N, nx = self.steps, self.nx
-        update: dict[str, Any] = {}
-        if self._fixed is None:
-            assert A is not None and B is not None and terminal is not None
-            update.update(Ax=self._a_values(A, B), Px=terminal[self._terminal_index],
-                          Px_idx=self._p_index)
-            self._A.data, self._P.data[self._p_index] = update["Ax"], update["Px"]
-            first = A[0]
+        """(status, states x_1..x_N (N, nx), inputs (N, nu)) from ``x0``, the affine terms
+        ``c`` (N, nx) and the references ``x_ref`` (N, nx) of x_1..x_N; a time-varying problem
+        also takes A (N, nx, nx), B (N, nx, nu) and the terminal cost (nx, nx). The solution
+        is None unless DAQP found the optimum."""
+        N, nx, n_u = self.steps, self.nx, self._n_u
+        if self._free_map is not None:
+            free = self._free_map @ np.concatenate((x0, c.ravel()))
+            S, H, rows = self._fixed_states, self._fixed_hessian, self._fixed_rows
         else:
-            first, terminal = self._fixed[0], self._fixed_terminal
-        rhs = np.array(c, dtype=float)
-        rhs[0] += first @ x0
-        self._lower[:N * nx] = self._upper[:N * nx] = rhs.ravel()
-        q = self._q
-        q[:(N - 1) * nx] = -x_ref[:-1].ravel() * self._q_weights
-        q[(N - 1) * nx:N * nx] = -terminal @ x_ref[-1]
-        solver = self._solver
-        solver.update(q, self._lower, self._upper, **update)
-        if self._last is not None:
-            z_last, y_last = self._last
-            self._shifted[:-1] = z_last
-            solver.warm_start(self._shifted[self._shift], y_last)
-        status, self.objective, z, y = solver.solve()  # objective: see problem()
-        if status not in ACCEPTED or z is None or not np.isfinite(z).all():
-            self.reset()
+            assert A is not None and B is not None and terminal is not None
+            inputs = self._inputs
+            inputs.ravel()[self._b_at] = B.ravel()
+            inputs[0, :, n_u], inputs[1:, :, n_u] = x0, c
+            condensed = _propagate(A, inputs)[1:].reshape(N * nx, n_u + 1)
+            S, free = condensed[:, :n_u], condensed[:, n_u]
+            H = self._hessian(S, terminal)
+            rows = S[self._bounded]
+        f = self._s_weighted @ (free - x_ref.ravel())
+        free_bounded = free[self._bounded]
+        np.subtract(self._state_lower, free_bounded, out=self._lower[n_u:])
+        np.subtract(self._state_upper, free_bounded, out=self._upper[n_u:])
+        self._problem = (H, f, rows, self._lower, self._upper)
+        u, self.objective, flag, _ = daqp.solve(H, f, rows, self._upper, self._lower,
+                                                **DAQP_SETTINGS)
+        status = DAQP_STATUS.get(flag, f"DAQP exit flag {flag}")
+        if flag != DAQP_OPTIMAL:
             return status, None, None
-        self._last = (z, y)  # OSQP hands out new arrays: nothing else holds them
-        return status, z[:N * nx].reshape(N, nx), z[N * nx:].reshape(N, self.nu)
+        X = S @ u + free
+        return status, X.reshape(self.steps, nx), u.reshape(self.steps, self.nu)
 
-    def problem(self) -> tuple[sparse.csc_matrix, np.ndarray, sparse.csc_matrix, np.ndarray,
-                               np.ndarray]:
-        """(P, q, A, l, u) of the QP as last solved, min 1/2 z'Pz + q'z s.t. l <= Az <= u (P
-        upper triangular), copies: the same problem for another solver
-        (benchmarks/mpc_solvers.py)."""
-        return (self._P.copy(), self._q.copy(), self._A.copy(), self._lower.copy(),
-                self._upper.copy())
-
-
-class _SolverCalls:
-    """A period's calls to OSQP (update, warm start, solve): update and solve made on the
-    solver object behind OSQP's Python wrapper (its warm start is a plain pass-through). On
-    these small QPs the wrapper's per-call bookkeeping (a derivative cache, bounds clipped to
-    +-OSQP_INFTY in new arrays, a copy of every info field and both infeasibility
-    certificates) took longer than OSQP's own work (docs/DESIGN.md 6): about 0.1 ms of a
-    0.3 ms QP. The arguments and the solver are the wrapper's, so the numbers are
-    the same; set-up, with its checks, stays the wrapper's. Where an OSQP release changes
-    what the wrapper holds, every call goes through the wrapper's public methods instead."""
-
-    def __init__(self, wrapper: osqp.OSQP, lower: np.ndarray, upper: np.ndarray):
-        # The clipping the direct calls skip is a no-op for bounds inside +-OSQP_INFTY (1e30):
-        # the limits are (else the wrapper does it all), and the bounds that change per solve
-        # are the dynamics' right-hand sides (from a finite state: TrackingMPC.solve checks).
-        infinity = wrapper.constant("OSQP_INFTY")
-        solver = getattr(wrapper, "_solver", None)
-        self.direct = (all(hasattr(solver, name) for name in
-                           ("update_data_vec", "update_data_mat", "warm_start", "solve", "info",
-                            "solution"))
-                       and bool(np.all(np.abs(lower) < infinity))
-                       and bool(np.all(np.abs(upper) < infinity)))
-        self.wrapper = wrapper
-        self._solver = solver if self.direct else None
-        self._non_convex = int(osqp.SolverStatus.OSQP_NON_CVX)
-
-    def update(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-               **matrices: np.ndarray) -> None:
-        """New linear cost and bounds, and new matrix values where given (Ax: all of A's,
-        Px at Px_idx)."""
-        if not self.direct:
-            self.wrapper.update(q=q, l=lower, u=upper, **matrices)
-            return
-        self._solver.update_data_vec(q=q, l=lower, u=upper)
-        if matrices:
-            self._solver.update_data_mat(P_x=matrices.get("Px"), P_i=matrices.get("Px_idx"),
-                                         A_x=matrices.get("Ax"), A_i=None)
-
-    def warm_start(self, x: np.ndarray, y: np.ndarray) -> None:
-        self.wrapper.warm_start(x=x, y=y)  # the wrapper's is a plain pass-through
-
-    def solve(self) -> tuple[str, float, np.ndarray | None, np.ndarray | None]:
-        """(status, objective (nan for a non-convex problem), x, y)."""
-        if not self.direct:
-            result = self.wrapper.solve(raise_error=False)
-            return result.info.status, float(result.info.obj_val), result.x, result.y
-        solver = self._solver
-        solver.solve()
-        info, solution = solver.info, solver.solution
-        objective = math.nan if info.status_val == self._non_convex else float(info.obj_val)
-        return info.status, objective, solution.x, solution.y
+    def problem(self) -> tuple[np.ndarray, ...]:
+        """(H, f, G, lower, upper) of the QP as last solved, min 1/2 z'Hz + f'z s.t.
+        lower[:n] <= z <= upper[:n] (n = N nu) and lower[n:] <= G z <= upper[n:], copies: the
+        same problem for another solver (benchmarks/mpc_solvers.py)."""
+        assert self._problem is not None, "no solve yet"
+        return tuple(np.array(a) for a in self._problem)
 
 
-def _csc_position(M: sparse.csc_matrix, row: int, col: int) -> int:
-    start, end = M.indptr[col], M.indptr[col + 1]
-    return int(start + np.nonzero(M.indices[start:end] == row)[0][0])
+def _propagate(A: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+    """X (N + 1, nx, m): X_0 = inputs_0, X_{k+1} = A_k X_k + inputs_{k+1}, for m columns at
+    once. A loop of small products: BLAS's triangular solve of the same system is faster alone
+    but runs a second thread at these sizes (measured: twice the CPU time of its wall time)."""
+    X = np.empty_like(inputs)
+    X[0] = inputs[0]
+    for k in range(len(A)):
+        np.add(A[k] @ X[k], inputs[k + 1], out=X[k + 1])
+    return X
 
 
 class TrackingMPC:
@@ -433,18 +340,19 @@ class TrackingMPC:
         lon_A, lon_B = self._longitudinal
         lon_P, _, _ = ct.dare(lon_A, lon_B, lon_Q, lon_R)
         self.longitudinal = HorizonQP(
-            steps, lon_Q, lon_R, LONGITUDINAL_A, LONGITUDINAL_B,
+            steps, lon_Q, lon_R,
             {ACCEL: (-limits.decel, limits.accel)}, [(-limits.jerk * dt, limits.jerk * dt)],
             fixed=(lon_A, lon_B, np.asarray(lon_P)))
         self.lateral = HorizonQP(
-            steps, self.lateral_Q, self.lateral_R, LATERAL_A, LATERAL_B,
+            steps, self.lateral_Q, self.lateral_R,
             {STEER: (-limits.steer, limits.steer)},
             [(-limits.steer_rate * dt, limits.steer_rate * dt)])
         self._lon_c = np.zeros((steps, 2))  # no affine term in the longitudinal model
         self._lon_ref = np.zeros((steps, 2))
         self._terminal_speeds = TERMINAL_SPEED_MIN * TERMINAL_SPEED_RATIO ** np.arange(
             TERMINAL_SPEEDS)
-        self._terminal = [self._riccati(v) for v in self._terminal_speeds]
+        self._terminal = np.array([self._riccati(v) for v in self._terminal_speeds])
+        self._terminal_steps = np.diff(self._terminal, axis=0)  # for the interpolation
 
     # --- models -----------------------------------------------------------------------------
     def _discretise(self, steering: SteeringModel, dt: float) -> None:
@@ -458,6 +366,24 @@ class TrackingMPC:
         self._i2 = (ad[0, 2], bd[0])  # double integral of delta_eff [rad s^2]
         self._i1 = (ad[1, 2], bd[1])  # integral of delta_eff [rad s]
         self._lag = (ad[2, 2], bd[2])  # delta_eff at the end of the period
+        # A lateral stage's matrices: the entries that never change, and the rest as linear
+        # combinations of the stage factors (u, g u, g, g delta_r u, g delta_r, u kappa) for
+        # A[EY, EPSI], A[EY, DEFF], A[EY, STEER], A[EPSI, DEFF], A[EPSI, STEER], c[EY], c[EPSI]
+        # (see the module's docstring; b is the CG's distance to the rear axle).
+        (i2e, i2c), (i1e, i1c), (le, lc), b = self._i2, self._i1, self._lag, steering.cg_to_rear
+        template = np.zeros((1, 4, 4))
+        template[0, EY, EY] = template[0, EPSI, EPSI] = template[0, STEER, STEER] = 1.0
+        template[0, DEFF, DEFF], template[0, DEFF, STEER] = le, lc
+        self._stage_template = template
+        self._stage_entries = [4 * EY + EPSI, 4 * EY + DEFF, 4 * EY + STEER, 4 * EPSI + DEFF,
+                               4 * EPSI + STEER]
+        self._stage_coefficients = np.array([
+            [dt, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],  # u
+            [0.0, i2e, i2c, 0.0, 0.0, 0.0, 0.0],  # g u
+            [0.0, b * i1e, b * i1c, i1e, i1c, 0.0, 0.0],  # g
+            [0.0, 0.0, 0.0, 0.0, 0.0, -dt * dt / 2.0, 0.0],  # g delta_r u
+            [0.0, 0.0, 0.0, 0.0, 0.0, -b * dt, -dt],  # g delta_r
+            [0.0, 0.0, 0.0, 0.0, 0.0, b * dt, 0.0]])  # u kappa
         # v' = a_cmd, a_cmd = a + d_a held over the period: states (v, a), input d_a.
         integrator = ct.c2d(ct.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]]), dt, method="zoh")
         v_gain = float(np.asarray(integrator.B)[0, 0])  # = dt
@@ -468,23 +394,17 @@ class TrackingMPC:
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """A (n, 4, 4), B (n, 4, 1), c (n, 4) of x+ = A x + B d_delta + c for stages of speed
         ``u`` [m/s], path steering ``delta_r`` [rad] and curvature ``kappa`` [1/m]."""
-        n, dt, b = len(u), self.dt, self.steering.cg_to_rear
+        n = len(u)
         g = u / (self.steering.L * np.cos(delta_r) ** 2)
-        (i2e, i2c), (i1e, i1c), (le, lc) = self._i2, self._i1, self._lag
-        A = np.zeros((n, 4, 4))
-        B = np.zeros((n, 4, 1))
+        g_delta = g * delta_r
+        # The entries that vary, linear in these stage factors (see _stage_coefficients).
+        factors = np.stack((u, g * u, g, g_delta * u, g_delta, u * kappa), axis=1)
+        values = factors @ self._stage_coefficients
+        A = np.repeat(self._stage_template, n, axis=0)
+        A.reshape(n, 16)[:, self._stage_entries] = values[:, :5]
         c = np.zeros((n, 4))
-        A[:, EY, EY] = A[:, EPSI, EPSI] = A[:, STEER, STEER] = B[:, STEER, 0] = 1.0
-        A[:, EY, EPSI] = u * dt
-        A[:, EY, DEFF] = u * g * i2e + b * g * i1e
-        A[:, EY, STEER] = B[:, EY, 0] = u * g * i2c + b * g * i1c
-        A[:, EPSI, DEFF] = g * i1e
-        A[:, EPSI, STEER] = B[:, EPSI, 0] = g * i1c
-        A[:, DEFF, DEFF] = le
-        A[:, DEFF, STEER] = B[:, DEFF, 0] = lc
-        c[:, EY] = -u * g * delta_r * dt * dt / 2.0 - b * g * delta_r * dt + b * u * kappa * dt
-        c[:, EPSI] = -g * delta_r * dt
-        return A, B, c
+        c[:, :2] = values[:, 5:]
+        return A, A[:, :, STEER:].copy(), c  # B: the command acts as the held one does
 
     def lateral_terminal_cost(self, speed: float) -> np.ndarray:
         """The straight-road Riccati cost-to-go at ``speed`` [m/s], interpolated on the grid."""
@@ -492,18 +412,13 @@ class TrackingMPC:
         s = min(max(speed, grid[0]), grid[-1])
         k = min(int(math.log(s / grid[0]) / math.log(TERMINAL_SPEED_RATIO)), len(grid) - 2)
         w = (s - grid[k]) / (grid[k + 1] - grid[k])
-        return (1.0 - w) * self._terminal[k] + w * self._terminal[k + 1]
+        return self._terminal[k] + w * self._terminal_steps[k]
 
     def _riccati(self, speed: float) -> np.ndarray:
         zero = np.zeros(1)
         A, B, _ = self.lateral_matrices(np.array([speed]), zero, zero)
         P, _, _ = ct.dare(A[0], B[0], self.lateral_Q, self.lateral_R)
         return np.asarray(P)
-
-    def reset(self) -> None:
-        """A new episode: the next solve starts cold."""
-        self.longitudinal.reset()
-        self.lateral.reset()
 
     # --- one sample period ------------------------------------------------------------------
     def solve(self, x: float, y: float, yaw: float, speed: float, steer: float, accel: float,
@@ -542,11 +457,13 @@ class TrackingMPC:
         status, lat, _ = self.lateral.solve(x0, c, x_ref, A, B,
                                             self.lateral_terminal_cost(float(u[-1])))
         if lat is None:
-            self.longitudinal.reset()
             return clock.stamp(MPCResult(False, f"lateral: {status}"))
-        # The first moves, inside the limits also where OSQP's tolerance left them a hair out.
-        steer_cmd = min(max(float(lat[0, STEER]), -lim.steer), lim.steer)
-        accel_cmd = min(max(float(lon[0, ACCEL]), -lim.decel), lim.accel)
+        steer_cmd, accel_cmd = float(lat[0, STEER]), float(lon[0, ACCEL])
+        if not math.isfinite(steer_cmd + accel_cmd):
+            return clock.stamp(MPCResult(False, "non-finite solution"))
+        # The first moves, inside the limits also where DAQP's tolerance left them a hair out.
+        steer_cmd = min(max(steer_cmd, -lim.steer), lim.steer)
+        accel_cmd = min(max(accel_cmd, -lim.decel), lim.accel)
         e = np.empty(N + 1)
         e[0], e[1:] = e_y, lat[:, EY]
         predicted = np.empty((N + 1, 2))
@@ -593,7 +510,6 @@ class MPCTracker:
         self._reference_now = (speed, 0.0)  # the reference's value and acceleration now
         self._window: deque[tuple[float, float]] = deque()
         self._window_target = math.nan
-        self.mpc.reset()
         self.steer, self.accel, self.pedal = steer, 0.0, 0.0  # commands applied now
         self._change = (0.0, 0.0)  # per control period, towards the last sample's commands
         self.steer_lag_state = steer

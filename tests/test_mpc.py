@@ -102,7 +102,6 @@ def test_qp_gives_the_lqr_move_when_no_constraint_binds(mpc):
     K_lon, _, _ = ct.dlqr(lon_A, lon_B, np.diag([WEIGHTS.speed, WEIGHTS.accel]),
                           np.array([[WEIGHTS.jerk / DT ** 2]]))
     x_lon = np.array([-0.1, 0.0])  # 0.1 m/s below a steady reference
-    mpc.longitudinal.reset()
     _, _, U_lon = mpc.longitudinal.solve(x_lon, np.zeros((30, 2)), np.zeros((30, 2)))
     assert U_lon[0, 0] == pytest.approx(float((-K_lon @ x_lon)[0]), rel=1e-3)
 
@@ -274,7 +273,6 @@ def test_bad_controller_flags_give_one_line_and_exit_2(argv, capsys):
 def test_first_stage_speeds_follow_the_longitudinal_plan(mpc):
     """The lateral model is linearised at the speeds the longitudinal plan predicts."""
     v_ref = np.linspace(3.05, 4.5, 30)
-    mpc.reset()
     _, lon, _ = mpc.longitudinal.solve(np.array([3.0, 0.0]), np.zeros((30, 2)),
                                        np.column_stack([v_ref, np.full(30, 1.0)]))
     assert lon[-1, SPEED] > 4.0 and np.all(np.diff(lon[:, SPEED]) > -1e-9)
@@ -283,31 +281,3 @@ def test_first_stage_speeds_follow_the_longitudinal_plan(mpc):
     assert result.ok and abs(result.steer) < 1e-6  # on the lane centre: straight on
     assert result.predicted[:, 0][-1] > 3.0 * 1.5  # the plan moves on faster than 3 m/s
     assert EY == 0 and STEER == 3  # the state layout the docstring gives
-
-
-def test_direct_solver_calls_match_osqp_wrapper(models):
-    """A period's QPs go to OSQP's solver object past its Python wrapper (controllers/mpc.py
-    _SolverCalls): on a closed-loop lane change, every command and plan is bit-identical to
-    the wrapper's public calls, and the direct path is in use with this OSQP."""
-    path = LanePath(5.0, 0.0, 17.0, 3.5)
-
-    def commands(direct: bool):
-        mpc = TrackingMPC(*models, WEIGHTS, LIMITS, 0.1, 15)
-        for qp in (mpc.longitudinal, mpc.lateral):
-            assert qp._solver.direct
-            qp._solver.direct = direct
-        tracker = MPCTracker(mpc, DT, CFG.max_accel, CFG.max_decel, CFG.max_jerk,
-                             CFG.lookahead_time, CFG.lookahead_min)
-        tracker.reset(4.0)
-        tracker.set_target(path, 5.0)
-        car = IdentifiedCar(*models, speed=4.0)
-        out = []
-        for _ in range(80):
-            steer, throttle, brake = tracker(car.x, car.y, car.yaw, car.speed)
-            out.append((steer, throttle, brake, mpc.lateral.objective,
-                        tracker.predicted.tobytes()))
-            car.step(steer, throttle, brake, DT)
-        assert tracker.fallbacks == 0 and abs(car.y - 3.5) < 0.1  # it did change lanes
-        return out
-
-    assert commands(True) == commands(False)
