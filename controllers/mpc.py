@@ -444,8 +444,8 @@ class TrackingMPC:
         x_on, e_y = path.project(x, y)
         steps = np.zeros(N + 1)  # the distances covered, from 0
         np.cumsum(u * dt, out=steps[1:])
-        _, heading, _ = path.sample(x_on + steps)  # headings at the uncorrected points
-        np.cumsum(u * dt * np.cos(heading[:-1]), out=steps[1:])
+        slope = path.slopes(x_on + steps[:-1])  # at the uncorrected points: dx = ds cos(heading)
+        np.cumsum(u * dt / np.sqrt(1.0 + slope * slope), out=steps[1:])
         px = x_on + steps
         py, heading, kappa = path.sample(px)
         delta_r = np.arctan(self.steering.L * kappa)

@@ -66,11 +66,21 @@ class LanePath:
             zero = np.zeros_like(xs)
             return zero + self.y_end, zero, zero
         s = np.clip((xs - self.x_start) / span, 0.0, 1.0)
-        dy = (self.y_end - self.y_start) / span
-        slope = dy * 30.0 * s * s * (1.0 - s) * (1.0 - s)
-        second = dy / span * 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)
-        y = self.y_start + (self.y_end - self.y_start) * s ** 3 * (10.0 + s * (-15.0 + 6.0 * s))
+        rise = self.y_end - self.y_start
+        blend = s * (1.0 - s)
+        slope = (30.0 * rise / span) * blend * blend
+        second = (60.0 * rise / span ** 2) * blend * (1.0 - 2.0 * s)
+        y = self.y_start + rise * (s * s * s) * (10.0 + s * (-15.0 + 6.0 * s))
         return y, np.arctan(slope), second / (1.0 + slope * slope) ** 1.5
+
+    def slopes(self, xs: np.ndarray) -> np.ndarray:
+        """dy/dx at the points ``xs`` [m], vectorised (``sample``'s slope alone)."""
+        span = self.x_end - self.x_start
+        if span <= 0.0:
+            return np.zeros_like(xs)
+        s = np.clip((xs - self.x_start) / span, 0.0, 1.0)
+        blend = s * (1.0 - s)
+        return (30.0 * (self.y_end - self.y_start) / span) * blend * blend
 
     def project(self, x: float, y: float) -> tuple[float, float]:
         """(x of the nearest path point, signed distance of (x, y) from the path [m], left +).
