@@ -15,6 +15,7 @@ from hrl_mujoco.cli import main
 from hrl_mujoco.config import ScenarioConfig
 from hrl_mujoco.controllers.gains import load_gains
 from hrl_mujoco.controllers.mpc import (
+    DEFF,
     EY,
     SPEED,
     STEER,
@@ -281,3 +282,46 @@ def test_first_stage_speeds_follow_the_longitudinal_plan(mpc):
     assert result.ok and abs(result.steer) < 1e-6  # on the lane centre: straight on
     assert result.predicted[:, 0][-1] > 3.0 * 1.5  # the plan moves on faster than 3 m/s
     assert EY == 0 and STEER == 3  # the state layout the docstring gives
+
+
+def test_condensed_qp_is_the_horizon_problem_at_its_optimum(mpc):
+    """The condensed QP (controllers/mpc.py HorizonQP) against the problem it stands for,
+    computed directly: its states are the dynamics run forward from its inputs, its bounds
+    hold with the steer-rate bound active, and the optimality conditions hold for the horizon
+    cost summed stage by stage (its gradient, by central differences: zero along every free
+    input, pushing against every active bound)."""
+    n, speed = 30, 6.0
+    kappa = np.full(n, 0.02)  # a bend: the affine terms are not zero
+    delta_r = np.arctan(mpc.steering.L * kappa)
+    A, B, c = mpc.lateral_matrices(np.full(n, speed), delta_r, kappa)
+    terminal = mpc.lateral_terminal_cost(speed)
+    x_ref = np.zeros((n, 4))
+    x_ref[:, DEFF] = x_ref[:, STEER] = delta_r
+    x0 = np.array([1.0, 0.0, 0.0, 0.0])  # 1 m off: the rate bound binds at first
+    status, X, U = mpc.lateral.solve(x0, c, x_ref, A, B, terminal)
+    assert status == "solved"
+
+    def rollout_cost(inputs):
+        x, cost, states = x0, 0.0, []
+        for k in range(n):
+            x = A[k] @ x + B[k] @ inputs[k] + c[k]
+            states.append(x)
+            weight = terminal if k == n - 1 else mpc.lateral_Q
+            e = x - x_ref[k]
+            cost += 0.5 * e @ weight @ e + 0.5 * inputs[k] @ mpc.lateral_R @ inputs[k]
+        return np.array(states), cost
+
+    states, _ = rollout_cost(U)
+    assert np.allclose(states, X, atol=1e-12)
+    rate = LIMITS.steer_rate * DT
+    assert np.abs(U).max() <= rate + 1e-9
+    assert np.abs(X[:, STEER]).max() < LIMITS.steer - 0.01  # the steer bound is not active
+    h, u = 1e-4, U.ravel()
+    gradient = np.array([(rollout_cost((u + h * e).reshape(U.shape))[1]
+                          - rollout_cost((u - h * e).reshape(U.shape))[1]) / (2 * h)
+                         for e in np.eye(n)])
+    at_upper, at_lower = u > rate - 1e-7, u < -rate + 1e-7
+    free = ~(at_upper | at_lower)
+    assert at_upper.any() or at_lower.any()
+    assert np.abs(gradient[free]).max() < 1e-5 * np.abs(gradient).max()
+    assert np.all(gradient[at_upper] < 0.0) and np.all(gradient[at_lower] > 0.0)
