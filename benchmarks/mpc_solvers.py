@@ -71,17 +71,19 @@ def as_used(cfg: ScenarioConfig) -> list[float]:
     return [1e3 * t for t in control.tracker.solve_cpu_seconds]
 
 
-def daqp_alone(problem) -> float:
+def daqp_alone(problem, repeats: int = 20) -> float:
     """CPU ms of DAQP's solve of the condensed problem (what HorizonQP.solve adds to the
-    condensing)."""
+    condensing), the mean of ``repeats`` solves: one takes about 10 us, near what a call of
+    the thread clock itself costs."""
     import daqp
 
     from hrl_mujoco.controllers.mpc import DAQP_SETTINGS
 
     H, f, G, lower, upper = problem
     start = time.thread_time()
-    daqp.solve(H, f, G, upper, lower, **DAQP_SETTINGS)
-    return 1e3 * (time.thread_time() - start)
+    for _ in range(repeats):
+        daqp.solve(H, f, G, upper, lower, **DAQP_SETTINGS)
+    return 1e3 * (time.thread_time() - start) / repeats
 
 
 def sparse_form(problem):
