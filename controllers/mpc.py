@@ -480,7 +480,7 @@ class MPCTracker:
     Fallback (an infeasible or failed solve, or a non-finite state): brake while holding the
     lane: steer with pure pursuit to the path's look-ahead point and ramp the acceleration
     command down to -decel at the jerk limit, so the fallback keeps every limit too. Failed
-    solves are counted (``fallbacks``); the next sample period tries the MPC again, cold.
+    solves are counted (``fallbacks``); the next sample period tries the MPC again.
     """
 
     def __init__(self, mpc: TrackingMPC, control_period: float, max_accel: float,
