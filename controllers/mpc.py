@@ -227,7 +227,7 @@ class HorizonQP:
                  input_bounds: Sequence[tuple[float, float]],
                  fixed: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None):
         N, nx, nu = steps, Q.shape[0], R.shape[0]
-        self.steps, self.nx, self.nu, self.Q = N, nx, nu, Q
+        self.steps, self.nx, self.nu = N, nx, nu
         n_u = N * nu
         self._n_u = n_u
         # What enters each stage, for every input's unit move and (last column) for the free
@@ -363,14 +363,14 @@ class TrackingMPC:
         d = ct.c2d(chain, dt, method="zoh")
         ad, bd = np.asarray(d.A), np.asarray(d.B)[:, 0]
         # Over one period from (delta_eff0, delta_cmd), the integrals starting at 0:
-        self._i2 = (ad[0, 2], bd[0])  # double integral of delta_eff [rad s^2]
-        self._i1 = (ad[1, 2], bd[1])  # integral of delta_eff [rad s]
-        self._lag = (ad[2, 2], bd[2])  # delta_eff at the end of the period
+        i2e, i2c = ad[0, 2], bd[0]  # double integral of delta_eff [rad s^2]
+        i1e, i1c = ad[1, 2], bd[1]  # integral of delta_eff [rad s]
+        le, lc = ad[2, 2], bd[2]  # delta_eff at the end of the period
         # A lateral stage's matrices: the entries that never change, and the rest as linear
         # combinations of the stage factors (u, g u, g, g delta_r u, g delta_r, u kappa) for
         # A[EY, EPSI], A[EY, DEFF], A[EY, STEER], A[EPSI, DEFF], A[EPSI, STEER], c[EY], c[EPSI]
         # (see the module's docstring; b is the CG's distance to the rear axle).
-        (i2e, i2c), (i1e, i1c), (le, lc), b = self._i2, self._i1, self._lag, steering.cg_to_rear
+        b = steering.cg_to_rear
         template = np.zeros((1, 4, 4))
         template[0, EY, EY] = template[0, EPSI, EPSI] = template[0, STEER, STEER] = 1.0
         template[0, DEFF, DEFF], template[0, DEFF, STEER] = le, lc

@@ -59,16 +59,13 @@ class LanePath:
         return (self.y_end - self.y_start) / span * smoothstep5_slope((x - self.x_start) / span)
 
     def sample(self, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(y [m], heading [rad], curvature [1/m]) at the points ``xs`` [m], vectorised: the
-        blend's polynomials on s clipped to [0, 1] are the straight parts outside it."""
+        """(y [m], heading [rad], curvature [1/m]) at the points ``xs`` [m], vectorised."""
         span = self.x_end - self.x_start
         if span <= 0.0:
             zero = np.zeros_like(xs)
             return zero + self.y_end, zero, zero
-        s = np.clip((xs - self.x_start) / span, 0.0, 1.0)
+        s, blend, slope = self._blend(xs, span)
         rise = self.y_end - self.y_start
-        blend = s * (1.0 - s)
-        slope = (30.0 * rise / span) * blend * blend
         second = (60.0 * rise / span ** 2) * blend * (1.0 - 2.0 * s)
         y = self.y_start + rise * (s * s * s) * (10.0 + s * (-15.0 + 6.0 * s))
         return y, np.arctan(slope), second / (1.0 + slope * slope) ** 1.5
@@ -78,9 +75,14 @@ class LanePath:
         span = self.x_end - self.x_start
         if span <= 0.0:
             return np.zeros_like(xs)
+        return self._blend(xs, span)[2]
+
+    def _blend(self, xs: np.ndarray, span: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(s, s (1 - s), dy/dx) at the points ``xs``: s the blend's parameter clipped to
+        [0, 1], so that the polynomials are the straight parts outside the blend."""
         s = np.clip((xs - self.x_start) / span, 0.0, 1.0)
         blend = s * (1.0 - s)
-        return (30.0 * (self.y_end - self.y_start) / span) * blend * blend
+        return s, blend, (30.0 * (self.y_end - self.y_start) / span) * blend * blend
 
     def project(self, x: float, y: float) -> tuple[float, float]:
         """(x of the nearest path point, signed distance of (x, y) from the path [m], left +).
