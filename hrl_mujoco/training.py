@@ -39,6 +39,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses
+import json
 import math
 import os
 import signal
@@ -57,6 +58,7 @@ from hrl_mujoco.config import CONDITION_FIELDS, ScenarioConfig
 from hrl_mujoco.errors import UserError
 from hrl_mujoco.files import write_text
 from hrl_mujoco.methods import METHODS, TRAINED_METHODS
+from hrl_mujoco.provenance import library_versions, versions_moved
 
 WINDOW = 100  # episodes in the running success / collision / return figures
 TRAIN_SEED_BIT = 1 << 31  # set in every training-episode env seed (see episode_seed)
@@ -348,6 +350,16 @@ def _fmt(value: Any) -> str:
     return "" if value is None else str(value)
 
 
+def _recorded_versions(config_path: Path) -> dict[str, str]:
+    """The library versions a run's config.json recorded ({} for runs from before they were,
+    or an unreadable file: the resume itself needs only the checkpoint)."""
+    try:
+        versions = json.loads(config_path.read_text()).get("versions", {})
+    except (OSError, ValueError, AttributeError):
+        return {}
+    return {str(k): str(v) for k, v in versions.items()} if isinstance(versions, dict) else {}
+
+
 class ExplorationPolicy:
     """How a training episode acts: the slot rule in the warm start (where the method has
     one), else epsilon-greedy at both levels; epsilon decays per step if scheduled so."""
@@ -465,6 +477,11 @@ class Trainer:
                 raise UserError(f"{out} was trained in another scenario (fields "
                                 f"{', '.join(changed)}); it cannot be resumed exactly")
             RunLog._rows_before(out / CSV_NAME, self._columns(), int(ckpt["episode"]))
+            moved = versions_moved(_recorded_versions(out / CONFIG_NAME))
+            if moved:
+                print(f"warning: {out} was trained with {', '.join(moved)}; the resumed run "
+                      f"may differ from an uninterrupted one in the last digits (constraints.txt "
+                      f"has the versions of the committed results)", file=sys.stderr)
         try:
             out.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -527,7 +544,7 @@ class Trainer:
         write_json(self.out / CONFIG_NAME, {
             "args": dataclasses.asdict(a), "method": dataclasses.asdict(self.spec),
             "env_overrides": self.env_overrides, "scenario": self.scenario,
-            "history": self.history_length})
+            "history": self.history_length, "versions": library_versions()})
         self.log = RunLog(self.out, self._columns(), self.start,
                           track=dataclasses.asdict(a) if a.track else None)
         bar = tqdm(range(self.start, a.episodes), initial=self.start, total=a.episodes,

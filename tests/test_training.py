@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import mujoco
 import pytest
 import torch
 
@@ -77,6 +78,21 @@ def test_resume_equals_an_uninterrupted_run(trained, tmp_path):
     assert (out / CSV_NAME).read_text() == (trained / CSV_NAME).read_text()
     a, b = weights(trained), weights(out)
     assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_run_records_its_library_versions_and_a_resume_on_others_says_so(tmp_path, capsys):
+    out = tmp_path / "r"
+    train(small(out, episodes=5))
+    config = json.loads((out / "config.json").read_text())
+    assert config["versions"]["mujoco"] == mujoco.__version__
+    assert config["versions"]["torch"] == torch.__version__
+    train(small(out, episodes=6, resume=True))
+    assert "warning" not in capsys.readouterr().err  # same versions: nothing to say
+    config["versions"]["mujoco"] = "3.0.0"
+    (out / "config.json").write_text(json.dumps(config))
+    train(small(out, episodes=7, resume=True))
+    err = capsys.readouterr().err
+    assert f"mujoco 3.0.0 (now {mujoco.__version__})" in err and "last digits" in err
 
 
 def test_keyboard_interrupt_mid_episode_saves_the_last_episode_and_resumes_exactly(

@@ -1,0 +1,78 @@
+"""The committed results reproduce to the bit: the Table I cells' warm-start episodes (the slot
+rule, PID and MPC tracking) run again with the returns their progress.csv holds.
+
+Bit-equality holds only with the library versions the results were made with (constraints.txt;
+with MuJoCo 4.1.0 the returns differ after their tenth digit), so the test runs where those
+are installed and says why it skips elsewhere. A change to the code that moves these numbers must
+re-run the committed results, or say in its commit which ones no longer reproduce.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from importlib.metadata import version
+from pathlib import Path
+
+import pytest
+from packaging.requirements import Requirement
+
+from hrl_mujoco.env import LaneChangeEnv
+from hrl_mujoco.policies import SlotPolicy
+from hrl_mujoco.rollout import rollout
+
+ROOT = Path(__file__).resolve().parents[1]
+CELLS = ROOT / "results" / "table" / "cells"
+
+
+def pinned_versions_differ() -> list[str]:
+    """'name installed, pinned' for every pin of constraints.txt that applies here and is not
+    what is installed."""
+    differ = []
+    for line in (ROOT / "constraints.txt").read_text().splitlines():
+        line = line.split("#", 1)[0].strip()
+        if not line:
+            continue
+        req = Requirement(line)
+        if req.marker is not None and not req.marker.evaluate():
+            continue
+        installed = version(req.name)
+        if not req.specifier.contains(installed, prereleases=True):
+            differ.append(f"{req.name} {installed}, pinned {req.specifier}")
+    return differ
+
+
+def test_constraints_pin_only_declared_dependencies_inside_their_ranges():
+    declared = {}
+    for line in (ROOT / "pyproject.toml").read_text().split("dependencies = [", 1)[1] \
+            .split("]", 1)[0].splitlines():
+        if line.strip().startswith('"'):
+            req = Requirement(line.strip().split('"')[1])
+            declared[req.name] = req.specifier
+    pins = [Requirement(line.split("#", 1)[0])
+            for line in (ROOT / "constraints.txt").read_text().splitlines()
+            if line.split("#", 1)[0].strip()]
+    assert "mujoco" in {pin.name for pin in pins}
+    for pin in pins:
+        (exact,) = pin.specifier
+        assert exact.operator == "==" and declared[pin.name].contains(exact.version)
+
+
+@pytest.mark.parametrize("cell", ["hddqn-pid-lstm__clean__seed0", "hddqn-mpc-lstm__clean__seed0"])
+def test_warm_start_episodes_reproduce_the_committed_returns(cell):
+    differ = pinned_versions_differ()
+    if differ:
+        pytest.skip("the committed results need constraints.txt's versions: " + "; ".join(differ))
+    run = CELLS / cell / "run"
+    config = json.loads((run / "config.json").read_text())
+    rows = list(csv.DictReader((run / "progress.csv").open()))[:2]
+    assert all(row["warm_start"] == "1" for row in rows)
+    env = LaneChangeEnv(**config["env_overrides"])
+    # The run's scenario is today's default (the fields it recorded; later ones default).
+    today = env.config.to_dict()
+    assert {k: today[k] for k in config["scenario"]} == config["scenario"]
+    episodes = rollout(env, SlotPolicy(env.config), [int(row["env_seed"]) for row in rows])
+    for row, episode in zip(rows, episodes):
+        assert (episode.termination, episode.steps) == (row["termination"], int(row["steps"]))
+        assert repr(episode.total_reward) == row["return"]  # every digit
+        assert repr(episode.sim_seconds) == row["sim_seconds"]
