@@ -18,7 +18,7 @@ import numpy as np
 
 from hrl_mujoco.env import LaneChangeEnv
 from hrl_mujoco.eval.metrics import percentile_figures
-from hrl_mujoco.files import save_figure
+from hrl_mujoco.files import save_figure, write_json
 from hrl_mujoco.policies import SlotPolicy
 from hrl_mujoco.rollout import rollout
 
@@ -50,7 +50,9 @@ def main() -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(8, 4))
-    bins = np.logspace(np.log10(0.3), np.log10(max(max(wall), 3.0)), 60)
+    # From the fastest solve to past the budget: where the solves lie moves with the machine.
+    fastest = min(min(wall), min(cpu))
+    bins = np.logspace(np.log10(0.9 * fastest), np.log10(max(max(wall), 1.5 * BUDGET_MS)), 60)
     ax.hist(cpu, bins=bins, alpha=0.7, label="thread CPU time")
     ax.hist(wall, bins=bins, alpha=0.5, label="wall time (shared machine)")
     for value, style, colour, text in (
@@ -65,8 +67,7 @@ def main() -> None:
     ax.grid(alpha=0.3)
     fig.tight_layout()
     save_figure(fig, f"{args.out}.png", dpi=110)
-    with open(f"{args.out}.json", "w") as f:
-        f.write(json.dumps(figures, indent=2) + "\n")
+    write_json(f"{args.out}.json", figures)
     print(json.dumps(figures, indent=2))
 
 
