@@ -8,6 +8,7 @@ config.json keeps them and a resume on other versions says so.
 from __future__ import annotations
 
 import platform
+import sys
 from importlib.metadata import PackageNotFoundError, version
 
 # The physics, the controllers' numerics (numpy, scipy through python-control, DAQP) and the
@@ -16,13 +17,17 @@ LIBRARIES = ("hrl-mujoco", "mujoco", "dm-control", "numpy", "scipy", "control", 
 
 
 def library_versions() -> dict[str, str]:
-    """{name: installed version} of LIBRARIES ('absent' where not installed) and 'python'."""
+    """{name: installed version} of LIBRARIES ('absent' where not installed) and 'python'.
+    torch, once imported, by its own ``__version__``: PyPI's CUDA wheel is '2.13.0' to the
+    package metadata but '2.13.0+cu130' to torch, and the build is part of what ran."""
     found = {}
     for name in LIBRARIES:
         try:
             found[name] = version(name)
         except PackageNotFoundError:
             found[name] = "absent"
+    if "torch" in sys.modules:
+        found["torch"] = str(sys.modules["torch"].__version__)
     return {**found, "python": platform.python_version()}
 
 
