@@ -480,8 +480,8 @@ class Trainer:
             moved = versions_moved(_recorded_versions(out / CONFIG_NAME))
             if moved:
                 print(f"warning: {out} was trained with {', '.join(moved)}; the resumed run "
-                      f"may differ from an uninterrupted one in the last digits (constraints.txt "
-                      f"has the versions of the committed results)", file=sys.stderr)
+                      f"need not match an uninterrupted one to the bit (constraints.txt has "
+                      f"the versions of the committed results)", file=sys.stderr)
         try:
             out.mkdir(parents=True, exist_ok=True)
         except OSError as exc:

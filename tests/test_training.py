@@ -92,7 +92,7 @@ def test_run_records_its_library_versions_and_a_resume_on_others_says_so(tmp_pat
     (out / "config.json").write_text(json.dumps(config))
     train(small(out, episodes=7, resume=True))
     err = capsys.readouterr().err
-    assert f"mujoco 3.0.0 (now {mujoco.__version__})" in err and "last digits" in err
+    assert f"mujoco 3.0.0 (now {mujoco.__version__})" in err and "to the bit" in err
 
 
 def test_keyboard_interrupt_mid_episode_saves_the_last_episode_and_resumes_exactly(
