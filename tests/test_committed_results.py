@@ -25,15 +25,18 @@ ROOT = Path(__file__).resolve().parents[1]
 CELLS = ROOT / "results" / "table" / "cells"
 
 
+def pins() -> list[Requirement]:
+    """constraints.txt's lines as requirements (comments left out)."""
+    lines = (line.split("#", 1)[0].strip()
+             for line in (ROOT / "constraints.txt").read_text().splitlines())
+    return [Requirement(line) for line in lines if line]
+
+
 def pinned_versions_differ() -> list[str]:
     """'name installed, pinned' for every pin of constraints.txt that applies here and is not
     what is installed."""
     differ = []
-    for line in (ROOT / "constraints.txt").read_text().splitlines():
-        line = line.split("#", 1)[0].strip()
-        if not line:
-            continue
-        req = Requirement(line)
+    for req in pins():
         if req.marker is not None and not req.marker.evaluate():
             continue
         installed = version(req.name)
@@ -49,11 +52,8 @@ def test_constraints_pin_only_declared_dependencies_inside_their_ranges():
         if line.strip().startswith('"'):
             req = Requirement(line.strip().split('"')[1])
             declared[req.name] = req.specifier
-    pins = [Requirement(line.split("#", 1)[0])
-            for line in (ROOT / "constraints.txt").read_text().splitlines()
-            if line.split("#", 1)[0].strip()]
-    assert "mujoco" in {pin.name for pin in pins}
-    for pin in pins:
+    assert "mujoco" in {pin.name for pin in pins()}
+    for pin in pins():
         (exact,) = pin.specifier
         assert exact.operator == "==" and declared[pin.name].contains(exact.version)
 
