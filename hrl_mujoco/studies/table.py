@@ -145,7 +145,9 @@ def reevaluate_cell(cell: Cell, settings: GridSettings, out: str, eval_seed: int
 
 
 def grid(methods: list[str], seeds: int) -> list[Cell]:
-    return [Cell(m, noise, s) for m in methods for noise in (False, True) for s in range(seeds)]
+    """Seed by seed: a grid stopped part way holds whole seeds of every row, and the cells of
+    one seed (the slowest ones among them) spread over the workers together."""
+    return [Cell(m, noise, s) for s in range(seeds) for m in methods for noise in (False, True)]
 
 
 def parse_methods(text: str) -> list[str]:
