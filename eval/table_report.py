@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .statistics import bootstrap_ci, bootstrap_difference, finite, format_interval, verdict
+from .statistics import Judgement, bootstrap_ci, finite, format_interval, judge
 
 COLUMNS = (  # (metrics key, column title, decimals)
     ("total_average_reward", "Total average reward", 0),
@@ -74,59 +74,59 @@ def _row(rows, method, noise):
     return next((r for r in rows if r["method"] == method and r["noise"] == noise), None)
 
 
-def _difference_text(label: str, d: tuple[float, float, float], decimals: int = 1) -> str:
-    mean, lo, hi = d
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        return f"{label} {mean:+.{decimals}f} (no interval)"
-    return f"{label} {mean:+.{decimals}f} [{lo:+.{decimals}f}, {hi:+.{decimals}f}]"
-
-
 def _pid_rows(rows):
     return [r for r in rows if r["method"].endswith("pid") or r["method"] == "hddqn-pid-lstm"]
 
 
+# How strongly each verdict supports a claim: a claim made of several comparisons takes its
+# weakest one.
+_STRENGTH = {"holds": 3, "marginal": 2, "not significant": 1, "does not hold": 0}
+
+
+def _weakest(judgements: Sequence[Judgement]) -> Judgement:
+    return min(judgements, key=lambda j: (_STRENGTH.get(j.verdict, 1), j.difference[1]))
+
+
 def check_claims(rows: Sequence[Mapping[str, Any]]) -> list[tuple[str, str, str]]:
-    """The paper's claims, each judged on the bootstrap of the difference of seed means:
-    (claim, verdict, the figures behind it)."""
+    """The paper's claims, each judged on the seed means by the bootstrap of the difference
+    and by Welch's t-test (statistics.judge): (claim, verdict, the figures behind it)."""
     claims = []
     direct = _row(rows, "hddqn", False)
     pid = [r for r in _pid_rows(rows) if not r["noise"]]
     if direct and pid:
         invasions = [x for r in pid for x in finite(r["values"]["lane_invasion_rate"])]
-        diffs = [bootstrap_difference(direct["values"]["lane_invasion_rate"],
-                                      r["values"]["lane_invasion_rate"]) for r in pid]
+        judged = [judge(direct["values"]["lane_invasion_rate"],
+                        r["values"]["lane_invasion_rate"]) for r in pid]
         if any(x > 0.0 for x in invasions):
             v = "does not hold (a PID row has lane invasions)"
         else:
-            v = verdict(min(diffs, key=lambda d: d[1]))
+            v = _weakest(judged).verdict
         claims.append(("PID rows show no lane invasions while direct control does (no noise)",
-                       v, "; ".join(_difference_text(f"hddqn - {r['method']}", d)
-                                    for r, d in zip(pid, diffs))))
+                       v, "; ".join(j.text(f"hddqn - {r['method']}")
+                                    for r, j in zip(pid, judged))))
         # The paper: "trajectory tracking through PID resulted in smooth and stable
         # maneuvers, which reduced jerk"; judged on each axis.
         for key, axis in (("jerk_lat_rms", "lateral"), ("jerk_long_rms", "longitudinal")):
-            diffs = [bootstrap_difference(direct["values"][key], r["values"][key])
-                     for r in pid]
-            v = verdict(min(diffs, key=lambda d: d[1]))
+            judged = [judge(direct["values"][key], r["values"][key]) for r in pid]
             claim = f"PID tracking is smoother than direct control: {axis} jerk RMS (no noise)"
-            claims.append((claim, v, "; ".join(_difference_text(f"hddqn - {r['method']}", d, 2)
-                                               for r, d in zip(pid, diffs))))
+            claims.append((claim, _weakest(judged).verdict,
+                           "; ".join(j.text(f"hddqn - {r['method']}", 2)
+                                     for r, j in zip(pid, judged))))
     h, f = _row(rows, "hddqn-pid", False), _row(rows, "ddqn-pid", False)
     if h and f:
-        d = bootstrap_difference(h["values"]["success_rate"], f["values"]["success_rate"])
-        claims.append(("the hierarchy beats flat DDQN on success (no noise)", verdict(d),
-                       _difference_text("hddqn-pid - ddqn-pid, success %", d)))
-        d = bootstrap_difference(f["values"]["convergence_episode"],
-                                 h["values"]["convergence_episode"])
-        claims.append(("the hierarchy converges in fewer episodes than flat DDQN", verdict(d),
-                       _difference_text("ddqn-pid - hddqn-pid, episodes to 90%", d, 0)))
+        j = judge(h["values"]["success_rate"], f["values"]["success_rate"])
+        claims.append(("the hierarchy beats flat DDQN on success (no noise)", j.verdict,
+                       j.text("hddqn-pid - ddqn-pid, success %")))
+        j = judge(f["values"]["convergence_episode"], h["values"]["convergence_episode"])
+        claims.append(("the hierarchy converges in fewer episodes than flat DDQN", j.verdict,
+                       j.text("ddqn-pid - hddqn-pid, episodes to 90%", 0)))
     lstm = _row(rows, "hddqn-pid-lstm", True)
     for other in ("hddqn-pid", "slot-pid"):
         o = _row(rows, other, True)
         if lstm and o:
-            d = bootstrap_difference(lstm["values"]["success_rate"], o["values"]["success_rate"])
-            claims.append((f"under noise the LSTM variant beats {other} on success", verdict(d),
-                           _difference_text(f"hddqn-pid-lstm - {other}, success %", d)))
+            j = judge(lstm["values"]["success_rate"], o["values"]["success_rate"])
+            claims.append((f"under noise the LSTM variant beats {other} on success", j.verdict,
+                           j.text(f"hddqn-pid-lstm - {other}, success %")))
     return claims
 
 
@@ -148,9 +148,13 @@ def table_markdown(rows: Sequence[Mapping[str, Any]], settings: Mapping[str, Any
         lines.append(f"| {r['method']} | {'yes' if r['noise'] else 'no'} | {r['seeds']} | "
                      + " | ".join(format_interval(r[k], d) for k, _, d in COLUMNS) + f" | {paper} |")
     lines += ["", "## The paper's claims", "",
-              ("Each judged on the 95% bootstrap interval of the difference of seed means: "
-               "holds when it lies above zero, does not hold when below, not significant when "
-               "it holds zero."), "", "| Claim | Verdict | Difference [95% interval] |",
+              ("Each judged twice on the seed means: the 95% percentile-bootstrap interval of "
+               "the difference (above zero: holds, below: does not hold, holding zero: not "
+               "significant) and Welch's t-test (two-sided, p < 0.05). A verdict stands where "
+               "both agree; where they disagree it is marginal, with the seeds per row a "
+               "Welch test would need at 80% power. A claim made of several comparisons takes "
+               "its weakest."), "",
+              "| Claim | Verdict | Difference [95% interval], Welch's p |",
               "| --- | --- | --- |"]
     claims = check_claims(rows)
     lines += [f"| {c} | {v} | {f} |" for c, v, f in claims]

@@ -189,3 +189,20 @@ def test_the_table_is_written_from_kept_cells(tmp_path, monkeypatch):
     assert rows[True]["success_rate"][0] == pytest.approx(70.0)
     csv = (tmp_path / "table.csv").read_text()
     assert "95.0" in csv and "70.0" in csv
+
+
+def test_a_claim_holds_only_where_the_bootstrap_and_welch_agree():
+    from hrl_mujoco.eval.statistics import judge, welch_p
+
+    # By hand: means 99.4 and 91.6, variances 0.3 and 7.3, so t = 7.8 / sqrt(1.52) = 6.327 on
+    # Welch-Satterthwaite's 4.33 degrees of freedom: p = 0.0024 (two-sided).
+    assert welch_p([99, 100, 99, 100, 99], [90, 92, 91, 89, 96]) == pytest.approx(0.00244, abs=5e-5)
+    assert judge([99, 100, 99, 100, 99], [90, 92, 91, 89, 96]).verdict == "holds"
+    assert judge([90, 92, 91, 89, 96], [99, 100, 99, 100, 99]).verdict == "does not hold"
+    # Five invasions in 1000 episodes (seeds 0, 0, 0.5, 1.5, 0.5 %) against none: the bootstrap
+    # interval [+0.1, +1.0] excludes zero, Welch's p is 0.14: marginal.
+    j = judge([0, 0, 0.5, 1.5, 0.5], [0.0] * 5)
+    assert j.bootstrap == "holds" and j.welch_p == pytest.approx(0.142, abs=1e-3)
+    assert j.verdict == "marginal" and j.seeds_needed == 13
+    assert "Welch p = 0.142; about 13 seeds per row would decide it" in j.text("a - b")
+    assert judge([1.0] * 5, [1.0] * 5).verdict == "not significant"  # no spread: bootstrap alone
