@@ -56,7 +56,7 @@ from hrl_mujoco.agent.run_log import CSV_NAME, RunLog
 from hrl_mujoco.base.errors import UserError
 from hrl_mujoco.base.fields import arg
 from hrl_mujoco.base.interrupts import held, stop_signals
-from hrl_mujoco.base.provenance import library_versions, versions_moved
+from hrl_mujoco.base.provenance import library_versions, provenance, versions_moved
 from hrl_mujoco.envs.config import CONDITION_FIELDS, ScenarioConfig, fields_before, flat_record
 
 WINDOW = 100  # episodes in the running success / collision / return figures
@@ -448,7 +448,7 @@ class Trainer:
             "args": recorded_args(a), "method": dataclasses.asdict(self.spec),
             "env_overrides": self.env_overrides, "scenario": self.scenario,
             "history": self.history_length, "versions": library_versions(),
-            "gains_file": self.env.gains_file})
+            "gains_file": self.env.gains_file, "provenance": provenance(resumed=self.start > 0)})
         self.log = RunLog(self.out, self._columns(), self.start,
                           track=dataclasses.asdict(a) if a.track else None)
         bar = tqdm(range(self.start, a.episodes), initial=self.start, total=a.episodes,
@@ -483,7 +483,8 @@ class Trainer:
                 "update_seconds": self.update_seconds,
                 "running_success_rate": 100.0 * sum(r[0] for r in self.recent)
                 / max(len(self.recent), 1),
-                "checkpoint": str(self.out / FILENAME)}
+                "checkpoint": str(self.out / FILENAME),
+                "provenance": provenance(resumed=self.start > 0)}
 
     def _columns(self) -> list[str]:
         return ["episode", "env_seed", "warm_start", "return", "option_return",

@@ -1,27 +1,44 @@
-"""What a run records of how it was made: the versions of the libraries that decide its numbers.
+"""What a run records of how it was made: the versions of the libraries that decide its numbers,
+and the ``provenance`` record every result file the command line writes carries.
 
 A run reproduces to the bit only with the same versions (constraints.txt: with MuJoCo 4.1.0
 the committed figures differ after their eighth significant digit), so a training run's
 config.json keeps them and a resume on other versions says so.
+
+``provenance()`` gives the command line, the code version (``git describe`` of the checkout the
+package runs from, else the package version), the library versions, the machine, the wall
+seconds since the command started, whether it continued earlier work, and the scenario flags
+it ran with (preset, file, every --set value). The command line calls ``begin`` once; a
+library caller that does not gets the interpreter's own argv and the time of import.
 """
 
 from __future__ import annotations
 
+import os
 import platform
+import subprocess
 import sys
+import time
+from functools import cache
 from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import Any
 
 # The physics, the controllers' numerics (numpy, scipy through python-control, DAQP) and the
 # networks (torch); dm-control builds the scene's MJCF.
 LIBRARIES = ("hrl-mujoco", "mujoco", "dm-control", "numpy", "scipy", "control", "daqp", "torch")
+# What a result file names beside them: the environment API.
+RECORDED = (*LIBRARIES, "gymnasium")
+
+_run: dict[str, Any] = {"command": None, "scenario": None, "start": time.perf_counter()}
 
 
-def library_versions() -> dict[str, str]:
+def library_versions(names: tuple[str, ...] = LIBRARIES) -> dict[str, str]:
     """{name: installed version} of LIBRARIES ('absent' where not installed) and 'python'.
     torch, once imported, by its own ``__version__``: PyPI's CUDA wheel is '2.13.0' to the
     package metadata but '2.13.0+cu130' to torch, and the build is part of what ran."""
     found = {}
-    for name in LIBRARIES:
+    for name in names:
         try:
             found[name] = version(name)
         except PackageNotFoundError:
@@ -36,3 +53,42 @@ def versions_moved(recorded: dict[str, str]) -> list[str]:
     now = library_versions()
     return [f"{name} {was} (now {now[name]})" for name, was in recorded.items()
             if name in now and now[name] != was]
+
+
+def begin(command: str, scenario: dict[str, Any] | None = None) -> None:
+    """The command under way (its line, the scenario its flags set) and its start time."""
+    _run.update(command=command, scenario=scenario, start=time.perf_counter())
+
+
+@cache
+def code_version() -> str:
+    """``git describe --always --dirty`` of the checkout holding the package; outside a git
+    checkout (an installed wheel), the package version."""
+    here = Path(__file__).resolve().parents[2]
+    try:
+        done = subprocess.run(["git", "-C", str(here), "describe", "--always", "--dirty",
+                               "--abbrev=12"], capture_output=True, text=True, timeout=10)
+        if done.returncode == 0 and done.stdout.strip() and (here / ".git").exists():
+            return "git " + done.stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        pass
+    try:
+        return version("hrl-mujoco")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def provenance(resumed: bool | None = None,
+               scenario: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The record a result file keeps of what made it (module docstring). ``resumed``: it
+    continued or kept earlier work (None where that does not apply); ``scenario``: the
+    scenario flags, where the caller knows them better than the command line's record."""
+    command = _run["command"]
+    if command is None:
+        command = " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv else ""
+    return {"command": command, "code_version": code_version(),
+            "libraries": library_versions(RECORDED),
+            "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count()},
+            "wall_seconds": round(time.perf_counter() - _run["start"], 3),
+            "resumed": resumed,
+            "scenario": scenario if scenario is not None else _run["scenario"]}

@@ -21,6 +21,7 @@ from hrl_mujoco import __version__
 from hrl_mujoco.base.errors import UserError
 from hrl_mujoco.base.fields import arg
 from hrl_mujoco.base.files import check_writable, json_text, write_json
+from hrl_mujoco.base.provenance import begin, provenance
 from hrl_mujoco.cli.arguments import (
     NoiseArgs,
     ScenarioArgs,
@@ -249,9 +250,10 @@ def _one_torch_thread() -> None:
     torch.set_num_threads(1)
 
 
-def _command() -> str:
+def _command(every_flag: bool = False) -> str:
     """The command line that made a study's results (recorded in its outputs); an absolute
-    path inside the working directory is written relative to it."""
+    path inside the working directory is written relative to it. ``--report-only`` is left
+    out unless ``every_flag`` (the provenance record keeps the line as typed)."""
     here = Path.cwd()
 
     def shown(x: str) -> str:
@@ -260,7 +262,33 @@ def _command() -> str:
             return str(path.relative_to(here))
         return x
 
-    return "hrl-mujoco " + " ".join(shown(x) for x in _argv if x != "--report-only")
+    return "hrl-mujoco " + " ".join(shown(x) for x in _argv
+                                    if every_flag or x != "--report-only")
+
+
+def _scenario_record(a: Any) -> dict[str, Any] | None:
+    """The scenario flags a verb ran with, for the provenance record of its result files:
+    preset or file, every --set value (parsed), and the vehicle, gains, model, tracker and
+    noise flags. None for verbs without scenario flags."""
+    from hrl_mujoco.envs.scenarios import PRESETS, parse_set
+
+    record: dict[str, Any] = {}
+    spec = getattr(a, "scenario", None)
+    if isinstance(spec, str):
+        record["preset" if spec in PRESETS else "file"] = spec
+    if isinstance(getattr(a, "scenarios", None), str):
+        record["presets"] = [s.strip() for s in a.scenarios.split(",") if s.strip()]
+    if hasattr(a, "set"):
+        try:
+            record["set"] = parse_set(a.set or [])
+        except ValueError:
+            record["set"] = list(a.set or [])
+    for name in ("vehicle", "gains", "dynamics", "controller"):
+        if hasattr(a, name):
+            record[name] = getattr(a, name)
+    if isinstance(a, NoiseArgs):
+        record["noise_std"] = a.noise_level()
+    return record or None
 
 
 def _json_file(path: str | None) -> str | None:
@@ -310,6 +338,7 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
         metrics = evaluate_policy(a.policy or a.checkpoint or a.method, a.episodes, a.seed,
                                   _config(a), progress=not a.quiet)
         line = summary_line(metrics)
+    metrics["provenance"] = provenance()
     if a.json == "-":
         _print_json(metrics)
         return 0
@@ -345,6 +374,7 @@ def cmd_render(a: RenderArgs) -> int:
     summary = render_video(out, specs, _config(a), camera=a.camera, width=a.width,
                            height=a.height, seed=a.seed, episodes=a.episodes,
                            progress=not a.quiet)
+    summary["provenance"] = provenance()
     if a.json == "-":
         _print_json(summary)
         return 0
@@ -524,6 +554,7 @@ def cmd_bench(a: BenchArgs) -> int:
         from hrl_mujoco.studies.commonroad_study import bench_scenarios
 
         figures = bench_scenarios(scenario_paths(a.scenario), file_config(a), a.episodes)
+        figures["provenance"] = provenance()
         _print_json(figures)
         if a.json:
             write_json(a.json, figures)
@@ -531,6 +562,7 @@ def cmd_bench(a: BenchArgs) -> int:
     figures = run_bench(a.episodes, config=_config(a))
     if a.render:
         figures.update(render_fps(config=_config(a)))
+    figures["provenance"] = provenance()
     _print_json(figures)
     if a.json:
         write_json(a.json, figures)
@@ -617,6 +649,7 @@ def main(argv: list[str] | None = None) -> int:
         if ns.verb in NETWORK_VERBS:
             _one_torch_thread()
         args = cls(**{f.name: getattr(ns, f.name) for f in dataclasses.fields(cls)})
+        begin(_command(every_flag=True), _scenario_record(args))
         return run(args)
     except (UserError, GainsError, ValueError) as exc:
         print(f"hrl-mujoco: error: {exc}", file=sys.stderr)

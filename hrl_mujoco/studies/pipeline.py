@@ -15,6 +15,7 @@ from typing import Any
 
 from hrl_mujoco.base.errors import UserError
 from hrl_mujoco.base.files import write_json
+from hrl_mujoco.base.provenance import provenance
 from hrl_mujoco.envs.config import ScenarioConfig
 
 
@@ -90,7 +91,8 @@ def run_pipeline(out: str, method: str = "hddqn-pid-lstm", episodes: int = 600,
     say(f"evaluating the agent and the slot rule on {eval_episodes} episodes each")
     for name, spec in (("agent", str(run)), ("slot_pid", "slot-pid")):
         metrics = evaluate_policy(spec, eval_episodes, 0, config, progress=not quiet)
-        files[f"eval_{name}"] = str(write_json(folder / f"eval_{name}.json", metrics))
+        files[f"eval_{name}"] = str(write_json(folder / f"eval_{name}.json",
+                                               {**metrics, "provenance": provenance()}))
         results.append({k: metrics[k] for k in ("policy", "success_rate", "collision_rate",
                                                 "lane_invasion_rate", "total_average_reward",
                                                 "episodes", "seed")})
@@ -111,6 +113,7 @@ def run_pipeline(out: str, method: str = "hddqn-pid-lstm", episodes: int = 600,
         ("summary.json", "these results and files"),
     ]
     summary = {"wall_seconds": time.perf_counter() - start, "results": results,
-               "files": files, "described_files": described}
+               "files": files, "described_files": described,
+               "provenance": provenance(resumed=done_episodes > 0)}
     write_json(folder / "summary.json", summary)
     return summary

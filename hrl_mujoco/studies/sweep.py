@@ -18,6 +18,7 @@ from typing import Any
 
 from hrl_mujoco.base.errors import UserError
 from hrl_mujoco.base.files import read_json, read_kept, save_figure, write_json, write_text
+from hrl_mujoco.base.provenance import provenance
 from hrl_mujoco.envs.config import CONDITION_FIELDS, ScenarioConfig
 from hrl_mujoco.eval import sweep_report
 from hrl_mujoco.studies.runner import Unit, run_units
@@ -97,11 +98,13 @@ def run_point(point: Point, episodes: int, seed: int, out: str,
 
 
 def write_outputs(results: list[dict[str, Any]], params: list[tuple[str, list[float]]],
-                  out: Path, command: str) -> list[str]:
+                  out: Path, command: str, resumed: bool | None = None) -> list[str]:
     names = [n for n, _ in params]
     written = [str(write_text(out / "sweep.csv", sweep_report.sweep_csv(results, names))),
                str(write_text(out / "sweep.md",
-                              sweep_report.sweep_markdown(results, names, command)))]
+                              sweep_report.sweep_markdown(results, names, command))),
+               str(write_json(out / "sweep.json", {"command": command, "points": results,
+                                                   "provenance": provenance(resumed=resumed)}))]
     for key, fig in sweep_report.heatmap_figures(results, params):
         written.append(save_figure(fig, out / f"heatmap_{key}.png"))
     return written
@@ -122,11 +125,12 @@ def run_sweep(out: str, policies: list[str], params: list[tuple[str, list[float]
         raise UserError(f"--out {folder} is a file, not a folder")
     folder.mkdir(parents=True, exist_ok=True)
     units = [Unit(p.name, (p, episodes, seed, out, scenario), point_file(out, p)) for p in pts]
+    kept = any(point_file(out, p).exists() for p in pts)
     start = time.perf_counter()
     try:
         results = run_units(units, run_point, runner, workers, address, progress, desc="sweep")
     except RuntimeError as exc:
         raise UserError(str(exc)) from None
-    written = write_outputs(results, params, folder, command)
+    written = write_outputs(results, params, folder, command, resumed=kept)
     return {"points": len(results), "wall_seconds": time.perf_counter() - start,
             "files": written}

@@ -21,6 +21,7 @@ from typing import Any
 from hrl_mujoco.agent.methods import METHODS, PAPER_TABLE_I
 from hrl_mujoco.base.errors import UserError
 from hrl_mujoco.base.files import read_json, read_kept, save_figure, write_json, write_text
+from hrl_mujoco.base.provenance import provenance
 from hrl_mujoco.envs.config import NOISE_STD, ScenarioConfig
 from hrl_mujoco.eval import table_report
 from hrl_mujoco.studies.cells import (
@@ -160,13 +161,14 @@ def parse_methods(text: str) -> list[str]:
 
 
 def write_outputs(results: list[dict[str, Any]], out: Path, command: str,
-                  suffix: str = "") -> list[str]:
+                  suffix: str = "", resumed: bool | None = None) -> list[str]:
     rows = table_report.summarise(results, list(METHODS), PAPER_TABLE_I)
     written = [str(write_text(out / f"table{suffix}.md",
                               table_report.table_markdown(rows, results[0]["settings"], command))),
                str(write_text(out / f"table{suffix}.csv", table_report.table_csv(rows))),
                str(write_json(out / f"cells{suffix}.json",
-                              {"command": command, "cells": results, "rows": rows}))]
+                              {"command": command, "cells": results, "rows": rows,
+                               "provenance": provenance(resumed=resumed)}))]
     if not suffix:
         fig = table_report.training_curves_figure(results, list(METHODS))
         if fig is not None:
@@ -194,14 +196,16 @@ def run_table(out: str, methods: list[str], seeds: int, settings: GridSettings, 
         before = read_json(saved, "grid settings file", "delete it, or use another --out")
         # A folder made before a setting existed holds that setting's default.
         before = {**dataclasses.asdict(GridSettings()), **before}
+        before.pop("provenance", None)  # what made the folder, not a setting
         mine = dataclasses.asdict(settings)
         before["track"] = mine["track"]  # how a run is logged does not change its results
         if before != mine:
             raise UserError(f"{folder} holds a grid with other settings {before}; use another "
                             f"--out")
     else:
-        write_json(saved, dataclasses.asdict(settings))
+        write_json(saved, {**dataclasses.asdict(settings), "provenance": provenance()})
     cells = grid(methods, seeds)
+    kept = any(c.file(folder).exists() for c in cells)
     start = time.perf_counter()
     if reevaluate_seed is not None:
         missing = [c.name for c in cells if not c.file(folder).exists()]
@@ -216,7 +220,8 @@ def run_table(out: str, methods: list[str], seeds: int, settings: GridSettings, 
                                 desc="re-evaluate")
         except RuntimeError as exc:
             raise UserError(str(exc)) from None
-        written = write_outputs(results, folder, command, suffix=f"_reevaluated_seed{reevaluate_seed}")
+        written = write_outputs(results, folder, command,
+                                suffix=f"_reevaluated_seed{reevaluate_seed}", resumed=kept)
         return {"cells": len(results), "wall_seconds": time.perf_counter() - start,
                 "files": written}
     if report_only:
@@ -230,6 +235,6 @@ def run_table(out: str, methods: list[str], seeds: int, settings: GridSettings, 
             results = run_units(units, run_cell, runner, workers, address, progress)
         except RuntimeError as exc:
             raise UserError(str(exc)) from None
-    written = write_outputs(results, folder, command)
+    written = write_outputs(results, folder, command, resumed=kept)
     return {"cells": len(results), "wall_seconds": time.perf_counter() - start,
             "files": written}

@@ -22,6 +22,7 @@ from typing import Any
 from hrl_mujoco.agent.methods import METHODS
 from hrl_mujoco.base.errors import UserError
 from hrl_mujoco.base.files import read_json, save_figure, write_json, write_text
+from hrl_mujoco.base.provenance import provenance
 from hrl_mujoco.envs.config import DYNAMICS, ScenarioConfig
 from hrl_mujoco.envs.scenarios import scenario_fields
 from hrl_mujoco.eval import transfer_report
@@ -130,11 +131,13 @@ def run_transfer(out: str, methods: list[str], dynamics: list[str], scenarios: l
     mine = json_ready(dataclasses.asdict(settings))
     if saved.exists():
         before = read_json(saved, "transfer settings file", "delete it, or use another --out")
+        before.pop("provenance", None)  # what made the folder, not a setting
         if before != mine:
             raise UserError(f"{folder} holds a transfer run with other settings {before}; use "
                             f"another --out")
     else:
-        write_json(saved, mine)
+        write_json(saved, {**mine, "provenance": provenance()})
+    kept = any(u.file(folder).exists() for u in units)
     start = time.perf_counter()
     try:
         results = run_units([Unit(u.name, (u, settings, str(folder)), u.file(folder))
@@ -148,7 +151,8 @@ def run_transfer(out: str, methods: list[str], dynamics: list[str], scenarios: l
                    rows, mine, command, unit_seconds, workers))),
                str(write_text(folder / "transfer.csv", transfer_report.transfer_csv(rows))),
                str(write_json(folder / "cells.json", {"command": command, "units": results,
-                                                      "rows": rows}))]
+                                                      "rows": rows,
+                                                      "provenance": provenance(resumed=kept)}))]
     for scenario, key, fig in transfer_report.heatmap_figures(rows):
         written.append(save_figure(fig, folder / "heatmaps" / f"{scenario}_{key}.png"))
     return {"units": len(results), "wall_seconds": time.perf_counter() - start,

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from hrl_mujoco.base.files import save_figure, write_json
+from hrl_mujoco.base.provenance import provenance
 from hrl_mujoco.controllers.design import InfeasibleSpec, design_heading_loop, design_speed_loop
 from hrl_mujoco.controllers.gains import ControllerGains, gains_to_dict, load_gains
 from hrl_mujoco.controllers.identification import fit_fopdt, fit_steering_model
@@ -437,7 +438,7 @@ def run_tune_pid(out: str | Path, plots: str | Path | None, report: str | Path |
     were written)."""
     result = tune(seed=seed, config=ScenarioConfig.from_overrides(vehicle=vehicle))
     if report:
-        write_json(report, result.report)
+        write_json(report, {**result.report, "provenance": provenance()})
     written = write_plots(result, Path(plots)) if plots else []
     summary = {"gains": result.report["gains"], "checks": result.report["checks"],
                "wall_seconds": result.report["wall_seconds"]["total"], "plots": written}

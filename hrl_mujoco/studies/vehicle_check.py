@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from hrl_mujoco.base.files import save_figure, write_json
+from hrl_mujoco.base.provenance import provenance
 from hrl_mujoco.envs.config import ControlConfig, VehicleConfig
 from hrl_mujoco.eval import vehicle_plots, vehicle_report
 from hrl_mujoco.sim.physics import ScenePhysics
@@ -355,7 +356,7 @@ def run_vehicle_check(vehicle_spec: str, out: str | Path | None, quick: bool = F
     if out is not None:
         folder = Path(out)
         folder.mkdir(parents=True, exist_ok=True)
-        write_json(folder / "report.json", summary)
+        write_json(folder / "report.json", {**summary, "provenance": provenance()})
         summary["plots"] = write_plots(report, folder, vehicle.name)
     return summary
 
