@@ -200,6 +200,15 @@ class VehicleCheckArgs:
                               "(MP4 and episode plot each; needs OpenGL)")
 
 
+@dataclasses.dataclass
+class ReportArgs:
+    """Write the tables in README.md, docs/ and results/ from the committed result files."""
+
+    check: bool = arg(False, "write nothing: exit 1 naming each block that differs from what "
+                             "would be written, 0 when none does")
+    root: str = arg(".", "the repository's folder")
+
+
 def _check_positive(name: str, value: int) -> None:
     if value <= 0:
         raise UserError(f"--{name.replace('_', '-')} must be > 0, got {value}")
@@ -596,6 +605,27 @@ def cmd_vehicle_check(a: VehicleCheckArgs) -> int:
     return 0
 
 
+def cmd_report(a: ReportArgs) -> int:
+    from hrl_mujoco.studies.report import block_count, differences, write
+
+    root = Path(a.root)
+    if not root.is_dir():
+        raise UserError(f"--root {root} is not a folder")
+    if a.check:
+        found = differences(root)
+        for line in found:
+            print(line)
+        if found:
+            print(f"report: {len(found)} of {block_count(root)} blocks differ; "
+                  f"hrl-mujoco report writes them", file=sys.stderr)
+            return 1
+        print(f"report: all {block_count(root)} blocks equal their sources")
+        return 0
+    changed = write(root)
+    print(f"report: {block_count(root)} blocks; rewrote {', '.join(changed) or 'nothing'}")
+    return 0
+
+
 def _verbs() -> dict[str, tuple[type, Callable[[Any], int]]]:
 
     return {
@@ -609,6 +639,7 @@ def _verbs() -> dict[str, tuple[type, Callable[[Any], int]]]:
         "transfer": (TransferArgs, cmd_transfer),
         "bench": (BenchArgs, cmd_bench),
         "vehicle-check": (VehicleCheckArgs, cmd_vehicle_check),
+        "report": (ReportArgs, cmd_report),
     }
 
 

@@ -1,0 +1,360 @@
+"""``hrl-mujoco report``: the tables of figures in README.md, docs/ and results/ written from the
+committed result files.
+
+Each generated block of a markdown file sits between ``<!-- report: NAME from SOURCES -->`` and
+``<!-- /report -->`` (eval/doc_blocks.py); NAME is a key of BLOCKS below, whose function reads
+the block's source files (paths relative to the repository root) and returns its text. The
+prose around the blocks is not touched. ``check`` compares the committed text with what
+``write`` would give, block by block, and writes nothing.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from hrl_mujoco.base.errors import UserError
+from hrl_mujoco.base.files import write_text
+from hrl_mujoco.eval.doc_blocks import (
+    Block,
+    BlockError,
+    begin_marker,
+    find_blocks,
+    first_difference,
+    markdown_table,
+    number,
+    replace_blocks,
+    span,
+)
+from hrl_mujoco.eval.statistics import format_interval
+from hrl_mujoco.eval.table_report import check_claims
+
+# The markdown files that may hold blocks, as globs under the repository root.
+DOCUMENTS = ("README.md", "docs/*.md", "results/**/*.md", "benchmarks/**/*.md")
+
+TABLE = "results/table/cells.json"
+SCENARIOS = "results/scenarios/cells.json"
+NO_ASSISTS = "results/scenarios/icy_no_assists/cells.json"
+TRANSFER = ("results/transfer/dense/cells.json", "results/transfer/icy/cells.json")
+MPC = ("results/mpc/slot-pid.json", "results/mpc/slot-mpc.json")
+BENCH_PAIR = ("results/mpc/bench.json", "results/mpc/bench_sample_period_0.05.json")
+BENCH_RUNS = tuple(f"results/mpc/bench_s7/run{k}.json" for k in range(1, 7))
+
+# Table I's rows as the paper names them; the ones it does not have are marked where shown.
+METHOD_NAMES = {
+    "ddqn-pid": "DDQN + PID", "hddqn": "hDDQN (direct control)", "slot-pid": "Slot-based + PID",
+    "slot-direct": "Slot rule over the direct primitives", "hddqn-pid": "hDDQN + PID",
+    "hddqn-pid-lstm": "hDDQN + PID + LSTM", "slot-mpc": "Slot-based + MPC",
+    "hddqn-mpc-lstm": "hDDQN + MPC + LSTM",
+}
+NOT_IN_PAPER = {"slot-direct", "slot-mpc", "hddqn-mpc-lstm"}
+MODELS = ("mujoco", "single_track", "kinematic")
+
+
+class Sources:
+    """The committed files a block reads, by path relative to the root (JSON, read once)."""
+
+    def __init__(self, root: Path) -> None:
+        self.root, self._read = root, {}
+
+    def json(self, name: str) -> Any:
+        if name not in self._read:
+            path = self.root / name
+            if not path.is_file():
+                raise UserError(f"report: {name} is missing (a block's source)")
+            self._read[name] = _nan_for_null(json.loads(path.read_text()))
+        return self._read[name]
+
+
+def _nan_for_null(value: Any) -> Any:
+    """JSON's null back to NaN inside figure lists (the writers turned NaN into null)."""
+    if isinstance(value, dict):
+        return {k: _nan_for_null(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [math.nan if v is None else _nan_for_null(v) for v in value]
+    return value
+
+
+@dataclass(frozen=True)
+class BlockSpec:
+    sources: tuple[str, ...]
+    make: Callable[[Sources], str]
+
+
+# --- Table I ----------------------------------------------------------------------------------
+
+def _table_rows(src: Sources) -> list[dict[str, Any]]:
+    return src.json(TABLE)["rows"]
+
+
+def _table_row(rows: list[dict[str, Any]], method: str, noise: bool) -> dict[str, Any]:
+    row = next((r for r in rows if r["method"] == method and r["noise"] == noise), None)
+    if row is None:
+        raise UserError(f"report: {TABLE} has no row {method} noise={noise}")
+    return row
+
+
+def _with_paper(text: str, row: dict[str, Any], index: int) -> str:
+    paper = row.get("paper")
+    return text if not paper else f"{text} ({paper[index]:g})"
+
+
+HEADLINE_ROWS = (("ddqn-pid", False), ("hddqn", False), ("slot-pid", False), ("slot-pid", True),
+                 ("hddqn-pid", False), ("hddqn-pid", True), ("hddqn-pid-lstm", False),
+                 ("hddqn-pid-lstm", True), ("hddqn-mpc-lstm", False))
+INTERVAL_ROWS = (("ddqn-pid", False), ("hddqn", False), ("hddqn", True), ("slot-pid", False),
+                 ("slot-pid", True), ("slot-direct", False), ("slot-direct", True),
+                 ("hddqn-pid", False), ("hddqn-pid", True), ("hddqn-pid-lstm", False),
+                 ("hddqn-pid-lstm", True), ("slot-mpc", False), ("slot-mpc", True),
+                 ("hddqn-mpc-lstm", False), ("hddqn-mpc-lstm", True))
+
+
+def table_i_headline(src: Sources) -> str:
+    """README's Table I: the seeds' means, the paper's figure in brackets."""
+    rows = _table_rows(src)
+    out = []
+    for method, noise in HEADLINE_ROWS:
+        r = _table_row(rows, method, noise)
+        out.append([METHOD_NAMES[method], "yes" if noise else "no",
+                    _with_paper(number(r["success_rate"][0], 1), r, 3),
+                    _with_paper(number(r["collision_rate"][0], 1), r, 2),
+                    _with_paper(number(r["lane_invasion_rate"][0], 1), r, 1),
+                    number(r["jerk_lat_rms"][0], 2)])
+    return markdown_table(["Method", "Noise", "Success %", "Collision %", "Lane invasion %",
+                           "Lat. jerk RMS m/s³"], out)
+
+
+def table_i_intervals(src: Sources) -> str:
+    """docs/table-i.md's Table I: means with their 95% bootstrap intervals over seeds."""
+    rows = _table_rows(src)
+    out = []
+    for method, noise in INTERVAL_ROWS:
+        r = _table_row(rows, method, noise)
+        name = METHOD_NAMES[method] + (" (not in the paper)" if method in NOT_IN_PAPER else "")
+        out.append([name, "yes" if noise else "no", r["seeds"],
+                    _with_paper(format_interval(r["success_rate"], 1), r, 3),
+                    _with_paper(format_interval(r["collision_rate"], 1), r, 2),
+                    _with_paper(format_interval(r["lane_invasion_rate"], 1), r, 1),
+                    format_interval(r["jerk_lat_rms"], 2), format_interval(r["jerk_long_rms"], 2)])
+    return markdown_table(["Method", "Noise", "Seeds", "Success", "Collision", "Lane invasion",
+                           "Lat. jerk RMS m/s³", "Long. jerk RMS m/s³"], out)
+
+
+def table_i_claims(src: Sources) -> str:
+    """The paper's claims judged on the bootstrap of seed-mean differences (as table.md)."""
+    return markdown_table(["Claim", "Verdict", "Difference [95% interval]"],
+                          check_claims(_table_rows(src)))
+
+
+# --- scenarios and transfer -----------------------------------------------------------------
+
+def _transfer_row(rows: list[dict[str, Any]], method: str, scenario: str, trained_on: str,
+                  evaluated_on: str, where: str) -> dict[str, Any]:
+    row = next((r for r in rows if (r["method"], r["scenario"], r["trained_on"],
+                                    r["evaluated_on"]) == (method, scenario, trained_on,
+                                                           evaluated_on)), None)
+    if row is None:
+        raise UserError(f"report: {where} has no row {method} {scenario} trained on "
+                        f"{trained_on}, evaluated on {evaluated_on}")
+    return row
+
+
+def _rule_success(src: Sources, name: str, scenario: str, interval: bool) -> list[str]:
+    rows = src.json(name)["rows"]
+    return [format_interval(r["success_rate"], 1) if interval else number(r["success_rate"][0], 1)
+            for r in (_transfer_row(rows, "slot-pid", scenario, "-", m, name) for m in MODELS)]
+
+
+def _terminations(src: Sources, name: str, scenario: str, model: str) -> tuple[dict[str, int], int]:
+    counts: dict[str, int] = {}
+    for unit in src.json(name)["units"]:
+        if unit["unit"]["scenario"] == scenario and unit["unit"]["method"] == "slot-pid":
+            for end, n in unit["evaluations"][model]["terminations"].items():
+                counts[end] = counts.get(end, 0) + n
+    return counts, sum(counts.values())
+
+
+def scenarios_headline(src: Sources) -> str:
+    """README: the slot rule on `dense` and `icy`, with and without the assists."""
+    counts, total = _terminations(src, NO_ASSISTS, "icy", "mujoco")
+    lost = counts.get("loss_of_control", 0)
+    how = f"in all {total}" if lost == total else f"in {lost} of {total}"
+    rows = [["`dense` (IDM platoon)", "default", " / ".join(_rule_success(src, SCENARIOS, "dense",
+                                                                        False))],
+            ["`icy` (mu 0.2, 50 km/h)", "default", " / ".join(_rule_success(src, SCENARIOS, "icy",
+                                                                          False))],
+            ["`icy`", "no traction or stability control",
+             " / ".join(_rule_success(src, NO_ASSISTS, "icy", False))
+             + f" (MuJoCo: loss of control {how})"]]
+    return markdown_table(["preset", "car", "success on MuJoCo / single-track / kinematic %"], rows)
+
+
+def scenarios_rule(src: Sources) -> str:
+    """docs/scenarios.md: the slot rule on each preset and model, with intervals."""
+    rows = [[f"`{p}`", *_rule_success(src, SCENARIOS, p, True)]
+            for p in ("paper", "dense", "urban50", "wet", "icy")]
+    rows.append(["`icy`, no traction or stability control", *_rule_success(src, NO_ASSISTS, "icy",
+                                                                            True)])
+    return markdown_table(["preset", "MuJoCo", "single-track", "kinematic"], rows)
+
+
+def transfer_trained(src: Sources) -> str:
+    """docs/scenarios.md: hddqn-pid-lstm trained per preset and model, scored on every model."""
+    out = []
+    for name, scenario in zip(TRANSFER, ("dense", "icy")):
+        rows = src.json(name)["rows"]
+        for method, trained in (("slot-pid", "-"), ("hddqn-pid-lstm", "mujoco"),
+                                ("hddqn-pid-lstm", "kinematic")):
+            got = [_transfer_row(rows, method, scenario, trained, m, name) for m in MODELS]
+            out.append([f"`{scenario}`", method, "(rule)" if trained == "-" else trained,
+                        " / ".join(format_interval(r["success_rate"], 1) for r in got),
+                        format_interval(got[0]["lane_invasion_rate"], 1),
+                        " / ".join(number(r["jerk_lat_rms"][0], 2) for r in got)])
+    return markdown_table(["preset", "method", "trained on", "success on MuJoCo / ST / KS",
+                           "lane invasion on MuJoCo",
+                           "lat. jerk RMS on MuJoCo / ST / KS, m/s³"], out)
+
+
+# --- MPC and performance ----------------------------------------------------------------------
+
+def mpc_tracking(src: Sources) -> str:
+    """docs/mpc.md: the slot rule's 200 episodes with each tracker."""
+    from hrl_mujoco.envs.config import ScenarioConfig
+
+    pid, mpc = (src.json(n) for n in MPC)
+    limits = ScenarioConfig().mpc  # the limits the violations count (eval/tracking.py)
+    words = {"violations_jerk": f"jerk over {limits.jerk_max:g} m/s³",
+             "violations_steer": "steer past its limit",
+             "violations_steer_rate": f"steer rate over {limits.steer_rate_max:g} rad/s",
+             "violations_accel": "acceleration outside its limits"}
+
+    def column(m: dict[str, Any], fallbacks: str) -> list[str]:
+        viol = m["violations"]
+        over = [words[k] for k in words if m.get(k)]
+        why = f" ({', '.join(over)})" if viol and over else ""
+        return [f"{m['success_rate']:g} / {m['collision_rate']:g} %",
+                f"{100 * m['lateral_rms_follow_m']:.2g} / {100 * m['lateral_rms_change_m']:.3g} cm",
+                f"{m['jerk_lat_rms']:.2f} / {m['jerk_long_rms']:.2f} m/s³",
+                f"{viol}{why} / {fallbacks}"]
+
+    rows = zip(["success / collision", "lateral RMS, lane following / lane changes",
+                "lateral / longitudinal jerk RMS", "control periods past the limits / fallbacks"],
+               column(pid, "-"), column(mpc, str(mpc["mpc_fallbacks"])))
+    return markdown_table(["", "PID (tuned)", "MPC"], [list(r) for r in rows])
+
+
+def _runs(src: Sources, names: tuple[str, ...], key: str) -> list[float]:
+    return [src.json(n)[key] for n in names]
+
+
+def realtime_factors(src: Sources) -> str:
+    """docs/performance.md: the real-time figures of the committed bench files."""
+    every = BENCH_PAIR + BENCH_RUNS
+    pair = _runs(src, BENCH_PAIR, "realtime_factor")
+    rows = [
+        ["env with the slot policy (`realtime_factor`)",
+         f"{pair[0]:.0f}x (bench.json) and {pair[1]:.0f}x (bench_sample_period_0.05.json); "
+         f"{span(_runs(src, BENCH_RUNS, 'realtime_factor'), 0, suffix='x')} (the six runs)"],
+        ["the same model stepped bare (`raw_mj_step_realtime_factor`)",
+         span(_runs(src, every, "raw_mj_step_realtime_factor"), 0, suffix="x")],
+        ["env over bare `mj_step`, same run (`env_over_raw`)",
+         span(_runs(src, every, "env_over_raw"), 2)],
+        ["env over highway-env (2 lanes, 3 other cars, 30 Hz), same run",
+         span(_runs(src, every, "env_over_highway_env"), 1, suffix="x")],
+        ["CommonRoad single-track / kinematic model over the MuJoCo env, same run",
+         span(_runs(src, every, "single_track_over_mujoco"), 2, suffix="x") + " / "
+         + span(_runs(src, every, "kinematic_over_mujoco"), 2, suffix="x")],
+        ["env with the MPC tracker (`mpc_realtime_factor`)",
+         f"{src.json(BENCH_PAIR[0])['mpc_realtime_factor']:.1f}x (bench.json); "
+         f"{span(_runs(src, BENCH_RUNS, 'mpc_realtime_factor'), 0, suffix='x')} (the six runs); "
+         f"{src.json(BENCH_PAIR[1])['mpc_realtime_factor']:.1f}x with a 0.05 s MPC sample "
+         f"period"],
+        ["MPC solve time, the six runs",
+         f"p50 {span(_runs(src, BENCH_RUNS, 'mpc_solve_cpu_ms_p50'), 2)} ms, p99 "
+         f"{span(_runs(src, BENCH_RUNS, 'mpc_solve_cpu_ms_p99'), 2)} ms CPU time, largest "
+         f"{span(_runs(src, BENCH_RUNS, 'mpc_solve_cpu_ms_max'), 2)} ms"],
+    ]
+    return markdown_table(["what", "figure"], rows)
+
+
+BLOCKS: dict[str, BlockSpec] = {
+    "table-i-headline": BlockSpec((TABLE,), table_i_headline),
+    "table-i-intervals": BlockSpec((TABLE,), table_i_intervals),
+    "table-i-claims": BlockSpec((TABLE,), table_i_claims),
+    "scenarios-headline": BlockSpec((SCENARIOS, NO_ASSISTS), scenarios_headline),
+    "scenarios-rule": BlockSpec((SCENARIOS, NO_ASSISTS), scenarios_rule),
+    "transfer-trained": BlockSpec(TRANSFER, transfer_trained),
+    "mpc-tracking": BlockSpec(MPC, mpc_tracking),
+    "realtime-factors": BlockSpec(BENCH_PAIR + BENCH_RUNS, realtime_factors),
+}
+
+
+# --- the command -------------------------------------------------------------------------------
+
+def documents(root: Path) -> list[Path]:
+    """The markdown files under ``root`` that may hold blocks, sorted, each once."""
+    found = {p for pattern in DOCUMENTS for p in root.glob(pattern) if p.is_file()}
+    return sorted(found)
+
+
+def _generated(block: Block, src: Sources, where: str) -> tuple[tuple[str, ...], str]:
+    spec = BLOCKS.get(block.name)
+    if spec is None:
+        raise UserError(f"{where}:{block.begin + 1}: unknown report block '{block.name}' "
+                        f"(known: {', '.join(BLOCKS)})")
+    return spec.sources, spec.make(src)
+
+
+def _blocks(root: Path) -> Iterator[tuple[Path, str, list[Block]]]:
+    for path in documents(root):
+        text = path.read_text()
+        where = str(path.relative_to(root))
+        try:
+            blocks = find_blocks(text, where)
+        except BlockError as exc:
+            raise UserError(str(exc)) from None
+        if blocks:
+            yield path, text, blocks
+
+
+def differences(root: str | Path = ".") -> list[str]:
+    """'file: block NAME (sources): line N: committed ... | generated ...' for every block whose
+    committed text differs from what ``write`` would give (empty: all equal)."""
+    root, found = Path(root), []
+    src = Sources(root)
+    for path, text, blocks in _blocks(root):
+        where = str(path.relative_to(root))
+        for block in blocks:
+            sources, body = _generated(block, src, where)
+            committed = "\n".join((f"<!-- report: {block.name} from "
+                                   f"{', '.join(block.sources)} -->", *block.body))
+            generated = begin_marker(block.name, sources) + "\n" + body.rstrip("\n")
+            diff = first_difference(committed, generated)
+            if diff is not None:
+                line, was, now = diff
+                found.append(f"{where}: block {block.name} (from {', '.join(sources)}): line "
+                             f"{block.begin + line} differs: committed '{was}', generated "
+                             f"'{now}'")
+    return found
+
+
+def write(root: str | Path = ".") -> list[str]:
+    """Rewrite every block from its sources; returns the files changed (relative paths)."""
+    root, changed = Path(root), []
+    src = Sources(root)
+    for path, text, _ in list(_blocks(root)):  # every block made before any file is written
+        where = str(path.relative_to(root))
+        new = replace_blocks(text, lambda b, where=where: _generated(b, src, where))
+        if new != text:
+            changed.append((path, where, new))
+    for path, _, new in changed:
+        write_text(path, new)
+    return [where for _, where, _ in changed]
+
+
+def block_count(root: str | Path = ".") -> int:
+    return sum(len(blocks) for _, _, blocks in _blocks(Path(root)))
