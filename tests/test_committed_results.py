@@ -2,7 +2,8 @@
 rule, PID and MPC tracking) run again with the returns their progress.csv holds.
 
 Bit-equality holds only with the library versions the results were made with (constraints.txt;
-with MuJoCo 4.1.0 the returns differ in their twelfth digit), so the test runs where those
+with MuJoCo 4.1.0 the figures move after their eighth significant digit, a single episode's
+return after its eleventh: 1363.755766234825 becomes 1363.75576622858), so the test runs where those
 are installed and says why it skips elsewhere. A change to the code that moves these numbers must
 re-run the committed results, or say in its commit which ones no longer reproduce.
 """

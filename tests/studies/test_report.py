@@ -1,0 +1,93 @@
+"""hrl-mujoco report: the published tables equal what the committed result files give."""
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from hrl_mujoco.cli.main import main
+from hrl_mujoco.eval.doc_blocks import BlockError, find_blocks, markdown_table
+from hrl_mujoco.studies.report import BLOCKS, TABLE, block_count
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_the_committed_text_equals_what_report_writes(capsys):
+    assert main(["report", "--check", "--root", str(ROOT)]) == 0
+    out = capsys.readouterr().out
+    assert out == f"report: all {block_count(ROOT)} blocks equal their sources\n"
+    used = {b.name for p in ["README.md", "docs/table-i.md", "docs/scenarios.md", "docs/mpc.md",
+                             "docs/performance.md", "docs/vehicle-dynamics.md",
+                             "results/pid/vehicles/README.md"]
+            for b in find_blocks((ROOT / p).read_text())}
+    assert used == set(BLOCKS)  # every block of the registry is published somewhere
+
+
+@pytest.fixture
+def copy(tmp_path):
+    """README.md and the result files its blocks read, in a folder of their own."""
+    for block in find_blocks((ROOT / "README.md").read_text()):
+        for name in block.sources:
+            (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy(ROOT / name, tmp_path / name)
+    shutil.copy(ROOT / "README.md", tmp_path / "README.md")
+    return tmp_path
+
+
+def test_a_changed_figure_in_the_text_is_named_and_nothing_is_written(copy, capsys):
+    readme = copy / "README.md"
+    text = readme.read_text()
+    assert "| Slot-based + PID | yes | 91.1 (81) |" in text
+    lines = text.split("\n")
+    at = next(i for i, ln in enumerate(lines) if ln.startswith("| Slot-based + PID | yes | 91.1"))
+    changed = text.replace("| Slot-based + PID | yes | 91.1 (81) |",
+                           "| Slot-based + PID | yes | 91.2 (81) |")
+    readme.write_text(changed)
+    assert main(["report", "--check", "--root", str(copy)]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert len(out) == 1
+    assert out[0].startswith(f"README.md: block table-i-headline (from {TABLE}): line {at + 1} "
+                             "differs: committed '| Slot-based + PID | yes | 91.2 (81) |")
+    assert "generated '| Slot-based + PID | yes | 91.1 (81) |" in out[0]
+    assert readme.read_text() == changed
+    assert main(["report", "--root", str(copy)]) == 0
+    assert readme.read_text() == text
+
+
+def test_a_changed_figure_in_a_source_file_is_caught(copy, capsys):
+    cells = json.loads((copy / TABLE).read_text())
+    row = next(r for r in cells["rows"] if r["method"] == "hddqn" and not r["noise"])
+    assert round(row["jerk_lat_rms"][0], 2) == 1.75
+    row["jerk_lat_rms"][0] = 1.796
+    (copy / TABLE).write_text(json.dumps(cells))
+    assert main(["report", "--check", "--root", str(copy)]) == 1
+    (line,) = capsys.readouterr().out.splitlines()
+    assert line.endswith("committed '| hDDQN (direct control) | no | 97.9 (96) | 2.1 (4) | "
+                         "0.5 (15) | 1.75 |', generated '| hDDQN (direct control) | no | "
+                         "97.9 (96) | 2.1 (4) | 0.5 (15) | 1.80 |'")
+
+
+def test_markers_without_a_pair_or_an_unknown_block_are_one_line_exit_2(tmp_path, capsys):
+    (tmp_path / "README.md").write_text("a\n<!-- report: table-i-headline from x.json -->\n| |\n")
+    assert main(["report", "--check", "--root", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err == ("hrl-mujoco: error: README.md:2: report block 'table-i-headline' has no "
+                   "'<!-- /report -->'\n")
+    (tmp_path / "README.md").write_text("<!-- report: no-such from x.json -->\n<!-- /report -->\n")
+    before = (tmp_path / "README.md").read_text()
+    assert main(["report", "--root", str(tmp_path)]) == 2
+    assert "unknown report block 'no-such'" in capsys.readouterr().err
+    assert (tmp_path / "README.md").read_text() == before
+    with pytest.raises(BlockError, match="without a begin marker"):
+        find_blocks("<!-- /report -->")
+
+
+def test_a_missing_source_file_is_one_line(tmp_path, capsys):
+    shutil.copy(ROOT / "README.md", tmp_path / "README.md")
+    assert main(["report", "--check", "--root", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.startswith("hrl-mujoco: error: report: results/")
+
+
+def test_markdown_table_keeps_an_empty_cell_one_space_wide():
+    assert markdown_table(["", "a"], [[1, "x"]]) == "| | a |\n| --- | --- |\n| 1 | x |"
