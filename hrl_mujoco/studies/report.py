@@ -281,7 +281,74 @@ def realtime_factors(src: Sources) -> str:
     return markdown_table(["what", "figure"], rows)
 
 
+# --- PID tuning on every vehicle --------------------------------------------------------------
+
+PID_VEHICLES = ("default", "ford_escort", "bmw_320i", "vw_vanagon", "heavy_fwd")
+PID_REPORTS = tuple(f"results/pid/vehicles/{v}/report.json" for v in PID_VEHICLES)
+PID_EVALS = tuple(f"results/pid/vehicles/eval/{v}_{s}_{g}_gains.json" for v in PID_VEHICLES
+                  for s in ("paper", "urban50") for g in ("own", "default")
+                  if not (v == "default" and g == "default"))
+HEADING_SETTLING_FLOOR_S = 2.0  # the heading spec without a rate limit (tuning_plan.py)
+
+
+def _dash(values: list[float], decimals: int) -> str:
+    return span(values, decimals, joiner="-")
+
+
+def pid_tuning(src: Sources) -> str:
+    """results/pid/vehicles/README.md: what tune-pid identified, designed and checked."""
+    out = []
+    for vehicle, name in zip(PID_VEHICLES, PID_REPORTS):
+        r = src.json(name)
+        speed, steering = r["identification"]["speed"], r["identification"]["steering"]
+        limits, valid = r.get("derived_limits") or {}, r["validation"]
+        step, heading = valid["speed_step"], valid["heading_step"]
+        spec = limits.get("heading_settling_spec_s", HEADING_SETTLING_FLOOR_S)
+        changes = {c["choice"]: c for c in valid["lane_change"]}
+        minimum = limits.get("lane_change_minimum_distance_m")
+        out.append([
+            vehicle, f"{sum(r['checks'].values())} of {len(r['checks'])}",
+            span([p["K"] / p["tau"] for p in speed], 2), span([p["tau"] for p in speed], 0),
+            span([p["L"] for p in steering], 3),
+            f"{_dash([1000 * p['tau'] for p in steering], 0)} + "
+            f"{_dash([1000 * p['theta'] for p in steering], 0)}",
+            f"{step['overshoot_pct']:.2f}% / {step['settling_time_s']:.2f} s",
+            " / ".join(f"{h['settling_time_s']:.2f}" for h in heading) + f" ({spec:.2f})",
+            f"{limits.get('lateral_back_off', 1.0):.3f}",
+            " / ".join(f"{changes[c]['lateral_overshoot_m']:.3f}"
+                       for c in ("sharp", "normal", "wide")),
+            " / ".join(f"{minimum[c]:.1f}" for c in ("sharp", "normal", "wide"))
+            if minimum else "no rate limit"])
+    return markdown_table([
+        "vehicle", "checks met", "K/tau [m/s^2 per pedal]", "tau [s]", "L [m]",
+        "steering lag + dead time [ms]", "speed step overshoot / settling",
+        "heading settling at 2 / 4.7 m/s [s] (spec)", "lateral back-off",
+        "lane-change overshoot sharp / normal / wide [m]",
+        "minimum lane-change distance at the rate limit [m] (planned 10 / 12 / 14)"], out)
+
+
+def pid_slot_rule(src: Sources) -> str:
+    """results/pid/vehicles/README.md: the slot rule with each vehicle's own gains and the
+    default car's."""
+    out = []
+    for name in PID_EVALS:
+        m = src.json(name)
+        vehicle, scenario = Path(name).stem.split("_gains")[0].rsplit("_", 2)[:2]
+        out.append([vehicle, scenario, m["gains_file"], m["episodes"],
+                    f"{m['success_rate']:.1f}", f"{m['collision_rate']:.1f}",
+                    f"{m['lane_invasion_rate']:.1f}", m["terminations"].get("off_road", 0),
+                    f"{m['total_average_reward']:.1f}", f"{m['lateral_max_m']:.3f}",
+                    f"{m['lateral_rms_follow_m']:.3f}", f"{m['jerk_lat_p95']:.2f}",
+                    m["violations"]])
+    return markdown_table([
+        "vehicle", "scenario", "gains", "episodes", "success %", "collision %",
+        "lane invasion %", "off road", "average reward", "lateral max [m]",
+        "lateral RMS following [m]", "lateral jerk p95 [m/s^3]", "comfort violations"], out)
+
+
 BLOCKS: dict[str, BlockSpec] = {
+    "pid-tuning": BlockSpec(PID_REPORTS, pid_tuning),
+    "pid-slot-rule": BlockSpec(PID_EVALS, pid_slot_rule),
     "table-i-headline": BlockSpec((TABLE,), table_i_headline),
     "table-i-intervals": BlockSpec((TABLE,), table_i_intervals),
     "table-i-claims": BlockSpec((TABLE,), table_i_claims),
