@@ -281,6 +281,51 @@ def realtime_factors(src: Sources) -> str:
     return markdown_table(["what", "figure"], rows)
 
 
+def _cell_label(cell: dict[str, Any]) -> str:
+    c = cell["cell"]
+    return f"{c['method']} {'noisy' if c['noise'] else 'clean'} seed {c['seed']}"
+
+
+def cell_wall_times(src: Sources) -> str:
+    """docs/performance.md: each cell's wall time, the cells with partial records apart."""
+    cells = src.json(TABLE)["cells"]
+    resumed = [c for c in cells if c.get("training") and c["training"].get("resumed_from")]
+    unrecorded = [c for c in cells if c.get("training")
+                  and c["training"].get("resumed_from") is None]
+    partial = {c["name"] for c in resumed + unrecorded}
+
+    def times(method: str) -> list[float]:
+        return [c["wall_seconds"] for c in cells
+                if c["cell"]["method"] == method and c["name"] not in partial]
+
+    def spans(methods: tuple[str, ...]) -> str:
+        return " / ".join(_dash(times(m), 0) for m in methods) + " s"
+
+    direct = times("hddqn")
+    rows = [["slot-pid / slot-mpc / slot-direct (evaluation only)",
+             spans(("slot-pid", "slot-mpc", "slot-direct"))],
+            ["hddqn-pid-lstm / hddqn-pid / ddqn-pid (2000 training episodes)",
+             spans(("hddqn-pid-lstm", "hddqn-pid", "ddqn-pid"))],
+            ["hddqn-mpc-lstm", span(times("hddqn-mpc-lstm"), 0) + " s"],
+            ["hddqn (direct control)", f"{span(direct, 0)} s ({len(direct)} cells)"]]
+    note = ("Some cells' records are partial, and the ranges above leave them out: "
+            f"{len(resumed)} were resumed from a checkpoint and record only the last part's "
+            "time ("
+            + ", ".join(f"{_cell_label(c)} from episode {c['training']['resumed_from']}"
+                        for c in resumed)
+            + "); " + ", ".join(_cell_label(c) for c in unrecorded)
+            + " have no training record (their cell times, "
+            + span([c["wall_seconds"] for c in unrecorded], 0) + " s, are the evaluation's).")
+    return markdown_table(["cell", "wall time per cell"], rows) + "\n\n" + _wrap(note)
+
+
+def _wrap(text: str, width: int = 96) -> str:
+    """Prose in lines of at most ``width`` characters."""
+    import textwrap
+
+    return "\n".join(textwrap.wrap(text, width, break_on_hyphens=False))
+
+
 # --- PID tuning on every vehicle --------------------------------------------------------------
 
 PID_VEHICLES = ("default", "ford_escort", "bmw_320i", "vw_vanagon", "heavy_fwd")
@@ -416,6 +461,7 @@ def vehicle_checks(src: Sources) -> str:
 
 
 BLOCKS: dict[str, BlockSpec] = {
+    "cell-wall-times": BlockSpec((TABLE,), cell_wall_times),
     "vehicle-checks": BlockSpec(VEHICLE_REPORTS, vehicle_checks),
     "pid-tuning": BlockSpec(PID_REPORTS, pid_tuning),
     "pid-slot-rule": BlockSpec(PID_EVALS, pid_slot_rule),
