@@ -326,6 +326,67 @@ def _wrap(text: str, width: int = 96) -> str:
     return "\n".join(textwrap.wrap(text, width, break_on_hyphens=False))
 
 
+MPC_RUNS = (*MPC, "results/mpc/slot-mpc_sample_period_0.05.json")
+
+
+def mpc_comparison(src: Sources) -> str:
+    """results/mpc/report.md: PID and the MPC at two sample periods over the same episodes."""
+    runs = [src.json(n) for n in MPC_RUNS]
+    dash = "–"
+
+    def row(title: str, figure: Callable[[dict[str, Any]], str], mpc_only: bool = False) -> list:
+        return [title, *(dash if mpc_only and k == 0 else figure(m) for k, m in enumerate(runs))]
+
+    def cm(key: str) -> Callable[[dict[str, Any]], str]:
+        return lambda m: f"{100 * m[key]:.2f}"
+
+    def fixed(key: str, decimals: int) -> Callable[[dict[str, Any]], str]:
+        return lambda m: f"{m[key]:.{decimals}f}"
+
+    def count(key: str) -> Callable[[dict[str, Any]], str]:
+        return lambda m: str(m[key])
+
+    rows = [row("success %", fixed("success_rate", 1)),
+            row("collision %", fixed("collision_rate", 1)),
+            row("lane invasion %", fixed("lane_invasion_rate", 1)),
+            row("lateral RMS, lane following [cm]", cm("lateral_rms_follow_m")),
+            row("lateral RMS, lane changes [cm]", cm("lateral_rms_change_m")),
+            row("... sharp (10 m, 13 km/h) [cm]", cm("lateral_rms_change_sharp_m")),
+            row("... normal (12 m, 15 km/h) [cm]", cm("lateral_rms_change_normal_m")),
+            row("... wide (14 m, 17 km/h) [cm]", cm("lateral_rms_change_wide_m")),
+            row("largest lateral error [cm]", cm("lateral_max_m")),
+            row("lateral jerk RMS [m/s³]", fixed("jerk_lat_rms", 3)),
+            row("longitudinal jerk RMS [m/s³]", fixed("jerk_long_rms", 3)),
+            row("lateral accel p95 [m/s²]", fixed("accel_lat_p95", 2)),
+            row("comfort fraction", fixed("comfort_fraction", 3)),
+            row("steer > limit (periods)", count("violations_steer")),
+            row("steer rate > 3 rad/s", count("violations_steer_rate")),
+            row("accel outside [-3.5, 2] m/s²", count("violations_accel")),
+            row("jerk beyond ±4 m/s³", count("violations_jerk")),
+            row("MPC fallbacks", count("mpc_fallbacks"), True),
+            row("MPC solves", count("mpc_solves"), True),
+            *(row(f"solve {clock} {q} [ms]", fixed(f"mpc_solve_{key}ms_{q}", 2), True)
+              for clock, key in (("CPU", "cpu_"), ("wall", "")) for q in ("p50", "p99", "max")),
+            row("mean episode [s]", fixed("mean_episode_seconds", 1)),
+            row("wall time, 200 episodes [s]", fixed("wall_seconds", 0))]
+    return markdown_table(["figure", "PID (tuned)", "MPC, 0.1 s (default)", "MPC, 0.05 s"], rows)
+
+
+def mpc_bench_runs(src: Sources) -> str:
+    """results/mpc/report.md: the six bench runs, PID and MPC env beside bare mj_step."""
+    rows = []
+    for name in BENCH_RUNS:
+        b = src.json(name)
+        rows.append([f"`{name.removeprefix('results/mpc/')}`",
+                     f"{b['raw_mj_step_realtime_factor']:.0f}x", f"{b['realtime_factor']:.0f}x",
+                     f"{b['mpc_realtime_factor']:.1f}x",
+                     f"{b['mpc_realtime_factor'] / b['raw_mj_step_realtime_factor']:.2f}",
+                     f"{b['mpc_over_pid']:.2f}",
+                     f"{b['mpc_solve_ms_p50']:.2f} / {b['mpc_solve_ms_p99']:.2f} ms"])
+    return markdown_table(["run", "bare mj_step", "PID env", "MPC env", "MPC / bare",
+                           "MPC / PID", "solve p50 / p99 wall"], rows)
+
+
 # --- PID tuning on every vehicle --------------------------------------------------------------
 
 PID_VEHICLES = ("default", "ford_escort", "bmw_320i", "vw_vanagon", "heavy_fwd")
@@ -461,6 +522,8 @@ def vehicle_checks(src: Sources) -> str:
 
 
 BLOCKS: dict[str, BlockSpec] = {
+    "mpc-comparison": BlockSpec(MPC_RUNS, mpc_comparison),
+    "mpc-bench-runs": BlockSpec(BENCH_RUNS, mpc_bench_runs),
     "cell-wall-times": BlockSpec((TABLE,), cell_wall_times),
     "vehicle-checks": BlockSpec(VEHICLE_REPORTS, vehicle_checks),
     "pid-tuning": BlockSpec(PID_REPORTS, pid_tuning),

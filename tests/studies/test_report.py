@@ -19,7 +19,7 @@ def test_the_committed_text_equals_what_report_writes(capsys):
     assert out == f"report: all {block_count(ROOT)} blocks equal their sources\n"
     used = {b.name for p in ["README.md", "docs/table-i.md", "docs/scenarios.md", "docs/mpc.md",
                              "docs/performance.md", "docs/vehicle-dynamics.md",
-                             "results/pid/vehicles/README.md"]
+                             "results/pid/vehicles/README.md", "results/mpc/report.md"]
             for b in find_blocks((ROOT / p).read_text())}
     assert used == set(BLOCKS)  # every block of the registry is published somewhere
 
