@@ -3,6 +3,8 @@
 import json
 import subprocess
 
+import pytest
+
 from hrl_mujoco.base.provenance import RECORDED, code_version, provenance
 from hrl_mujoco.cli.main import main
 
@@ -42,3 +44,31 @@ def test_code_version_is_the_checkouts_git_describe():
     if described:
         assert code_version() == "git " + described
     assert provenance(resumed=True)["resumed"] is True
+
+
+def test_a_grid_folder_keeps_what_made_it_and_a_rerun_is_not_refused_for_it(tmp_path, capsys):
+    out = tmp_path / "grid"
+    argv = ["table", "--out", str(out), "--methods", "slot-pid", "--report-only", "--quiet"]
+    assert main(argv) == 2  # nothing finished yet; grid.json is written first
+    grid = json.loads((out / "grid.json").read_text())
+    assert grid["provenance"]["command"] == "hrl-mujoco " + " ".join(argv)
+    assert grid["provenance"]["scenario"]["preset"] == "paper"
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "no finished cells" in err and "other settings" not in err
+
+
+@pytest.mark.slow
+def test_training_records_provenance_and_whether_it_resumed(tmp_path, capsys):
+    out = tmp_path / "run"
+    small = ["--method", "hddqn-pid", "--warmup-episodes", "1", "--lstm-size", "8",
+             "--hidden", "8", "--batch-size", "8", "--out", str(out), "--quiet",
+             "--set", "goal_distance=60"]
+    assert main(["train", "--episodes", "2", *small]) == 0
+    first = json.loads((out / "config.json").read_text())["provenance"]
+    assert first["resumed"] is False and first["scenario"]["set"] == {"goal_distance": 60}
+    assert main(["train", "--episodes", "3", "--resume", *small]) == 0
+    again = json.loads((out / "config.json").read_text())["provenance"]
+    assert again["resumed"] is True and "--resume" in again["command"]
+    printed = capsys.readouterr().out
+    assert json.loads(printed[printed.rindex("{\n  \"out\""):])["provenance"]["resumed"] is True
