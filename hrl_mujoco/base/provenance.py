@@ -68,7 +68,8 @@ def code_version() -> str:
     here = Path(__file__).resolve().parents[2]
     try:
         done = subprocess.run(["git", "-C", str(here), "describe", "--always", "--dirty",
-                               "--abbrev=12"], capture_output=True, text=True, timeout=10)
+                               "--abbrev=12"], capture_output=True, text=True, timeout=10,
+                              check=False)
         if done.returncode == 0 and done.stdout.strip() and (here / ".git").exists():
             return "git " + done.stdout.strip()
     except (OSError, subprocess.SubprocessError):

@@ -257,8 +257,8 @@ def realtime_factors(src: Sources) -> str:
     pair = _runs(src, BENCH_PAIR, "realtime_factor")
     rows = [
         ["env with the slot policy (`realtime_factor`)",
-         f"{pair[0]:.0f}x (bench.json) and {pair[1]:.0f}x (bench_sample_period_0.05.json); "
-         f"{span(_runs(src, BENCH_RUNS, 'realtime_factor'), 0, suffix='x')} (the six runs)"],
+         (f"{pair[0]:.0f}x (bench.json) and {pair[1]:.0f}x (bench_sample_period_0.05.json); "
+          f"{span(_runs(src, BENCH_RUNS, 'realtime_factor'), 0, suffix='x')} (the six runs)")],
         ["the same model stepped bare (`raw_mj_step_realtime_factor`)",
          span(_runs(src, every, "raw_mj_step_realtime_factor"), 0, suffix="x")],
         ["env over bare `mj_step`, same run (`env_over_raw`)",
@@ -269,14 +269,14 @@ def realtime_factors(src: Sources) -> str:
          span(_runs(src, every, "single_track_over_mujoco"), 2, suffix="x") + " / "
          + span(_runs(src, every, "kinematic_over_mujoco"), 2, suffix="x")],
         ["env with the MPC tracker (`mpc_realtime_factor`)",
-         f"{src.json(BENCH_PAIR[0])['mpc_realtime_factor']:.1f}x (bench.json); "
-         f"{span(_runs(src, BENCH_RUNS, 'mpc_realtime_factor'), 0, suffix='x')} (the six runs); "
-         f"{src.json(BENCH_PAIR[1])['mpc_realtime_factor']:.1f}x with a 0.05 s MPC sample "
-         f"period"],
+         (f"{src.json(BENCH_PAIR[0])['mpc_realtime_factor']:.1f}x (bench.json); "
+          f"{span(_runs(src, BENCH_RUNS, 'mpc_realtime_factor'), 0, suffix='x')} (the six runs); "
+          f"{src.json(BENCH_PAIR[1])['mpc_realtime_factor']:.1f}x with a 0.05 s MPC sample "
+          f"period")],
         ["MPC solve time, the six runs",
-         f"p50 {span(_runs(src, BENCH_RUNS, 'mpc_solve_cpu_ms_p50'), 2)} ms, p99 "
-         f"{span(_runs(src, BENCH_RUNS, 'mpc_solve_cpu_ms_p99'), 2)} ms CPU time, largest "
-         f"{span(_runs(src, BENCH_RUNS, 'mpc_solve_cpu_ms_max'), 2)} ms"],
+         (f"p50 {span(_runs(src, BENCH_RUNS, 'mpc_solve_cpu_ms_p50'), 2)} ms, p99 "
+          f"{span(_runs(src, BENCH_RUNS, 'mpc_solve_cpu_ms_p99'), 2)} ms CPU time, largest "
+          f"{span(_runs(src, BENCH_RUNS, 'mpc_solve_cpu_ms_max'), 2)} ms")],
     ]
     return markdown_table(["what", "figure"], rows)
 
@@ -416,8 +416,8 @@ def pid_tuning(src: Sources) -> str:
             vehicle, f"{sum(r['checks'].values())} of {len(r['checks'])}",
             span([p["K"] / p["tau"] for p in speed], 2), span([p["tau"] for p in speed], 0),
             span([p["L"] for p in steering], 3),
-            f"{_dash([1000 * p['tau'] for p in steering], 0)} + "
-            f"{_dash([1000 * p['theta'] for p in steering], 0)}",
+            (f"{_dash([1000 * p['tau'] for p in steering], 0)} + "
+             f"{_dash([1000 * p['theta'] for p in steering], 0)}"),
             f"{step['overshoot_pct']:.2f}% / {step['settling_time_s']:.2f} s",
             " / ".join(f"{h['settling_time_s']:.2f}" for h in heading) + f" ({spec:.2f})",
             f"{limits.get('lateral_back_off', 1.0):.3f}",
@@ -484,14 +484,14 @@ def _vehicle_column(r: dict[str, Any]) -> list[str]:
         " / ".join(f"{b['abs']['distance_over_limit']:.3f}" for b in _braking(r, 25.0)),
         no_abs(15.0), no_abs(25.0),
         " / ".join(f"{b['abs']['mfdd_mu_g']:.3f}" for b in _braking(r, 15.0)),
-        f"{turn['abs']['circle_heading_share']:.2f} / {turn['no_abs']['circle_heading_share']:.2f}"
-        f" ({turn['multi_body_no_abs']['circle_heading_share']:.2f})",
-        f"{no_tc['time_to_yaw_0.5_rad_s']:.2f} s "
-        f"({power['multi_body_no_traction_control']['time_to_yaw_0.5_rad_s']:.2f} s); "
-        f"{power['traction_control']['time_to_yaw_0.5_rad_s']:.2f} s",
-        f"{step['no_assists']['path_deviation_m']:.3f} m ({mb_step['path_deviation_m']:.3f}), "
-        f"{step['no_assists']['offset_from_dry_at_end_m']:+.3f} m "
-        f"({mb_step['offset_from_dry_at_end_m']:+.3f})",
+        (f"{turn['abs']['circle_heading_share']:.2f} / {turn['no_abs']['circle_heading_share']:.2f}"
+         f" ({turn['multi_body_no_abs']['circle_heading_share']:.2f})"),
+        (f"{no_tc['time_to_yaw_0.5_rad_s']:.2f} s "
+         f"({power['multi_body_no_traction_control']['time_to_yaw_0.5_rad_s']:.2f} s); "
+         f"{power['traction_control']['time_to_yaw_0.5_rad_s']:.2f} s"),
+        (f"{step['no_assists']['path_deviation_m']:.3f} m ({mb_step['path_deviation_m']:.3f}), "
+         f"{step['no_assists']['offset_from_dry_at_end_m']:+.3f} m "
+         f"({mb_step['offset_from_dry_at_end_m']:+.3f})"),
         f"{accel['mujoco_seconds_1_m_s_to_50_kmh']:.2f} ({mb_accel})",
         f"{sum(r['checks'].values())} of {len(r['checks'])}",
     ]
@@ -507,12 +507,12 @@ def vehicle_checks(src: Sources) -> str:
         "full brake without ABS from 15 m/s, same (MB's in brackets)",
         "... from 25 m/s",
         "mean fully developed deceleration with ABS from 15 m/s, mu 1 / 0.5 / 0.2 (mu g = 1)",
-        "braking in a turn (15 m/s, 57 m circle, mu 1): heading turned from pedal to stop over "
-        "the circle's; ABS / no ABS (MB no ABS)",
-        "power on in a turn (mu 0.2, 4 m/s, full throttle): time to 0.5 rad of yaw without "
-        "traction control (MB); with it",
-        "mu 1 -> 0.2 halfway through a 3 s lane change at 50 km/h: largest deviation from the "
-        "dry path (MB), end offset (MB)",
+        ("braking in a turn (15 m/s, 57 m circle, mu 1): heading turned from pedal to stop over "
+         "the circle's; ABS / no ABS (MB no ABS)"),
+        ("power on in a turn (mu 0.2, 4 m/s, full throttle): time to 0.5 rad of yaw without "
+         "traction control (MB); with it"),
+        ("mu 1 -> 0.2 halfway through a 3 s lane change at 50 km/h: largest deviation from the "
+         "dry path (MB), end offset (MB)"),
         "1 m/s to 50 km/h, full throttle (s)",
         "checks passed",
     ]
@@ -576,8 +576,7 @@ def differences(root: str | Path = ".") -> list[str]:
         where = str(path.relative_to(root))
         for block in blocks:
             sources, body = _generated(block, src, where)
-            committed = "\n".join((f"<!-- report: {block.name} from "
-                                   f"{', '.join(block.sources)} -->", *block.body))
+            committed = "\n".join((begin_marker(block.name, block.sources), *block.body))
             generated = begin_marker(block.name, sources) + "\n" + body.rstrip("\n")
             diff = first_difference(committed, generated)
             if diff is not None:

@@ -40,7 +40,7 @@ def test_a_scenario_file_is_recorded_as_a_file(tmp_path):
 
 def test_code_version_is_the_checkouts_git_describe():
     described = subprocess.run(["git", "describe", "--always", "--dirty", "--abbrev=12"],
-                               capture_output=True, text=True).stdout.strip()
+                               capture_output=True, text=True, check=False).stdout.strip()
     if described:
         assert code_version() == "git " + described
     assert provenance(resumed=True)["resumed"] is True
