@@ -247,6 +247,24 @@ def mpc_tracking(src: Sources) -> str:
     return markdown_table(["", "PID (tuned)", "MPC"], [list(r) for r in rows])
 
 
+def mpc_headline(src: Sources) -> str:
+    """README: the MPC against PID in a sentence, from the same files as docs/mpc.md."""
+    pid, mpc = (src.json(n) for n in MPC)
+
+    def cm(m: dict[str, Any]) -> str:
+        return (f"{100 * m['lateral_rms_follow_m']:.2g} / "
+                f"{100 * m['lateral_rms_change_m']:.3g} cm")
+
+    return _wrap(
+        "MPC against PID tracking, the slot rule over the same 200 episodes "
+        "(`results/mpc/report.md`, docs/mpc.md): lateral RMS error "
+        f"{cm(mpc)} (lane following / lane changes) against {cm(pid)}, lateral jerk RMS "
+        f"{mpc['jerk_lat_rms']:.2f} against {pid['jerk_lat_rms']:.2f} m/s³, at "
+        f"{span(_runs(src, BENCH_RUNS, 'mpc_realtime_factor'), 0, suffix='x')} real time "
+        f"against the PID env's {span(_runs(src, BENCH_RUNS, 'realtime_factor'), 0, suffix='x')}"
+        " in the same runs (docs/performance.md).")
+
+
 def _runs(src: Sources, names: tuple[str, ...], key: str) -> list[float]:
     return [src.json(n)[key] for n in names]
 
@@ -522,6 +540,7 @@ def vehicle_checks(src: Sources) -> str:
 
 
 BLOCKS: dict[str, BlockSpec] = {
+    "mpc-headline": BlockSpec(MPC + BENCH_RUNS, mpc_headline),
     "mpc-comparison": BlockSpec(MPC_RUNS, mpc_comparison),
     "mpc-bench-runs": BlockSpec(BENCH_RUNS, mpc_bench_runs),
     "cell-wall-times": BlockSpec((TABLE,), cell_wall_times),
