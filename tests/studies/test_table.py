@@ -94,6 +94,7 @@ def test_small_grid_on_both_runners_gives_the_same_table_and_resumes(tmp_path):
                     *local.glob("cells/*/run/config.json")]:
         record = json.loads(written.read_text())
         record.pop("command", None)  # the command line as given
+        record.get("provenance", {}).pop("command", None)  # the same line, in the provenance
         assert str(tmp_path) not in json.dumps(record)  # no path of this machine
     pytest.importorskip("ray")
     assert main(["table", *ARGS, "--runner", "ray", "--out", str(ray_dir)]) == 0
