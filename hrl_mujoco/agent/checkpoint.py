@@ -32,21 +32,22 @@ def checkpoint_file(path: str | os.PathLike) -> Path:
 
 
 def training_checkpoint(*, method: str, obs_size: int, obs_scale: Any, history: int, hierarchical: bool,
-                        lstm_size: int, hidden: tuple[int, ...], env_overrides: dict[str, Any],
+                        lstm_size: int, hidden: tuple[int, ...], n_options: int,
+                        env_overrides: dict[str, Any],
                         scenario: dict[str, Any], args: dict[str, Any], episode: int,
                         agent: dict[str, Any], replay: dict[str, Any], progress: dict[str, Any],
                         rng: dict[str, Any], demo_replay: dict[str, Any] | None = None
                         ) -> dict[str, Any]:
     """The checkpoint of a training run (the schema, version ``VERSION``): what a greedy policy
-    needs (method, observation size and scale, history, network shape, the scenario fields it
-    runs with), and what ``--resume`` needs (arguments, scenario, episodes done, agent and
-    replay states (the learner's, and the kept warm-start episodes' or None), epsilon and
-    counters, RNG states). Plain tensors and Python values only."""
+    needs (method, observation size and scale, history, network shape and option count, the
+    scenario fields it runs with), and what ``--resume`` needs (arguments, scenario, episodes
+    done, agent and replay states (the learner's, and the kept warm-start episodes' or None),
+    epsilon and counters, RNG states). Plain tensors and Python values only."""
     return {
         "format": FORMAT, "version": VERSION, "method": method, "obs_size": obs_size,
         "history": history, "obs_scale": [float(s) for s in obs_scale],
         "network": {"hierarchical": hierarchical, "lstm_size": lstm_size,
-                    "hidden": list(hidden)},
+                    "hidden": list(hidden), "n_options": n_options},
         "env_overrides": env_overrides, "noise_std": env_overrides["noise_std"],
         "scenario": scenario, "args": args, "episode": episode, "agent": agent,
         "replay": replay, "demo_replay": demo_replay, "progress": progress, "rng": rng,
@@ -99,7 +100,8 @@ def export_policy(checkpoint: str | os.PathLike, policy: str | os.PathLike) -> N
     ckpt = load_checkpoint(checkpoint)
     kept = {k: ckpt[k] for k in ("format", "version", "method", "obs_size", "history",
                                  "obs_scale", "network", "env_overrides", "noise_std",
-                                 "scenario", "args", "episode")}
+                                 "scenario", "args", "episode") + tuple(
+                                     k for k in ("scenario_files",) if k in ckpt)}
     kept["agent"] = {"levels": {name: {"online": level["online"]}
                                 for name, level in ckpt["agent"]["levels"].items()}}
     save_checkpoint(policy, kept)

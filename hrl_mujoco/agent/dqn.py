@@ -115,13 +115,14 @@ def _one_hot(index: torch.Tensor, n: int) -> torch.Tensor:
 
 
 class HierarchicalDDQN:
-    """Options network Q^o(h) over 2 options, planner network Q^p(h, o) over 3 choices."""
+    """Options network Q^o(h) over ``n_options`` options (2 in the lane-change env, 3 on
+    CommonRoad scenario files), planner network Q^p(h, o) over 3 choices."""
 
     hierarchical = True
 
     def __init__(self, obs_scale: np.ndarray, history: int, cfg: DQNConfig,
-                 trainable: bool = True):
-        self.cfg = cfg
+                 trainable: bool = True, n_options: int = N_OPTIONS):
+        self.cfg, self.n_options = cfg, n_options
 
         def level(n_values: int, cond: int) -> Level:
             def net() -> QNetwork:
@@ -129,7 +130,7 @@ class HierarchicalDDQN:
 
             return Level(net(), net(), cfg, trainable)
 
-        self.levels = {"options": level(N_OPTIONS, 0), "planner": level(N_CHOICES, N_OPTIONS)}
+        self.levels = {"options": level(n_options, 0), "planner": level(N_CHOICES, n_options)}
         self.updates = 0
 
     @torch.no_grad()
@@ -138,13 +139,13 @@ class HierarchicalDDQN:
         """Epsilon-greedy at both levels (Algorithm 1, lines 9-10); epsilon 0 is greedy."""
         h = torch.from_numpy(history).unsqueeze(0)
         if rng.random() < epsilon:
-            option = int(rng.integers(N_OPTIONS))
+            option = int(rng.integers(self.n_options))
         else:
             option = int(self.levels["options"].online(h).argmax(1))
         if rng.random() < epsilon:
             choice = int(rng.integers(N_CHOICES))
         else:
-            g = _one_hot(torch.tensor([option]), N_OPTIONS)
+            g = _one_hot(torch.tensor([option]), self.n_options)
             choice = int(self.levels["planner"].online(h, g).argmax(1))
         return option, choice
 
@@ -167,11 +168,11 @@ class HierarchicalDDQN:
         # Planner level: eq. 1 with the planner reward, conditioned on the option taken now and
         # on the online network's greedy option in the next state.
         with torch.no_grad():
-            g_next = _one_hot(q_next_online.argmax(1), N_OPTIONS)
+            g_next = _one_hot(q_next_online.argmax(1), self.n_options)
             y_planner = double_dqn_target(batch.reward_planner / cfg.reward_scale, done,
                                           gamma, planner.online(h_next, g_next),
                                           planner.target(h_next, g_next))
-        g = _one_hot(batch.option, N_OPTIONS)
+        g = _one_hot(batch.option, self.n_options)
         q_choices = planner.online(h, g)
         q_planner = q_choices.gather(1, batch.choice[:, None]).squeeze(1)
         loss_planner = F.mse_loss(q_planner, y_planner)
@@ -215,14 +216,15 @@ class HierarchicalDDQN:
 
 
 class FlatDDQN(HierarchicalDDQN):
-    """One network over the 6 (option, choice) pairs, trained on the summed reward (ddqn-pid)."""
+    """One network over the n_options x 3 (option, choice) pairs (6 in the lane-change env),
+    trained on the summed reward (ddqn-pid)."""
 
     hierarchical = False
 
     def __init__(self, obs_scale: np.ndarray, history: int, cfg: DQNConfig,
-                 trainable: bool = True):
-        self.cfg = cfg
-        n = N_OPTIONS * N_CHOICES
+                 trainable: bool = True, n_options: int = N_OPTIONS):
+        self.cfg, self.n_options = cfg, n_options
+        n = n_options * N_CHOICES
 
         def net() -> QNetwork:
             return QNetwork(obs_scale, history, n, 0, cfg.lstm_size, cfg.hidden)
@@ -234,7 +236,7 @@ class FlatDDQN(HierarchicalDDQN):
     def act(self, history: np.ndarray, epsilon: float, rng: np.random.Generator
             ) -> tuple[int, int]:
         if rng.random() < epsilon:
-            action = int(rng.integers(N_OPTIONS * N_CHOICES))
+            action = int(rng.integers(self.n_options * N_CHOICES))
         else:
             action = int(self.levels["flat"].online(torch.from_numpy(history)[None]).argmax(1))
         return divmod(action, N_CHOICES)
@@ -258,8 +260,9 @@ class FlatDDQN(HierarchicalDDQN):
 
 
 def make_agent(hierarchical: bool, obs_scale: np.ndarray, history: int, cfg: DQNConfig,
-               trainable: bool = True) -> HierarchicalDDQN:
-    return (HierarchicalDDQN if hierarchical else FlatDDQN)(obs_scale, history, cfg, trainable)
+               trainable: bool = True, n_options: int = N_OPTIONS) -> HierarchicalDDQN:
+    return (HierarchicalDDQN if hierarchical else FlatDDQN)(obs_scale, history, cfg, trainable,
+                                                            n_options)
 
 
 def parse_hidden(text: str) -> tuple[int, ...]:

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from hrl_mujoco.agent.checkpoint import checkpoint_file, load_checkpoint
-from hrl_mujoco.agent.dqn import DQNConfig, HierarchicalDDQN, make_agent
+from hrl_mujoco.agent.dqn import N_OPTIONS, DQNConfig, HierarchicalDDQN, make_agent
 from hrl_mujoco.agent.history import History
 from hrl_mujoco.base.errors import UserError
 from hrl_mujoco.envs.config import fields_before
@@ -55,7 +55,8 @@ def load_checkpoint_policy(path: str | os.PathLike, method: str | None = None,
         cfg = DQNConfig(lstm_size=int(net["lstm_size"]),
                         hidden=tuple(int(h) for h in net["hidden"]))
         agent = make_agent(bool(net["hierarchical"]), np.asarray(ckpt["obs_scale"]),
-                           int(ckpt["history"]), cfg, trainable=False)
+                           int(ckpt["history"]), cfg, trainable=False,
+                           n_options=int(net.get("n_options", N_OPTIONS)))
         agent.load_policy_state({name: level["online"]
                                  for name, level in ckpt["agent"]["levels"].items()})
         meta = {k: ckpt[k] for k in ("method", "noise_std", "env_overrides", "history",

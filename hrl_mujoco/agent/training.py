@@ -301,9 +301,7 @@ class Trainer:
         import torch
 
         from hrl_mujoco.agent.dqn import make_agent
-        from hrl_mujoco.agent.policies import rule_policy
         from hrl_mujoco.agent.replay import EpisodicReplayBuffer
-        from hrl_mujoco.envs.lane_change import LaneChangeEnv, obs_scale
 
         check_config(a)
         self.args, self.spec = a, METHODS[a.method]
@@ -311,7 +309,7 @@ class Trainer:
                                                          noise_std=noise_std)
         # What a greedy policy of this run needs to rebuild its env (the checkpoint keeps it).
         self.env_overrides: dict[str, Any] = {**config.overrides(), "noise_std": noise_std}
-        self.env = LaneChangeEnv(config=config)  # loads the gains file
+        self.env = self._make_env(config)  # loads the gains file
         self.randomized = parse_randomize(a.randomize)
         self.scenario = config.to_dict()
         self.history_length = self.env.config.observation.obs_history
@@ -323,17 +321,18 @@ class Trainer:
         torch.use_deterministic_algorithms(True)
         self.rng = np.random.default_rng(np.random.SeedSequence([a.seed]))  # exploration, replay
 
-        self.obs_scale = obs_scale(self.env.config)
+        self.obs_scale = self._obs_scale()
         self.dqn = dqn_config(a)
+        self.n_options = int(self.env.action_space.nvec[0])  # the env's options: 2 here
         self.agent = make_agent(self.spec.hierarchical, self.obs_scale, self.history_length,
-                                self.dqn)
+                                self.dqn, n_options=self.n_options)
         self.buffer = EpisodicReplayBuffer(a.buffer_size, self.env.obs_size, self.history_length)
         # The warm-start episodes again, never overwritten by the learner's (demo_margin > 0).
         self.demos = (EpisodicReplayBuffer(a.buffer_size, self.env.obs_size, self.history_length)
                       if self.dqn.demo_margin > 0.0 else None)
         self.pretrain_updates = int(method_default(a, "pretrain_updates"))
         self.pretrained = 0  # pre-training updates done
-        self.warm_policy = rule_policy(self.spec.rule, self.env.config)
+        self.warm_policy = self._warm_policy()
         self.epsilon, self.env_steps, self.update_credit, self.start = a.epsilon_start, 0, 0.0, 0
         self.recent: deque[tuple[bool, bool, float]] = deque(maxlen=WINDOW)  # success, coll., ret.
         if ckpt is not None:
@@ -344,6 +343,26 @@ class Trainer:
         from hrl_mujoco.agent.history import History
 
         return History(self.history_length)
+
+    # --- the env the run trains in (hrl_mujoco/agent/scenario_training.py: scenario files) ---
+    def _make_env(self, config: ScenarioConfig) -> Any:
+        from hrl_mujoco.envs.lane_change import LaneChangeEnv
+
+        return LaneChangeEnv(config=config)
+
+    def _obs_scale(self) -> np.ndarray:
+        from hrl_mujoco.envs.lane_change import obs_scale
+
+        return obs_scale(self.env.config)
+
+    def _warm_policy(self) -> Any:
+        from hrl_mujoco.agent.policies import rule_policy
+
+        return rule_policy(self.spec.rule, self.env.config)
+
+    def _recorded_extra(self) -> dict[str, Any]:
+        """Entries config.json and the checkpoint hold beside the common ones."""
+        return {}
 
     # --- set-up -------------------------------------------------------------------------------
     def _prepare_out(self) -> dict[str, Any] | None:
@@ -423,7 +442,8 @@ class Trainer:
         payload = training_checkpoint(
             method=a.method, obs_size=len(self.obs_scale), obs_scale=self.obs_scale, history=self.history_length,
             hierarchical=self.spec.hierarchical, lstm_size=self.dqn.lstm_size,
-            hidden=self.dqn.hidden, env_overrides=self.env_overrides, scenario=self.scenario,
+            hidden=self.dqn.hidden, n_options=self.n_options, env_overrides=self.env_overrides,
+            scenario=self.scenario,
             args=recorded_args(a), episode=episodes_done, agent=self.agent.state_dict(),
             replay=self.buffer.state_dict(),
             demo_replay=None if self.demos is None else self.demos.state_dict(),
@@ -433,7 +453,7 @@ class Trainer:
                       "recent_collision": [r[1] for r in recent],
                       "recent_return": [r[2] for r in recent]},
             rng={"torch": torch.get_rng_state(), "numpy": self.rng.bit_generator.state})
-        save_checkpoint(self.out / FILENAME, payload)
+        save_checkpoint(self.out / FILENAME, {**payload, **self._recorded_extra()})
 
     # --- the loop -----------------------------------------------------------------------------
     def run(self) -> dict[str, Any]:
@@ -448,7 +468,7 @@ class Trainer:
             "args": recorded_args(a), "method": dataclasses.asdict(self.spec),
             "env_overrides": self.env_overrides, "scenario": self.scenario,
             "history": self.history_length, "versions": library_versions(),
-            "gains_file": self.env.gains_file})
+            "gains_file": self.env.gains_file, **self._recorded_extra()})
         self.log = RunLog(self.out, self._columns(), self.start,
                           track=dataclasses.asdict(a) if a.track else None)
         bar = tqdm(range(self.start, a.episodes), initial=self.start, total=a.episodes,

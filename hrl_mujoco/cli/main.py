@@ -380,13 +380,24 @@ def cmd_train(a: TrainArgs) -> int:
 
     if a.noise_std is not None and not a.noise_std >= 0.0:
         raise UserError(f"--noise-std must be >= 0, got {a.noise_std!r}")
-    config = a.scenario_config()
+    files = is_scenario_file(a.scenario)
+    config = file_config(a) if files else a.scenario_config()
     if not a.quiet:
         from hrl_mujoco.studies.pipeline import training_note
 
-        print(f"train: {training_note(a.warmup_episodes)}", file=sys.stderr)
+        note = training_note(a.warmup_episodes)
+        if files:
+            note = note.replace("the slot rule", "the CommonRoad rule").replace(
+                "success", "success (goal)", 1)
+        print(f"train: {note}", file=sys.stderr)
     try:
-        summary = train(a.train_config(), config, a.noise_level())
+        if files:
+            from hrl_mujoco.agent.scenario_training import train_scenarios
+
+            summary = train_scenarios(a.train_config(), scenario_paths(a.scenario), config,
+                                      a.noise_level())
+        else:
+            summary = train(a.train_config(), config, a.noise_level())
     except KeyboardInterrupt as exc:  # the checkpoint is saved; training said where
         return 128 + getattr(exc, "signum", 2)  # 130 for SIGINT, 143 for SIGTERM
     _print_json(summary)

@@ -1,0 +1,119 @@
+"""``hrl-mujoco train --scenario FILE.xml|FOLDER|A.xml,B.xml``: the lane-change training loop
+(hrl_mujoco/agent/training.py, Algorithm 1) on CommonRoad scenario files.
+
+The env is ``ScenarioTaskEnv`` (hrl_mujoco/envs/commonroad/task.py): the files' episodes with
+the scenario-file rewards; each training episode's env seed (``episode_seed``) draws its file.
+The agent's option count is the env's (3: follow, change left, change right) and its input the
+39-value observation, scaled by ``OBS_SCALE``. The warm-start episodes act with the CommonRoad
+rule (hrl_mujoco/agent/commonroad_rule.py); ``--demo-margin`` / ``--pretrain-updates`` learn
+from them as DQfD does, as for the lane-change methods. Checkpoints, ``--resume`` and
+progress.csv are the lane-change training's; config.json and the checkpoint also hold
+``scenario_files`` and ``scenario_ids``, and a resume must name the same files.
+
+Methods: the waypoint methods over PID tracking (hddqn-pid-lstm, hddqn-pid, ddqn-pid).
+hddqn drives direct-control primitives and hddqn-mpc-lstm an MPC, which the scenario-file env
+does not have; both are refused.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hrl_mujoco.agent.commonroad_rule import commonroad_rule
+from hrl_mujoco.agent.methods import METHODS
+from hrl_mujoco.agent.training import TrainConfig, Trainer
+from hrl_mujoco.base.errors import UserError
+from hrl_mujoco.envs.config import ScenarioConfig
+
+SCENARIO_METHODS = ("hddqn-pid-lstm", "hddqn-pid", "ddqn-pid")
+REFUSED = {"hddqn": "it drives direct-control primitives, which the scenario-file env does "
+                    "not have (its actions are PID-tracked waypoints)",
+           "hddqn-mpc-lstm": "it tracks with the MPC, and the scenario-file env tracks with "
+                             "the PID pair only"}
+
+
+class CommonRoadRulePolicy:
+    """The CommonRoad rule as an observation -> action policy of ``env`` (it reads the env's
+    state, not the observation)."""
+
+    def __init__(self, env: Any):
+        self.env = env
+
+    def reset(self) -> None:
+        pass
+
+    def __call__(self, obs: np.ndarray) -> tuple[int, int]:
+        return commonroad_rule(self.env)
+
+
+def check_scenario_training(a: TrainConfig, config: ScenarioConfig, noise_std: float) -> None:
+    """What training on scenario files cannot do, refused in one line (UserError)."""
+    if a.method in REFUSED:
+        raise UserError(f"--method {a.method} cannot train on scenario files: "
+                        f"{REFUSED[a.method]}; use one of {', '.join(SCENARIO_METHODS)}")
+    if a.randomize:
+        raise UserError("--randomize is not available with scenario files (the file gives "
+                        "the conditions)")
+    if noise_std:
+        raise UserError("observation noise is not available with scenario files: leave out "
+                        "--noise and --noise-std")
+    if config.vehicle.dynamics != "mujoco":
+        raise UserError(f"--dynamics {config.vehicle.dynamics}: training on scenario files "
+                        f"runs on MuJoCo only")
+    if config.control.controller != "pid" or config.control.mode != "pid":
+        raise UserError("scenario files are driven by PID-tracked waypoints: leave out "
+                        "--controller and control")
+
+
+class ScenarioTrainer(Trainer):
+    """``Trainer`` in ``ScenarioTaskEnv`` on ``files`` (a file, a folder or a list)."""
+
+    def __init__(self, a: TrainConfig, files: str | Path | list, scenario: ScenarioConfig |
+                 None = None, noise_std: float = 0.0):
+        config = scenario or ScenarioConfig()
+        if a.method in METHODS:
+            check_scenario_training(a, config.replace(**METHODS[a.method].env_overrides),
+                                    noise_std)
+        self.files = files
+        super().__init__(a, config, noise_std)
+
+    def _make_env(self, config: ScenarioConfig) -> Any:
+        import warnings
+
+        from hrl_mujoco.envs.commonroad.task import ScenarioTaskEnv
+
+        with warnings.catch_warnings():  # the ignored elements: evaluate and bench list them
+            warnings.simplefilter("ignore")
+            return ScenarioTaskEnv(scenario=self.files, config=config)
+
+    def _obs_scale(self) -> np.ndarray:
+        from hrl_mujoco.envs.commonroad.task import obs_scale
+
+        return obs_scale()
+
+    def _warm_policy(self) -> Any:
+        return CommonRoadRulePolicy(self.env)
+
+    def _recorded_extra(self) -> dict[str, Any]:
+        return {"scenario_files": [str(p) for p in self.env.files],
+                "scenario_ids": [sc.scenario_id for sc in self.env.scenarios]}
+
+    def _prepare_out(self) -> dict[str, Any] | None:
+        ckpt = super()._prepare_out()
+        if ckpt is not None:
+            theirs = ckpt.get("scenario_ids")
+            mine = self._recorded_extra()["scenario_ids"]
+            if theirs != mine:
+                raise UserError(f"{self.out} was trained on scenarios {theirs}, not {mine}; "
+                                f"it cannot be resumed on these files")
+        return ckpt
+
+
+def train_scenarios(a: TrainConfig, files: str | Path | list,
+                    scenario: ScenarioConfig | None = None, noise_std: float = 0.0
+                    ) -> dict[str, Any]:
+    """Algorithm 1 on scenario files (``train`` for them); returns the summary."""
+    return ScenarioTrainer(a, files, scenario, noise_std).run()

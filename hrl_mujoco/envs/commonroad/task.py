@@ -1,0 +1,124 @@
+"""The training task on CommonRoad scenario files: named reward terms at the two levels of the
+hierarchical action, and the observation's normalisation for the agents' networks.
+
+``ScenarioTaskEnv`` is ``CommonRoadEnv`` (hrl_mujoco/envs/commonroad/env.py) with these rewards:
+its episodes, actions, observations and ends are the same. As in the lane-change task
+(hrl_mujoco/envs/task.py) a step's reward is the sum of an option reward (what the option
+achieved: progress, route, the episode's outcome) and a planner reward (how the waypoint was
+driven: time, comfort, the outcome's penalty), each a dict of named terms in ``info``:
+
+option terms
+    ``progress``   per m driven along the lane's centre line (the ego's lane at the step's
+                   start, its route successors included: the route towards the goal)
+    ``route``      per lane change fewer still needed to reach the goal's lanelets (negative
+                   for one more; 0 where the goal has no position)
+    ``goal``       on reaching the goal region
+    ``collision``, ``off_road``, ``loss_of_control`` on that end (a MuJoCo fault, ``physics``,
+                   counts as a loss of control)
+planner terms
+    ``time``       per s of simulated time
+    ``comfort``    per (m/s^3)^2 s: the integral of the squared longitudinal jerk over the step
+                   (jerk from the speed at the control rate)
+    ``collision``, ``off_road``, ``loss_of_control`` as above
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from hrl_mujoco.envs.commonroad.env import OBS_SIZE, CommonRoadEnv
+
+OPTION_TERMS = ("progress", "route", "goal", "collision", "off_road", "loss_of_control")
+PLANNER_TERMS = ("time", "comfort", "collision", "off_road", "loss_of_control")
+
+# Scale of each observation value for the networks' input (the observation divided by it):
+# speed, acceleration, yaw rate, lane offset, heading error, three curvatures, two edge
+# distances, goal distance and direction, goal flag, two lane flags, then per (lane, side)
+# gap, offset, relative speed, presence.
+OBS_SCALE = np.array([30.0, 5.0, 0.5, 2.0, 0.5, 0.05, 0.05, 0.05, 10.0, 10.0, 200.0, math.pi,
+                      1.0, 1.0, 1.0] + [100.0, 2.0, 10.0, 1.0] * 6, dtype=np.float64)
+assert len(OBS_SCALE) == OBS_SIZE
+
+
+@dataclasses.dataclass(frozen=True)
+class ScenarioRewards:
+    """The weights of the reward terms (module docstring)."""
+
+    progress: float = 5.0  # per m along the lane (the lane-change task's progress weight)
+    route: float = 50.0  # per lane change fewer to the goal
+    goal: float = 1000.0  # on reaching the goal (the lane-change task's success)
+    collision: float = -200.0  # on a collision, at each level
+    off_road: float = -200.0  # on leaving the road, at each level
+    loss_of_control: float = -200.0  # on a loss of control or a physics fault, at each level
+    time: float = -1.0  # per s of simulated time
+    comfort: float = -0.02  # per (m/s^3)^2 s of squared longitudinal jerk
+
+
+def step_rewards(w: ScenarioRewards, termination: str | None, progress: float,
+                 changes_before: float, changes_after: float, duration: float,
+                 jerk_sq_integral: float) -> tuple[dict[str, float], dict[str, float]]:
+    """The option and planner terms of one step."""
+    ended = {"collision": termination == "collision", "off_road": termination == "off_road",
+             "loss_of_control": termination in ("loss_of_control", "physics")}
+    fewer = (changes_before - changes_after
+             if math.isfinite(changes_before) and math.isfinite(changes_after) else 0.0)
+    option = {"progress": w.progress * progress, "route": w.route * fewer,
+              "goal": w.goal * (termination == "goal"),
+              **{k: getattr(w, k) * v for k, v in ended.items()}}
+    planner = {"time": w.time * duration, "comfort": w.comfort * jerk_sq_integral,
+               **{k: getattr(w, k) * v for k, v in ended.items()}}
+    return ({k: float(option[k]) for k in OPTION_TERMS},
+            {k: float(planner[k]) for k in PLANNER_TERMS})
+
+
+class ScenarioTaskEnv(CommonRoadEnv):
+    """``CommonRoadEnv`` with the training rewards; ``info`` adds ``reward_option``,
+    ``reward_planner``, ``reward_terms`` ({'option': ..., 'planner': ...}), ``step_duration``
+    and ``sim_time`` [s], and the lane-change env's ``lane_invasion`` (False: not judged on
+    scenario files) and ``min_gap`` (inf: not measured) so the same episode loop runs it."""
+
+    def __init__(self, *args: Any, rewards: ScenarioRewards | None = None, **kwargs: Any):
+        super().__init__(*args, **kwargs)
+        self.rewards = rewards or ScenarioRewards()
+        self.obs_size = OBS_SIZE
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        obs, info = super().reset(seed=seed, options=options)
+        return obs, self._task_info(info, {k: 0.0 for k in OPTION_TERMS},
+                                    {k: 0.0 for k in PLANNER_TERMS}, 0.0)
+
+    def step(self, action):
+        if self._done:
+            return super().step(action)  # raises
+        lane, net = self.lane, self.scenario.network
+        ego = self.physics.ego()
+        s_before, _ = lane.project(ego.x, ego.y)
+        changes_before = net.lane_changes_to_goal(self.lanelet)
+        t_before, jerk_before = self.physics.time, self.jerk_sq
+        obs, _, terminated, truncated, info = super().step(action)
+        ego = self.physics.ego()
+        s_after, _ = lane.project(ego.x, ego.y)
+        duration = self.physics.time - t_before
+        option, planner = step_rewards(
+            self.rewards, self.termination, s_after - s_before, changes_before,
+            net.lane_changes_to_goal(self.lanelet), duration,
+            (self.jerk_sq - jerk_before) * self.config.control.control_period)
+        info = self._task_info(info, option, planner, duration)
+        return obs, info["reward_option"] + info["reward_planner"], terminated, truncated, info
+
+    def _task_info(self, info: dict[str, Any], option: dict[str, float],
+                   planner: dict[str, float], duration: float) -> dict[str, Any]:
+        return {**info, "reward_option": sum(option.values()),
+                "reward_planner": sum(planner.values()),
+                "reward_terms": {"option": option, "planner": planner},
+                "step_duration": duration, "sim_time": self.physics.time,
+                "lane_invasion": False, "min_gap": math.inf}
+
+
+def obs_scale() -> np.ndarray:
+    """The networks' input scale for the 39-value observation (a copy)."""
+    return OBS_SCALE.copy()
