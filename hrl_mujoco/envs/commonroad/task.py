@@ -18,7 +18,8 @@ option terms
 planner terms
     ``time``       per s of simulated time
     ``comfort``    per (m/s^3)^2 s: the integral of the squared longitudinal jerk over the step
-                   (jerk from the speed at the control rate)
+                   (jerk from the speed at the control rate), at most ``comfort_bound`` in size
+                   per step (a MuJoCo fault's jerk would otherwise outweigh every other term)
     ``collision``, ``off_road``, ``loss_of_control`` as above
 """
 
@@ -56,6 +57,7 @@ class ScenarioRewards:
     loss_of_control: float = -200.0  # on a loss of control or a physics fault, at each level
     time: float = -1.0  # per s of simulated time
     comfort: float = -0.02  # per (m/s^3)^2 s of squared longitudinal jerk
+    comfort_bound: float = 100.0  # the comfort term's largest size in one step
 
 
 def step_rewards(w: ScenarioRewards, termination: str | None, progress: float,
@@ -69,7 +71,9 @@ def step_rewards(w: ScenarioRewards, termination: str | None, progress: float,
     option = {"progress": w.progress * progress, "route": w.route * fewer,
               "goal": w.goal * (termination == "goal"),
               **{k: getattr(w, k) * v for k, v in ended.items()}}
-    planner = {"time": w.time * duration, "comfort": w.comfort * jerk_sq_integral,
+    comfort = w.comfort * jerk_sq_integral
+    planner = {"time": w.time * duration,
+               "comfort": max(-w.comfort_bound, min(w.comfort_bound, comfort)),
                **{k: getattr(w, k) * v for k, v in ended.items()}}
     return ({k: float(option[k]) for k in OPTION_TERMS},
             {k: float(planner[k]) for k in PLANNER_TERMS})
