@@ -61,6 +61,7 @@ def load_checkpoint_policy(path: str | os.PathLike, method: str | None = None,
                                  for name, level in ckpt["agent"]["levels"].items()})
         meta = {k: ckpt[k] for k in ("method", "noise_std", "env_overrides", "history",
                                      "episode", "args", "obs_size")}
+        meta["scenario_files"] = list(ckpt.get("scenario_files") or [])
         # A run recorded before a default changed keeps the value it trained with.
         meta["env_overrides"] = {**fields_before(ckpt.get("scenario")), **meta["env_overrides"]}
     except (KeyError, TypeError, ValueError, RuntimeError) as exc:

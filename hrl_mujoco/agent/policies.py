@@ -278,7 +278,7 @@ def load_external_policy(spec: str) -> ExternalPolicy:
     return ExternalPolicy(act, spec)
 
 
-def load_policy(spec: str, config: ScenarioConfig | None = None
+def load_policy(spec: str, config: ScenarioConfig | None = None, scenario_files: bool = False
                 ) -> tuple[str, Any, ScenarioConfig]:
     """A rule method's name, a trained run folder or an outside policy -> (label, policy, the
     scenario it runs in).
@@ -286,7 +286,8 @@ def load_policy(spec: str, config: ScenarioConfig | None = None
     That scenario is the fields the method or run needs (control, gains; a run's noise is left
     out: the caller chooses the noise) with ``config``'s own fields (those apart from the
     defaults) on top. A rule is made for that scenario (its distances, vehicle). A bad or
-    missing checkpoint is a UserError.
+    missing checkpoint is a UserError, and so is a run trained on CommonRoad scenario files
+    where ``scenario_files`` is False, or one trained in the lane-change env where it is True.
     """
     from hrl_mujoco.agent.methods import METHODS, RULE_METHODS
 
@@ -302,6 +303,12 @@ def load_policy(spec: str, config: ScenarioConfig | None = None
     # The observation size is checked against the env the policy's own fields make (the
     # evaluation builds that env), when the env is built.
     policy = load_checkpoint_policy(spec)
+    trained_on_files = bool(policy.meta.get("scenario_files"))
+    if trained_on_files and not scenario_files:
+        raise UserError(f"{spec} was trained on CommonRoad scenario files: run it with "
+                        f"--scenario FILE.xml|FOLDER")
+    if scenario_files and not trained_on_files:
+        raise UserError(f"{spec} was trained in the lane-change env, not on scenario files")
     own = {k: v for k, v in policy.env_overrides.items() if k != "noise_std"}
     return policy_label(policy), policy, policy_scenario(own, config)
 

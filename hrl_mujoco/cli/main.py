@@ -292,19 +292,32 @@ def scenario_summary_line(metrics: dict[str, Any]) -> str:
             f"{metrics['wall_seconds']:.0f} s")
 
 
+def _scenario_policy(a: Any) -> tuple[str, Any, ScenarioConfig]:
+    """On scenario files: the CommonRoad rule (policy None), or the greedy policy of the run
+    in --checkpoint (trained on scenario files), with the scenario fields it runs with."""
+    if not a.checkpoint:
+        return "commonroad-rule", None, file_config(a)
+    from hrl_mujoco.agent.policies import load_policy
+
+    return load_policy(a.checkpoint, file_config(a), scenario_files=True)
+
+
 def cmd_evaluate(a: EvaluateArgs) -> int:
     from hrl_mujoco.studies.evaluation import evaluate_policy
 
     _check_positive("episodes", a.episodes)
     check_writable(_json_file(a.json))
     if is_scenario_file(a.scenario):
-        if a.checkpoint or a.policy or a.method != "slot-pid" or a.noise_level():
-            raise UserError("--scenario FILE.xml runs the CommonRoad rule: leave out --method, "
-                            "--checkpoint, --policy and the noise flags")
+        if a.policy or a.method != "slot-pid" or a.noise_level():
+            raise UserError("--scenario FILE.xml runs the CommonRoad rule, or a run trained on "
+                            "scenario files with --checkpoint DIR: leave out --method, "
+                            "--policy and the noise flags")
         from hrl_mujoco.studies.commonroad_study import evaluate_scenarios
 
+        label, policy, config = _scenario_policy(a)
         metrics = evaluate_scenarios(scenario_paths(a.scenario), a.episodes, a.seed,
-                                     file_config(a), progress=not a.quiet)
+                                     config, progress=not a.quiet, policy=policy,
+                                     label=label)
         line = scenario_summary_line(metrics)
     else:
         metrics = evaluate_policy(a.policy or a.checkpoint or a.method, a.episodes, a.seed,
@@ -329,14 +342,16 @@ def cmd_render(a: RenderArgs) -> int:
     _check_positive("episodes", a.episodes)
     check_writable(_json_file(a.json))
     if is_scenario_file(a.scenario):
-        if a.checkpoint or a.policy or a.compare or a.method != "slot-pid":
-            raise UserError("--scenario FILE.xml renders the CommonRoad rule: leave out "
-                            "--method, --checkpoint, --policy and --compare")
+        if a.policy or a.compare or a.method != "slot-pid":
+            raise UserError("--scenario FILE.xml renders the CommonRoad rule, or a run "
+                            "trained on scenario files with --checkpoint DIR: leave out "
+                            "--method, --policy and --compare")
         from hrl_mujoco.studies.commonroad_study import render_scenarios
 
-        _print_json(render_scenarios(out, scenario_paths(a.scenario), file_config(a),
+        _, policy, config = _scenario_policy(a)
+        _print_json(render_scenarios(out, scenario_paths(a.scenario), config,
                                      camera=a.camera, width=a.width, height=a.height,
-                                     seed=a.seed, episodes=a.episodes))
+                                     seed=a.seed, episodes=a.episodes, policy=policy))
         return 0
     specs = ([s.strip() for s in a.compare.split(",")] if a.compare
              else [a.policy or a.checkpoint or a.method])
@@ -437,6 +452,10 @@ def cmd_transfer(a: TransferArgs) -> int:
     from hrl_mujoco.envs.scenarios import PRESETS, parse_set
     from hrl_mujoco.studies.transfer import TransferSettings, parse_list, run_transfer
 
+    if is_scenario_file(a.scenarios):
+        raise UserError("transfer on scenario files needs the single-track and kinematic "
+                        "models on them, which CommonRoad-v0 does not have: it runs on MuJoCo "
+                        "only")
     for name in ("seeds", "episodes", "eval_episodes"):
         _check_positive(name, getattr(a, name))
     _check_runner(a)

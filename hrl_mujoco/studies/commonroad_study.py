@@ -1,5 +1,6 @@
 """Evaluation and bench of CommonRoad scenario files (hrl_mujoco/envs/commonroad/env.py) with
-the rule policy for them (hrl_mujoco/agent/commonroad_rule.py).
+the rule policy for them (hrl_mujoco/agent/commonroad_rule.py) or a policy trained on them
+(``train --scenario``; any observation -> (option, choice) callable with ``reset()``).
 
 ``evaluate_scenarios`` gives the rates over seeded episodes and ``per_episode``: one record per
 episode with ``scenario_id``, ``termination`` (``goal`` at the goal region), ``start_x``,
@@ -26,12 +27,16 @@ from hrl_mujoco.sim.road_network import NetworkPhysics, NetworkSceneSpec
 TERMINATIONS = ("goal", "collision", "off_road", "loss_of_control", "physics", "timeout")
 
 
-def run_episode(env: CommonRoadEnv, seed: int) -> dict[str, Any]:
-    """One episode of the rule; its record (CommonRoadEnv.episode_record) and step count."""
-    env.reset(seed=seed)
+def run_episode(env: CommonRoadEnv, seed: int, policy: Any = None) -> dict[str, Any]:
+    """One episode of the rule (or of ``policy``); its record (CommonRoadEnv.episode_record)
+    and step count."""
+    obs, _ = env.reset(seed=seed)
+    if policy is not None:
+        policy.reset()
     steps = 0
     while True:
-        _, _, terminated, truncated, _ = env.step(commonroad_rule(env))
+        action = commonroad_rule(env) if policy is None else policy(obs)
+        obs, _, terminated, truncated, _ = env.step(action)
         steps += 1
         if terminated or truncated:
             break
@@ -41,20 +46,22 @@ def run_episode(env: CommonRoadEnv, seed: int) -> dict[str, Any]:
 
 
 def evaluate_scenarios(scenario: str | Path | list, episodes: int, seed: int,
-                       config: ScenarioConfig, progress: bool = True) -> dict[str, Any]:
-    """The rule on scenario files: episode k uses seed ``seed + k`` (which draws its file)."""
+                       config: ScenarioConfig, progress: bool = True, policy: Any = None,
+                       label: str = "commonroad-rule") -> dict[str, Any]:
+    """The rule (or ``policy``, named ``label``) on scenario files: episode k uses seed
+    ``seed + k`` (which draws its file)."""
     if episodes <= 0:
         raise ValueError(f"episodes must be > 0, got {episodes}")
     env = CommonRoadEnv(scenario=scenario, config=config)
     start = time.perf_counter()
     records = []
-    for k in tqdm(range(episodes), desc="commonroad-rule", unit="ep", disable=not progress,
+    for k in tqdm(range(episodes), desc=label, unit="ep", disable=not progress,
                   dynamic_ncols=True):
-        records.append(run_episode(env, seed + k))
+        records.append(run_episode(env, seed + k, policy))
     wall = time.perf_counter() - start
     counts = Counter(r["termination"] for r in records)
     n = len(records)
-    return {"method": "commonroad-rule", "episodes": n,
+    return {"method": label, "episodes": n,
             "goal_rate": 100.0 * counts["goal"] / n,
             "collision_rate": 100.0 * counts["collision"] / n,
             "off_road_rate": 100.0 * counts["off_road"] / n,
@@ -113,9 +120,9 @@ def raw_step_factor(phys: NetworkPhysics, replay, start, seconds: float = 2.0) -
 
 def render_scenarios(out: str | Path, scenario: str | Path | list, config: ScenarioConfig, *,
                      camera: str = "chase", width: int = 640, height: int = 480, seed: int = 0,
-                     episodes: int = 1) -> dict[str, Any]:
-    """The rule's episodes (seeds ``seed`` ...) rendered one after the other into ``out``
-    (MP4, one frame per control period)."""
+                     episodes: int = 1, policy: Any = None) -> dict[str, Any]:
+    """The rule's (or ``policy``'s) episodes (seeds ``seed`` ...) rendered one after the other
+    into ``out`` (MP4, one frame per control period)."""
     from hrl_mujoco.base.errors import UserError
     from hrl_mujoco.base.files import write_atomic
     from hrl_mujoco.envs.rendering import RenderError, select_backend
@@ -132,7 +139,7 @@ def render_scenarios(out: str | Path, scenario: str | Path | list, config: Scena
                             camera=camera, width=width, height=height)
     frames, summary = [], []
     for k in range(episodes):
-        record = run_episode(env, seed + k)
+        record = run_episode(env, seed + k, policy)
         frames.extend(env.render())
         summary.append({"seed": seed + k, **{key: record[key] for key in
                                              ("scenario_id", "termination", "time_s")}})
