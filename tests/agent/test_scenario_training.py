@@ -16,7 +16,6 @@ from hrl_mujoco.agent.dqn import DQNConfig, FlatDDQN, HierarchicalDDQN
 from hrl_mujoco.agent.run_log import CSV_NAME
 from hrl_mujoco.agent.scenario_training import train_scenarios
 from hrl_mujoco.agent.training import TrainConfig, Trainer
-from hrl_mujoco.base.errors import UserError
 from hrl_mujoco.cli import main
 from hrl_mujoco.envs.commonroad.task import (
     OBS_SCALE,
