@@ -31,6 +31,11 @@ longitudinal plan predicts (one set of matrices per stage of the horizon):
         e_psi' = g (delta_eff - delta_r),              g = u_k / (L cos^2 delta_r)
         e_y'   = u_k e_psi + b g (delta_eff - delta_r) + b u_k kappa    (the CG's side-slip)
 
+The reference path is a ``LanePath`` on the straight road (x along the road) or a
+``FrenetPath`` (controllers/curved_path.py): the same kind of path in a curved lane's frame,
+whose reference curvature kappa at each stage comes from both the lane's centre line and the
+path's offset from it; a straight centre line gives the LanePath's numbers to the bit.
+
 Discretisation is exact for held commands (zero-order hold): python-control's ``c2d`` of the
 lag with two integrators behind it gives the integral and double integral of delta_eff over a
 period, which enter e_psi and e_y with the stage's u_k and g; so every stage's matrices are
@@ -58,6 +63,7 @@ import control as ct
 import daqp
 import numpy as np
 
+from .curved_path import FrenetPath
 from .tracking import HOLD_SPEED, LanePath, SpeedReference
 
 EY, EPSI, DEFF, STEER = range(4)  # lateral states
@@ -422,12 +428,13 @@ class TrackingMPC:
 
     # --- one sample period ------------------------------------------------------------------
     def solve(self, x: float, y: float, yaw: float, speed: float, steer: float, accel: float,
-              steer_lag_state: float, path: LanePath, v_ref: np.ndarray, a_ref: np.ndarray
-              ) -> MPCResult:
+              steer_lag_state: float, path: LanePath | FrenetPath, v_ref: np.ndarray,
+              a_ref: np.ndarray) -> MPCResult:
         """One solve from the ego's CG (``x``, ``y`` [m], ``yaw`` [rad], ``speed`` [m/s]), the
         commands held now (``steer`` [rad], ``accel`` [m/s^2]), the steering lag's state
         [rad], the path, and the speed reference's next N values [m/s] and accelerations
-        [m/s^2]."""
+        [m/s^2]. With a ``FrenetPath`` the pose is in its lane's frame (x = s, y = d, yaw the
+        heading error to the centre line) and so is ``predicted``."""
         clock = _Clock()
         N, dt, lim = self.steps, self.dt, self.limits
         if not all(map(math.isfinite, (x, y, yaw, speed, steer, accel, steer_lag_state))):
@@ -441,13 +448,16 @@ class TrackingMPC:
         u = np.empty(N)
         u[0], u[1:] = speed, lon[:-1, SPEED]
         np.maximum(u, 0.0, out=u)
-        x_on, e_y = path.project(x, y)
-        steps = np.zeros(N + 1)  # the distances covered, from 0
-        np.cumsum(u * dt, out=steps[1:])
-        slope = path.slopes(x_on + steps[:-1])  # at the uncorrected points: dx = ds cos(heading)
-        np.cumsum(u * dt / np.sqrt(1.0 + slope * slope), out=steps[1:])
-        px = x_on + steps
-        py, heading, kappa = path.sample(px)
+        if isinstance(path, LanePath):
+            x_on, e_y = path.project(x, y)
+            steps = np.zeros(N + 1)  # the distances covered, from 0
+            np.cumsum(u * dt, out=steps[1:])
+            slope = path.slopes(x_on + steps[:-1])  # the uncorrected points: dx = ds cos(heading)
+            np.cumsum(u * dt / np.sqrt(1.0 + slope * slope), out=steps[1:])
+            px = x_on + steps
+            py, heading, kappa = path.sample(px)
+        else:  # in a curved lane's frame (controllers/curved_path.py)
+            x_on, e_y, px, py, heading, kappa = path.horizon(x, y, u * dt)
         delta_r = np.arctan(self.steering.L * kappa)
         A, B, c = self.lateral_matrices(u, delta_r[:-1], kappa[:-1])
         x_ref = np.zeros((N, 4))  # on the path, heading off it by the CG's side-slip
@@ -497,7 +507,7 @@ class MPCTracker:
         # The speed reference at the sample period, run N periods ahead (see _reference).
         self.speed_ref = SpeedReference(max_accel, max_decel, mpc.dt, max_jerk)
         self.lookahead_time, self.lookahead_min = lookahead_time, lookahead_min
-        self.path = LanePath(0.0, 0.0, 0.0, 0.0)
+        self.path: LanePath | FrenetPath = LanePath(0.0, 0.0, 0.0, 0.0)
         self.target_speed = 0.0
         # Counted until the caller takes them (hrl_mujoco/envs/actions.py, per env step):
         self.solve_seconds: list[float] = []  # each solve's wall time
@@ -517,7 +527,7 @@ class MPCTracker:
         self.status = "not run"
         self._period = 0
 
-    def set_target(self, path: LanePath, target_speed: float) -> None:
+    def set_target(self, path: LanePath | FrenetPath, target_speed: float) -> None:
         self.path = path
         self.target_speed = target_speed
 
