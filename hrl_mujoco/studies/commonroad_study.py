@@ -4,7 +4,10 @@ the rule policy for them (hrl_mujoco/agent/commonroad_rule.py).
 ``evaluate_scenarios`` gives the rates over seeded episodes and ``per_episode``: one record per
 episode with ``scenario_id``, ``termination`` (``goal`` at the goal region), ``start_x``,
 ``start_y``, ``start_speed`` (the ego's state at the first step, in the file's coordinates),
-``min_ttc_s`` and ``min_thw_s`` (None where no leader was met), ``time_s`` and ``rms_jerk``.
+``min_ttc_s`` and ``min_thw_s`` (None where no leader was met), ``time_s``, ``rms_jerk``,
+``controller`` and the lateral tracking figures (CommonRoadEnv's TrackingFigures); with the
+MPC the rates gain its solves pooled over the episodes (``mpc_solve_ms_p50/p95/max``, wall
+and CPU) and each record its solve and fallback counts.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from tqdm import tqdm
 
 from hrl_mujoco.agent.commonroad_rule import commonroad_rule
@@ -52,6 +56,8 @@ def evaluate_scenarios(scenario: str | Path | list, episodes: int, seed: int,
                   dynamic_ncols=True):
         records.append(run_episode(env, seed + k))
     wall = time.perf_counter() - start
+    solves = {key: [ms for r in records for ms in r.pop(key, [])]
+              for key in ("mpc_solve_ms", "mpc_solve_cpu_ms")}
     counts = Counter(r["termination"] for r in records)
     n = len(records)
     return {"method": "commonroad-rule", "episodes": n,
@@ -64,7 +70,30 @@ def evaluate_scenarios(scenario: str | Path | list, episodes: int, seed: int,
             "wall_seconds": wall, "seed": seed,
             "scenario_files": [str(p) for p in env.files],
             "vehicle": config.vehicle.name, "gains_file": env.gains_file,
+            "controller": config.control.controller, **tracking_summary(records, solves),
             "per_episode": records}
+
+
+def tracking_summary(records: list[dict[str, Any]], solves: dict[str, list[float]]
+                     ) -> dict[str, Any]:
+    """Over the episodes: the largest lateral tracking figures, the mean RMS jerk, and the
+    MPC's solves (counts, and percentiles of the pooled solve times where there are any)."""
+    def largest(key: str) -> float | None:
+        values = [r[key] for r in records if r.get(key) is not None]
+        return max(values) if values else None
+
+    out: dict[str, Any] = {"peak_offset_follow_m": largest("peak_offset_follow_m"),
+                           "peak_path_error_m": largest("peak_path_error_m"),
+                           "mean_rms_jerk": sum(r["rms_jerk"] for r in records) / len(records)}
+    if any("mpc_solves" in r for r in records):
+        out["mpc_solves"] = sum(r.get("mpc_solves", 0) for r in records)
+        out["mpc_fallbacks"] = sum(r.get("mpc_fallbacks", 0) for r in records)
+        for key, values in solves.items():
+            if values:
+                p50, p95 = np.percentile(values, [50, 95])
+                out.update({f"{key}_p50": float(p50), f"{key}_p95": float(p95),
+                            f"{key}_max": max(values)})
+    return out
 
 
 def bench_scenarios(scenario: str | Path | list, config: ScenarioConfig,
@@ -86,16 +115,22 @@ def bench_scenarios(scenario: str | Path | list, config: ScenarioConfig,
             env = CommonRoadEnv(scenario=path, config=config)
         raw = raw_step_factor(phys, env._replay_for(0), sc.start)
         sim = wall = 0.0
+        records = []
         for k in range(episodes):
             t = time.perf_counter()
             record = run_episode(env, k)
             wall += time.perf_counter() - t
             sim += record["time_s"]
+            records.append(record)
+        solves = {key: [ms for r in records for ms in r.pop(key, [])]
+                  for key in ("mpc_solve_ms", "mpc_solve_cpu_ms")}
+        mpc = ({key: value for key, value in tracking_summary(records, solves).items()
+                if key.startswith("mpc_")} if config.control.controller == "mpc" else {})
         out.append({"scenario_id": sc.scenario_id, "obstacles": len(sc.obstacles),
                     "read_seconds": t1 - t0, "build_seconds": t2 - t1,
                     "sim_seconds": sim, "wall_seconds": wall,
                     "realtime_factor": sim / wall if wall > 0 else None,
-                    "raw_mj_step_realtime_factor": raw})
+                    "raw_mj_step_realtime_factor": raw, **mpc})
     return {"scenarios": out}
 
 

@@ -11,7 +11,9 @@ or ``slower`` (-2 m/s), with the waypoint 1 s ahead at the target speed (at leas
 lane change, ``sharp``, ``normal`` or ``wide``: the change completed 2, 2.5 or 3 s ahead at the
 current speed (at least 10, 12, 14 m). Waypoints lie on the lanelet centre lines (the lane
 with its route successors), and the PID pair tracks them in the lane's frame (arc length s,
-offset d, heading error) with the lane's curvature as steering feedforward. A lane-following
+offset d, heading error) with the lane's curvature as steering feedforward, or, with the
+config's ``controller='mpc'``, the MPC does with the lane's curvature in its path model
+(controllers/curved_path.py). A lane-following
 step lasts until its waypoint is passed or 1 s; a lane change until its waypoint is passed or
 1 s after its planned time.
 
@@ -47,7 +49,9 @@ import gymnasium as gym
 import numpy as np
 import shapely
 
+from hrl_mujoco.controllers.curved_path import FrenetPath
 from hrl_mujoco.controllers.gains import load_gains
+from hrl_mujoco.controllers.mpc import MPCTracker
 from hrl_mujoco.controllers.tracking import LanePath, WaypointTracker
 from hrl_mujoco.envs.commonroad.lanes import Polyline
 from hrl_mujoco.envs.commonroad.reader import (
@@ -57,7 +61,7 @@ from hrl_mujoco.envs.commonroad.reader import (
     scenario_files,
 )
 from hrl_mujoco.envs.config import ScenarioConfig
-from hrl_mujoco.envs.control import gains_file, gains_path
+from hrl_mujoco.envs.control import MPCControl, gains_file, gains_path
 from hrl_mujoco.envs.scenarios import scenario_fields
 from hrl_mujoco.envs.task import sideslip
 from hrl_mujoco.sim.physics import EgoState
@@ -126,6 +130,9 @@ class CommonRoadEnv(gym.Env):
         self.vehicle = cfg.vehicle_params
         self.gains_file = gains_file(cfg)
         self.gains = load_gains(gains_path(cfg))
+        # The MPC (built once: its terminal costs take a moment), or None for the PID pair.
+        self._mpc = (MPCControl(cfg, self.gains).tracker if cfg.control.controller == "mpc"
+                     else None)
         self._physics: dict[int, NetworkPhysics] = {}
         self._replays: dict[int, ObstacleReplay] = {}
         self.action_space = gym.spaces.MultiDiscrete([3, 3])
@@ -163,11 +170,15 @@ class CommonRoadEnv(gym.Env):
         phys.reset(st.x, st.y, st.yaw, st.speed, st.yaw_rate, self._replay_for(self.index))
         self._ride_height = phys.ego_height()
         cfg = self.config
-        self.tracker = WaypointTracker(self.gains, cfg.control.control_period,
-                                       cfg.control.max_accel, cfg.control.max_decel,
-                                       cfg.control.lookahead_time, cfg.control.lookahead_min,
-                                       cfg.control.max_jerk)
+        self.tracker: WaypointTracker | MPCTracker = self._mpc or WaypointTracker(
+            self.gains, cfg.control.control_period, cfg.control.max_accel,
+            cfg.control.max_decel, cfg.control.lookahead_time, cfg.control.lookahead_min,
+            cfg.control.max_jerk)
         self.tracker.reset(st.speed)
+        self._tracking = TrackingFigures()
+        self._step_lane: Polyline | None = None
+        if self._mpc is not None:
+            self._mpc.solve_seconds, self._mpc.solve_cpu_seconds, self._mpc.fallbacks = [], [], 0
         ego = phys.ego()
         self.start_ego = ego
         self.lanelet = self.lanelet_at(ego.x, ego.y, ego.yaw)
@@ -196,17 +207,22 @@ class CommonRoadEnv(gym.Env):
         phys, cfg = self.physics, self.config
         ego = phys.ego()
         plan = self._plan(option, choice, ego)
-        self.tracker.set_target(plan.path, plan.target_speed)
+        mpc = self._mpc is not None
+        self.tracker.set_target(FrenetPath(plan.path, plan.lane.s, plan.lane.kappa) if mpc
+                                else plan.path, plan.target_speed)
+        self._step_lane = plan.lane
+        follow = plan.lanelet == self.lanelet
         t_start, speed_start = phys.time, ego.speed
         substeps = max(1, round(cfg.control.control_period / cfg.vehicle.physics_dt))
         termination = None
         s, d = plan.lane.project(ego.x, ego.y)
         while True:
-            heading = plan.lane.heading(s)
+            heading = smooth_heading(plan.lane, s) if mpc else plan.lane.heading(s)
             ahead = s + 0.3 * ego.speed
             steer, throttle, brake = self.tracker(s, d, heading_error(ego.yaw, heading),
                                                   ego.speed)
-            steer += self.physics.wheelbase * plan.lane.curvature(ahead)
+            if not mpc:
+                steer += self.physics.wheelbase * plan.lane.curvature(ahead)
             phys.set_ego_controls(steer, throttle, brake)
             t_before = phys.time
             phys.step(substeps)
@@ -220,6 +236,7 @@ class CommonRoadEnv(gym.Env):
             if termination is not None:
                 break
             s, d = plan.lane.project(ego.x, ego.y)
+            self._tracking.add(d, d - plan.path.y_at(s), follow)
             if s >= plan.end_s or phys.time - t_start >= plan.time_bound:
                 break
         if termination is None and phys.time >= self.scenario.time_limit - 1e-9:
@@ -259,10 +276,22 @@ class CommonRoadEnv(gym.Env):
         names = ("follow", "change left", "change right")
         choices = ("faster", "keep", "slower") if option == 0 else ("sharp", "normal", "wide")
         return FrameView(data=self.physics.data, time=self.physics.time, ego=self.physics.ego(),
-                         subtrajectory=None, predicted_path=None, stage_period=0.1,
+                         subtrajectory=None, predicted_path=self._predicted_world(),
+                         stage_period=self._mpc.mpc.dt if self._mpc else 0.1,
                          collision=self.termination == "collision", lane_invasion=False,
                          decision=f"{self.scenario.scenario_id}: {names[option]} / "
                                   f"{choices[choice]}")
+
+    def _predicted_world(self) -> np.ndarray | None:
+        """The MPC's predicted path (in the step's lane frame) in the file's x, y [m]."""
+        lane = self._step_lane
+        if self._mpc is None or self._mpc.predicted is None or lane is None:
+            return None
+        s, d = self._mpc.predicted[:, 0], self._mpc.predicted[:, 1]
+        heading = lane.headings(s)
+        i = np.clip(lane.s.searchsorted(s, side="right") - 1, 0, len(lane.seg_len) - 1)
+        base = lane.points[i] + (s - lane.s[i])[:, None] * lane.seg_dir[i]
+        return base + d[:, None] * np.stack([-np.sin(heading), np.cos(heading)], axis=1)
 
     def _frame(self) -> np.ndarray:
         if self.index not in self._renderers:
@@ -521,7 +550,53 @@ class CommonRoadEnv(gym.Env):
         return {"scenario_id": self.scenario.scenario_id, "termination": self.termination,
                 "start_x": st.x, "start_y": st.y, "start_speed": st.speed,
                 "min_ttc_s": ttc, "min_thw_s": thw, "time_s": self.physics.time,
-                "rms_jerk": math.sqrt(self.jerk_sq / self.jerk_n) if self.jerk_n else 0.0}
+                "rms_jerk": math.sqrt(self.jerk_sq / self.jerk_n) if self.jerk_n else 0.0,
+                "controller": self.config.control.controller, **self._tracking.record(),
+                **self._mpc_record()}
+
+    def _mpc_record(self) -> dict[str, Any]:
+        """The MPC's solves of the episode: count, failed ones, each one's wall and CPU time
+        [ms] (nothing with the PID pair)."""
+        t = self._mpc
+        if t is None:
+            return {}
+        return {"mpc_solves": len(t.solve_seconds), "mpc_fallbacks": t.fallbacks,
+                "mpc_solve_ms": [1e3 * s for s in t.solve_seconds],
+                "mpc_solve_cpu_ms": [1e3 * s for s in t.solve_cpu_seconds]}
+
+
+def smooth_heading(lane: Polyline, s: float) -> float:
+    """The centre line's heading [rad] at ``s``, linear between the segments' midpoints (so
+    its rate is the vertex curvature Polyline.kappa), each segment's own beyond the first and
+    last midpoints."""
+    mid = lane.s[:-1] + 0.5 * lane.seg_len
+    i = int(np.searchsorted(mid, s, side="right")) - 1
+    if i < 0 or i >= len(mid) - 1:
+        return float(lane.heading_seg[min(max(i, 0), len(mid) - 1)])
+    w = (s - mid[i]) / (mid[i + 1] - mid[i])
+    turn = heading_error(float(lane.heading_seg[i + 1]), float(lane.heading_seg[i]))
+    return float(lane.heading_seg[i]) + w * turn
+
+
+class TrackingFigures:
+    """Lateral tracking over an episode's control periods: the offset from the followed
+    lane's centre line in lane-following steps (peak and RMS, m), and the distance from the
+    planned path (offset less the path's at the same arc length) in every step (peak, m)."""
+
+    def __init__(self) -> None:
+        self.peak_follow, self.sq_follow, self.n_follow, self.peak_path = 0.0, 0.0, 0, 0.0
+
+    def add(self, offset: float, path_error: float, follow: bool) -> None:
+        if follow:
+            self.peak_follow = max(self.peak_follow, abs(offset))
+            self.sq_follow += offset * offset
+            self.n_follow += 1
+        self.peak_path = max(self.peak_path, abs(path_error))
+
+    def record(self) -> dict[str, float | None]:
+        rms = math.sqrt(self.sq_follow / self.n_follow) if self.n_follow else None
+        return {"peak_offset_follow_m": self.peak_follow if self.n_follow else None,
+                "rms_offset_follow_m": rms, "peak_path_error_m": self.peak_path}
 
 
 def make_replay(sc: CommonRoadScenario, physics_dt: float, margin: float = 2.0) -> ObstacleReplay:
