@@ -14,6 +14,10 @@ and b = d_r' (derivatives in s):
     heading to the centre line's tangent   atan(b / a)
     kappa = (k (a^2 + b^2) + a b'' - b a') / (a^2 + b^2)^(3/2),   a' = -(k' d_r + k b)
 
+``steer_bias`` [rad] is the front-wheel angle the car needs beyond the kinematic bicycle's
+to follow a curve (the tyres' slip: understeer is a bias of the curve's sign), set by the
+caller from what it measures; the MPC adds it to the path's own steering atan(L kappa).
+
 ``horizon`` samples that geometry at the points the car reaches over the MPC's stages, as the
 MPC does for a LanePath on the straight road (the distances covered turned into steps of s by
 |dP/ds|). The formulas are written so that k = 0 gives the LanePath's numbers to the bit:
@@ -39,6 +43,7 @@ class FrenetPath:
         if s.ndim != 1 or s.shape != k.shape or len(s) < 1 or np.any(np.diff(s) <= 0.0):
             raise ValueError("FrenetPath needs increasing knots_s and as many knots_kappa")
         self.offset = offset
+        self.steer_bias = 0.0  # rad, see the module's docstring
         self.knots_s, self.knots_kappa = s, k
         # dk/ds on each knot interval (0 outside the knots).
         self._kappa_slope = (np.diff(k) / np.diff(s)) if len(s) > 1 else np.zeros(0)

@@ -459,6 +459,8 @@ class TrackingMPC:
         else:  # in a curved lane's frame (controllers/curved_path.py)
             x_on, e_y, px, py, heading, kappa = path.horizon(x, y, u * dt)
         delta_r = np.arctan(self.steering.L * kappa)
+        if not isinstance(path, LanePath):
+            delta_r = delta_r + path.steer_bias  # the tyres' share beyond the bicycle's
         A, B, c = self.lateral_matrices(u, delta_r[:-1], kappa[:-1])
         x_ref = np.zeros((N, 4))  # on the path, heading off it by the CG's side-slip
         x_ref[:, EPSI] = -self.steering.cg_to_rear * kappa[1:]

@@ -98,3 +98,17 @@ def test_constant_curvature_arc_is_held_within_5_mm(mpc, models):
     assert np.abs(curved[round(5.0 / DT):]).max() < 0.005
     straight = drive_arc(mpc, models, centre, radius, speed, 10.0)
     assert np.abs(straight[round(5.0 / DT):]).min() > 0.05
+
+
+def test_steer_bias_is_the_steady_steer_on_the_path(mpc):
+    """On the centre line with the wheels at the bias, the path's steering plus the bias
+    (0.03 rad here, on a straight lane) is the command that holds it; without the bias the
+    MPC steers back towards 0."""
+    path = FrenetPath(LanePath(0.0, 0.0, 0.0, 0.0), np.array([0.0, 500.0]), np.zeros(2))
+    v = np.full(30, 10.0)
+    path.steer_bias = 0.03
+    held = mpc.solve(0.0, 0.0, 0.0, 10.0, 0.03, 0.0, 0.03, path, v, np.zeros(30))
+    assert held.ok and held.steer == pytest.approx(0.03, abs=1e-6)
+    path.steer_bias = 0.0
+    back = mpc.solve(0.0, 0.0, 0.0, 10.0, 0.03, 0.0, 0.03, path, v, np.zeros(30))
+    assert back.ok and back.steer < 0.03 - 0.005

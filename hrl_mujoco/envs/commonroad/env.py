@@ -76,6 +76,8 @@ CHANGE_CHOICES = ((2.0, 10.0), (2.5, 12.0), (3.0, 14.0))  # (s ahead, at least m
 STEP_SLACK = 1.0  # s past the waypoint's planned time that a step may last
 MAX_SPEED = 45.0  # m/s, the highest target speed
 MAX_HEIGHT_CHANGE = 0.5  # m
+# The MPC's steering bias estimate (CommonRoadEnv._estimate_steer_bias).
+STEER_BIAS_TIME, STEER_BIAS_SPEED, STEER_BIAS_MAX = 0.5, 2.0, 0.1  # s, m/s, rad
 
 
 @dataclass
@@ -177,6 +179,7 @@ class CommonRoadEnv(gym.Env):
         self.tracker.reset(st.speed)
         self._tracking = TrackingFigures()
         self._step_lane: Polyline | None = None
+        self._steer_bias = 0.0
         if self._mpc is not None:
             self._mpc.solve_seconds, self._mpc.solve_cpu_seconds, self._mpc.fallbacks = [], [], 0
         ego = phys.ego()
@@ -210,6 +213,8 @@ class CommonRoadEnv(gym.Env):
         mpc = self._mpc is not None
         self.tracker.set_target(FrenetPath(plan.path, plan.lane.s, plan.lane.kappa) if mpc
                                 else plan.path, plan.target_speed)
+        if mpc:
+            self.tracker.path.steer_bias = self._steer_bias
         self._step_lane = plan.lane
         follow = plan.lanelet == self.lanelet
         t_start, speed_start = phys.time, ego.speed
@@ -217,7 +222,11 @@ class CommonRoadEnv(gym.Env):
         termination = None
         s, d = plan.lane.project(ego.x, ego.y)
         while True:
-            heading = smooth_heading(plan.lane, s) if mpc else plan.lane.heading(s)
+            if mpc:
+                heading = smooth_heading(plan.lane, s)
+                self._estimate_steer_bias(ego)
+            else:
+                heading = plan.lane.heading(s)
             ahead = s + 0.3 * ego.speed
             steer, throttle, brake = self.tracker(s, d, heading_error(ego.yaw, heading),
                                                   ego.speed)
@@ -281,6 +290,21 @@ class CommonRoadEnv(gym.Env):
                          collision=self.termination == "collision", lane_invasion=False,
                          decision=f"{self.scenario.scenario_id}: {names[option]} / "
                                   f"{choices[choice]}")
+
+    def _estimate_steer_bias(self, ego: EgoState) -> None:
+        """The MPC's steering bias (FrenetPath.steer_bias): the front-wheel angle (the
+        tracker's estimate after the steering lag) less the kinematic bicycle's for the
+        measured yaw rate, atan(L r / v), low-passed over STEER_BIAS_TIME, at speeds of at
+        least STEER_BIAS_SPEED, within +-STEER_BIAS_MAX."""
+        tracker = self.tracker
+        assert isinstance(tracker, MPCTracker)
+        if ego.speed >= STEER_BIAS_SPEED:
+            kinematic = math.atan(tracker.mpc.steering.L * ego.yaw_rate / ego.speed)
+            raw = tracker.steer_lag_state - kinematic
+            step = 1.0 - math.exp(-self.config.control.control_period / STEER_BIAS_TIME)
+            bias = self._steer_bias + (raw - self._steer_bias) * step
+            self._steer_bias = min(max(bias, -STEER_BIAS_MAX), STEER_BIAS_MAX)
+        tracker.path.steer_bias = self._steer_bias
 
     def _predicted_world(self) -> np.ndarray | None:
         """The MPC's predicted path (in the step's lane frame) in the file's x, y [m]."""
