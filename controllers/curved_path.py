@@ -18,6 +18,10 @@ and b = d_r' (derivatives in s):
 to follow a curve (the tyres' slip: understeer is a bias of the curve's sign), set by the
 caller from what it measures; the MPC adds it to the path's own steering atan(L kappa).
 
+``lateral_accel_max`` [m/s^2], where set, bounds the MPC's steering at each stage to the
+path's own steering plus or minus the kinematic bicycle's steer for that lateral acceleration
+at the stage's speed (controllers/mpc.py, TrackingMPC._steer_band).
+
 ``horizon`` samples that geometry at the points the car reaches over the MPC's stages, as the
 MPC does for a LanePath on the straight road (the distances covered turned into steps of s by
 |dP/ds|). The formulas are written so that k = 0 gives the LanePath's numbers to the bit:
@@ -44,6 +48,7 @@ class FrenetPath:
             raise ValueError("FrenetPath needs increasing knots_s and as many knots_kappa")
         self.offset = offset
         self.steer_bias = 0.0  # rad, see the module's docstring
+        self.lateral_accel_max: float | None = None  # m/s^2, see the module's docstring
         self.knots_s, self.knots_kappa = s, k
         # dk/ds on each knot interval (0 outside the knots).
         self._kappa_slope = (np.diff(k) / np.diff(s)) if len(s) > 1 else np.zeros(0)

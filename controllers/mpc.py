@@ -276,12 +276,15 @@ class HorizonQP:
 
     def solve(self, x0: np.ndarray, c: np.ndarray, x_ref: np.ndarray,
               A: np.ndarray | None = None, B: np.ndarray | None = None,
-              terminal: np.ndarray | None = None
+              terminal: np.ndarray | None = None,
+              state_bounds: tuple[np.ndarray, np.ndarray] | None = None
               ) -> tuple[str, np.ndarray | None, np.ndarray | None]:
         """(status, states x_1..x_N (N, nx), inputs (N, nu)) from ``x0``, the affine terms
         ``c`` (N, nx) and the references ``x_ref`` (N, nx) of x_1..x_N; a time-varying problem
         also takes A (N, nx, nx), B (N, nx, nu) and the terminal cost (nx, nx). The solution
-        is None unless DAQP found the optimum."""
+        is None unless DAQP found the optimum. ``state_bounds``: (lower, upper) of the bounded
+        states for this solve (each stage of each, in the constructor's order), in place of
+        the constructor's."""
         N, nx, n_u = self.steps, self.nx, self._n_u
         if self._free_map is not None:
             free = self._free_map @ np.concatenate((x0, c.ravel()))
@@ -297,8 +300,10 @@ class HorizonQP:
             rows = S[self._bounded]
         f = self._s_weighted @ (free - x_ref.ravel())
         free_bounded = free[self._bounded]
-        np.subtract(self._state_lower, free_bounded, out=self._lower[n_u:])
-        np.subtract(self._state_upper, free_bounded, out=self._upper[n_u:])
+        state_lower, state_upper = (state_bounds if state_bounds is not None
+                                    else (self._state_lower, self._state_upper))
+        np.subtract(state_lower, free_bounded, out=self._lower[n_u:])
+        np.subtract(state_upper, free_bounded, out=self._upper[n_u:])
         self._problem = (H, f, rows, self._lower, self._upper)
         u, self.objective, flag, _ = daqp.solve(H, f, rows, self._upper, self._lower,
                                                 **DAQP_SETTINGS)
@@ -426,6 +431,19 @@ class TrackingMPC:
         P, _, _ = ct.dare(A[0], B[0], self.lateral_Q, self.lateral_R)
         return np.asarray(P)
 
+    def _steer_band(self, accel: float, u: np.ndarray, delta_r: np.ndarray, steer: float
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """Steering bounds per stage (N,): the path's steering ``delta_r`` plus or minus the
+        kinematic bicycle's steer for a lateral acceleration ``accel`` [m/s^2] at the stage's
+        speed, atan(L accel / u^2), within the steering limit; widened where the held command
+        ``steer`` cannot reach the band at the rate limit, so that the bounds stay feasible."""
+        lim, N = self.limits, self.steps
+        margin = np.arctan(self.steering.L * accel / np.maximum(u, 0.1) ** 2)
+        reach = lim.steer_rate * self.dt * np.arange(1, N + 1)
+        lower = np.minimum(delta_r - margin, steer + reach)
+        upper = np.maximum(delta_r + margin, steer - reach)
+        return np.clip(lower, -lim.steer, lim.steer), np.clip(upper, -lim.steer, lim.steer)
+
     # --- one sample period ------------------------------------------------------------------
     def solve(self, x: float, y: float, yaw: float, speed: float, steer: float, accel: float,
               steer_lag_state: float, path: LanePath | FrenetPath, v_ref: np.ndarray,
@@ -466,8 +484,11 @@ class TrackingMPC:
         x_ref[:, EPSI] = -self.steering.cg_to_rear * kappa[1:]
         x_ref[:, DEFF] = x_ref[:, STEER] = delta_r[1:]
         x0 = np.array([e_y, wrap_angle(yaw - heading[0]), steer_lag_state, steer])
+        bounds = None
+        if not isinstance(path, LanePath) and path.lateral_accel_max is not None:
+            bounds = self._steer_band(path.lateral_accel_max, u, delta_r[1:], steer)
         status, lat, _ = self.lateral.solve(x0, c, x_ref, A, B,
-                                            self.lateral_terminal_cost(float(u[-1])))
+                                            self.lateral_terminal_cost(float(u[-1])), bounds)
         if lat is None:
             return clock.stamp(MPCResult(False, f"lateral: {status}"))
         steer_cmd, accel_cmd = float(lat[0, STEER]), float(lon[0, ACCEL])

@@ -112,3 +112,21 @@ def test_steer_bias_is_the_steady_steer_on_the_path(mpc):
     path.steer_bias = 0.0
     back = mpc.solve(0.0, 0.0, 0.0, 10.0, 0.03, 0.0, 0.03, path, v, np.zeros(30))
     assert back.ok and back.steer < 0.03 - 0.005
+
+
+def test_lateral_accel_band_bounds_the_steering_at_speed(mpc):
+    """At 25 m/s, 0.9 m right of a straight centre line: with a band of 4 m/s^2 the first
+    steering command stays within atan(L 4 / 25^2) of the path's (0), where without it the
+    MPC steers more than twice that."""
+    path = FrenetPath(LanePath(0.0, -0.9, 0.0, 0.0), np.array([0.0, 500.0]), np.zeros(2))
+    v = np.full(30, 25.0)
+    free = mpc.solve(0.0, -0.9, 0.0, 25.0, 0.0, 0.0, 0.0, path, v, np.zeros(30))
+    path.lateral_accel_max = 4.0
+    banded = mpc.solve(0.0, -0.9, 0.0, 25.0, 0.0, 0.0, 0.0, path, v, np.zeros(30))
+    bound = math.atan(mpc.steering.L * 4.0 / 25.0 ** 2)
+    assert free.ok and banded.ok
+    assert free.steer > 2.0 * bound
+    assert 0.5 * bound < banded.steer <= bound + 1e-9
+    # The held command beyond the band: the band widens to what the rate limit can reach.
+    far = mpc.solve(0.0, -0.9, 0.0, 25.0, 0.2, 0.0, 0.2, path, v, np.zeros(30))
+    assert far.ok and far.steer == pytest.approx(0.2 - LIMITS.steer_rate * DT, abs=1e-6)

@@ -78,6 +78,10 @@ MAX_SPEED = 45.0  # m/s, the highest target speed
 MAX_HEIGHT_CHANGE = 0.5  # m
 # The MPC's steering bias estimate (CommonRoadEnv._estimate_steer_bias).
 STEER_BIAS_TIME, STEER_BIAS_SPEED, STEER_BIAS_MAX = 0.5, 2.0, 0.1  # s, m/s, rad
+# The MPC's steering band about the path's own steering (FrenetPath.lateral_accel_max):
+# measured on DEU_A9-3_1 (27-28 m/s, results/mpc/curved): 2 and 4 m/s^2 reach the goal, 6 and
+# no band leave the road.
+MPC_LATERAL_ACCEL = 4.0  # m/s^2
 
 
 @dataclass
@@ -215,6 +219,7 @@ class CommonRoadEnv(gym.Env):
                                 else plan.path, plan.target_speed)
         if mpc:
             self.tracker.path.steer_bias = self._steer_bias
+            self.tracker.path.lateral_accel_max = MPC_LATERAL_ACCEL
         self._step_lane = plan.lane
         follow = plan.lanelet == self.lanelet
         t_start, speed_start = phys.time, ego.speed
