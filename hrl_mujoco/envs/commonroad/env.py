@@ -13,9 +13,8 @@ current speed (at least 10, 12, 14 m). Waypoints lie on the lanelet centre lines
 with its route successors), and the PID pair tracks them in the lane's frame (arc length s,
 offset d, heading error) with the lane's curvature as steering feedforward, or, with the
 config's ``controller='mpc'``, the MPC does with the lane's curvature in its path model
-(controllers/curved_path.py). A lane-following
-step lasts until its waypoint is passed or 1 s; a lane change until its waypoint is passed or
-1 s after its planned time.
+(controllers/curved_path.py). A lane-following step lasts until its waypoint is passed or
+1 s; a lane change until its waypoint is passed or 1 s after its planned time.
 
 Observation (OBS_SIZE = 39 float32), documented in docs/commonroad.md:
 
