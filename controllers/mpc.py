@@ -31,6 +31,11 @@ longitudinal plan predicts (one set of matrices per stage of the horizon):
         e_psi' = g (delta_eff - delta_r),              g = u_k / (L cos^2 delta_r)
         e_y'   = u_k e_psi + b g (delta_eff - delta_r) + b u_k kappa    (the CG's side-slip)
 
+The reference path is a ``LanePath`` on the straight road (x along the road) or a
+``FrenetPath`` (controllers/curved_path.py): the same kind of path in a curved lane's frame,
+whose reference curvature kappa at each stage comes from both the lane's centre line and the
+path's offset from it; a straight centre line gives the LanePath's numbers to the bit.
+
 Discretisation is exact for held commands (zero-order hold): python-control's ``c2d`` of the
 lag with two integrators behind it gives the integral and double integral of delta_eff over a
 period, which enter e_psi and e_y with the stage's u_k and g; so every stage's matrices are
@@ -58,6 +63,7 @@ import control as ct
 import daqp
 import numpy as np
 
+from .curved_path import FrenetPath
 from .tracking import HOLD_SPEED, LanePath, SpeedReference
 
 EY, EPSI, DEFF, STEER = range(4)  # lateral states
@@ -270,12 +276,15 @@ class HorizonQP:
 
     def solve(self, x0: np.ndarray, c: np.ndarray, x_ref: np.ndarray,
               A: np.ndarray | None = None, B: np.ndarray | None = None,
-              terminal: np.ndarray | None = None
+              terminal: np.ndarray | None = None,
+              state_bounds: tuple[np.ndarray, np.ndarray] | None = None
               ) -> tuple[str, np.ndarray | None, np.ndarray | None]:
         """(status, states x_1..x_N (N, nx), inputs (N, nu)) from ``x0``, the affine terms
         ``c`` (N, nx) and the references ``x_ref`` (N, nx) of x_1..x_N; a time-varying problem
         also takes A (N, nx, nx), B (N, nx, nu) and the terminal cost (nx, nx). The solution
-        is None unless DAQP found the optimum."""
+        is None unless DAQP found the optimum. ``state_bounds``: (lower, upper) of the bounded
+        states for this solve (each stage of each, in the constructor's order), in place of
+        the constructor's."""
         N, nx, n_u = self.steps, self.nx, self._n_u
         if self._free_map is not None:
             free = self._free_map @ np.concatenate((x0, c.ravel()))
@@ -291,8 +300,10 @@ class HorizonQP:
             rows = S[self._bounded]
         f = self._s_weighted @ (free - x_ref.ravel())
         free_bounded = free[self._bounded]
-        np.subtract(self._state_lower, free_bounded, out=self._lower[n_u:])
-        np.subtract(self._state_upper, free_bounded, out=self._upper[n_u:])
+        state_lower, state_upper = (state_bounds if state_bounds is not None
+                                    else (self._state_lower, self._state_upper))
+        np.subtract(state_lower, free_bounded, out=self._lower[n_u:])
+        np.subtract(state_upper, free_bounded, out=self._upper[n_u:])
         self._problem = (H, f, rows, self._lower, self._upper)
         u, self.objective, flag, _ = daqp.solve(H, f, rows, self._upper, self._lower,
                                                 **DAQP_SETTINGS)
@@ -420,14 +431,28 @@ class TrackingMPC:
         P, _, _ = ct.dare(A[0], B[0], self.lateral_Q, self.lateral_R)
         return np.asarray(P)
 
+    def _steer_band(self, accel: float, u: np.ndarray, delta_r: np.ndarray, steer: float
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """Steering bounds per stage (N,): the path's steering ``delta_r`` plus or minus the
+        kinematic bicycle's steer for a lateral acceleration ``accel`` [m/s^2] at the stage's
+        speed, atan(L accel / u^2), within the steering limit; widened where the held command
+        ``steer`` cannot reach the band at the rate limit, so that the bounds stay feasible."""
+        lim, N = self.limits, self.steps
+        margin = np.arctan(self.steering.L * accel / np.maximum(u, 0.1) ** 2)
+        reach = lim.steer_rate * self.dt * np.arange(1, N + 1)
+        lower = np.minimum(delta_r - margin, steer + reach)
+        upper = np.maximum(delta_r + margin, steer - reach)
+        return np.clip(lower, -lim.steer, lim.steer), np.clip(upper, -lim.steer, lim.steer)
+
     # --- one sample period ------------------------------------------------------------------
     def solve(self, x: float, y: float, yaw: float, speed: float, steer: float, accel: float,
-              steer_lag_state: float, path: LanePath, v_ref: np.ndarray, a_ref: np.ndarray
-              ) -> MPCResult:
+              steer_lag_state: float, path: LanePath | FrenetPath, v_ref: np.ndarray,
+              a_ref: np.ndarray) -> MPCResult:
         """One solve from the ego's CG (``x``, ``y`` [m], ``yaw`` [rad], ``speed`` [m/s]), the
         commands held now (``steer`` [rad], ``accel`` [m/s^2]), the steering lag's state
         [rad], the path, and the speed reference's next N values [m/s] and accelerations
-        [m/s^2]."""
+        [m/s^2]. With a ``FrenetPath`` the pose is in its lane's frame (x = s, y = d, yaw the
+        heading error to the centre line) and so is ``predicted``."""
         clock = _Clock()
         N, dt, lim = self.steps, self.dt, self.limits
         if not all(map(math.isfinite, (x, y, yaw, speed, steer, accel, steer_lag_state))):
@@ -441,21 +466,29 @@ class TrackingMPC:
         u = np.empty(N)
         u[0], u[1:] = speed, lon[:-1, SPEED]
         np.maximum(u, 0.0, out=u)
-        x_on, e_y = path.project(x, y)
-        steps = np.zeros(N + 1)  # the distances covered, from 0
-        np.cumsum(u * dt, out=steps[1:])
-        slope = path.slopes(x_on + steps[:-1])  # at the uncorrected points: dx = ds cos(heading)
-        np.cumsum(u * dt / np.sqrt(1.0 + slope * slope), out=steps[1:])
-        px = x_on + steps
-        py, heading, kappa = path.sample(px)
+        if isinstance(path, LanePath):
+            x_on, e_y = path.project(x, y)
+            steps = np.zeros(N + 1)  # the distances covered, from 0
+            np.cumsum(u * dt, out=steps[1:])
+            slope = path.slopes(x_on + steps[:-1])  # the uncorrected points: dx = ds cos(heading)
+            np.cumsum(u * dt / np.sqrt(1.0 + slope * slope), out=steps[1:])
+            px = x_on + steps
+            py, heading, kappa = path.sample(px)
+        else:  # in a curved lane's frame (controllers/curved_path.py)
+            x_on, e_y, px, py, heading, kappa = path.horizon(x, y, u * dt)
         delta_r = np.arctan(self.steering.L * kappa)
+        if not isinstance(path, LanePath):
+            delta_r = delta_r + path.steer_bias  # the tyres' share beyond the bicycle's
         A, B, c = self.lateral_matrices(u, delta_r[:-1], kappa[:-1])
         x_ref = np.zeros((N, 4))  # on the path, heading off it by the CG's side-slip
         x_ref[:, EPSI] = -self.steering.cg_to_rear * kappa[1:]
         x_ref[:, DEFF] = x_ref[:, STEER] = delta_r[1:]
         x0 = np.array([e_y, wrap_angle(yaw - heading[0]), steer_lag_state, steer])
+        bounds = None
+        if not isinstance(path, LanePath) and path.lateral_accel_max is not None:
+            bounds = self._steer_band(path.lateral_accel_max, u, delta_r[1:], steer)
         status, lat, _ = self.lateral.solve(x0, c, x_ref, A, B,
-                                            self.lateral_terminal_cost(float(u[-1])))
+                                            self.lateral_terminal_cost(float(u[-1])), bounds)
         if lat is None:
             return clock.stamp(MPCResult(False, f"lateral: {status}"))
         steer_cmd, accel_cmd = float(lat[0, STEER]), float(lon[0, ACCEL])
@@ -497,7 +530,7 @@ class MPCTracker:
         # The speed reference at the sample period, run N periods ahead (see _reference).
         self.speed_ref = SpeedReference(max_accel, max_decel, mpc.dt, max_jerk)
         self.lookahead_time, self.lookahead_min = lookahead_time, lookahead_min
-        self.path = LanePath(0.0, 0.0, 0.0, 0.0)
+        self.path: LanePath | FrenetPath = LanePath(0.0, 0.0, 0.0, 0.0)
         self.target_speed = 0.0
         # Counted until the caller takes them (hrl_mujoco/envs/actions.py, per env step):
         self.solve_seconds: list[float] = []  # each solve's wall time
@@ -517,7 +550,7 @@ class MPCTracker:
         self.status = "not run"
         self._period = 0
 
-    def set_target(self, path: LanePath, target_speed: float) -> None:
+    def set_target(self, path: LanePath | FrenetPath, target_speed: float) -> None:
         self.path = path
         self.target_speed = target_speed
 
