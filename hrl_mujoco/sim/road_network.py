@@ -387,5 +387,24 @@ class NetworkPhysics:
     def diverged(self) -> bool:
         return bool(self.data.warning.number[self._fault_warnings].any())
 
+    def show_state(self, x: float, y: float, yaw: float, steer: float, spin_angle: float,
+                   replay: ObstacleReplay | None, step_index: int, time: float) -> None:
+        """Poses only, for drawing a state that another model computed
+        (hrl_mujoco/sim/network_reduced.py): the ego at (x, y, yaw) at its reset height, the
+        front wheels at ``steer`` [rad], every wheel turned by ``spin_angle`` [rad], the
+        obstacles at the replay's row ``step_index``."""
+        m, d = self.model, self.data
+        q = self._ego_qpos
+        d.qpos[q:q + 3] = (x, y, 0.0)
+        d.qpos[q + 3:q + 7] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
+        for adr in self._steer_qpos:
+            d.qpos[adr] = steer
+        for w in WHEELS:
+            d.qpos[m.joint(f"ego/{w}_spin").qposadr[0]] = spin_angle
+        self.replay = replay
+        self._write_obstacles(step_index)
+        d.time = time
+        mujoco.mj_kinematics(m, d)
+
     def sync_scene(self) -> None:
         """Nothing to do: the MuJoCo state is the scene that rendering draws."""

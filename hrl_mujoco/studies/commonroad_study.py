@@ -21,6 +21,7 @@ from hrl_mujoco.agent.commonroad_rule import commonroad_rule
 from hrl_mujoco.envs.commonroad.env import CommonRoadEnv
 from hrl_mujoco.envs.commonroad.reader import read_scenario, scenario_files
 from hrl_mujoco.envs.config import ScenarioConfig
+from hrl_mujoco.sim.network_reduced import network_physics
 from hrl_mujoco.sim.road_network import NetworkPhysics, NetworkSceneSpec
 
 TERMINATIONS = ("goal", "collision", "off_road", "loss_of_control", "physics", "timeout")
@@ -63,7 +64,8 @@ def evaluate_scenarios(scenario: str | Path | list, episodes: int, seed: int,
             "mean_episode_seconds": sum(r["time_s"] for r in records) / n,
             "wall_seconds": wall, "seed": seed,
             "scenario_files": [str(p) for p in env.files],
-            "vehicle": config.vehicle.name, "gains_file": env.gains_file,
+            "dynamics": config.vehicle.dynamics, "vehicle": config.vehicle.name,
+            "gains_file": env.gains_file,
             "per_episode": records}
 
 
@@ -78,13 +80,14 @@ def bench_scenarios(scenario: str | Path | list, config: ScenarioConfig,
             t0 = time.perf_counter()
             sc = read_scenario(path)
             t1 = time.perf_counter()
-            phys = NetworkPhysics(NetworkSceneSpec(sc.lanelets, sc.obstacle_geometry(),
-                                            config.vehicle.physics_dt,
-                                            config.vehicle_params.car_spec()),
-                           config.vehicle_params, config.control.control_period)
+            phys = network_physics(NetworkSceneSpec(sc.lanelets, sc.obstacle_geometry(),
+                                                    config.vehicle.physics_dt,
+                                                    config.vehicle_params.car_spec()),
+                                   config.vehicle_params, config.control.control_period,
+                                   config.vehicle.dynamics)
             t2 = time.perf_counter()
             env = CommonRoadEnv(scenario=path, config=config)
-        raw = raw_step_factor(phys, env._replay_for(0), sc.start)
+        raw = raw_step_factor(phys, env._replay_for(0), sc.start, config.control.control_period)
         sim = wall = 0.0
         for k in range(episodes):
             t = time.perf_counter()
@@ -95,16 +98,27 @@ def bench_scenarios(scenario: str | Path | list, config: ScenarioConfig,
                     "read_seconds": t1 - t0, "build_seconds": t2 - t1,
                     "sim_seconds": sim, "wall_seconds": wall,
                     "realtime_factor": sim / wall if wall > 0 else None,
-                    "raw_mj_step_realtime_factor": raw})
-    return {"scenarios": out}
+                    "raw_step_realtime_factor": raw,
+                    "raw_mj_step_realtime_factor": raw if isinstance(phys, NetworkPhysics)
+                    else None})
+    return {"dynamics": config.vehicle.dynamics, "scenarios": out}
 
 
-def raw_step_factor(phys: NetworkPhysics, replay, start, seconds: float = 2.0) -> float:
-    """Simulated over wall seconds of the bare scene: ``mj_step`` alone from the start state,
-    the obstacles where they are at the start, no controller, no replay writes."""
+def raw_step_factor(phys, replay, start, control_period: float = 0.05,
+                    seconds: float = 2.0) -> float:
+    """Simulated over wall seconds of the bare model from the start state, no controller: on
+    MuJoCo ``mj_step`` alone (the obstacles where they are at the start, no replay writes);
+    on ST / KS the model's ``step`` of a control period at a time."""
     import mujoco
 
     phys.reset(start.x, start.y, start.yaw, start.speed, start.yaw_rate, replay)
+    if not isinstance(phys, NetworkPhysics):
+        periods = round(seconds / control_period)
+        nstep = max(1, round(control_period / phys.dt))
+        t = time.perf_counter()
+        for _ in range(periods):
+            phys.step(nstep)
+        return seconds / (time.perf_counter() - t)
     n = round(seconds / phys.model.opt.timestep)
     t = time.perf_counter()
     mujoco.mj_step(phys.model, phys.data, nstep=n)

@@ -61,6 +61,7 @@ from hrl_mujoco.envs.control import gains_file, gains_path
 from hrl_mujoco.envs.scenarios import scenario_fields
 from hrl_mujoco.envs.task import sideslip
 from hrl_mujoco.sim.physics import EgoState
+from hrl_mujoco.sim.network_reduced import NetworkReducedPhysics, network_physics
 from hrl_mujoco.sim.road_network import NetworkPhysics, NetworkSceneSpec, ObstacleReplay
 
 OBS_SIZE = 39
@@ -126,7 +127,7 @@ class CommonRoadEnv(gym.Env):
         self.vehicle = cfg.vehicle_params
         self.gains_file = gains_file(cfg)
         self.gains = load_gains(gains_path(cfg))
-        self._physics: dict[int, NetworkPhysics] = {}
+        self._physics: dict[int, NetworkPhysics | NetworkReducedPhysics] = {}
         self._replays: dict[int, ObstacleReplay] = {}
         self.action_space = gym.spaces.MultiDiscrete([3, 3])
         self.observation_space = gym.spaces.Box(-1e4, 1e4, (OBS_SIZE,), np.float32)
@@ -138,12 +139,13 @@ class CommonRoadEnv(gym.Env):
         self._done = True
 
     # --- building ---------------------------------------------------------------------------
-    def _physics_for(self, i: int) -> NetworkPhysics:
+    def _physics_for(self, i: int) -> NetworkPhysics | NetworkReducedPhysics:
         if i not in self._physics:
             sc, cfg = self.scenarios[i], self.config
             spec = NetworkSceneSpec(sc.lanelets, sc.obstacle_geometry(), cfg.vehicle.physics_dt,
                                     self.vehicle.car_spec())
-            phys = NetworkPhysics(spec, self.vehicle, cfg.control.control_period)
+            phys = network_physics(spec, self.vehicle, cfg.control.control_period,
+                                   cfg.vehicle.dynamics)
             phys.set_conditions(cfg.vehicle.tyre_friction)
             self._physics[i] = phys
         return self._physics[i]
