@@ -28,6 +28,7 @@ from hrl_mujoco.cli.arguments import (
     add_dataclass_args,
 )
 from hrl_mujoco.cli.scenario_files import file_config, is_scenario_file, scenario_paths
+from hrl_mujoco.cli.scenario_study import ScenarioStudyArgs, cmd_scenario_study
 from hrl_mujoco.envs.config import ScenarioConfig
 
 DESCRIPTION = ("a MuJoCo testbed for hierarchical RL trajectory planning (urban lane change): "
@@ -577,6 +578,7 @@ def _verbs() -> dict[str, tuple[type, Callable[[Any], int]]]:
         "transfer": (TransferArgs, cmd_transfer),
         "bench": (BenchArgs, cmd_bench),
         "vehicle-check": (VehicleCheckArgs, cmd_vehicle_check),
+        "scenario-study": (ScenarioStudyArgs, cmd_scenario_study),
     }
 
 
