@@ -44,6 +44,10 @@ SURFACE_Z = 0.002  # m, the asphalt meshes above the ground plane
 MARKING_Z = 0.004  # m
 OBSTACLE_HEIGHT = 0.7  # m, half height of an obstacle's box, centred 0.7 m above the road
 PARKED_Z = -50.0  # m, where an obstacle waits outside its recorded time
+# m, the model's statistic extent: MuJoCo scales the cameras' near and far clipping planes by
+# it (znear 0.01 of it), and the extent it would compute from a scenario's ground plane (920 m
+# on FRA_Anglet-1_1, 7061 m on DEU_A9-3_1) cut away the road in front of the chase camera.
+VIEW_EXTENT = 100.0
 _OBSTACLE_RGBA = (0.9, 0.75, 0.1, 1.0)
 _STATIC_RGBA = (0.15, 0.35, 0.85, 1.0)
 
@@ -204,6 +208,8 @@ def build_network_mjcf(spec: NetworkSceneSpec) -> mjcf.RootElement:
                  size=[0.5 * ob.length, 0.5 * ob.width, OBSTACLE_HEIGHT],
                  pos=[0.0, 0.0, OBSTACLE_HEIGHT], rgba=list(rgba), contype=4, conaffinity=2,
                  condim=3, friction=[0.6, 0.005, 0.0001])
+    root.statistic.extent = VIEW_EXTENT
+    root.visual.map.zfar = max(50.0, 3.0 * float(max(half)) / VIEW_EXTENT)
     root.worldbody.add("camera", name="overview",
                        pos=[float(centre[0]), float(centre[1]), float(1.2 * max(half))],
                        xyaxes=[1, 0, 0, 0, 1, 0], fovy=60)

@@ -179,3 +179,13 @@ def test_bench_gives_each_models_figures_and_the_reduced_bare_step_is_faster():
         # far above 3 (docs/commonroad.md).
         assert (out[dynamics]["raw_step_realtime_factor"]
                 > 3.0 * out["mujoco"]["raw_step_realtime_factor"])
+
+
+def test_the_cameras_clip_near_the_car_on_a_kilometre_wide_file():
+    # MuJoCo's clipping planes scale with the statistic extent (znear 0.01 of it): computed
+    # from DEU_A9-3_1's ground plane it was 7061 m, a near plane 70 m ahead of the camera.
+    env = _env(SET / "DEU_A9-3_1_T-1.xml", "mujoco")
+    m = env.physics.model
+    assert m.stat.extent == 100.0
+    assert m.vis.map.znear * m.stat.extent == pytest.approx(1.0, rel=1e-6)
+    assert m.vis.map.zfar * m.stat.extent >= 2.0 * 2289.0  # the road is 2289 m across in x
