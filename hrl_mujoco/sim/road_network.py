@@ -411,6 +411,8 @@ class NetworkPhysics:
         self._write_obstacles(step_index)
         d.time = time
         mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_camlight(m, d)  # the cameras attached to the car follow it
 
     def sync_scene(self) -> None:
         """Nothing to do: the MuJoCo state is the scene that rendering draws."""

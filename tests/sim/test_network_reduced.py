@@ -155,7 +155,7 @@ def test_a_reduced_model_draws_its_state_into_the_files_scene():
     env = _env(HIGHWAY, "single_track")
     env.reset(seed=0)
     env.physics.set_ego_controls(0.05, 0.2, 0.0)
-    env.physics.step(100)
+    env.physics.step(400)  # 2 s: about 20 m from the start
     ego = env.physics.ego()
     data, model = env.physics.data, env.physics.model
     body = model.body("ego/").id
@@ -163,6 +163,10 @@ def test_a_reduced_model_draws_its_state_into_the_files_scene():
     assert data.time == pytest.approx(env.physics.time)
     x, y, _ = env.physics.obstacle_pose(0)
     assert data.xpos[model.body("obstacle_0").id][:2] == pytest.approx([x, y], abs=1e-9)
+    # The cameras on the car follow it (chase: behind and above the ego, turning with it).
+    chase = data.cam_xpos[model.camera("ego/chase").id]
+    behind = (ego.x - chase[0]) * math.cos(ego.yaw) + (ego.y - chase[1]) * math.sin(ego.yaw)
+    assert 2.0 < behind < 15.0 and math.hypot(ego.x - chase[0], ego.y - chase[1]) < 15.0
 
 
 def test_bench_gives_each_models_figures_and_the_reduced_bare_step_is_faster():
