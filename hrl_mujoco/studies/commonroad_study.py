@@ -108,11 +108,13 @@ def raw_step_factor(phys, replay, start, control_period: float = 0.05,
                     seconds: float = 2.0) -> float:
     """Simulated over wall seconds of the bare model from the start state, no controller: on
     MuJoCo ``mj_step`` alone (the obstacles where they are at the start, no replay writes);
-    on ST / KS the model's ``step`` of a control period at a time."""
+    on ST / KS the model's ``step`` of a control period at a time, over ten times
+    ``seconds`` (2 s of it take about a millisecond: too short to time on a loaded machine)."""
     import mujoco
 
     phys.reset(start.x, start.y, start.yaw, start.speed, start.yaw_rate, replay)
     if not isinstance(phys, NetworkPhysics):
+        seconds *= 10.0
         periods = round(seconds / control_period)
         nstep = max(1, round(control_period / phys.dt))
         t = time.perf_counter()
