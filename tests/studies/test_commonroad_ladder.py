@@ -121,3 +121,19 @@ def test_a_lane_change_checkpoint_is_refused_by_its_observation_size(tmp_path, c
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "size 14" in err[0] and "gives 39" in err[0]
     assert not out.exists()
+
+
+def test_study_takes_a_folder_and_a_file_added_there_joins_it(tmp_path):
+    import shutil
+
+    folder = tmp_path / "set"
+    folder.mkdir()
+    shutil.copy(SIMPLE, folder / SIMPLE.name)
+    first = ladder_study(folder, tmp_path / "a", models=("kinematic",), videos=False)
+    assert [r["scenario_id"] for r in first["rows"]] == ["ZAM_Tutorial-1_1_T-1"]
+    assert first["replay_check"] is None  # no US101 file in the folder
+    shutil.copy(HIGHWAY, folder / HIGHWAY.name)
+    second = ladder_study(folder, tmp_path / "b", models=("kinematic",), videos=False)
+    assert [r["scenario_id"] for r in second["rows"]] == ["USA_US101-3_3_T-1",
+                                                          "ZAM_Tutorial-1_1_T-1"]
+    assert second["rows"][1] | {"wall_seconds": 0} == first["rows"][0] | {"wall_seconds": 0}
