@@ -44,6 +44,10 @@ SURFACE_Z = 0.002  # m, the asphalt meshes above the ground plane
 MARKING_Z = 0.004  # m
 OBSTACLE_HEIGHT = 0.7  # m, half height of an obstacle's box, centred 0.7 m above the road
 PARKED_Z = -50.0  # m, where an obstacle waits outside its recorded time
+# m, the model's statistic extent: MuJoCo scales the cameras' near and far clipping planes by
+# it (znear 0.01 of it), and the extent it would compute from a scenario's ground plane (920 m
+# on FRA_Anglet-1_1, 7061 m on DEU_A9-3_1) cut away the road in front of the chase camera.
+VIEW_EXTENT = 100.0
 _OBSTACLE_RGBA = (0.9, 0.75, 0.1, 1.0)
 _STATIC_RGBA = (0.15, 0.35, 0.85, 1.0)
 
@@ -204,6 +208,8 @@ def build_network_mjcf(spec: NetworkSceneSpec) -> mjcf.RootElement:
                  size=[0.5 * ob.length, 0.5 * ob.width, OBSTACLE_HEIGHT],
                  pos=[0.0, 0.0, OBSTACLE_HEIGHT], rgba=list(rgba), contype=4, conaffinity=2,
                  condim=3, friction=[0.6, 0.005, 0.0001])
+    root.statistic.extent = VIEW_EXTENT
+    root.visual.map.zfar = max(50.0, 3.0 * float(max(half)) / VIEW_EXTENT)
     root.worldbody.add("camera", name="overview",
                        pos=[float(centre[0]), float(centre[1]), float(1.2 * max(half))],
                        xyaxes=[1, 0, 0, 0, 1, 0], fovy=60)
@@ -386,6 +392,27 @@ class NetworkPhysics:
 
     def diverged(self) -> bool:
         return bool(self.data.warning.number[self._fault_warnings].any())
+
+    def show_state(self, x: float, y: float, yaw: float, steer: float, spin_angle: float,
+                   replay: ObstacleReplay | None, step_index: int, time: float) -> None:
+        """Poses only, for drawing a state that another model computed
+        (hrl_mujoco/sim/network_reduced.py): the ego at (x, y, yaw) at its reset height, the
+        front wheels at ``steer`` [rad], every wheel turned by ``spin_angle`` [rad], the
+        obstacles at the replay's row ``step_index``."""
+        m, d = self.model, self.data
+        q = self._ego_qpos
+        d.qpos[q:q + 3] = (x, y, 0.0)
+        d.qpos[q + 3:q + 7] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
+        for adr in self._steer_qpos:
+            d.qpos[adr] = steer
+        for w in WHEELS:
+            d.qpos[m.joint(f"ego/{w}_spin").qposadr[0]] = spin_angle
+        self.replay = replay
+        self._write_obstacles(step_index)
+        d.time = time
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_camlight(m, d)  # the cameras attached to the car follow it
 
     def sync_scene(self) -> None:
         """Nothing to do: the MuJoCo state is the scene that rendering draws."""
