@@ -60,9 +60,6 @@ def check_scenario_training(a: TrainConfig, config: ScenarioConfig, noise_std: f
     if noise_std:
         raise UserError("observation noise is not available with scenario files: leave out "
                         "--noise and --noise-std")
-    if config.vehicle.dynamics != "mujoco":
-        raise UserError(f"--dynamics {config.vehicle.dynamics}: training on scenario files "
-                        f"runs on MuJoCo only")
     if config.control.controller != "pid" or config.control.mode != "pid":
         raise UserError("scenario files are driven by PID-tracked waypoints: leave out "
                         "--controller and control")

@@ -493,9 +493,9 @@ def cmd_transfer(a: TransferArgs) -> int:
     from hrl_mujoco.studies.transfer import TransferSettings, parse_list, run_transfer
 
     if is_scenario_file(a.scenarios):
-        raise UserError("transfer on scenario files needs the single-track and kinematic "
-                        "models on them, which CommonRoad-v0 does not have: it runs on MuJoCo "
-                        "only")
+        raise UserError("transfer does not take scenario files: train on each model with "
+                        "`train --scenario FILES --dynamics M` and score a run on another with "
+                        "`evaluate --scenario FILES --checkpoint RUN --dynamics M`")
     for name in ("seeds", "episodes", "eval_episodes"):
         _check_positive(name, getattr(a, name))
     _check_runner(a)

@@ -110,7 +110,6 @@ def test_task_env_reward_is_the_sum_of_its_terms():
     (["--method", "hddqn-mpc-lstm"], "MPC"),
     (["--randomize", "tyre_friction=0.5:1"], "--randomize is not available"),
     (["--noise"], "observation noise is not available"),
-    (["--dynamics", "kinematic"], "MuJoCo only"),
 ])
 def test_train_on_files_refuses_in_one_line(tmp_path, capsys, extra, fragment):
     out = tmp_path / "run"
@@ -127,7 +126,7 @@ def test_transfer_on_files_names_what_is_missing(tmp_path, capsys):
                  "--out", str(tmp_path / "t")])
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1
-    assert "single-track and kinematic models" in err
+    assert "transfer does not take scenario files" in err and "--dynamics M" in err
     assert not (tmp_path / "t").exists()
 
 
