@@ -48,6 +48,8 @@ class EvaluateArgs(ScenarioArgs, NoiseArgs):
     json: str | None = arg(None, "the full metrics as JSON: to this file, or alone (--json) "
                                  "on stdout instead of the summary line", const="-")
     quiet: bool = arg(False, "no progress bar")
+    solutions: str | None = arg(None, "with --scenario FILE.xml: a folder for each episode's "
+                                      "driven trajectory as a CommonRoad solution file")
 
 
 @dataclasses.dataclass
@@ -303,10 +305,18 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
                             "--checkpoint, --policy and the noise flags")
         from hrl_mujoco.studies.commonroad_study import evaluate_scenarios
 
+        if a.solutions is not None:
+            folder = Path(a.solutions)
+            if folder.exists() and not folder.is_dir():
+                raise UserError(f"--solutions {folder}: not a folder")
+            check_writable(folder / "solution.xml" if folder.is_dir() else folder)
         metrics = evaluate_scenarios(scenario_paths(a.scenario), a.episodes, a.seed,
-                                     file_config(a), progress=not a.quiet)
+                                     file_config(a), progress=not a.quiet,
+                                     solutions=a.solutions)
         line = scenario_summary_line(metrics)
     else:
+        if a.solutions is not None:
+            raise UserError("--solutions needs --scenario FILE.xml (CommonRoad scenario files)")
         metrics = evaluate_policy(a.policy or a.checkpoint or a.method, a.episodes, a.seed,
                                   _config(a), progress=not a.quiet)
         line = summary_line(metrics)

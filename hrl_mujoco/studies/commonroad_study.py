@@ -18,6 +18,11 @@ from typing import Any
 from tqdm import tqdm
 
 from hrl_mujoco.agent.commonroad_rule import commonroad_rule
+from hrl_mujoco.studies.commonroad_solution import (
+    feasibility_checker,
+    feasibility_summary,
+    score_episode,
+)
 from hrl_mujoco.envs.commonroad.env import CommonRoadEnv
 from hrl_mujoco.envs.commonroad.reader import read_scenario, scenario_files
 from hrl_mujoco.envs.config import ScenarioConfig
@@ -41,16 +46,22 @@ def run_episode(env: CommonRoadEnv, seed: int) -> dict[str, Any]:
 
 
 def evaluate_scenarios(scenario: str | Path | list, episodes: int, seed: int,
-                       config: ScenarioConfig, progress: bool = True) -> dict[str, Any]:
-    """The rule on scenario files: episode k uses seed ``seed + k`` (which draws its file)."""
+                       config: ScenarioConfig, progress: bool = True,
+                       solutions: str | Path | None = None) -> dict[str, Any]:
+    """The rule on scenario files: episode k uses seed ``seed + k`` (which draws its file).
+    Each episode's driven trajectory is checked for CommonRoad's KS and ST models where
+    commonroad_dc imports, and written as a solution file into ``solutions`` when given
+    (hrl_mujoco/studies/commonroad_solution.py)."""
     if episodes <= 0:
         raise ValueError(f"episodes must be > 0, got {episodes}")
     env = CommonRoadEnv(scenario=scenario, config=config)
+    modules, why_not = feasibility_checker()
     start = time.perf_counter()
     records = []
     for k in tqdm(range(episodes), desc="commonroad-rule", unit="ep", disable=not progress,
                   dynamic_ncols=True):
         records.append(run_episode(env, seed + k))
+        records[-1].update(score_episode(env, k, seed + k, solutions, modules))
     wall = time.perf_counter() - start
     counts = Counter(r["termination"] for r in records)
     n = len(records)
@@ -64,6 +75,8 @@ def evaluate_scenarios(scenario: str | Path | list, episodes: int, seed: int,
             "wall_seconds": wall, "seed": seed,
             "scenario_files": [str(p) for p in env.files],
             "vehicle": config.vehicle.name, "gains_file": env.gains_file,
+            "feasibility": ({"available": False, "reason": why_not} if modules is None else
+                            {"available": True, **feasibility_summary(records)}),
             "per_episode": records}
 
 

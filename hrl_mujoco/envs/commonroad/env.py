@@ -74,6 +74,22 @@ MAX_SPEED = 45.0  # m/s, the highest target speed
 MAX_HEIGHT_CHANGE = 0.5  # m
 
 
+@dataclass(frozen=True)
+class DrivenState:
+    """The ego at one of the file's time steps: position of the centre of gravity [m], yaw
+    [rad], longitudinal and lateral speed of the centre of mass in the car frame [m/s], yaw
+    rate [rad/s], the front wheels' mean steering angle [rad]."""
+
+    time_step: int
+    x: float
+    y: float
+    yaw: float
+    speed: float
+    lateral_speed: float
+    yaw_rate: float
+    steer: float
+
+
 @dataclass
 class _Step:
     """The sub-trajectory of one step, in the frame of ``lane`` (its centre-line polyline)."""
@@ -179,6 +195,7 @@ class CommonRoadEnv(gym.Env):
         self._speed_prev = ego.speed
         self.trajectory: list[tuple[float, float, float, float, float]] = [
             (0.0, ego.x, ego.y, ego.yaw, ego.speed)]
+        self.driven: list[DrivenState] = [self._driven_state(ego)]
         self.termination: str | None = None
         self._done = False
         self._last_accel = 0.0
@@ -213,6 +230,8 @@ class CommonRoadEnv(gym.Env):
             ego = phys.ego()
             self._track_comfort(ego)
             self.trajectory.append((phys.time, ego.x, ego.y, ego.yaw, ego.speed))
+            if self._at_file_step():
+                self.driven.append(self._driven_state(ego))
             termination = self._events(ego, t_before)
             if self.render_mode == "rgb_array_list":
                 self.termination = termination
@@ -358,12 +377,19 @@ class CommonRoadEnv(gym.Env):
         bound = cfg.task.loss_of_control_sideslip
         if bound > 0.0 and abs(sideslip(ego, self.vehicle.b)) > bound:
             return "loss_of_control"
-        steps = phys.time / self.scenario.dt
-        if abs(steps - round(steps)) < 1e-6:  # at the file's time steps, as commonroad-crime
+        if self._at_file_step():  # at the file's time steps, as commonroad-crime
             self._criticality(ego)
-        if self.goal_reached(ego):
-            return "goal"
+            if self.goal_reached(ego):
+                return "goal"
         return None
+
+    def _at_file_step(self) -> bool:
+        steps = self.physics.time / self.scenario.dt
+        return abs(steps - round(steps)) < 1e-6
+
+    def _driven_state(self, ego: EgoState) -> DrivenState:
+        return DrivenState(self.time_step(), ego.x, ego.y, ego.yaw, ego.speed, ego.lateral_speed,
+                           ego.yaw_rate, self.physics.steer_angle())
 
     def time_step(self) -> int:
         """The file's time step of the current simulated time."""
@@ -371,13 +397,14 @@ class CommonRoadEnv(gym.Env):
         return sc.start.time_step + round(self.physics.time / sc.dt)
 
     def goal_reached(self, ego: EgoState) -> bool:
-        """CommonRoad's goal semantics (GoalRegion.is_reached) on the ego's state now."""
+        """CommonRoad's goal semantics (GoalRegion.is_reached) on the ego's state now: some
+        goal state whose every given interval (time step, position, orientation, velocity)
+        holds; a goal with only a time interval is reached at its first time step. Checked at
+        the file's time steps, where CommonRoad's trajectories have their states."""
         from commonroad.scenario.state import CustomState
 
         areas = self.scenario.goal_areas
         step = self.time_step()
-        if areas is None and step < self.scenario.last_time_step:
-            return False
         # Cheap necessary conditions first (is_reached copies the state and the goal): some
         # goal state's time and velocity intervals and position hold.
         point = None

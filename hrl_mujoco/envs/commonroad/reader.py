@@ -70,6 +70,8 @@ class CommonRoadScenario:
     last_time_step: int  # the goal's latest time step
     goal_areas: list | None = None  # the goal states' position shapes (shapely), if all have one
     ignored: list[str] = field(default_factory=list)
+    planning_problem_id: int = 0  # the driven planning problem's id
+    benchmark_id: object = None  # commonroad.common.common_scenario.ScenarioID of the file
 
     @property
     def time_limit(self) -> float:
@@ -268,7 +270,7 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
     return CommonRoadScenario(path, scenario_id, dt, tuple(geometry),
                               LaneNetwork(infos, goal_lanelets), road, obstacles, start, goal,
                               centre, last, areas if len(areas) == len(goal.state_list) else None,
-                              ignored)
+                              ignored, int(problem.planning_problem_id), scenario.scenario_id)
 
 
 def scenario_files(spec: str | Path | list) -> list[Path]:
