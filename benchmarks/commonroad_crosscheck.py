@@ -30,6 +30,7 @@ import sys
 import time
 import warnings
 from pathlib import Path
+from typing import Any
 
 
 def _load(scenario_path: str, solution_path: str):
@@ -73,7 +74,7 @@ def exact_states(scenario) -> None:
                     setattr(state, name, 0.5 * (float(value.start) + float(value.end)))
 
 
-def crime_measures(scenario, solution) -> dict[str, float | None]:
+def crime_measures(scenario, solution) -> dict[str, Any]:
     """The smallest values over the ego's time steps and the vehicles present (None: none
     finite) of commonroad-crime's TTC (constant acceleration), THW (the time the ego's driven
     trajectory takes to reach the leader's present rear) and HW (distance headway; crime
@@ -95,12 +96,20 @@ def crime_measures(scenario, solution) -> dict[str, float | None]:
     measures = {"TTC": TTC(config), "THW": THW(config), "HW": HW(config)}
     clcs = config.vehicle.curvilinear.clcs
     best = dict.fromkeys(("TTC", "THW", "HW", "HW_THW", "HW_TTC"), math.inf)
+    errors: dict[str, int] = {}
     for t in range(first, last + 1):
         v_ego = ego.state_at_time(t).velocity
         for o in scenario.dynamic_obstacles:
             if o.obstacle_id == ego.obstacle_id or o.state_at_time(t) is None:
                 continue
-            values = {k: m.compute(o.obstacle_id, t, verbose=False) for k, m in measures.items()}
+            values = {}
+            for k, m in measures.items():
+                try:
+                    values[k] = m.compute(o.obstacle_id, t, verbose=False)
+                except Exception as exc:  # noqa: BLE001  (crime's projections raise several kinds)
+                    errors[f"{k}: {type(exc).__name__}"] = errors.get(
+                        f"{k}: {type(exc).__name__}", 0) + 1
+                    values[k] = math.nan
             for k, v in values.items():
                 if v is not None and not math.isnan(v):
                     best[k] = min(best[k], v)
@@ -120,7 +129,9 @@ def crime_measures(scenario, solution) -> dict[str, float | None]:
                 best["HW_TTC"] = min(best["HW_TTC"], max(hw, 0.0) / closing)
     names = {"TTC": "crime_min_ttc_s", "THW": "crime_min_thw_s", "HW": "crime_min_hw_m",
              "HW_THW": "crime_path_min_thw_s", "HW_TTC": "crime_path_min_ttc_s"}
-    return {names[k]: (v if math.isfinite(v) else None) for k, v in best.items()}
+    out: dict[str, Any] = {names[k]: (v if math.isfinite(v) else None) for k, v in best.items()}
+    out["crime_errors"] = errors  # measure: exception -> (vehicle, time step) pairs it raised on
+    return out
 
 
 def _f(value) -> str:

@@ -42,9 +42,9 @@ def trajectory(driven, model: str = "ST"):
 
     states = []
     for d in driven:
-        fields = dict(time_step=int(d.time_step), position=np.array([d.x, d.y]),
-                      steering_angle=d.steer, velocity=math.hypot(d.speed, d.lateral_speed),
-                      orientation=d.yaw)
+        fields = {"time_step": int(d.time_step), "position": np.array([d.x, d.y]),
+                  "steering_angle": d.steer, "velocity": math.hypot(d.speed, d.lateral_speed),
+                  "orientation": d.yaw}
         if model == "ST":
             states.append(STState(**fields, yaw_rate=d.yaw_rate,
                                   slip_angle=math.atan2(d.lateral_speed, max(d.speed, 1e-9))))

@@ -18,15 +18,15 @@ from typing import Any
 from tqdm import tqdm
 
 from hrl_mujoco.agent.commonroad_rule import commonroad_rule
+from hrl_mujoco.envs.commonroad.env import CommonRoadEnv
+from hrl_mujoco.envs.commonroad.reader import read_scenario, scenario_files
+from hrl_mujoco.envs.config import ScenarioConfig
+from hrl_mujoco.sim.road_network import NetworkPhysics, NetworkSceneSpec
 from hrl_mujoco.studies.commonroad_solution import (
     feasibility_checker,
     feasibility_summary,
     score_episode,
 )
-from hrl_mujoco.envs.commonroad.env import CommonRoadEnv
-from hrl_mujoco.envs.commonroad.reader import read_scenario, scenario_files
-from hrl_mujoco.envs.config import ScenarioConfig
-from hrl_mujoco.sim.road_network import NetworkPhysics, NetworkSceneSpec
 
 TERMINATIONS = ("goal", "collision", "off_road", "loss_of_control", "physics", "timeout")
 
