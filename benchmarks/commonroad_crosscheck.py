@@ -23,6 +23,7 @@ episodes feasible for each model.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import logging
 import math
@@ -53,12 +54,40 @@ def feasibility(pps, dt: float) -> dict[str, bool]:
     ks = Trajectory(st.initial_time_step, [
         KSState(position=s.position, steering_angle=s.steering_angle, velocity=s.velocity,
                 orientation=s.orientation, time_step=s.time_step) for s in st.state_list])
-    out = {}
+    out: dict[str, Any] = {}
     for name, traj in (("KS", ks), ("ST", st)):
         vehicle = VehicleDynamics.from_model(VehicleModel[name], pps.vehicle_type)
         ok, _ = trajectory_feasibility(traj, vehicle, dt)
         out[name] = bool(ok)
+        if not ok:
+            out[f"{name}_first_infeasible"] = first_infeasible(traj, vehicle, dt)
     return out
+
+
+def first_infeasible(traj, vehicle, dt: float) -> dict[str, float]:
+    """The first time step whose transition from the one before fails, and how far the model
+    driven by the reconstructed input ends from the recorded state there (position [m],
+    orientation [rad])."""
+    import numpy as np
+    from commonroad_dc.feasibility.feasibility_checker import state_transition_feasibility
+
+    states = traj.state_list
+    for x0, x1 in itertools.pairwise(states):
+        ok, u = state_transition_feasibility(x0, x1, vehicle, dt)
+        if ok:
+            continue
+        a0, _ = vehicle.state_to_array(x0)
+        a1, _ = vehicle.state_to_array(x1)
+        sim = vehicle.forward_simulation(a0, np.array([u.steering_angle_speed, u.acceleration]),
+                                         dt, throw=False)
+        row = {"time_step": int(x1.time_step),
+               "steering_angle_speed": float(u.steering_angle_speed),
+               "acceleration": float(u.acceleration)}
+        if sim is not None:
+            row["position_error_m"] = float(np.hypot(*(sim[:2] - a1[:2])))
+            row["orientation_error_rad"] = float(abs(sim[4] - a1[4]))
+        return row
+    return {}
 
 
 def exact_states(scenario) -> None:

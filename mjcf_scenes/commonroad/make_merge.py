@@ -8,7 +8,10 @@ A recorded car (id 101, 4.5 x 1.8 m) drives the main road at 20 m/s from x = 0; 
 starts on the ramp at x = 10 m at 15 m/s. The goal: lanelet 3's part from x = 230 to 290 m (a 60 x 3.5 m rectangle) within
 time steps 0-200 (dt 0.1 s).
 
-    python mjcf_scenes/commonroad/make_merge.py
+    PYTHONHASHSEED=0 python mjcf_scenes/commonroad/make_merge.py
+
+writes the committed file (with PYTHONHASHSEED=0 the tag and lanelet-type sets come out in
+the same order; the date attribute is the day it runs).
 """
 
 from __future__ import annotations
@@ -112,18 +115,21 @@ def build():
     return scenario, problems
 
 
-def main() -> None:
+def write(out: Path) -> Path:
     from commonroad.common.writer.file_writer_interface import OverwriteExistingFile
     from commonroad.common.writer.file_writer_xml import XMLFileWriter
     from commonroad.scenario.scenario import Tag
 
     scenario, problems = build()
-    out = Path(__file__).with_name("ZAM_Merge-1_1_T-1.xml")
     XMLFileWriter(scenario, problems, author="hrl-mujoco", affiliation="hrl-mujoco",
                   source="mjcf_scenes/commonroad/make_merge.py (commonroad-io's XML writer)",
                   tags={Tag.HIGHWAY, Tag.MERGING_LANES},
                   ).write_to_file(str(out), OverwriteExistingFile.ALWAYS)
-    print(out)
+    return out
+
+
+def main() -> None:
+    print(write(Path(__file__).with_name("ZAM_Merge-1_1_T-1.xml")))
 
 
 if __name__ == "__main__":
