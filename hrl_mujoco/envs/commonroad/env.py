@@ -29,7 +29,8 @@ Observation (OBS_SIZE = 39 float32), documented in docs/commonroad.md:
     [m/s, theirs - ours], 1 if present (4 values each).
 
 Episode end: ``goal`` (CommonRoad's goal region: position, orientation, velocity and time
-intervals, ``GoalRegion.is_reached``), ``collision`` (a MuJoCo contact with an obstacle),
+intervals, ``GoalRegion.is_reached`` at the file's time steps; a goal with only a time interval
+is reached at the first time step inside it), ``collision`` (a MuJoCo contact with an obstacle),
 ``off_road`` (a footprint corner outside the lanelets' union), ``loss_of_control`` (the
 config's sideslip bound, when set), ``physics`` (a MuJoCo fault), or ``timeout`` at the goal's
 last time step.
