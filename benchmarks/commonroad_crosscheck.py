@@ -201,9 +201,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{row['scenario_id']:24s} {Path(row['solution_file']).name:40s} states "
               f"{row['states']:3d} KS {row['feasible']['KS']!s:5s} ST "
               f"{row['feasible']['ST']!s:5s} TTC ours {_f(row['min_ttc_s'])} crime "
-              f"{_f(row.get('crime_min_ttc_s'))} on crime's path {_f(row.get('crime_path_min_ttc_s'))}"
-              f" | THW ours {_f(row['min_thw_s'])} crime {_f(row.get('crime_min_thw_s'))} from "
-              f"crime's HW {_f(row.get('crime_path_min_thw_s'))} | HW {_f(row.get('crime_min_hw_m'))}")
+              f"{_f(row.get('crime_min_ttc_s'))} on crime's path "
+              f"{_f(row.get('crime_path_min_ttc_s'))} | THW ours {_f(row['min_thw_s'])} crime "
+              f"{_f(row.get('crime_min_thw_s'))} on crime's path "
+              f"{_f(row.get('crime_path_min_thw_s'))} | HW {_f(row.get('crime_min_hw_m'))}")
     per_file = {k: {"episodes": v["episodes"], "feasible_share_KS": v["KS"] / v["episodes"],
                     "feasible_share_ST": v["ST"] / v["episodes"]} for k, v in shares.items()}
     for k, v in per_file.items():
