@@ -85,7 +85,8 @@ def first_infeasible(traj, vehicle, dt: float) -> dict[str, float]:
                "acceleration": float(u.acceleration)}
         if sim is not None:
             row["position_error_m"] = float(np.hypot(*(sim[:2] - a1[:2])))
-            row["orientation_error_rad"] = float(abs(sim[4] - a1[4]))
+            row["orientation_error_rad"] = float(
+                abs((sim[4] - a1[4] + np.pi) % (2.0 * np.pi) - np.pi))
         return row
     return {}
 
@@ -147,7 +148,7 @@ def crime_measures(scenario, solution) -> dict[str, Any]:
             try:
                 s_ego, _ = clcs.convert_to_curvilinear_coords(*ego.state_at_time(t).position)
                 s_other, _ = clcs.convert_to_curvilinear_coords(*o.state_at_time(t).position)
-            except ValueError:
+            except Exception:  # noqa: BLE001  (outside the reference path's projection domain)
                 continue
             hw = (s_other - 0.5 * o.obstacle_shape.length
                   - s_ego - 0.5 * ego.obstacle_shape.length)
