@@ -401,8 +401,8 @@ class CommonRoadEnv(gym.Env):
         """CommonRoad's goal semantics (GoalRegion.is_reached) on the ego's state now: some
         goal state whose every given interval (time step, position, orientation, velocity)
         holds; a goal with only a time interval is reached at the first time step inside it
-        (after the start). Checked at
-        the file's time steps, where CommonRoad's trajectories have their states."""
+        (after the start). Checked at the file's time steps, where CommonRoad's trajectories
+        have their states."""
         from commonroad.scenario.state import CustomState
 
         areas = self.scenario.goal_areas
