@@ -148,7 +148,9 @@ def crime_measures(scenario, solution) -> dict[str, Any]:
             try:
                 s_ego, _ = clcs.convert_to_curvilinear_coords(*ego.state_at_time(t).position)
                 s_other, _ = clcs.convert_to_curvilinear_coords(*o.state_at_time(t).position)
-            except Exception:  # noqa: BLE001  (outside the reference path's projection domain)
+            except Exception as exc:  # noqa: BLE001  (outside the path's projection domain)
+                key = f"path: {type(exc).__name__}"
+                errors[key] = errors.get(key, 0) + 1
                 continue
             hw = (s_other - 0.5 * o.obstacle_shape.length
                   - s_ego - 0.5 * ego.obstacle_shape.length)
