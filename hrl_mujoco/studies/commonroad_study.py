@@ -28,6 +28,11 @@ from hrl_mujoco.envs.commonroad.reader import read_scenario, scenario_files
 from hrl_mujoco.envs.config import ScenarioConfig
 from hrl_mujoco.sim.network_reduced import network_physics
 from hrl_mujoco.sim.road_network import NetworkPhysics, NetworkSceneSpec
+from hrl_mujoco.studies.commonroad_solution import (
+    feasibility_checker,
+    feasibility_summary,
+    score_episode,
+)
 
 TERMINATIONS = ("goal", "collision", "off_road", "loss_of_control", "physics", "timeout")
 
@@ -52,17 +57,22 @@ def run_episode(env: CommonRoadEnv, seed: int, policy: Any = None) -> dict[str, 
 
 def evaluate_scenarios(scenario: str | Path | list, episodes: int, seed: int,
                        config: ScenarioConfig, progress: bool = True, policy: Any = None,
-                       label: str = "commonroad-rule") -> dict[str, Any]:
+                       label: str = "commonroad-rule",
+                       solutions: str | Path | None = None) -> dict[str, Any]:
     """The rule (or ``policy``, named ``label``) on scenario files: episode k uses seed
-    ``seed + k`` (which draws its file)."""
+    ``seed + k`` (which draws its file). Each episode's driven trajectory is checked for
+    CommonRoad's KS and ST models where commonroad_dc imports, and written as a solution file
+    into ``solutions`` when given (hrl_mujoco/studies/commonroad_solution.py)."""
     if episodes <= 0:
         raise ValueError(f"episodes must be > 0, got {episodes}")
     env = CommonRoadEnv(scenario=scenario, config=config)
+    modules, why_not = feasibility_checker()
     start = time.perf_counter()
     records = []
     for k in tqdm(range(episodes), desc=label, unit="ep", disable=not progress,
                   dynamic_ncols=True):
         records.append(run_episode(env, seed + k, policy))
+        records[-1].update(score_episode(env, k, seed + k, solutions, modules))
     wall = time.perf_counter() - start
     solves = {key: [ms for r in records for ms in r.pop(key, [])]
               for key in ("mpc_solve_ms", "mpc_solve_cpu_ms")}
@@ -80,6 +90,8 @@ def evaluate_scenarios(scenario: str | Path | list, episodes: int, seed: int,
             "dynamics": config.vehicle.dynamics, "vehicle": config.vehicle.name,
             "gains_file": env.gains_file,
             "controller": config.control.controller, **tracking_summary(records, solves),
+            "feasibility": ({"available": False, "reason": why_not} if modules is None else
+                            {"available": True, **feasibility_summary(records)}),
             "per_episode": records}
 
 
