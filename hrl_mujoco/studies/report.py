@@ -540,7 +540,35 @@ def vehicle_checks(src: Sources) -> str:
                           [[t, *cells] for t, *cells in zip(titles, *columns)])
 
 
+# The scenario files of results/mpc/curved, in its table's order.
+CURVED_FILES = ("FRA_Anglet-1_1_T-1", "USA_US101-3_3_T-1", "USA_US101-4_1_T-1",
+                "DEU_A9-3_1_T-1", "ZAM_Tutorial-1_1_T-1", "ZAM_Merge-1_1_T-1")
+CURVED = tuple(f"results/mpc/curved/{f}_{c}.json" for f in CURVED_FILES for c in ("pid", "mpc"))
+
+
+def mpc_curved(src: Sources) -> str:
+    """The rule on each scenario file tracked by the PID pair and by the MPC (one episode)."""
+    rows = []
+    for name in CURVED:
+        d = src.json(name)
+        e = d["per_episode"][0]
+        mpc = d["controller"] == "mpc"
+        solves = (f"{number(d['mpc_solve_cpu_ms_p50'], 2)} / {number(d['mpc_solve_cpu_ms_p95'], 2)}"
+                  f" / {number(d['mpc_solve_cpu_ms_max'], 2)} ({number(d['mpc_solve_ms_p50'], 2)}"
+                  f" / {number(d['mpc_solve_ms_p95'], 2)} / {number(d['mpc_solve_ms_max'], 2)}),"
+                  f" {d['mpc_fallbacks']}") if mpc else "-"
+        rows.append([e["scenario_id"], "MPC" if mpc else "PID",
+                     f"{e['termination']} at {number(e['time_s'], 2)} s",
+                     number(e["peak_offset_follow_m"], 3), number(e["rms_offset_follow_m"], 3),
+                     number(e["peak_path_error_m"], 3), number(e["rms_jerk"], 2), solves])
+    return markdown_table(["file", "tracker", "end", "peak offset, following [m]",
+                           "RMS offset, following [m]", "peak path error [m]",
+                           "RMS jerk [m/s^3]",
+                           "solve CPU ms p50 / p95 / max (wall), fallbacks"], rows)
+
+
 BLOCKS: dict[str, BlockSpec] = {
+    "mpc-curved": BlockSpec(CURVED, mpc_curved),
     "mpc-headline": BlockSpec(MPC + BENCH_RUNS, mpc_headline),
     "mpc-comparison": BlockSpec(MPC_RUNS, mpc_comparison),
     "mpc-bench-runs": BlockSpec(BENCH_RUNS, mpc_bench_runs),
