@@ -8,7 +8,7 @@ import pytest
 
 from hrl_mujoco.cli.main import main
 from hrl_mujoco.eval.doc_blocks import BlockError, find_blocks, markdown_table
-from hrl_mujoco.studies.report import BLOCKS, TABLE, block_count
+from hrl_mujoco.studies.report import BLOCKS, TABLE, block_count, documents
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -17,10 +17,7 @@ def test_the_committed_text_equals_what_report_writes(capsys):
     assert main(["report", "--check", "--root", str(ROOT)]) == 0
     out = capsys.readouterr().out
     assert out == f"report: all {block_count(ROOT)} blocks equal their sources\n"
-    used = {b.name for p in ["README.md", "docs/table-i.md", "docs/scenarios.md", "docs/mpc.md",
-                             "docs/performance.md", "docs/vehicle-dynamics.md",
-                             "results/pid/vehicles/README.md", "results/mpc/report.md"]
-            for b in find_blocks((ROOT / p).read_text())}
+    used = {b.name for p in documents(ROOT) for b in find_blocks(p.read_text())}
     assert used == set(BLOCKS)  # every block of the registry is published somewhere
 
 
