@@ -6,9 +6,18 @@ commands; identification and design work on arrays.
 """
 
 from .gains import ControllerGains, GainsError, gains_to_dict, load_gains
-from .mpc import MPCTracker, TrackingMPC
 from .pid import PID, PIDGains
 from .tracking import LanePath, SpeedReference, WaypointTracker
+
+_MPC = ("MPCTracker", "TrackingMPC")  # controllers/mpc.py loads python-control and SciPy
+
+
+def __getattr__(name: str):
+    if name in _MPC:
+        from . import mpc
+
+        return getattr(mpc, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = [
     "PID",
