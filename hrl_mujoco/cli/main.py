@@ -48,6 +48,8 @@ class EvaluateArgs(ScenarioArgs, NoiseArgs):
     json: str | None = arg(None, "the full metrics as JSON: to this file, or alone (--json) "
                                  "on stdout instead of the summary line", const="-")
     quiet: bool = arg(False, "no progress bar")
+    num_envs: int = arg(1, "episodes played at once, each worker process with its own env "
+                           "(the same metrics as one env)")
 
 
 @dataclasses.dataclass
@@ -296,11 +298,15 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
     from hrl_mujoco.studies.evaluation import evaluate_policy
 
     _check_positive("episodes", a.episodes)
+    _check_positive("num_envs", a.num_envs)
     check_writable(_json_file(a.json))
     if is_scenario_file(a.scenario):
         if a.checkpoint or a.policy or a.method != "slot-pid" or a.noise_level():
             raise UserError("--scenario FILE.xml runs the CommonRoad rule: leave out --method, "
                             "--checkpoint, --policy and the noise flags")
+        if a.num_envs != 1:
+            raise UserError("--scenario FILE.xml plays its episodes in one env: leave out "
+                            "--num-envs")
         from hrl_mujoco.studies.commonroad_study import evaluate_scenarios
 
         metrics = evaluate_scenarios(scenario_paths(a.scenario), a.episodes, a.seed,
@@ -308,7 +314,7 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
         line = scenario_summary_line(metrics)
     else:
         metrics = evaluate_policy(a.policy or a.checkpoint or a.method, a.episodes, a.seed,
-                                  _config(a), progress=not a.quiet)
+                                  _config(a), progress=not a.quiet, num_envs=a.num_envs)
         line = summary_line(metrics)
     if a.json == "-":
         _print_json(metrics)

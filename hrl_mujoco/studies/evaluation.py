@@ -54,20 +54,34 @@ def episode_result(episode: Episode, limits: Limits | None = None,
 
 def evaluate(make_env: Callable[[], LaneChangeEnv], policy: Policy, episodes: int, seed: int,
              progress: bool = True, desc: str = "evaluate",
-             detailed: bool = False) -> dict[str, Any]:
+             detailed: bool = False, num_envs: int = 1) -> dict[str, Any]:
     """Episode k uses seed ``seed + k``: the same seeds give the same episodes for every method.
     ``detailed`` adds the smoothness, tracking, gap and time-to-goal figures and the counts of
-    control periods past the MPC's limits (those of the scenario, for any tracker)."""
+    control periods past the MPC's limits (those of the scenario, for any tracker).
+    ``num_envs`` > 1 plays the episodes in that many forked worker processes, each with its own
+    env (studies/parallel_episodes.py); the results are the same, in seed order."""
     if episodes <= 0:
         raise ValueError(f"episodes must be > 0, got {episodes}")
+    if num_envs <= 0:
+        raise ValueError(f"num_envs must be > 0, got {num_envs}")
     env = make_env()
     limits = mpc_limits(env.config) if detailed else None
     mpc = env.config.control.controller == "mpc"
     results: list[EpisodeResult] = []
     start = time.perf_counter()
     bar = tqdm(total=episodes, desc=desc, unit="ep", disable=not progress, dynamic_ncols=True)
-    for episode in rollout(env, policy, range(seed, seed + episodes), trace=detailed):
-        results.append(episode_result(episode, limits, mpc))
+    seeds = range(seed, seed + episodes)
+    if num_envs > 1 and episodes > 1:
+        from hrl_mujoco.studies.parallel_episodes import parallel_results
+
+        env.close()
+        played = parallel_results(make_env, policy, seeds, min(num_envs, episodes),
+                                  lambda e: episode_result(e, limits, mpc), detailed)
+    else:
+        played = (episode_result(e, limits, mpc) for e in rollout(env, policy, seeds,
+                                                                  trace=detailed))
+    for result in played:
+        results.append(result)
         n = len(results)
         bar.update(1)
         bar.set_postfix(success=f"{100 * sum(r.success for r in results) / n:.0f}%",
@@ -84,7 +98,7 @@ def evaluate(make_env: Callable[[], LaneChangeEnv], policy: Policy, episodes: in
 
 
 def evaluate_policy(spec: str, episodes: int, seed: int, config: Any,
-                    progress: bool = True) -> dict[str, Any]:
+                    progress: bool = True, num_envs: int = 1) -> dict[str, Any]:
     """The detailed metrics of a policy spec (``slot-pid`` or a run folder) in the scenario
     the run trained in, with ``config``'s own fields (those it sets apart from the defaults:
     noise, gains, the preset's) on top. Bad input: UserError / ValueError before any episode
@@ -93,7 +107,7 @@ def evaluate_policy(spec: str, episodes: int, seed: int, config: Any,
 
     label, policy, run = load_policy(spec, config)
     metrics = evaluate(lambda: LaneChangeEnv(config=run), policy, episodes, seed,
-                       progress=progress, desc=label, detailed=True)
+                       progress=progress, desc=label, detailed=True, num_envs=num_envs)
     metrics.update(method=getattr(policy, "method", spec), policy=label,
                    checkpoint=None if label == spec else spec,
                    noise_std=run.observation.noise_std, scenario=run.overrides(),
