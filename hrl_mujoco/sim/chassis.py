@@ -116,6 +116,17 @@ class Chassis:
         self._throttle_command = 0.0
         self._abs_on = False
         self._fz = [0.0] * 4
+        # Views of the model and data arrays written every period (fixed-size arrays: their
+        # memory stays put for the model's life), and the model values as last written.
+        self._opt = m.opt
+        self._ctrl = data.ctrl
+        self._frictionloss = m.dof_frictionloss
+        self._timeconst = m.pair_solreffriction
+        self._pair_mu = m.pair_friction
+        self._qvel_view = data.qvel
+        self._xmat = data.xmat
+        self._pairs_first = pairs[0] if pairs == list(range(pairs[0], pairs[0] + 4)) else -1
+        self._written_friction: list[float] | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -128,6 +139,7 @@ class Chassis:
         m.actuator_forcerange[self._abs, 0] = caps
         for k in range(4):
             m.dof_frictionloss[self._spin[k]] = self.rolling_resistance
+        self._written_friction = [self.rolling_resistance] * 4
         self._last_speed: float | None = None
         self._steer_applied = 0.0
         self._abs_active = True  # the first update writes the ABS caps
@@ -208,8 +220,8 @@ class Chassis:
         follow. ``steer`` [rad], ``throttle`` and ``brake`` [0..1] as the driver commands them."""
         d, v = self.data, self.vehicle
         # Plain Python floats throughout: numpy scalar arithmetic would triple the cost.
-        q = d.qvel[self._vadr:self._vadr + 6].tolist()
-        xm = d.xmat[self._chassis].tolist()
+        q = self._qvel_view[self._vadr:self._vadr + 6].tolist()
+        xm = self._xmat[self._chassis].tolist()
         speed = xm[0] * q[0] + xm[3] * q[1]  # forward speed of the chassis origin
         yaw_rate = xm[6] * q[3] + xm[7] * q[4] + xm[8] * q[5]
         brake = min(max(brake, 0.0), 1.0)
@@ -231,7 +243,7 @@ class Chassis:
 
     # --- the driver's commands through the actuator limits ---------------------------------
     def _write_controls(self, steer: float, throttle: float, speed: float) -> None:
-        v, ctrl = self.vehicle, self.data.ctrl
+        v, ctrl = self.vehicle, self._ctrl
         steer = max(-self._steer_max, min(self._steer_max, steer))
         step = v.steer_rate_max * self.dt
         if abs(steer - self._steer_applied) > step:
@@ -247,17 +259,18 @@ class Chassis:
 
     # --- tyres --------------------------------------------------------------------------------
     def _schedule_tyres(self, speed: float, brake: float, abs_on: bool) -> None:
-        m, d = self.model, self.data
+        d = self.data
         c_norm, b_max = self.vehicle.cornering_stiffness, self._b_max
         v = max(abs(speed), MIN_SPEED)
         c_times_r = [0.0] * 4  # c_i R_n,i
         b_wanted = [b_max] * 4
         n = min(d.ncon, 8)  # the tyre pairs' contacts come first
         if n:
-            geom2 = d.contact.geom[:n, 1].tolist()
-            address = d.contact.efc_address[:n].tolist()
+            contact = d.contact  # one struct view: each access builds a new one
+            geom2 = contact.geom[:n, 1].tolist()
+            address = contact.efc_address[:n].tolist()
             force, velocity = d.efc_force.tolist(), d.efc_vel.tolist()
-            mu = m.pair_friction[:, 0].tolist()
+            mu = self._pair_mu[:, 0].tolist()
             for i in range(n):
                 k = self._tyre_slot.get(geom2[i], -1)
                 adr = address[i]
@@ -289,20 +302,24 @@ class Chassis:
         impratio = max([c / b for c, b in zip(c_times_r, b_wanted)])
         if impratio <= 0.0:
             return  # no tyre on the ground: leave the settings as they are
-        m.opt.impratio = impratio
+        self._opt.impratio = impratio
         two_over_d, b_min = 2.0 / self._impedance, SOFTEST * b_max
-        timeconst = m.pair_solreffriction
-        for k in range(4):
-            b = c_times_r[k] / impratio if c_times_r[k] > 0.0 else b_min
-            timeconst[self._pairs[k], 0] = two_over_d / max(b, b_min)
+        values = [two_over_d / max(c_times_r[k] / impratio if c_times_r[k] > 0.0 else b_min,
+                                   b_min) for k in range(4)]
+        first = self._pairs_first
+        if first >= 0:
+            self._timeconst[first:first + 4, 0] = values
+        else:
+            for k in range(4):
+                self._timeconst[self._pairs[k], 0] = values[k]
 
     # --- brakes and ABS -----------------------------------------------------------------------
     def _write_brakes(self, speed: float, yaw_rate: float, brake: float, abs_on: bool) -> None:
-        m, ctrl = self.model, self.data.ctrl
+        m, ctrl = self.model, self._ctrl
         decel = 0.0 if self._last_speed is None else max((self._last_speed - speed) / self.dt,
                                                          0.0)
         self._last_speed = speed
-        friction, caps = m.dof_frictionloss, m.actuator_forcerange
+        friction, caps = self._frictionloss, m.actuator_forcerange
         if abs_on:
             # Each wheel centre's forward speed half a period ahead (the yaw moves the wheels
             # of one side faster than the other), at S_TARGET slip.
@@ -312,13 +329,18 @@ class Chassis:
                 friction[self._spin[k]] = self.rolling_resistance
                 ctrl[self._abs[k]] = gain * max(ahead - yaw_rate * self._wheel_y[k], 0.0)
                 caps[self._abs[k], 0] = -brake * self.brake_max[k]
+            self._written_friction = [self.rolling_resistance] * 4
             self._abs_active = True
             return
-        for k in range(4):
-            friction[self._spin[k]] = self.rolling_resistance + brake * self.brake_max[k]
+        rolling = self.rolling_resistance
+        wanted = [rolling + brake * self.brake_max[k] for k in range(4)]
         if self.stability is not None and self.stability.active:
+            torques = self.stability.torques
+            wanted = [wanted[k] + torques[k] for k in range(4)]
+        if wanted != self._written_friction:  # unchanged values are not written again
             for k in range(4):
-                friction[self._spin[k]] += self.stability.torques[k]
+                friction[self._spin[k]] = wanted[k]
+            self._written_friction = wanted
         if self._abs_active:
             for k in range(4):
                 caps[self._abs[k], 0] = 0.0

@@ -117,6 +117,7 @@ class ScenePhysics:
         self._controls = (0.0, 0.0, 0.0)  # steer, throttle, brake as commanded
         self._qpos = self.data.qpos
         self._qvel = self.data.qvel
+        self._root_linvel = self.data.subtree_linvel[self._ego_root]
 
     # --- conditions -------------------------------------------------------------------------
     def set_conditions(self, tyre_friction: float, ego_mass_scale: float) -> None:
@@ -222,7 +223,16 @@ class ScenePhysics:
         return float(self.data.time)
 
     def ego(self) -> EgoState:
-        return read_ego(self.model, self.data, self._ego_qpos, self._ego_qvel, self._ego_root)
+        # read_ego's arithmetic on views made once (the arrays keep their memory).
+        q = self._ego_qpos
+        px, py, _, w, x, y, z = self._qpos[q:q + 7].tolist()
+        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        c, s = math.cos(yaw), math.sin(yaw)
+        mujoco.mj_subtreeVel(self.model, self.data)
+        vx, vy = self._root_linvel[:2].tolist()
+        return EgoState(x=px, y=py, yaw=yaw, speed=c * vx + s * vy,
+                        lateral_speed=-s * vx + c * vy,
+                        yaw_rate=float(self._qvel[self._ego_qvel + 5]))
 
     def ego_height(self) -> float:
         return float(self._qpos[self._ego_qpos + 2])
