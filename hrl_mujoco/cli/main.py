@@ -52,6 +52,8 @@ class EvaluateArgs(ScenarioArgs, NoiseArgs):
     quiet: bool = arg(False, "no progress bar")
     solutions: str | None = arg(None, "with --scenario FILE.xml: a folder for each episode's "
                                       "driven trajectory as a CommonRoad solution file")
+    num_envs: int = arg(1, "episodes played at once, each worker process with its own env "
+                           "(the same metrics as one env)")
 
 
 @dataclasses.dataclass
@@ -346,12 +348,16 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
     from hrl_mujoco.studies.evaluation import evaluate_policy
 
     _check_positive("episodes", a.episodes)
+    _check_positive("num_envs", a.num_envs)
     check_writable(_json_file(a.json))
     if is_scenario_file(a.scenario):
         if a.policy or a.method != "slot-pid" or a.noise_level():
             raise UserError("--scenario FILE.xml runs the CommonRoad rule, or a run trained on "
                             "scenario files with --checkpoint DIR: leave out --method, "
                             "--policy and the noise flags")
+        if a.num_envs != 1:
+            raise UserError("--scenario FILE.xml plays its episodes in one env: leave out "
+                            "--num-envs")
         from hrl_mujoco.studies.commonroad_study import evaluate_scenarios
 
         if a.solutions is not None:
@@ -368,7 +374,7 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
         if a.solutions is not None:
             raise UserError("--solutions needs --scenario FILE.xml (CommonRoad scenario files)")
         metrics = evaluate_policy(a.policy or a.checkpoint or a.method, a.episodes, a.seed,
-                                  _config(a), progress=not a.quiet)
+                                  _config(a), progress=not a.quiet, num_envs=a.num_envs)
         line = summary_line(metrics)
     metrics["provenance"] = provenance()
     if a.json == "-":
