@@ -13,7 +13,9 @@ from hrl_mujoco.studies.evaluation import evaluate
 
 
 def _without_wall(metrics):
-    return {k: v for k, v in metrics.items() if k != "wall_seconds"}
+    """The figures without the run's own record (its wall time and provenance: the command
+    line differs by the flag)."""
+    return {k: v for k, v in metrics.items() if k not in ("wall_seconds", "provenance")}
 
 
 def test_two_workers_give_the_one_env_metrics_episode_by_episode(monkeypatch):
