@@ -255,7 +255,8 @@ _argv: list[str] = []  # the arguments main() was called with
 
 # Verbs that run a network: torch on one CPU thread there, as training sets it (TrainConfig
 # threads); torch's default (a thread per core) is slower for these small networks.
-NETWORK_VERBS = frozenset({"evaluate", "render", "sweep", "table", "transfer", "pipeline"})
+NETWORK_VERBS = frozenset({"evaluate", "render", "sweep", "table", "transfer", "pipeline",
+                           "scenario-study"})
 
 
 def _one_torch_thread() -> None:

@@ -113,7 +113,7 @@ class Polyline:
         return float(p[0]), float(p[1])
 
     def heading(self, s: float) -> float:
-        """The path's heading [rad] at s, blended between segments over the vertices."""
+        """The path's heading [rad] at s: that of the segment holding s (constant along it)."""
         return float(self.heading_seg[self._segment(s)])
 
     def curvature(self, s: float) -> float:
