@@ -32,12 +32,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from hrl_mujoco.agent.commonroad_rule import commonroad_rule
 from hrl_mujoco.envs.commonroad.env import OBS_SIZE, CommonRoadEnv
 from hrl_mujoco.envs.commonroad.reader import read_scenario, scenario_files
 from hrl_mujoco.envs.config import ScenarioConfig
+from hrl_mujoco.studies.commonroad_study import run_episode
 
 MODELS = ("mujoco", "single_track", "kinematic")
 RULE = "commonroad-rule"
@@ -51,16 +49,15 @@ HEADERS = ("file", "method", "model", "episodes", "goal %", "collision %", "off-
 
 
 class Policy:
-    """A policy of scenario files: ``reset()`` at an episode's start, ``act(env, obs)`` an
-    action of CommonRoad-v0."""
+    """A method of the study: its label and its agent (None: the CommonRoad rule; else a
+    greedy policy of CommonRoad-v0's observation, ``agent(obs)``, ``agent.reset()``)."""
 
-    def __init__(self, label: str, act: Callable[[CommonRoadEnv, np.ndarray], Any],
-                 reset: Callable[[], None] = lambda: None):
-        self.label, self.act, self.reset = label, act, reset
+    def __init__(self, label: str, agent: Any = None):
+        self.label, self.agent = label, agent
 
 
 def rule_policy() -> Policy:
-    return Policy(RULE, lambda env, obs: commonroad_rule(env))
+    return Policy(RULE)
 
 
 def checkpoint_policy(path: str) -> Policy:
@@ -69,23 +66,12 @@ def checkpoint_policy(path: str) -> Policy:
     from hrl_mujoco.agent.greedy import load_checkpoint_policy
 
     policy = load_checkpoint_policy(path, obs_size=OBS_SIZE)
-    return Policy(f"{policy.method} ({Path(path).name})", lambda env, obs: policy(obs),
-                  policy.reset)
+    return Policy(f"{policy.method} ({Path(path).name})", policy)
 
 
 def run_policy_episode(env: CommonRoadEnv, policy: Policy, seed: int) -> dict[str, Any]:
     """One episode; its record (CommonRoadEnv.episode_record) and step count."""
-    obs, _ = env.reset(seed=seed)
-    policy.reset()
-    steps = 0
-    while True:
-        obs, _, terminated, truncated, _ = env.step(policy.act(env, obs))
-        steps += 1
-        if terminated or truncated:
-            break
-    record = env.episode_record()
-    record["steps"] = steps
-    return record
+    return run_episode(env, seed, policy.agent)
 
 
 def _quiet_env(path: Path, config: ScenarioConfig, **kwargs: Any) -> CommonRoadEnv:

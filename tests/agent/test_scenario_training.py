@@ -168,8 +168,8 @@ def test_resume_equals_an_uninterrupted_run_and_refuses_other_files(run, tmp_pat
     assert all(torch.equal(a[k], b[k]) for k in a)
     before = (part / FILENAME).read_bytes()
     code = main(["train", "--scenario", str(TUTORIAL), "--resume", "--out", str(part),
-                 *sum(([f"--{k.replace('_', '-')}", str(v)] for k, v in SMALL.items()
-                       if k != "quiet"), []), "--quiet"])
+                 *[part for k, v in SMALL.items() if k != "quiet"
+                   for part in (f"--{k.replace('_', '-')}", str(v))], "--quiet"])
     err = capsys.readouterr().err.strip()
     assert code == 2 and "cannot be resumed on these files" in err
     assert (part / FILENAME).read_bytes() == before
