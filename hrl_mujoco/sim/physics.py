@@ -43,6 +43,19 @@ class EgoState:
     yaw_rate: float  # rad/s
 
 
+def pose_ego(model: mujoco.MjModel, data: mujoco.MjData, qpos: int, steer_qpos: list[int],
+             x: float, y: float, yaw: float, steer: float, spin_angle: float) -> None:
+    """Write the ego's pose into ``data.qpos`` (free joint at ``qpos``) for drawing: at (x, y,
+    yaw) at its reset height, the front wheels at ``steer`` [rad], every wheel turned by
+    ``spin_angle`` [rad]."""
+    data.qpos[qpos:qpos + 3] = (x, y, 0.0)
+    data.qpos[qpos + 3:qpos + 7] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
+    for adr in steer_qpos:
+        data.qpos[adr] = steer
+    for w in WHEELS:
+        data.qpos[model.joint(f"ego/{w}_spin").qposadr[0]] = spin_angle
+
+
 def read_ego(model: mujoco.MjModel, data: mujoco.MjData, qpos: int, qvel: int, root: int
              ) -> EgoState:
     """The ego's state from its free joint (at qpos / qvel) and its body tree (root)."""
@@ -205,13 +218,7 @@ class ScenePhysics:
         the ego at (x, y, yaw) at its reset height, the front wheels at ``steer`` [rad], every
         wheel turned by ``spin_angle`` [rad], the traffic cars at ``traffic_x``."""
         m, d = self.model, self.data
-        q = self._ego_qpos
-        d.qpos[q:q + 3] = (x, y, 0.0)
-        d.qpos[q + 3:q + 7] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
-        for adr in self._steer_qpos:
-            d.qpos[adr] = steer
-        for w in WHEELS:
-            d.qpos[m.joint(f"ego/{w}_spin").qposadr[0]] = spin_angle
+        pose_ego(m, d, self._ego_qpos, self._steer_qpos, x, y, yaw, steer, spin_angle)
         for adr, tx in zip(self._traffic_qpos, traffic_x):
             d.qpos[adr] = tx
         d.time = time

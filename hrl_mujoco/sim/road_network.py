@@ -35,7 +35,7 @@ from hrl_mujoco.mjcf_scenes.builder import (
     mjcf,
 )
 from hrl_mujoco.sim.chassis import Chassis
-from hrl_mujoco.sim.physics import EgoState, read_ego
+from hrl_mujoco.sim.physics import EgoState, pose_ego, read_ego
 from hrl_mujoco.sim.vehicle import DEFAULT, VehicleParams
 
 MARKING_WIDTH = 0.15  # m
@@ -400,13 +400,7 @@ class NetworkPhysics:
         front wheels at ``steer`` [rad], every wheel turned by ``spin_angle`` [rad], the
         obstacles at the replay's row ``step_index``."""
         m, d = self.model, self.data
-        q = self._ego_qpos
-        d.qpos[q:q + 3] = (x, y, 0.0)
-        d.qpos[q + 3:q + 7] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
-        for adr in self._steer_qpos:
-            d.qpos[adr] = steer
-        for w in WHEELS:
-            d.qpos[m.joint(f"ego/{w}_spin").qposadr[0]] = spin_angle
+        pose_ego(m, d, self._ego_qpos, self._steer_qpos, x, y, yaw, steer, spin_angle)
         self.replay = replay
         self._write_obstacles(step_index)
         d.time = time
