@@ -46,18 +46,25 @@ import os
 import sys
 import time
 from collections import deque
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
-from hrl_mujoco.agent.methods import METHODS, TRAINED_METHODS
+from hrl_mujoco.agent.methods import METHODS, TRAINED_METHODS, MethodSpec
 from hrl_mujoco.agent.run_log import CSV_NAME, RunLog
 from hrl_mujoco.base.errors import UserError
 from hrl_mujoco.base.fields import arg
 from hrl_mujoco.base.interrupts import held, stop_signals
 from hrl_mujoco.base.provenance import library_versions, provenance, versions_moved
-from hrl_mujoco.envs.config import CONDITION_FIELDS, ScenarioConfig, fields_before, flat_record
+from hrl_mujoco.envs.config import (
+    CONDITION_FIELDS,
+    ScenarioConfig,
+    fields_before,
+    flat_name,
+    flat_record,
+)
 
 WINDOW = 100  # episodes in the running success / collision / return figures
 TRAIN_SEED_BIT = 1 << 31  # set in every training-episode env seed (see episode_seed)
@@ -292,7 +299,7 @@ class Trainer:
     writes nothing until it all holds; ``run()`` trains and returns a summary."""
 
     def __init__(self, a: TrainConfig, scenario: ScenarioConfig | None = None,
-                 noise_std: float = 0.0):
+                 noise_std: float = 0.0, user_fields: Collection[str] = ()):
         from hrl_mujoco.base.triton_guard import load_triton_isolated
 
         # Before any torch call: torch.use_deterministic_algorithms already loads triton,
@@ -305,8 +312,9 @@ class Trainer:
 
         check_config(a)
         self.args, self.spec = a, METHODS[a.method]
-        config = (scenario or ScenarioConfig()).replace(**self.spec.env_overrides,
-                                                         noise_std=noise_std)
+        config = (scenario or ScenarioConfig()).replace(
+            **method_fields(self.spec, scenario or ScenarioConfig(), user_fields),
+            noise_std=noise_std)
         # What a greedy policy of this run needs to rebuild its env (the checkpoint keeps it).
         self.env_overrides: dict[str, Any] = {**config.overrides(), "noise_std": noise_std}
         self.env = self._make_env(config)  # loads the gains file
@@ -627,9 +635,24 @@ def recorded_args(a: TrainConfig) -> dict[str, Any]:
     return {**dataclasses.asdict(a), "out": "."}
 
 
+def method_fields(spec: MethodSpec, scenario: ScenarioConfig,
+                  user_fields: Collection[str] = ()) -> dict[str, Any]:
+    """The scenario fields the method sets (``spec.env_overrides``) that the user did not set
+    (``user_fields``: the names given with --set): the user's own value of a field wins, e.g.
+    ``--set observe_pose=false`` trains hddqn without its pose. The method's ``control`` is what
+    the method is, so another value of it is a UserError."""
+    user = {flat_name(name) for name in user_fields}
+    fixed, mine = spec.env_overrides.get("control"), scenario.get("control")
+    if "control" in user and fixed is not None and mine != fixed:
+        raise UserError(f"--set control={mine}: {spec.name} runs control={fixed}; pick a "
+                        f"method that runs control={mine} instead")
+    return {k: v for k, v in spec.env_overrides.items() if k not in user}
+
+
 def train(a: TrainConfig, scenario: ScenarioConfig | None = None,
-          noise_std: float = 0.0) -> dict[str, Any]:
+          noise_std: float = 0.0, user_fields: Collection[str] = ()) -> dict[str, Any]:
     """Algorithm 1 with these settings, in ``scenario`` (scenario fields over the defaults)
-    with observation noise ``noise_std``. Returns a summary; on Ctrl-C or SIGTERM, saves and
-    raises ``Interrupted`` (a KeyboardInterrupt)."""
-    return Trainer(a, scenario, noise_std).run()
+    with observation noise ``noise_std``; ``user_fields``, the fields the user set by name,
+    keep their values against the method's own (``method_fields``). Returns a summary; on
+    Ctrl-C or SIGTERM, saves and raises ``Interrupted`` (a KeyboardInterrupt)."""
+    return Trainer(a, scenario, noise_std, user_fields).run()

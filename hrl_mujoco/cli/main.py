@@ -468,7 +468,10 @@ def cmd_train(a: TrainArgs) -> int:
             summary = train_scenarios(a.train_config(), scenario_paths(a.scenario), config,
                                       a.noise_level())
         else:
-            summary = train(a.train_config(), config, a.noise_level())
+            from hrl_mujoco.envs.scenarios import parse_set
+
+            summary = train(a.train_config(), config, a.noise_level(),
+                            user_fields=parse_set(a.set or []))
     except KeyboardInterrupt as exc:  # the checkpoint is saved; training said where
         return 128 + getattr(exc, "signum", 2)  # 130 for SIGINT, 143 for SIGTERM
     _print_json(summary)
