@@ -39,6 +39,7 @@ last time step.
 
 from __future__ import annotations
 
+import copy
 import math
 import warnings
 from dataclasses import dataclass
@@ -60,6 +61,7 @@ from hrl_mujoco.envs.commonroad.reader import (
     read_scenario,
     scenario_files,
 )
+from hrl_mujoco.envs.commonroad.traffic import LaneTraffic
 from hrl_mujoco.envs.config import ScenarioConfig
 from hrl_mujoco.envs.control import MPCControl, gains_file, gains_path
 from hrl_mujoco.envs.scenarios import scenario_fields
@@ -158,6 +160,10 @@ class CommonRoadEnv(gym.Env):
                      else None)
         self._physics: dict[int, NetworkPhysics | NetworkReducedPhysics] = {}
         self._replays: dict[int, ObstacleReplay] = {}
+        self._traffic: dict[int, LaneTraffic] = {}
+        self._lines: dict[tuple[int, int, str], Polyline] = {}
+        self._near_key: tuple[int, int, float, float] | None = None  # neighbours: file, row, ego
+        self._near: tuple[np.ndarray, bool] = (np.zeros(0, dtype=bool), False)
         self.action_space = gym.spaces.MultiDiscrete([3, 3])
         self.observation_space = gym.spaces.Box(-1e4, 1e4, (OBS_SIZE,), np.float32)
         self.index = 0
@@ -397,7 +403,7 @@ class CommonRoadEnv(gym.Env):
             poly = self._polygon(k)
             if not poly.contains(point):
                 continue
-            line = Polyline(ll.center)
+            line = self._line(k, "center")
             s, _ = line.project(x, y)
             err = abs(heading_error(yaw, line.heading(s)))
             if k == prefer and err < 0.8:
@@ -406,7 +412,16 @@ class CommonRoadEnv(gym.Env):
                 best, best_err = k, err
         if best is not None:
             return best
-        return min(net.lanelets, key=lambda k: abs(Polyline(net.lanelets[k].center).project(x, y)[1]))
+        return min(net.lanelets, key=lambda k: abs(self._line(k, "center").project(x, y)[1]))
+
+    def _line(self, k: int, bound: str) -> Polyline:
+        """A new Polyline of lanelet ``k``'s ``bound`` ('center', 'left' or 'right'), copied
+        from one built once per scenario."""
+        key = (self.index, k, bound)
+        line = self._lines.get(key)
+        if line is None:
+            line = self._lines[key] = Polyline(getattr(self.scenario.network.lanelets[k], bound))
+        return copy.copy(line)
 
     def _polygon(self, k: int) -> shapely.Geometry:
         cache = self.scenario.__dict__.setdefault("_polygons", {})
@@ -531,9 +546,63 @@ class CommonRoadEnv(gym.Env):
     def neighbours(self, ego: EgoState, lane: Polyline | None
                    ) -> tuple[tuple[float, float, float] | None, tuple[float, float, float] | None]:
         """(ahead, behind) in ``lane``: (gap [m], offset from the lane centre [m], speed
-        relative to the ego's [m/s]) of the nearest vehicle within half a lane width."""
+        relative to the ego's [m/s]) of the nearest vehicle within half a lane width. A lane
+        of ``LaneNetwork.lane_polyline`` takes the obstacles' projections kept per lanelet
+        and replay row (``LaneTraffic``); the figures are those of ``neighbours_reference``."""
         if lane is None:
             return None, None
+        if lane.lanelet is None:
+            return self.neighbours_reference(ego, lane)
+        r = self.physics.replay
+        k = min(self.physics.step_index, r.steps - 1)
+        key = (self.index, k, ego.x, ego.y)
+        if self._near_key != key:
+            near = r.present[k] & (np.hypot(r.x[k] - ego.x, r.y[k] - ego.y)
+                                   < SEARCH_RANGE + 10.0)
+            self._near_key, self._near = key, (near, bool(near.any()))
+        near, any_near = self._near
+        if not any_near:
+            return None, None
+        s_e, _ = lane.project(ego.x, ego.y)
+        c = self._lane_traffic().row(lane.lanelet, k)
+        if not c.count:
+            return None, None
+        half_e = self.physics.ego_half_extents[0]
+        ahead = behind = None
+        best_ahead = best_behind = math.inf
+        # The obstacles' order and a strict '<' keep the first of equal distances (argmin's).
+        for i, close in zip(c.positions, near[c.index].tolist()):
+            if not close:
+                continue
+            rel = c.s[i] - s_e
+            if 0.0 < rel < SEARCH_RANGE:
+                if abs(rel) < best_ahead:
+                    best_ahead, ahead = abs(rel), (i, rel)
+            elif -SEARCH_RANGE < rel <= 0.0 and abs(rel) < best_behind:
+                best_behind, behind = abs(rel), (i, rel)
+        out = []
+        for found in (ahead, behind):
+            if found is None:
+                out.append(None)
+                continue
+            i, rel = found
+            gap = abs(rel) - half_e - 0.5 * c.length[i]
+            out.append((gap, c.d[i], c.along[i] - ego.speed))
+        return out[0], out[1]
+
+    def _lane_traffic(self) -> LaneTraffic:
+        if self.index not in self._traffic:
+            cfg = self.config
+            stride = max(1, round(cfg.control.control_period / cfg.vehicle.physics_dt))
+            self._traffic[self.index] = LaneTraffic(self.scenario.network, self.physics.replay,
+                                                    self._replay_speeds(), self._lengths(),
+                                                    stride)
+        return self._traffic[self.index]
+
+    def neighbours_reference(self, ego: EgoState, lane: Polyline
+                             ) -> tuple[tuple[float, float, float] | None,
+                                        tuple[float, float, float] | None]:
+        """``neighbours`` from the obstacles' states now, every obstacle projected afresh."""
         x, y, yaw, speed, present = self.obstacle_states()
         lengths = self._lengths()[present]
         near = np.hypot(x - ego.x, y - ego.y) < SEARCH_RANGE + 10.0
@@ -571,8 +640,7 @@ class CommonRoadEnv(gym.Env):
         obs[3], obs[4] = d, heading_error(ego.yaw, lane.heading(s))
         obs[5:8] = [lane.curvature(s + a) for a in (10.0, 25.0, 50.0)]
         for k, side in ((8, "left"), (9, "right")):
-            edge = net.lanelets[net.outermost(self.lanelet, side)]
-            bound = Polyline(edge.left if side == "left" else edge.right)
+            bound = self._line(net.outermost(self.lanelet, side), side)
             obs[k] = abs(bound.project(ego.x, ego.y)[1])
         if sc.goal_centre is not None:
             gx, gy = sc.goal_centre

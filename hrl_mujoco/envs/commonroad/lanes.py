@@ -4,6 +4,7 @@ route to the goal, the lanes beside a lanelet. Plain arrays and ids; the file re
 
 from __future__ import annotations
 
+import copy
 import heapq
 import math
 from dataclasses import dataclass
@@ -38,6 +39,7 @@ class Polyline:
         self._lens = self.seg_len.tolist()
         self._s = self.s.tolist()
         self._hint = 0
+        self.lanelet: int | None = None  # the lanelet whose lane_polyline this is (default reach)
 
     @property
     def length(self) -> float:
@@ -147,6 +149,7 @@ class LaneNetwork:
         self.length = {k: float(np.sum(np.linalg.norm(np.diff(ll.center, axis=0), axis=1)))
                        for k, ll in lanelets.items()}
         self.cost = self._costs()
+        self._lanes: dict[tuple[int, float, float], Polyline] = {}
 
     def _costs(self) -> dict[int, float]:
         """Dijkstra backwards from the goal lanelets over predecessors (the driven length) and
@@ -187,7 +190,18 @@ class LaneNetwork:
 
     def lane_polyline(self, k: int, ahead: float = 200.0, behind: float = 60.0) -> Polyline:
         """The centre line of lanelet ``k`` with its predecessors (up to ``behind`` m) and its
-        route successors (up to ``ahead`` m past the lanelet's start)."""
+        route successors (up to ``ahead`` m past the lanelet's start): a new Polyline each call
+        (its projection starts its search afresh), built once per (k, ahead, behind) and copied;
+        with the default reach its ``lanelet`` is ``k``."""
+        key = (k, ahead, behind)
+        line = self._lanes.get(key)
+        if line is None:
+            line = self._lanes[key] = self._lane_polyline(k, ahead, behind)
+            if (ahead, behind) == (200.0, 60.0):
+                line.lanelet = k
+        return copy.copy(line)
+
+    def _lane_polyline(self, k: int, ahead: float, behind: float) -> Polyline:
         parts = [self.lanelets[k].center]
         total, cur, seen = self.length[k], k, {k}
         while total < ahead:
