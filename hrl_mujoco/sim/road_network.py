@@ -294,6 +294,11 @@ class NetworkPhysics:
         self._step_index = 0
         self._qpos = self.data.qpos
         self._qvel = self.data.qvel
+        # Views of MjData's arrays (their memory stays for the model's life): the attribute
+        # lookups make a new array object on every access.
+        self._mocap_pos = self.data.mocap_pos
+        self._mocap_quat = self.data.mocap_quat
+        self._warnings = self.data.warning.number
 
     # --- conditions and episode set-up ------------------------------------------------------
     def set_conditions(self, tyre_friction: float, ego_mass_scale: float = 1.0) -> None:
@@ -332,8 +337,8 @@ class NetworkPhysics:
         if r is None or not self._mocap:
             return
         k = min(k, r.steps - 1)
-        self.data.mocap_pos[:] = r.pos[k]
-        self.data.mocap_quat[:] = r.quat[k]
+        self._mocap_pos[:] = r.pos[k]
+        self._mocap_quat[:] = r.quat[k]
 
     # --- commands and stepping --------------------------------------------------------------
     def set_ego_controls(self, steer: float, throttle: float, brake: float) -> None:
@@ -391,7 +396,7 @@ class NetworkPhysics:
         return None
 
     def diverged(self) -> bool:
-        return bool(self.data.warning.number[self._fault_warnings].any())
+        return bool(self._warnings[self._fault_warnings].any())
 
     def show_state(self, x: float, y: float, yaw: float, steer: float, spin_angle: float,
                    replay: ObstacleReplay | None, step_index: int, time: float) -> None:

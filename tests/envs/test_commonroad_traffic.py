@@ -96,3 +96,20 @@ def test_lane_polyline_copies_equal_a_fresh_build():
         assert net.lane_polyline(k)._hint == 0  # a copy's search start is its own
     line = Polyline(np.array([[0.0, 0.0], [10.0, 0.0]]))
     assert line.lanelet is None and math.isclose(line.project(5.0, 1.0)[1], 1.0)
+
+
+def test_segment_lookup_equals_searchsorted():
+    """Polyline._segment (bisect on the arc lengths) against numpy's searchsorted, at the
+    vertices, between them, beyond both ends and at nan / inf."""
+    env = _env(SET / "ZAM_Merge-1_1_T-1.xml")
+    rng = np.random.default_rng(5)
+    checked = 0
+    for k in env.scenario.network.lanelets:
+        line = env.scenario.network.lane_polyline(k)
+        points = np.concatenate([rng.uniform(-20.0, line.length + 20.0, 200), line.s,
+                                 [np.nan, -np.inf, np.inf]])
+        for s in points.tolist():
+            i = min(max(int(line.s.searchsorted(s, side="right")) - 1, 0), len(line.seg_len) - 1)
+            assert line._segment(s) == i and line.heading(s) == float(line.heading_seg[i])
+            checked += 1
+    assert checked > 1000

@@ -164,6 +164,7 @@ class CommonRoadEnv(gym.Env):
         self._lines: dict[tuple[int, int, str], Polyline] = {}
         self._near_key: tuple[int, int, float, float] | None = None  # neighbours: file, row, ego
         self._near: tuple[np.ndarray, bool] = (np.zeros(0, dtype=bool), False)
+        self._footprint: dict[tuple[float, float], np.ndarray] = {}  # the ego's corners, car frame
         self.action_space = gym.spaces.MultiDiscrete([3, 3])
         self.observation_space = gym.spaces.Box(-1e4, 1e4, (OBS_SIZE,), np.float32)
         self.index = 0
@@ -435,7 +436,10 @@ class CommonRoadEnv(gym.Env):
     def _corners(self, ego: EgoState) -> np.ndarray:
         hx, hy = self.physics.ego_half_extents
         c, s = math.cos(ego.yaw), math.sin(ego.yaw)
-        local = np.array([[hx, hy], [hx, -hy], [-hx, hy], [-hx, -hy]])
+        local = self._footprint.get((hx, hy))
+        if local is None:
+            local = self._footprint[(hx, hy)] = np.array([[hx, hy], [hx, -hy], [-hx, hy],
+                                                          [-hx, -hy]])
         return np.array([ego.x, ego.y]) + local @ np.array([[c, s], [-s, c]])
 
     def _events(self, ego: EgoState, t_before: float) -> str | None:

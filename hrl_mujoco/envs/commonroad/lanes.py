@@ -4,6 +4,7 @@ route to the goal, the lanes beside a lanelet. Plain arrays and ids; the file re
 
 from __future__ import annotations
 
+import bisect
 import copy
 import heapq
 import math
@@ -38,6 +39,7 @@ class Polyline:
         self._dirs = self.seg_dir.tolist()
         self._lens = self.seg_len.tolist()
         self._s = self.s.tolist()
+        self._heading = self.heading_seg.tolist()
         self._hint = 0
         self.lanelet: int | None = None  # the lanelet whose lane_polyline this is (default reach)
 
@@ -101,8 +103,8 @@ class Polyline:
         return self.s[i] + ti, cross
 
     def _segment(self, s: float) -> int:
-        i = int(self.s.searchsorted(s, side="right")) - 1
-        return min(max(i, 0), len(self.seg_len) - 1)
+        i = bisect.bisect_right(self._s, s) - 1  # searchsorted(s, side="right") - 1
+        return min(max(i, 0), len(self._lens) - 1)
 
     def headings(self, s: np.ndarray) -> np.ndarray:
         """``heading`` at many arc lengths."""
@@ -116,7 +118,7 @@ class Polyline:
 
     def heading(self, s: float) -> float:
         """The path's heading [rad] at s: that of the segment holding s (constant along it)."""
-        return float(self.heading_seg[self._segment(s)])
+        return self._heading[self._segment(s)]
 
     def curvature(self, s: float) -> float:
         """Curvature [1/m] at s, interpolated between the vertices (left turns +)."""
