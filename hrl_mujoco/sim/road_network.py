@@ -348,12 +348,27 @@ class NetworkPhysics:
         """``nstep`` physics steps; before each, the obstacles' poses of that step's end."""
         self.chassis.update(*self._controls)
         per_step = self.chassis.per_step_now
+        r, model, data, step = self.replay, self.model, self.data, mujoco.mj_step
+        if r is None or not self._mocap:
+            for _ in range(nstep):
+                self._step_index += 1
+                if per_step:
+                    self.chassis.step_update()
+                step(model, data)
+                if observe is not None:
+                    observe()
+            return
+        # _write_obstacles inlined: the same rows written, a function call less per step.
+        pos, quat, last = r.pos, r.quat, r.steps - 1
+        mocap_pos, mocap_quat = self._mocap_pos, self._mocap_quat
         for _ in range(nstep):
             self._step_index += 1
-            self._write_obstacles(self._step_index)
+            k = min(self._step_index, last)
+            mocap_pos[:] = pos[k]
+            mocap_quat[:] = quat[k]
             if per_step:
                 self.chassis.step_update()
-            mujoco.mj_step(self.model, self.data)
+            step(model, data)
             if observe is not None:
                 observe()
 
