@@ -288,6 +288,7 @@ class NetworkPhysics:
             mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
             mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_CONTACTFULL,
             mujoco.mjtWarning.mjWARN_CNSTRFULL], dtype=int)
+        self._fault_list = self._fault_warnings.tolist()
         self.chassis = Chassis(m, self.data, vehicle, control_period)
         self._controls = (0.0, 0.0, 0.0)
         self.replay: ObstacleReplay | None = None
@@ -411,7 +412,8 @@ class NetworkPhysics:
         return None
 
     def diverged(self) -> bool:
-        return bool(self._warnings[self._fault_warnings].any())
+        number = self._warnings.tolist()
+        return any(number[w] for w in self._fault_list)
 
     def show_state(self, x: float, y: float, yaw: float, steer: float, spin_angle: float,
                    replay: ObstacleReplay | None, step_index: int, time: float) -> None:

@@ -113,3 +113,19 @@ def test_segment_lookup_equals_searchsorted():
             assert line._segment(s) == i and line.heading(s) == float(line.heading_seg[i])
             checked += 1
     assert checked > 1000
+
+
+def test_diverged_reads_each_fault_warning():
+    import mujoco
+
+    env = _env(SET / "ZAM_Tutorial-1_1_T-1.xml")
+    env.reset(seed=0)
+    phys = env.physics
+    assert not phys.diverged()
+    faults = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
+              mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_CONTACTFULL,
+              mujoco.mjtWarning.mjWARN_CNSTRFULL)
+    for w in range(len(phys.data.warning)):
+        phys.data.warning.number[w] = 2
+        assert phys.diverged() == (w in [int(f) for f in faults])
+        phys.data.warning.number[w] = 0
