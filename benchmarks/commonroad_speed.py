@@ -2,9 +2,12 @@
 
 Each measurement is a fresh process that imports hrl_mujoco from one source tree
 (``PYTHONPATH``) and, for one file: times reading it (``read_scenario``), building its MuJoCo
-scene (``network_physics``) and constructing the env; steps the bare scene (``mj_step``, the
-obstacles at their start poses; commonroad_study.raw_step_factor); then runs rule episodes
-(seeds 0, 1, ...) with the PID pair and times each. The rounds alternate the order of the
+scene (``network_physics``; the first in the process, so with the car's tyre curves), and
+constructing the env (reading again, a second scene); then, once more each, the scene's three
+parts: the MJCF tree (meshes, markings, car, obstacles), its XML text and MuJoCo's compile;
+steps the bare scene (``mj_step``, the obstacles at their start poses;
+commonroad_study.raw_step_factor); then runs rule episodes (seeds 0, 1, ...) with the PID
+pair and times each. The rounds alternate the order of the
 versions (A B, B A, ...) so that a change of the machine's load falls on both. Measures and
 prints (not a test); ``--json`` keeps every process's figures.
 
@@ -36,11 +39,13 @@ def measure(path: str, episodes: int) -> dict:
     """One process's figures for one file (run in the child)."""
     import warnings
 
+    import mujoco
+
     from hrl_mujoco.envs.commonroad.env import CommonRoadEnv
     from hrl_mujoco.envs.commonroad.reader import read_scenario
     from hrl_mujoco.envs.config import ScenarioConfig
     from hrl_mujoco.sim.network_reduced import network_physics
-    from hrl_mujoco.sim.road_network import NetworkSceneSpec
+    from hrl_mujoco.sim.road_network import NetworkSceneSpec, build_network_mjcf
     from hrl_mujoco.studies.commonroad_study import raw_step_factor, run_episode
 
     config = ScenarioConfig()
@@ -56,6 +61,13 @@ def measure(path: str, episodes: int) -> dict:
         t2 = time.perf_counter()
         env = CommonRoadEnv(scenario=path, config=config)
         t3 = time.perf_counter()
+        spec = env.physics.spec
+        root = build_network_mjcf(spec)
+        t4 = time.perf_counter()
+        xml, assets = root.to_xml_string(), root.get_assets()
+        t5 = time.perf_counter()
+        mujoco.MjModel.from_xml_string(xml, assets)
+        t6 = time.perf_counter()
     raw = raw_step_factor(env.physics, env._replay_for(0), sc.start,
                           config.control.control_period)
     walls, sims, records = [], [], []
@@ -68,6 +80,8 @@ def measure(path: str, episodes: int) -> dict:
                                                      "min_thw_s", "steps")})
     return {"file": path, "obstacles": len(sc.obstacles), "read_seconds": t1 - t0,
             "scene_seconds": t2 - t1, "env_seconds": t3 - t2,
+            "scene_parts_seconds": {"mjcf_tree": t4 - t3, "xml_text": t5 - t4,
+                                    "compile": t6 - t5},
             "raw_mj_step_realtime_factor": raw, "episode_wall_seconds": walls,
             "episode_sim_seconds": sims, "realtime_factor": sum(sims) / sum(walls),
             "records": records}
@@ -113,8 +127,11 @@ def main() -> None:
             share = statistics.median(f["realtime_factor"] / f["raw_mj_step_realtime_factor"]
                                       for f in mine)
             build = statistics.median(f["read_seconds"] + f["scene_seconds"] for f in mine)
+            parts = {key: statistics.median(f["scene_parts_seconds"][key] for f in mine)
+                     for key in ("mjcf_tree", "xml_text", "compile")}
             print(f"  {Path(path).stem:22s} {name:3s} {rtf:6.1f}x  {share:.2f} of bare  "
-                  f"{build:.2f} s")
+                  f"{build:.2f} s (" + ", ".join(f"{k} {v:.3f}" for k, v in parts.items())
+                  + ")")
     same = all(f["records"] == g["records"] for f in runs for g in runs
                if f["file"] == g["file"])
     print(f"episode records (termination, time, min TTC / THW, steps) equal across versions "
