@@ -6,8 +6,10 @@ scene (``network_physics``; the first in the process, so with the car's tyre cur
 constructing the env (reading again, a second scene); then, once more each, the scene's three
 parts: the MJCF tree (meshes, markings, car, obstacles), its XML text and MuJoCo's compile;
 steps the bare scene (``mj_step``, the obstacles at their start poses;
-commonroad_study.raw_step_factor); then runs rule episodes (seeds 0, 1, ...) with the PID
-pair and times each. The rounds alternate the order of the
+commonroad_study.raw_step_factor, wall seconds; and 4 s of it again in CPU seconds of the
+process); then runs rule episodes (seeds 0, 1, ...) with the PID pair and times each in wall
+and in CPU seconds (on a shared machine the CPU seconds leave out the time the process waited
+for a core). The rounds alternate the order of the
 versions (A B, B A, ...) so that a change of the machine's load falls on both. Measures and
 prints (not a test); ``--json`` keeps every process's figures.
 
@@ -31,6 +33,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+BARE_SECONDS = 4.0  # s simulated by the bare mj_step timed in CPU seconds
 FILES = ("mjcf_scenes/commonroad/USA_US101-4_1_T-1.xml",
          "mjcf_scenes/commonroad/USA_US101-3_3_T-1.xml")
 
@@ -70,20 +73,32 @@ def measure(path: str, episodes: int) -> dict:
         t6 = time.perf_counter()
     raw = raw_step_factor(env.physics, env._replay_for(0), sc.start,
                           config.control.control_period)
-    walls, sims, records = [], [], []
+    phys, st = env.physics, sc.start
+    phys.reset(st.x, st.y, st.yaw, st.speed, st.yaw_rate, env._replay_for(0))
+    n = round(BARE_SECONDS / phys.model.opt.timestep)
+    c = time.process_time()
+    mujoco.mj_step(phys.model, phys.data, nstep=n)
+    raw_cpu = BARE_SECONDS / (time.process_time() - c)
+    walls, cpus, sims, records = [], [], [], []
     for k in range(episodes):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         record = run_episode(env, k)
         walls.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
         sims.append(record["time_s"])
         records.append({key: record[key] for key in ("termination", "time_s", "min_ttc_s",
                                                      "min_thw_s", "steps")})
-    return {"file": path, "obstacles": len(sc.obstacles), "read_seconds": t1 - t0,
+    import hrl_mujoco
+
+    return {"file": path, "package": str(Path(hrl_mujoco.__file__).parent),
+            "obstacles": len(sc.obstacles), "read_seconds": t1 - t0,
             "scene_seconds": t2 - t1, "env_seconds": t3 - t2,
             "scene_parts_seconds": {"mjcf_tree": t4 - t3, "xml_text": t5 - t4,
                                     "compile": t6 - t5},
-            "raw_mj_step_realtime_factor": raw, "episode_wall_seconds": walls,
+            "raw_mj_step_realtime_factor": raw, "raw_mj_step_cpu_realtime_factor": raw_cpu,
+            "episode_wall_seconds": walls, "episode_cpu_seconds": cpus,
             "episode_sim_seconds": sims, "realtime_factor": sum(sims) / sum(walls),
+            "cpu_realtime_factor": sum(sims) / sum(cpus),
             "records": records}
 
 
@@ -92,9 +107,13 @@ def child(tree: str, path: str, episodes: int) -> dict:
     here = str(Path(__file__).parent)
     code = (f"import json, sys; sys.path.insert(0, {here!r}); "
             f"from commonroad_speed import measure; print(json.dumps(measure({path!r}, {episodes})))")
-    done = subprocess.run([sys.executable, "-c", code], env=env, cwd=ROOT, capture_output=True,
+    # Run from the tree itself: ``python -c`` puts the working folder first on sys.path.
+    done = subprocess.run([sys.executable, "-c", code], env=env, cwd=tree, capture_output=True,
                           text=True, check=True)
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    fig = json.loads(done.stdout.strip().splitlines()[-1])
+    if Path(fig["package"]).resolve() != Path(tree, "hrl_mujoco").resolve():
+        raise RuntimeError(f"the child imported {fig['package']}, not {tree}'s hrl_mujoco")
+    return fig
 
 
 def main() -> None:
@@ -111,25 +130,30 @@ def main() -> None:
         order = ("old", "new") if r % 2 == 0 else ("new", "old")
         for path in a.files.split(","):
             for name in order:
-                fig = child(trees[name], path, a.episodes)
+                fig = child(trees[name], str((ROOT / path).resolve()), a.episodes)
+                fig["file"] = path
                 fig.update(version=name, round=r)
                 runs.append(fig)
                 print(f"round {r} {name:3s} {Path(path).stem}: env {fig['realtime_factor']:.1f}x"
-                      f" real time, bare mj_step {fig['raw_mj_step_realtime_factor']:.1f}x, "
+                      f" real time (CPU {fig['cpu_realtime_factor']:.1f}x), bare mj_step "
+                      f"{fig['raw_mj_step_realtime_factor']:.1f}x (CPU "
+                      f"{fig['raw_mj_step_cpu_realtime_factor']:.1f}x), "
                       f"read {fig['read_seconds']:.2f} s, scene {fig['scene_seconds']:.2f} s, "
                       f"env {fig['env_seconds']:.2f} s", flush=True)
-    print("\nmedians over the rounds (env real-time factor, its share of bare mj_step's, "
-          "read + scene seconds):")
+    print("\nmedians over the rounds (env real-time factor by wall and by CPU seconds, the CPU "
+          "one's share of bare mj_step's, read + scene seconds):")
     for path in a.files.split(","):
         for name in ("old", "new"):
             mine = [f for f in runs if f["file"] == path and f["version"] == name]
             rtf = statistics.median(f["realtime_factor"] for f in mine)
-            share = statistics.median(f["realtime_factor"] / f["raw_mj_step_realtime_factor"]
-                                      for f in mine)
+            cpu = statistics.median(f["cpu_realtime_factor"] for f in mine)
+            share = statistics.median(f["cpu_realtime_factor"]
+                                      / f["raw_mj_step_cpu_realtime_factor"] for f in mine)
             build = statistics.median(f["read_seconds"] + f["scene_seconds"] for f in mine)
             parts = {key: statistics.median(f["scene_parts_seconds"][key] for f in mine)
                      for key in ("mjcf_tree", "xml_text", "compile")}
-            print(f"  {Path(path).stem:22s} {name:3s} {rtf:6.1f}x  {share:.2f} of bare  "
+            print(f"  {Path(path).stem:22s} {name:3s} {rtf:6.1f}x  CPU {cpu:6.1f}x  "
+                  f"{share:.2f} of bare  "
                   f"{build:.2f} s (" + ", ".join(f"{k} {v:.3f}" for k, v in parts.items())
                   + ")")
     same = all(f["records"] == g["records"] for f in runs for g in runs
