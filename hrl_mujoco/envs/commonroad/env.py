@@ -400,7 +400,7 @@ class CommonRoadEnv(gym.Env):
         net = self.scenario.network
         point = shapely.Point(x, y)
         best, best_err = None, math.inf
-        for k, ll in net.lanelets.items():
+        for k in net.lanelets:
             poly = self._polygon(k)
             if not poly.contains(point):
                 continue

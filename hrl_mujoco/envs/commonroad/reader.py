@@ -22,6 +22,12 @@ import shapely
 from shapely.ops import unary_union
 
 from hrl_mujoco.envs.commonroad.lanes import LaneletInfo, LaneNetwork
+from hrl_mujoco.envs.commonroad.trajectories import (
+    States,
+    keep_first_states,
+    read_trajectories,
+    tree_reader,
+)
 from hrl_mujoco.sim.road_network import LaneletGeometry, ObstacleGeometry
 
 
@@ -131,22 +137,30 @@ def _position(value) -> np.ndarray:
     return np.asarray(value, dtype=float)[:2]
 
 
-def _obstacle(o, t0: int, dt: float, static: bool) -> RecordedObstacle:
+def _obstacle(o, t0: int, dt: float, static: bool,
+              recorded: States | None = None) -> RecordedObstacle:
+    """``recorded``: the trajectory's states read from the XML (trajectories.py), in place of
+    commonroad-io's."""
     shape = o.obstacle_shape
     length = float(getattr(shape, "length", 0.0) or 2.0 * getattr(shape, "radius", 0.0))
     width = float(getattr(shape, "width", 0.0) or 2.0 * getattr(shape, "radius", 0.0))
     states = [o.initial_state]
-    if not static:
+    if not static and recorded is None:
         traj = getattr(o.prediction, "trajectory", None)
         if traj is not None:
             states += list(traj.state_list)
-    steps = np.array([int(s.time_step) for s in states])
+    rows = [(int(s.time_step), *_position(s.position).tolist(),
+             _scalar(getattr(s, "orientation", None)), _scalar(getattr(s, "velocity", None)))
+            for s in states]
+    if not static and recorded is not None:
+        rows += recorded
+    steps = np.array([r[0] for r in rows])
     order = np.argsort(steps, kind="stable")
-    states = [states[i] for i in order]
-    pos = np.array([_position(s.position) for s in states])
-    yaw = np.array([_scalar(getattr(s, "orientation", None)) for s in states])
-    speed = np.array([_scalar(getattr(s, "velocity", None)) for s in states])
-    times = (np.array([int(s.time_step) for s in states]) - t0) * dt
+    rows = [rows[i] for i in order]
+    pos = np.array([(r[1], r[2]) for r in rows])
+    yaw = np.array([r[3] for r in rows])
+    speed = np.array([r[4] for r in rows])
+    times = (np.array([r[0] for r in rows]) - t0) * dt
     return RecordedObstacle(int(o.obstacle_id), o.obstacle_type.value, length, width, static,
                             times, pos[:, 0], pos[:, 1], yaw, speed)
 
@@ -158,13 +172,13 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
     if not path.is_file():
         raise _fail(path, "no such file")
     try:
-        root = ElementTree.parse(path).getroot()
+        tree = ElementTree.parse(path)
+        root = tree.getroot()
     except ElementTree.ParseError as exc:
         raise _fail(path, f"malformed XML ({exc})") from None
     if root.tag != "commonRoad":
         raise _fail(path, f"not a CommonRoad file (root element <{root.tag}>)")
     from commonroad import SUPPORTED_COMMONROAD_VERSIONS
-    from commonroad.common.reader.file_reader_xml import XMLFileReader
 
     version = root.get("commonRoadVersion")
     if version not in SUPPORTED_COMMONROAD_VERSIONS:
@@ -173,8 +187,12 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
     logger = logging.getLogger("commonroad")
     level, root_level = logger.level, logging.getLogger().level
     logging.getLogger().setLevel(logging.ERROR)  # the reader logs deprecated link names
+    # The recorded vehicles' states are read here; commonroad-io reads the rest of the tree.
+    recorded = read_trajectories(root)
+    if recorded is not None:
+        keep_first_states(root)
     try:
-        scenario, problems = XMLFileReader(path).open()
+        scenario, problems = tree_reader(path, tree).open()
     except Exception as exc:  # noqa: BLE001  (commonroad-io raises many kinds on a bad file)
         raise _fail(path, f"cannot be read ({type(exc).__name__}: {exc})") from None
     finally:
@@ -214,7 +232,10 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
             continue
         if o.obstacle_type.value in ("pedestrian", "bicycle"):
             people += 1
-        obstacles.append(_obstacle(o, t0, dt, static=False))
+        states = None
+        if recorded is not None and getattr(o.prediction, "trajectory", None) is not None:
+            states = recorded[int(o.obstacle_id)]
+        obstacles.append(_obstacle(o, t0, dt, static=False, recorded=states))
     if set_based:
         ignored.append(f"{set_based} obstacle(s) with set-based predictions")
     if people:
