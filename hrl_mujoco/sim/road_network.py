@@ -288,12 +288,18 @@ class NetworkPhysics:
             mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
             mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_CONTACTFULL,
             mujoco.mjtWarning.mjWARN_CNSTRFULL], dtype=int)
+        self._fault_list = self._fault_warnings.tolist()
         self.chassis = Chassis(m, self.data, vehicle, control_period)
         self._controls = (0.0, 0.0, 0.0)
         self.replay: ObstacleReplay | None = None
         self._step_index = 0
         self._qpos = self.data.qpos
         self._qvel = self.data.qvel
+        # Views of MjData's arrays (their memory stays for the model's life): the attribute
+        # lookups make a new array object on every access.
+        self._mocap_pos = self.data.mocap_pos
+        self._mocap_quat = self.data.mocap_quat
+        self._warnings = self.data.warning.number
 
     # --- conditions and episode set-up ------------------------------------------------------
     def set_conditions(self, tyre_friction: float, ego_mass_scale: float = 1.0) -> None:
@@ -332,8 +338,8 @@ class NetworkPhysics:
         if r is None or not self._mocap:
             return
         k = min(k, r.steps - 1)
-        self.data.mocap_pos[:] = r.pos[k]
-        self.data.mocap_quat[:] = r.quat[k]
+        self._mocap_pos[:] = r.pos[k]
+        self._mocap_quat[:] = r.quat[k]
 
     # --- commands and stepping --------------------------------------------------------------
     def set_ego_controls(self, steer: float, throttle: float, brake: float) -> None:
@@ -343,12 +349,27 @@ class NetworkPhysics:
         """``nstep`` physics steps; before each, the obstacles' poses of that step's end."""
         self.chassis.update(*self._controls)
         per_step = self.chassis.per_step_now
+        r, model, data, step = self.replay, self.model, self.data, mujoco.mj_step
+        if r is None or not self._mocap:
+            for _ in range(nstep):
+                self._step_index += 1
+                if per_step:
+                    self.chassis.step_update()
+                step(model, data)
+                if observe is not None:
+                    observe()
+            return
+        # _write_obstacles inlined: the same rows written, a function call less per step.
+        pos, quat, last = r.pos, r.quat, r.steps - 1
+        mocap_pos, mocap_quat = self._mocap_pos, self._mocap_quat
         for _ in range(nstep):
             self._step_index += 1
-            self._write_obstacles(self._step_index)
+            k = min(self._step_index, last)
+            mocap_pos[:] = pos[k]
+            mocap_quat[:] = quat[k]
             if per_step:
                 self.chassis.step_update()
-            mujoco.mj_step(self.model, self.data)
+            step(model, data)
             if observe is not None:
                 observe()
 
@@ -391,7 +412,8 @@ class NetworkPhysics:
         return None
 
     def diverged(self) -> bool:
-        return bool(self.data.warning.number[self._fault_warnings].any())
+        number = self._warnings.tolist()
+        return any(number[w] for w in self._fault_list)
 
     def show_state(self, x: float, y: float, yaw: float, steer: float, spin_angle: float,
                    replay: ObstacleReplay | None, step_index: int, time: float) -> None:

@@ -4,6 +4,8 @@ route to the goal, the lanes beside a lanelet. Plain arrays and ids; the file re
 
 from __future__ import annotations
 
+import bisect
+import copy
 import heapq
 import math
 from dataclasses import dataclass
@@ -37,7 +39,9 @@ class Polyline:
         self._dirs = self.seg_dir.tolist()
         self._lens = self.seg_len.tolist()
         self._s = self.s.tolist()
+        self._heading = self.heading_seg.tolist()
         self._hint = 0
+        self.lanelet: int | None = None  # the lanelet whose lane_polyline this is (default reach)
 
     @property
     def length(self) -> float:
@@ -99,8 +103,8 @@ class Polyline:
         return self.s[i] + ti, cross
 
     def _segment(self, s: float) -> int:
-        i = int(self.s.searchsorted(s, side="right")) - 1
-        return min(max(i, 0), len(self.seg_len) - 1)
+        i = bisect.bisect_right(self._s, s) - 1  # searchsorted(s, side="right") - 1
+        return min(max(i, 0), len(self._lens) - 1)
 
     def headings(self, s: np.ndarray) -> np.ndarray:
         """``heading`` at many arc lengths."""
@@ -114,7 +118,7 @@ class Polyline:
 
     def heading(self, s: float) -> float:
         """The path's heading [rad] at s: that of the segment holding s (constant along it)."""
-        return float(self.heading_seg[self._segment(s)])
+        return self._heading[self._segment(s)]
 
     def curvature(self, s: float) -> float:
         """Curvature [1/m] at s, interpolated between the vertices (left turns +)."""
@@ -147,6 +151,7 @@ class LaneNetwork:
         self.length = {k: float(np.sum(np.linalg.norm(np.diff(ll.center, axis=0), axis=1)))
                        for k, ll in lanelets.items()}
         self.cost = self._costs()
+        self._lanes: dict[tuple[int, float, float], Polyline] = {}
 
     def _costs(self) -> dict[int, float]:
         """Dijkstra backwards from the goal lanelets over predecessors (the driven length) and
@@ -187,7 +192,18 @@ class LaneNetwork:
 
     def lane_polyline(self, k: int, ahead: float = 200.0, behind: float = 60.0) -> Polyline:
         """The centre line of lanelet ``k`` with its predecessors (up to ``behind`` m) and its
-        route successors (up to ``ahead`` m past the lanelet's start)."""
+        route successors (up to ``ahead`` m past the lanelet's start): a new Polyline each call
+        (its projection starts its search afresh), built once per (k, ahead, behind) and copied;
+        with the default reach its ``lanelet`` is ``k``."""
+        key = (k, ahead, behind)
+        line = self._lanes.get(key)
+        if line is None:
+            line = self._lanes[key] = self._lane_polyline(k, ahead, behind)
+            if (ahead, behind) == (200.0, 60.0):
+                line.lanelet = k
+        return copy.copy(line)
+
+    def _lane_polyline(self, k: int, ahead: float, behind: float) -> Polyline:
         parts = [self.lanelets[k].center]
         total, cur, seen = self.length[k], k, {k}
         while total < ahead:
