@@ -66,8 +66,8 @@ from hrl_mujoco.envs.config import ScenarioConfig
 from hrl_mujoco.envs.control import MPCControl, gains_file, gains_path
 from hrl_mujoco.envs.scenarios import scenario_fields
 from hrl_mujoco.envs.task import sideslip
-from hrl_mujoco.sim.physics import EgoState
 from hrl_mujoco.sim.network_reduced import NetworkReducedPhysics, network_physics
+from hrl_mujoco.sim.physics import EgoState
 from hrl_mujoco.sim.road_network import NetworkPhysics, NetworkSceneSpec, ObstacleReplay
 
 OBS_SIZE = 39
