@@ -26,26 +26,34 @@ METRICS = (  # (metrics key, title, decimals)
     ("jerk_lat_rms", "Lat. jerk RMS m/s³", 2),
     ("jerk_long_rms", "Long. jerk RMS m/s³", 2),
 )
+SCENARIO_METRICS = (  # on CommonRoad scenario files (hrl_mujoco/studies/scenario_transfer.py)
+    ("goal_rate", "Goal %", 1),
+    ("collision_rate", "Collision %", 1),
+    ("off_road_rate", "Off road %", 1),
+    ("loss_of_control_rate", "Loss of control %", 1),
+    ("mean_rms_jerk", "Long. jerk RMS m/s³", 2),
+)
 REFERENCE = "mujoco"  # the model that counts as the truth: the highest rung
 RULE_TRAINING = "-"  # the training model of a rule (none)
 
 
-def summarise(results: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+def summarise(results: Sequence[Mapping[str, Any]], metrics: Sequence[tuple] = METRICS
+              ) -> list[dict[str, Any]]:
     """One row per (method, scenario, training model, evaluation model): (mean, low, high) per
-    metric and the seed values behind them."""
+    metric of ``metrics`` ((key, title, decimals)) and the seed values behind them."""
     groups: dict[tuple[str, str, str, str], list[Mapping[str, Any]]] = {}
     for r in results:
         unit = r["unit"]
-        for dynamics, metrics in r["evaluations"].items():
+        for dynamics, figures in r["evaluations"].items():
             key = (unit["method"], unit["scenario"], unit["dynamics"] or RULE_TRAINING, dynamics)
-            groups.setdefault(key, []).append(metrics)
+            groups.setdefault(key, []).append(figures)
     rows = []
-    for (method, scenario, trained_on, evaluated_on), metrics in groups.items():
+    for (method, scenario, trained_on, evaluated_on), kept in groups.items():
         row: dict[str, Any] = {"method": method, "scenario": scenario, "trained_on": trained_on,
-                               "evaluated_on": evaluated_on, "seeds": len(metrics),
+                               "evaluated_on": evaluated_on, "seeds": len(kept),
                                "values": {}}
-        for key, _, _ in METRICS:
-            values = [m.get(key) for m in metrics]
+        for key, _, _ in metrics:
+            values = [m.get(key) for m in kept]
             row["values"][key] = values
             row[key] = bootstrap_ci(values)
         rows.append(row)
@@ -58,7 +66,8 @@ def _find(rows, method, scenario, trained_on, evaluated_on):
                                                             evaluated_on)), None)
 
 
-def findings(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+def findings(rows: Sequence[Mapping[str, Any]], metrics: Sequence[tuple] = METRICS
+             ) -> list[dict[str, Any]]:
     """The two questions per scenario and metric, each a bootstrap of a difference:
 
     - model gap: the same policy (a rule, or one trained on MuJoCo) scored on a cheap model
@@ -72,7 +81,7 @@ def findings(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
             continue
         base = _find(rows, r["method"], r["scenario"], r["trained_on"], REFERENCE)
         if base is not None and r["trained_on"] in (RULE_TRAINING, REFERENCE):
-            for key, title, decimals in METRICS:
+            for key, title, decimals in metrics:
                 d = bootstrap_difference(r["values"][key], base["values"][key])
                 out.append({"kind": "model gap", "method": r["method"],
                             "scenario": r["scenario"], "model": r["evaluated_on"],
@@ -84,7 +93,7 @@ def findings(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
         base = _find(rows, r["method"], r["scenario"], REFERENCE, REFERENCE)
         if base is None:
             continue
-        for key, title, decimals in METRICS:
+        for key, title, decimals in metrics:
             d = bootstrap_difference(r["values"][key], base["values"][key])
             out.append({"kind": "training gap", "method": r["method"], "scenario": r["scenario"],
                         "model": r["trained_on"], "metric": key, "title": title,
@@ -102,7 +111,8 @@ def _difference(d: tuple[float, float, float], decimals: int) -> str:
 
 def transfer_markdown(rows: Sequence[Mapping[str, Any]], settings: Mapping[str, Any],
                       command: str, unit_seconds: float | None = None,
-                      workers: int | None = None) -> str:
+                      workers: int | None = None, metrics: Sequence[tuple] = METRICS,
+                      notes: Sequence[str] = ()) -> str:
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
     models = list(dict.fromkeys(r["evaluated_on"] for r in rows))
     lines = ["# Transfer between vehicle models", "",
@@ -111,6 +121,8 @@ def transfer_markdown(rows: Sequence[Mapping[str, Any]], settings: Mapping[str, 
               f"{settings['eval_episodes']} per policy and model (seed s evaluates "
               f"{settings['eval_seed']} + s * {settings['eval_episodes']} onwards); mean and "
               "95% bootstrap interval over seeds."), ""]
+    if notes:
+        lines += [*notes, ""]
     if unit_seconds is not None:
         text = f"Units' wall time summed: {unit_seconds / 60:.1f} min (one core each"
         if workers:
@@ -119,18 +131,18 @@ def transfer_markdown(rows: Sequence[Mapping[str, Any]], settings: Mapping[str, 
     for scenario in scenarios:
         lines += [f"## {scenario}", "",
                   "| Method | Trained on | Evaluated on | " + " | ".join(
-                      t for _, t, _ in METRICS) + " |",
-                  "|---|---|---|" + "---|" * len(METRICS)]
+                      t for _, t, _ in metrics) + " |",
+                  "|---|---|---|" + "---|" * len(metrics)]
         mine = [r for r in rows if r["scenario"] == scenario]
         order = [RULE_TRAINING, *models]
         for r in sorted(mine, key=lambda r: (r["method"], order.index(r["trained_on"])
                                              if r["trained_on"] in order else len(order),
                                              models.index(r["evaluated_on"]))):
-            cells = [format_interval(r[key], d) for key, _, d in METRICS]
+            cells = [format_interval(r[key], d) for key, _, d in metrics]
             lines.append(f"| {r['method']} | {r['trained_on']} | {r['evaluated_on']} | "
                          + " | ".join(cells) + " |")
         lines.append("")
-    found = findings(rows)
+    found = findings(rows, metrics)
     if found:
         lines += ["## Where fidelity matters", "",
                   ("Model gap: the same policy scored on the cheap model minus on MuJoCo. "
@@ -147,20 +159,22 @@ def transfer_markdown(rows: Sequence[Mapping[str, Any]], settings: Mapping[str, 
     return "\n".join(lines)
 
 
-def transfer_csv(rows: Sequence[Mapping[str, Any]]) -> str:
+def transfer_csv(rows: Sequence[Mapping[str, Any]], metrics: Sequence[tuple] = METRICS
+                 ) -> str:
     head = ["method", "scenario", "trained_on", "evaluated_on", "seeds"]
-    for key, _, _ in METRICS:
+    for key, _, _ in metrics:
         head += [f"{key}_mean", f"{key}_lo", f"{key}_hi"]
     lines = [",".join(head)]
     for r in rows:
         values = [r["method"], r["scenario"], r["trained_on"], r["evaluated_on"], str(r["seeds"])]
-        for key, _, _ in METRICS:
+        for key, _, _ in metrics:
             values += [f"{v:.6g}" for v in r[key]]
         lines.append(",".join(values))
     return "\n".join(lines) + "\n"
 
 
-def heatmap_figures(rows: Sequence[Mapping[str, Any]]) -> list[tuple[str, str, Any]]:
+def heatmap_figures(rows: Sequence[Mapping[str, Any]], metrics: Sequence[tuple] = METRICS
+                    ) -> list[tuple[str, str, Any]]:
     """(scenario, metric key, figure): per trained method a panel of training model (rows) x
     evaluation model (columns); a rule's row, if any, is labelled '(rule)'."""
     from hrl_mujoco.eval.pyplot import pyplot
@@ -172,7 +186,7 @@ def heatmap_figures(rows: Sequence[Mapping[str, Any]]) -> list[tuple[str, str, A
     for scenario in dict.fromkeys(r["scenario"] for r in rows):
         mine = [r for r in rows if r["scenario"] == scenario]
         methods = list(dict.fromkeys(r["method"] for r in mine))
-        for key, title, decimals in METRICS:
+        for key, title, decimals in metrics:
             fig, axes = plt.subplots(1, len(methods), figsize=(3.4 * len(methods) + 1, 3.2),
                                      squeeze=False)
             for ax, method in zip(axes[0], methods):

@@ -128,14 +128,16 @@ class TransferArgs(RunnerArgs):
 
     out: str | None = arg(None, "results folder; finished units are kept and skipped",
                           required=True)
-    methods: str = arg("slot-pid,hddqn-pid-lstm", "comma-separated methods (rules are "
-                                                  "evaluated, not trained)")
+    methods: str | None = arg(None, "comma-separated methods (rules are evaluated, not "
+                                    "trained; default slot-pid,hddqn-pid-lstm, on scenario "
+                                    "files commonroad-rule,hddqn-pid-lstm)")
     dynamics: str = arg("mujoco,single_track,kinematic", "comma-separated vehicle models to "
                                                         "train on")
     evaluate_on: str = arg("mujoco,single_track,kinematic", "comma-separated vehicle models "
                                                             "to evaluate on")
     scenarios: str = arg("paper", "comma-separated scenario presets (paper, dense, urban50, "
-                                  "wet, icy)")
+                                  "wet, icy), or CommonRoad scenario files (FILE.xml, a "
+                                  "folder, A.xml,B.xml): one matrix across them")
     seeds: int = arg(3, "seeds per method, scenario and model")
     episodes: int = arg(2000, "training episodes per unit (paper: 2000)")
     eval_episodes: int = arg(200, "evaluation episodes per unit and model (paper: 200)")
@@ -508,18 +510,20 @@ def cmd_transfer(a: TransferArgs) -> int:
     from hrl_mujoco.envs.scenarios import PRESETS, parse_set
     from hrl_mujoco.studies.transfer import TransferSettings, parse_list, run_transfer
 
-    if is_scenario_file(a.scenarios):
-        raise UserError("transfer does not take scenario files: train on each model with "
-                        "`train --scenario FILES --dynamics M` and score a run on another with "
-                        "`evaluate --scenario FILES --checkpoint RUN --dynamics M`")
+    files = is_scenario_file(a.scenarios)
     for name in ("seeds", "episodes", "eval_episodes"):
         _check_positive(name, getattr(a, name))
     _check_runner(a)
     _check_eval_seeds(a)
-    methods = parse_list("methods", a.methods, list(METHODS))
+    if files:
+        from hrl_mujoco.studies.scenario_transfer import DEFAULT_METHODS, parse_methods
+
+        methods = parse_methods(a.methods or DEFAULT_METHODS)
+    else:
+        methods = parse_list("methods", a.methods or "slot-pid,hddqn-pid-lstm", list(METHODS))
     dynamics = parse_list("dynamics", a.dynamics, DYNAMICS)
     evaluate_on = parse_list("evaluate-on", a.evaluate_on, DYNAMICS)
-    scenarios = parse_list("scenarios", a.scenarios, list(PRESETS))
+    scenarios = [] if files else parse_list("scenarios", a.scenarios, list(PRESETS))
     fields = parse_set(a.set or [])
     if a.vehicle != "default":
         fields["vehicle"] = a.vehicle
@@ -528,6 +532,17 @@ def cmd_transfer(a: TransferArgs) -> int:
     for name in ("dynamics", "scenario"):
         if name in fields:
             raise UserError(f"--set {name}=...: use --{name}s (or --evaluate-on)")
+    if files:
+        from hrl_mujoco.studies.scenario_transfer import run_scenario_transfer
+
+        summary = run_scenario_transfer(
+            a.out, methods, dynamics, scenario_paths(a.scenarios), a.seeds,  # type: ignore[arg-type]
+            {"episodes": a.episodes, "eval_episodes": a.eval_episodes,
+             "eval_seed": a.eval_seed, "evaluate_on": tuple(evaluate_on), "scenario": fields},
+            a.runner, a.workers or os.cpu_count() or 1, a.address, not a.quiet, _command())
+        _print_json(summary)
+        print(Path(summary["files"][0]).read_text())
+        return 0
     settings = TransferSettings(episodes=a.episodes, eval_episodes=a.eval_episodes,
                                 eval_seed=a.eval_seed, evaluate_on=tuple(evaluate_on),
                                 scenario=fields)

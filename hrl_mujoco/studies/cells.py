@@ -62,12 +62,14 @@ def warmup_episodes(episodes: int) -> int:
 
 
 def train_or_resume(folder: Path, method: str, seed: int, episodes: int,
-                    config: ScenarioConfig, noise_std: float = 0.0, track: bool = False
+                    config: ScenarioConfig, noise_std: float = 0.0, track: bool = False,
+                    trainer: Callable[..., dict[str, Any]] | None = None
                     ) -> tuple[Any, dict[str, Any]]:
     """The greedy policy of ``method`` trained for ``episodes`` in ``folder``/run (resumed from
     its checkpoint when one is there, skipped when it has trained that long or only the kept
     weights are left), and the training summary ({} when nothing trained). The weights are
-    kept as ``folder``/policy.pt."""
+    kept as ``folder``/policy.pt. ``trainer(train_config, config, noise_std)`` trains (default
+    ``hrl_mujoco.agent.training.train``, the lane-change env)."""
     from hrl_mujoco.agent.checkpoint import export_policy
     from hrl_mujoco.agent.greedy import load_checkpoint_policy
     from hrl_mujoco.agent.training import TrainConfig, train
@@ -77,7 +79,7 @@ def train_or_resume(folder: Path, method: str, seed: int, episodes: int,
     trained = int(load_checkpoint_policy(run).meta["episode"]) if checkpoint.exists() else 0
     training: dict[str, Any] = {}
     if trained < episodes and (checkpoint.exists() or not kept.exists()):
-        training = train(TrainConfig(
+        training = (trainer or train)(TrainConfig(
             method=method, episodes=episodes, seed=seed, out=str(run),
             resume=checkpoint.exists(), quiet=True, checkpoint_every=max(1, episodes // 10),
             warmup_episodes=warmup_episodes(episodes), track=track), config, noise_std)

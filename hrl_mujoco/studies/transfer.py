@@ -122,10 +122,27 @@ def plan_units(methods: list[str], dynamics: list[str], scenarios: list[str], se
 def run_transfer(out: str, methods: list[str], dynamics: list[str], scenarios: list[str],
                  seeds: int, settings: TransferSettings, runner: str, workers: int,
                  address: str | None, progress: bool, command: str) -> dict[str, Any]:
+    folder = out_folder(out)
+    units = plan_units(methods, dynamics, scenarios, seeds, settings)
+    return run_planned(folder, units, run_transfer_unit, settings, runner, workers, address,
+                       progress, command)
+
+
+def out_folder(out: str) -> Path:
+    """``--out`` as a folder; a file there is refused."""
     folder = Path(out)
     if folder.exists() and not folder.is_dir():
         raise UserError(f"--out {folder} is a file, not a folder")
-    units = plan_units(methods, dynamics, scenarios, seeds, settings)
+    return folder
+
+
+def run_planned(folder: Path, units: list[Any], unit_fn: Any, settings: Any, runner: str,
+                workers: int, address: str | None, progress: bool, command: str,
+                metrics: tuple = transfer_report.METRICS, notes: tuple[str, ...] = ()
+                ) -> dict[str, Any]:
+    """The planned ``units`` (each ``unit_fn(unit, settings, folder)``, kept under cells/), and
+    the matrix over ``metrics`` written into ``folder``; a folder holding a run with other
+    settings is refused. ``notes`` are lines added to transfer.md after the settings."""
     folder.mkdir(parents=True, exist_ok=True)
     saved = folder / "transfer.json"
     mine = json_ready(dataclasses.asdict(settings))
@@ -141,19 +158,20 @@ def run_transfer(out: str, methods: list[str], dynamics: list[str], scenarios: l
     start = time.perf_counter()
     try:
         results = run_units([Unit(u.name, (u, settings, str(folder)), u.file(folder))
-                             for u in units], run_transfer_unit, runner, workers, address,
+                             for u in units], unit_fn, runner, workers, address,
                             progress, desc="transfer")
     except RuntimeError as exc:
         raise UserError(str(exc)) from None
     unit_seconds = sum(r["wall_seconds"] for r in results)  # one core each
-    rows = transfer_report.summarise(results)
+    rows = transfer_report.summarise(results, metrics)
     written = [str(write_text(folder / "transfer.md", transfer_report.transfer_markdown(
-                   rows, mine, command, unit_seconds, workers))),
-               str(write_text(folder / "transfer.csv", transfer_report.transfer_csv(rows))),
+                   rows, mine, command, unit_seconds, workers, metrics, notes))),
+               str(write_text(folder / "transfer.csv",
+                              transfer_report.transfer_csv(rows, metrics))),
                str(write_json(folder / "cells.json", {"command": command, "units": results,
                                                       "rows": rows,
                                                       "provenance": provenance(resumed=kept)}))]
-    for scenario, key, fig in transfer_report.heatmap_figures(rows):
+    for scenario, key, fig in transfer_report.heatmap_figures(rows, metrics):
         written.append(save_figure(fig, folder / "heatmaps" / f"{scenario}_{key}.png"))
     return {"units": len(results), "wall_seconds": time.perf_counter() - start,
             "unit_seconds": unit_seconds, "files": written}
