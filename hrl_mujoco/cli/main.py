@@ -529,9 +529,10 @@ def cmd_transfer(a: TransferArgs) -> int:
         fields["vehicle"] = a.vehicle
     if a.controller is not None:
         fields["controller"] = a.controller
-    for name in ("dynamics", "scenario"):
+    for name, flag in (("dynamics", "--dynamics (or --evaluate-on)"),
+                       ("scenario", "--scenarios")):
         if name in fields:
-            raise UserError(f"--set {name}=...: use --{name}s (or --evaluate-on)")
+            raise UserError(f"--set {name}=...: use {flag}")
     if files:
         from hrl_mujoco.studies.scenario_transfer import run_scenario_transfer
 

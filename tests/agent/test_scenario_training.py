@@ -121,15 +121,6 @@ def test_train_on_files_refuses_in_one_line(tmp_path, capsys, extra, fragment):
     assert not out.exists()
 
 
-def test_transfer_on_files_names_what_is_missing(tmp_path, capsys):
-    code = main(["transfer", "--scenario", str(TUTORIAL), "--dynamics", "mujoco,kinematic",
-                 "--out", str(tmp_path / "t")])
-    err = capsys.readouterr().err.strip()
-    assert code == 2 and len(err.splitlines()) == 1
-    assert "transfer does not take scenario files" in err and "--dynamics M" in err
-    assert not (tmp_path / "t").exists()
-
-
 # --- trainings (slow) -----------------------------------------------------------------------
 
 @pytest.mark.slow
