@@ -294,7 +294,8 @@ def _scenario_record(a: Any) -> dict[str, Any] | None:
     if isinstance(spec, str):
         record["preset" if spec in PRESETS else "file"] = spec
     if isinstance(getattr(a, "scenarios", None), str):
-        record["presets"] = [s.strip() for s in a.scenarios.split(",") if s.strip()]
+        record["files" if is_scenario_file(a.scenarios) else "presets"] = [
+            s.strip() for s in a.scenarios.split(",") if s.strip()]
     if hasattr(a, "set"):
         try:
             record["set"] = parse_set(a.set or [])

@@ -145,8 +145,8 @@ def plan_scenario_units(methods: list[str], dynamics: list[str], label: str, see
                 except ValueError as exc:
                     raise UserError(f"{method} on scenario files with {model}: {exc}") from None
                 if method != RULE:
-                    check_scenario_training(TrainConfig(method=method, out="-"),  # type: ignore[arg-type]
-                                            config.replace(**METHODS[method].env_overrides),
+                    a = TrainConfig(method=method, out="-")  # type: ignore[arg-type]
+                    check_scenario_training(a, config.replace(**METHODS[method].env_overrides),
                                             0.0)
             units += [dataclasses.replace(unit, seed=s) for s in range(seeds)]
     return units

@@ -67,6 +67,9 @@ def test_the_rule_matrix_on_a_file_has_its_rows_and_keys_and_resumes_to_the_same
                  "heatmaps/ZAM_Tutorial-1_1_T-1_loss_of_control_rate.png"):
         assert (out / name).exists(), name
     assert "ZAM_Tutorial-1_1_T-1 (" in (out / "transfer.md").read_text()
+    saved = json.loads((out / "transfer.json").read_text())
+    assert saved["files"] == [str(TUTORIAL)] and saved["scenario_ids"] == ["ZAM_Tutorial-1_1_T-1"]
+    assert saved["provenance"]["scenario"]["files"] == [str(TUTORIAL)]
     matrix = (out / "transfer.csv").read_bytes()
     (out / "transfer.csv").unlink()
     kept = out / "cells" / in_process[0] / "cell.json"
@@ -88,13 +91,13 @@ def test_other_settings_in_the_same_folder_are_refused(tmp_path, in_process, cap
 
 
 @pytest.mark.parametrize("extra,fragment", [
-    (["--methods", "hddqn"], "--methods hddqn cannot train on scenario files: it drives "
-                             "direct-control primitives"),
+    (["--methods", "hddqn"], ("--methods hddqn cannot train on scenario files: it drives "
+                             "direct-control primitives")),
     (["--methods", "commonroad-rule,hddqn-mpc-lstm"], "--methods hddqn-mpc-lstm cannot train"),
-    (["--methods", "slot-pid"], "--methods: unknown name 'slot-pid' on scenario files (known: "
-                                "commonroad-rule, hddqn-pid-lstm, hddqn-pid, ddqn-pid)"),
-    (["--methods", "hddqn-pid", "--controller", "mpc"], "scenario files are driven by "
-                                                        "PID-tracked waypoints"),
+    (["--methods", "slot-pid"], ("--methods: unknown name 'slot-pid' on scenario files (known: "
+                                "commonroad-rule, hddqn-pid-lstm, hddqn-pid, ddqn-pid)")),
+    (["--methods", "hddqn-pid", "--controller", "mpc"], ("scenario files are driven by "
+                                                        "PID-tracked waypoints")),
     (["--dynamics", "kinematic,bullet"], "unknown name 'bullet'"),
     (["--set", "dynamics=kinematic"], "--set dynamics=...: use --dynamics (or --evaluate-on)"),
 ])
@@ -143,10 +146,10 @@ def test_the_lane_change_matrix_gives_the_figures_main_gave(tmp_path, in_process
                  "1", "--episodes", "6", "--eval-episodes", "3", "--workers", "1", "--quiet",
                  "--out", str(out)]) == 0
     assert (out / "transfer.csv").read_text().splitlines()[1:] == [
-        "slot-pid,paper,-,kinematic,1,100,100,100,0,0,0,0,0,0,0.953067,0.953067,0.953067,"
-        "0.798786,0.798786,0.798786",
-        "slot-pid,paper,-,single_track,1,100,100,100,0,0,0,0,0,0,0.949758,0.949758,0.949758,"
-        "0.798554,0.798554,0.798554"]
+        ("slot-pid,paper,-,kinematic,1,100,100,100,0,0,0,0,0,0,0.953067,0.953067,0.953067,"
+        "0.798786,0.798786,0.798786"),
+        ("slot-pid,paper,-,single_track,1,100,100,100,0,0,0,0,0,0,0.949758,0.949758,0.949758,"
+        "0.798554,0.798554,0.798554")]
 
 
 @pytest.mark.slow
