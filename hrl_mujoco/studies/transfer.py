@@ -9,7 +9,9 @@ policy (policy.pt) and skipped when the command runs again; an interrupted train
 
 Outputs in DIR (made by hrl_mujoco.eval.transfer_report): transfer.md (the matrix per
 scenario with intervals, and where fidelity matters, judged on bootstrap differences),
-transfer.csv, heatmaps/<scenario>_<metric>.png and cells.json.
+transfer.csv, heatmaps/<scenario>_<metric>.png and cells.json. ``run_planned`` runs planned
+units with any unit function and writes these outputs over any metrics: the same matrix on
+CommonRoad scenario files is hrl_mujoco/studies/scenario_transfer.py.
 """
 
 from __future__ import annotations
