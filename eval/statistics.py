@@ -141,7 +141,7 @@ def seeds_to_decide(a: Iterable[float | None], b: Iterable[float | None]) -> int
     if d == 0.0 or var == 0.0:
         return None
     z = stats.norm.ppf(1.0 - SIGNIFICANCE / 2.0) + stats.norm.ppf(POWER)
-    return int(math.ceil(z * z * var / (d * d))) + 1
+    return math.ceil(z * z * var / (d * d)) + 1
 
 
 def judge(a: Iterable[float | None], b: Iterable[float | None]) -> Judgement:
