@@ -567,7 +567,32 @@ def mpc_curved(src: Sources) -> str:
                            "solve CPU ms p50 / p95 / max (wall), fallbacks"], rows)
 
 
+# --- ablations of docs/table-i.md's differences from the paper --------------------------------
+
+ABLATIONS = {
+    "results/ablations/slot-pid_time_limit_40s.json": "slot-pid, time limit 40 s (ours)",
+    "results/ablations/slot-pid_time_limit_25s.json": "slot-pid, time limit 25 s (the authors')",
+    "results/ablations/hddqn_dqfd_pose_eval.json": "hddqn, DQfD and the pose (ours)",
+    "results/ablations/hddqn_no_dqfd_eval.json": "hddqn, pose, no DQfD (plain replay)",
+    "results/ablations/hddqn_no_pose_eval.json": "hddqn, DQfD, no pose (the 14 values)",
+}
+
+
+def ablations(src: Sources) -> str:
+    """Each ablation's evaluation: rates and how its episodes ended."""
+    rows = []
+    for name, label in ABLATIONS.items():
+        d = src.json(name)
+        ends = ", ".join(f"{k} {v}" for k, v in sorted(d["terminations"].items(),
+                                                         key=lambda kv: -kv[1]))
+        rows.append([label, str(d["episodes"]), number(d["success_rate"], 1),
+                     number(d["collision_rate"], 1), number(d["lane_invasion_rate"], 1), ends])
+    return markdown_table(["run", "episodes", "success %", "collision %", "lane invasion %",
+                           "endings"], rows)
+
+
 BLOCKS: dict[str, BlockSpec] = {
+    "ablations": BlockSpec(tuple(ABLATIONS), ablations),
     "mpc-curved": BlockSpec(CURVED, mpc_curved),
     "mpc-headline": BlockSpec(MPC + BENCH_RUNS, mpc_headline),
     "mpc-comparison": BlockSpec(MPC_RUNS, mpc_comparison),
