@@ -69,6 +69,7 @@ from hrl_mujoco.envs.config import (
 WINDOW = 100  # episodes in the running success / collision / return figures
 TRAIN_SEED_BIT = 1 << 31  # set in every training-episode env seed (see episode_seed)
 CONFIG_NAME = "config.json"
+SUMMARY_NAME = "summary.json"  # what run() returned, written when the training is complete
 
 
 @dataclasses.dataclass
@@ -506,14 +507,20 @@ class Trainer:
                 bar.close()
                 self.log.close()
                 self.env.close()
-        return {"out": str(self.out), "method": a.method, "episodes": a.episodes,
-                "resumed_from": self.start, "updates": self.agent.updates,
-                "epsilon": self.epsilon, "wall_seconds": time.perf_counter() - self.wall0,
-                "update_seconds": self.update_seconds,
-                "running_success_rate": 100.0 * sum(r[0] for r in self.recent)
-                / max(len(self.recent), 1),
-                "checkpoint": str(self.out / FILENAME),
-                "provenance": provenance(resumed=self.start > 0)}
+        from hrl_mujoco.base.files import relative_paths, write_json
+
+        summary = {"out": str(self.out), "method": a.method, "episodes": a.episodes,
+                   "resumed_from": self.start, "updates": self.agent.updates,
+                   "epsilon": self.epsilon, "wall_seconds": time.perf_counter() - self.wall0,
+                   "update_seconds": self.update_seconds,
+                   "running_success_rate": 100.0 * sum(r[0] for r in self.recent)
+                   / max(len(self.recent), 1),
+                   "checkpoint": str(self.out / FILENAME),
+                   "provenance": provenance(resumed=self.start > 0)}
+        # Kept beside the checkpoint: a study stopped after the training and before its
+        # evaluation reads it back instead of losing the training's record.
+        write_json(self.out / SUMMARY_NAME, relative_paths(summary, self.out))
+        return summary
 
     def _columns(self) -> list[str]:
         return ["episode", "env_seed", "warm_start", "return", "option_return",

@@ -72,7 +72,7 @@ def train_or_resume(folder: Path, method: str, seed: int, episodes: int,
     ``hrl_mujoco.agent.training.train``, the lane-change env)."""
     from hrl_mujoco.agent.checkpoint import export_policy
     from hrl_mujoco.agent.greedy import load_checkpoint_policy
-    from hrl_mujoco.agent.training import TrainConfig, train
+    from hrl_mujoco.agent.training import SUMMARY_NAME, TrainConfig, train
 
     run, kept = folder / "run", folder / POLICY_FILE
     checkpoint = run / FILENAME
@@ -83,6 +83,11 @@ def train_or_resume(folder: Path, method: str, seed: int, episodes: int,
             method=method, episodes=episodes, seed=seed, out=str(run),
             resume=checkpoint.exists(), quiet=True, checkpoint_every=max(1, episodes // 10),
             warmup_episodes=warmup_episodes(episodes), track=track), config, noise_std)
+    elif trained >= episodes and (run / SUMMARY_NAME).is_file():
+        # Trained before, stopped before the evaluation: the training's own record.
+        kept_record = read_json(run / SUMMARY_NAME, "training summary",
+                                "delete it to keep the cell without its training record")
+        training = {**kept_record, "out": str(run), "checkpoint": str(checkpoint)}
     if checkpoint.exists():
         export_policy(checkpoint, kept)  # the weights alone, committed with results
     # Paths relative to the study's folder (``folder`` is <study>/cells/<cell>).

@@ -43,7 +43,7 @@ def run_pipeline(out: str, method: str = "hddqn-pid-lstm", episodes: int = 600,
     from hrl_mujoco.agent.checkpoint import FILENAME
     from hrl_mujoco.agent.greedy import load_checkpoint_policy
     from hrl_mujoco.agent.run_log import CSV_NAME, TB_NAME
-    from hrl_mujoco.agent.training import TrainConfig, train
+    from hrl_mujoco.agent.training import SUMMARY_NAME, TrainConfig, train
     from hrl_mujoco.studies.evaluation import evaluate_policy
     from hrl_mujoco.studies.tuning import run_tune_pid
     from hrl_mujoco.studies.videos import render_video
@@ -104,8 +104,8 @@ def run_pipeline(out: str, method: str = "hddqn-pid-lstm", episodes: int = 600,
     files["summary"] = str(folder / "summary.json")
     tb = (run / TB_NAME).is_dir()
     described = [
-        ("train/", f"the trained agent: {FILENAME}, config.json, {CSV_NAME} (a row per "
-                   "training episode)" + (f", {TB_NAME}/ (TensorBoard)" if tb else
+        ("train/", f"the trained agent: {FILENAME}, config.json, {SUMMARY_NAME}, {CSV_NAME} "
+                   "(a row per training episode)" + (f", {TB_NAME}/ (TensorBoard)" if tb else
                                           "; no TensorBoard logs: tensorboard is not installed")),
         ("eval_agent.json", "the agent's metrics (every figure of hrl-mujoco evaluate)"),
         ("eval_slot_pid.json", "the slot rule's, on the same episodes"),

@@ -1,7 +1,10 @@
 """The grid studies' shared cell training (studies/cells.py), at library level."""
 
+import json
+
 from hrl_mujoco.agent.checkpoint import FILENAME
 from hrl_mujoco.agent.run_log import read_progress
+from hrl_mujoco.agent.training import SUMMARY_NAME
 from hrl_mujoco.envs.config import ScenarioConfig
 from hrl_mujoco.studies.cells import POLICY_FILE, train_or_resume, warmup_episodes
 
@@ -16,9 +19,11 @@ def test_a_cell_trains_once_keeps_its_weights_and_resumes_a_shorter_run(tmp_path
     assert training["episodes"] == 4 and training["resumed_from"] == 0
     assert (tmp_path / POLICY_FILE).exists() and (tmp_path / "run" / FILENAME).exists()
     assert policy.method == "hddqn-pid" and policy.env_overrides["goal_distance"] == 60.0
-    # Done: nothing trains again.
+    # Done: nothing trains again, and the training's record is read back from the run, as a
+    # study stopped between the training and its evaluation needs it.
     _, again = train_or_resume(tmp_path, "hddqn-pid", seed=0, episodes=4, config=config)
-    assert again == {}
+    assert again == training
+    assert json.loads((tmp_path / "run" / SUMMARY_NAME).read_text())["out"] == "."
     # Longer (the same warm start): it resumes from the checkpoint, each episode logged once.
     _, longer = train_or_resume(tmp_path, "hddqn-pid", seed=0, episodes=5, config=config)
     assert longer["resumed_from"] == 4
