@@ -313,9 +313,9 @@ class Trainer:
 
         check_config(a)
         self.args, self.spec = a, METHODS[a.method]
-        config = (scenario or ScenarioConfig()).replace(
-            **method_fields(self.spec, scenario or ScenarioConfig(), user_fields),
-            noise_std=noise_std)
+        given = scenario or ScenarioConfig()
+        config = given.replace(**method_fields(self.spec, given, user_fields),
+                               noise_std=noise_std)
         # What a greedy policy of this run needs to rebuild its env (the checkpoint keeps it).
         self.env_overrides: dict[str, Any] = {**config.overrides(), "noise_std": noise_std}
         self.env = self._make_env(config)  # loads the gains file
