@@ -43,6 +43,10 @@ CONDITION_FIELDS = ("tyre_friction", "ego_mass_scale", "actuator_delay", "obs_dr
                     "noise_std", "traffic_speed_min", "traffic_speed_max",
                     "obstacle_distance_min", "obstacle_distance_max")
 
+# Scenario fields (flat names) that only CommonRoad scenario files use: the lane-change env
+# refuses them away from their defaults rather than ignore them.
+COMMONROAD_ONLY_FIELDS = ("start_offset_max", "start_speed_spread")
+
 TRAFFIC_MODELS = ("script", "idm")
 DYNAMICS = ("mujoco", "single_track", "kinematic")
 CONTROLS = ("pid", "direct")  # values of control.mode (flat: 'control')
@@ -249,6 +253,12 @@ class TaskConfig:
     #     (10 deg): van Zanten, Erhardt and Pfaff (Bosch VDC, SAE 950759, 1995) report that
     #     past about this sideslip on dry road (a few degrees on ice) steering hardly changes
     #     the yaw moment any more: the driver has lost control
+    start_offset_max: float = setting(0.0, "m", 0.0, 1.0)  # CommonRoad files only: > 0 moves
+    #     the ego's start sideways across its heading by a uniform draw in +-this, from the
+    #     episode's seed; 0 keeps the planning problem's start. Our bound: 1 m keeps a 1.8 m
+    #     car inside a 3.5 m lane's road
+    start_speed_spread: float = setting(0.0, "m/s", 0.0, 5.0)  # CommonRoad files only: > 0
+    #     adds a uniform draw in +-this to the start speed (never below 0)
 
 
 @dataclasses.dataclass(frozen=True)

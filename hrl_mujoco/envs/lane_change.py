@@ -23,7 +23,7 @@ import numpy as np
 from hrl_mujoco.controllers.gains import ControllerGains, load_gains
 from hrl_mujoco.envs import planner
 from hrl_mujoco.envs.actions import FlatActions, HierarchicalActions
-from hrl_mujoco.envs.config import CONDITION_FIELDS, ScenarioConfig
+from hrl_mujoco.envs.config import COMMONROAD_ONLY_FIELDS, CONDITION_FIELDS, ScenarioConfig
 from hrl_mujoco.envs.control import gains_file, gains_path, make_controller
 from hrl_mujoco.envs.observation import OBS_SIZE, LaneChangeObservation, obs_scale
 from hrl_mujoco.envs.scenarios import scenario_fields
@@ -81,6 +81,11 @@ class LaneChangeEnv(gym.Env):
             fields = scenario_fields(scenario) if scenario is not None else {}
             config = ScenarioConfig.from_overrides(**fields)
         self.config = cfg = config.replace(**overrides)
+        flat = cfg.to_flat()
+        for name in COMMONROAD_ONLY_FIELDS:
+            if flat[name] != 0.0:
+                raise ValueError(f"scenario field '{name}' applies to CommonRoad scenario files "
+                                 f"only (--scenario FILE.xml); leave it at 0 here")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r} is not one of "
                              f"{', '.join(self.metadata['render_modes'])}")

@@ -71,6 +71,38 @@ def test_ego_starts_at_the_planning_problems_initial_state():
     assert ego.speed == pytest.approx(9.65, abs=1e-6)
 
 
+def test_a_start_perturbation_moves_the_start_sideways_and_in_speed_with_the_seed():
+    """Off by default (above); on, each seed gives its own start within the bounds, on the
+    road, across the file's heading, and the same start again for the same seed."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env = CommonRoadEnv(scenario=HIGHWAY, start_offset_max=0.5, start_speed_spread=2.0)
+    _, problem = _file_states(HIGHWAY)
+    init = problem.initial_state
+    x0, y0, yaw0 = float(init.position[0]), float(init.position[1]), float(init.orientation)
+    starts = []
+    for seed in range(6):
+        env.reset(seed=seed)
+        ego = env.physics.ego()
+        along = (ego.x - x0) * math.cos(yaw0) + (ego.y - y0) * math.sin(yaw0)
+        across = -(ego.x - x0) * math.sin(yaw0) + (ego.y - y0) * math.cos(yaw0)
+        assert along == pytest.approx(0.0, abs=1e-9)
+        assert abs(across) <= 0.5 + 1e-9
+        assert abs(ego.speed - 9.65) <= 2.0 + 1e-6
+        assert ego.yaw == pytest.approx(yaw0, abs=1e-9)
+        starts.append((round(across, 9), round(ego.speed, 6)))
+    assert len(set(starts)) == 6  # every seed its own start
+    env.reset(seed=4)
+    ego = env.physics.ego()
+    again = -(ego.x - x0) * math.sin(yaw0) + (ego.y - y0) * math.cos(yaw0)
+    assert (round(again, 9), round(ego.speed, 6)) == starts[4]
+
+
+def test_the_lane_change_env_refuses_the_commonroad_start_perturbation():
+    with pytest.raises(ValueError, match="start_offset_max.*CommonRoad scenario files only"):
+        gym.make("hrl_mujoco/LaneChange-v0", start_offset_max=0.3)
+
+
 def test_gym_make_and_observation_size():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -79,6 +79,7 @@ CHANGE_CHOICES = ((2.0, 10.0), (2.5, 12.0), (3.0, 14.0))  # (s ahead, at least m
 STEP_SLACK = 1.0  # s past the waypoint's planned time that a step may last
 MAX_SPEED = 45.0  # m/s, the highest target speed
 MAX_HEIGHT_CHANGE = 0.5  # m
+START_DRAWS = 20  # tries of a perturbed start before the file's own start is taken
 # The MPC's steering bias estimate (CommonRoadEnv._estimate_steer_bias).
 STEER_BIAS_TIME, STEER_BIAS_SPEED, STEER_BIAS_MAX = 0.5, 2.0, 0.1  # s, m/s, rad
 # The MPC's steering band about the path's own steering (FrenetPath.lateral_accel_max):
@@ -191,21 +192,44 @@ class CommonRoadEnv(gym.Env):
             self._replays[i] = make_replay(self.scenarios[i], self.config.vehicle.physics_dt)
         return self._replays[i]
 
+    def _place_ego(self, phys: NetworkPhysics | NetworkReducedPhysics,
+                   sc: CommonRoadScenario) -> float:
+        """The ego at the planning problem's initial state, moved by the task's start
+        perturbation where it is on (``start_offset_max``, ``start_speed_spread``): sideways
+        across its heading and in speed by uniform draws of the episode's seed, drawn again
+        (up to START_DRAWS times) while the car would stand off the road or touch a recorded
+        vehicle, and the file's own start if no draw fits. Its start speed [m/s]."""
+        st, task = sc.start, self.config.task
+        replay = self._replay_for(self.index)
+        offset_max, spread = task.start_offset_max, task.start_speed_spread
+        if offset_max > 0.0 or spread > 0.0:
+            nx, ny = -math.sin(st.yaw), math.cos(st.yaw)  # left of the heading
+            for _ in range(START_DRAWS):
+                d = float(self.np_random.uniform(-offset_max, offset_max))
+                speed = max(st.speed + float(self.np_random.uniform(-spread, spread)), 0.0)
+                x, y = st.x + d * nx, st.y + d * ny
+                phys.reset(x, y, st.yaw, speed, st.yaw_rate, replay)
+                corners = self._corners(phys.ego())
+                if (shapely.contains_xy(sc.road, corners[:, 0], corners[:, 1]).all()
+                        and phys.ego_obstacle_contact() is None):
+                    return speed
+        phys.reset(st.x, st.y, st.yaw, st.speed, st.yaw_rate, replay)
+        return st.speed
+
     # --- gymnasium API ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self.index = int(self.np_random.integers(len(self.scenarios))) if len(self.scenarios) > 1 else 0
         sc = self.scenario = self.scenarios[self.index]
         self.physics = phys = self._physics_for(self.index)
-        st = sc.start
-        phys.reset(st.x, st.y, st.yaw, st.speed, st.yaw_rate, self._replay_for(self.index))
+        start_speed = self._place_ego(phys, sc)
         self._ride_height = phys.ego_height()
         cfg = self.config
         self.tracker: WaypointTracker | MPCTracker = self._mpc or WaypointTracker(
             self.gains, cfg.control.control_period, cfg.control.max_accel,
             cfg.control.max_decel, cfg.control.lookahead_time, cfg.control.lookahead_min,
             cfg.control.max_jerk)
-        self.tracker.reset(st.speed)
+        self.tracker.reset(start_speed)
         self._tracking = TrackingFigures()
         self._step_lane: Polyline | None = None
         self._steer_bias = 0.0
