@@ -42,7 +42,7 @@ NO_ASSISTS = "results/scenarios/icy_no_assists/cells.json"
 TRANSFER = ("results/transfer/dense/cells.json", "results/transfer/icy/cells.json")
 MPC = ("results/mpc/slot-pid.json", "results/mpc/slot-mpc.json")
 BENCH_PAIR = ("results/mpc/bench.json", "results/mpc/bench_sample_period_0.05.json")
-BENCH_RUNS = tuple(f"results/mpc/bench_s7/run{k}.json" for k in range(1, 7))
+BENCH_RUNS = tuple(f"results/mpc/bench_machine_b/run{k}.json" for k in range(1, 7))
 
 # Table I's rows as the paper names them; the ones it does not have are marked where shown.
 METHOD_NAMES = {

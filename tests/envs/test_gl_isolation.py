@@ -1,4 +1,4 @@
-"""Issue 10's crash must not come back: no OpenGL driver in processes that do not render, and
+"""A crash that must not come back: no OpenGL driver in processes that do not render, and
 rendering then training in one process survives.
 
 The crash (hrl_mujoco/base/triton_guard.py): Mesa's EGL or OSMesa driver puts Debian's libLLVM-15 in
