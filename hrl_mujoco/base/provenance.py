@@ -9,7 +9,9 @@ config.json keeps them and a resume on other versions says so.
 ``provenance()`` gives the command line, the code version (``git describe`` of the checkout the
 package runs from, else the package version), the library versions, the machine, the wall
 seconds since the command started, whether it continued earlier work, and the scenario flags
-it ran with (preset, file, every --set value). The command line calls ``begin`` once; a
+it ran with (preset, file, every --set value). The machine's entry holds its 1-minute load
+average when the command started and when the record was made (other processes' share of the
+cores, which timings depend on). The command line calls ``begin`` once; a
 library caller that does not gets the interpreter's own argv and the time of import.
 """
 
@@ -31,7 +33,18 @@ LIBRARIES = ("hrl-mujoco", "mujoco", "dm-control", "numpy", "scipy", "control", 
 # What a result file names beside them: the environment API.
 RECORDED = (*LIBRARIES, "gymnasium")
 
-_run: dict[str, Any] = {"command": None, "scenario": None, "start": time.perf_counter()}
+
+
+def _load() -> float | None:
+    """The 1-minute load average (None where the platform has none)."""
+    try:
+        return round(os.getloadavg()[0], 2)
+    except OSError:
+        return None
+
+
+_run: dict[str, Any] = {"command": None, "scenario": None, "start": time.perf_counter(),
+                        "load": _load()}
 
 
 def library_versions(names: tuple[str, ...] = LIBRARIES) -> dict[str, str]:
@@ -58,7 +71,7 @@ def versions_moved(recorded: dict[str, str]) -> list[str]:
 
 def begin(command: str, scenario: dict[str, Any] | None = None) -> None:
     """The command under way (its line, the scenario its flags set) and its start time."""
-    _run.update(command=command, scenario=scenario, start=time.perf_counter())
+    _run.update(command=command, scenario=scenario, start=time.perf_counter(), load=_load())
 
 
 @cache
@@ -90,7 +103,8 @@ def provenance(resumed: bool | None = None,
         command = " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv else ""
     return {"command": command, "code_version": code_version(),
             "libraries": library_versions(RECORDED),
-            "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count()},
+            "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count(),
+                        "load_average_1min": {"start": _run["load"], "end": _load()}},
             "wall_seconds": round(time.perf_counter() - _run["start"], 3),
             "resumed": resumed,
             "scenario": scenario if scenario is not None else _run["scenario"]}

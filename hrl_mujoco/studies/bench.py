@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import statistics
 import time
+from importlib.metadata import version
 from typing import Any
 
 import mujoco
@@ -189,6 +190,7 @@ def run_bench(episodes: int = 20, rounds: int = 3,
                                         if highway is not None else None),
         "env_over_raw": statistics.median(raw_ratios),
         "env_over_highway_env": statistics.median(hw_ratios) if hw_ratios else None,
+        "highway_env_version": version("highway-env") if highway is not None else None,
         **{f"{name}_realtime_factor": sim / wall for name, (wall, sim) in reduced_totals.items()},
         **{f"{name}_over_mujoco": statistics.median(reduced_ratios[name]) for name in REDUCED},
         "episodes": per_round * rounds,
