@@ -11,13 +11,16 @@ Python callable costs about 1 us a call (more than some stages), so the script c
 five-line C clock with the system's C compiler when there is one and hands MuJoCo its address;
 without a compiler it falls back to Python's clock and says so. The callback is removed for the
 control-period table, which wraps the env's parts in Python timers instead (the wrappers' own
-cost, measured on an empty call, is taken off every part).
+cost, measured on an empty call, is taken off every part). ``--json`` also writes both tables
+with the provenance record (command, code version, libraries, machine and its load at the start
+and end, wall time).
 """
 
 from __future__ import annotations
 
 import argparse
 import ctypes
+import json
 import shutil
 import subprocess
 import tempfile
@@ -29,6 +32,7 @@ from typing import Any
 import mujoco
 
 from hrl_mujoco.agent.policies import SlotPolicy
+from hrl_mujoco.base.provenance import provenance
 from hrl_mujoco.envs.lane_change import LaneChangeEnv
 
 T = mujoco.mjtTimer
@@ -237,6 +241,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=6)
     parser.add_argument("--vehicle", nargs="*",
                         default=["default", "results/vehicle/coulomb_no_assists.json"])
+    parser.add_argument("--json", default=None, help="also write the figures here")
     a = parser.parse_args()
     seeds = list(range(a.episodes))
     envs = {v: LaneChangeEnv(vehicle=v) for v in a.vehicle}
@@ -270,6 +275,18 @@ def main() -> None:
     cells = " | ".join(f"{periods[v]['per_step_updates'] / max(periods[v]['periods'], 1):.2f}"
                        for v in a.vehicle)
     print(f"| per-step updates per period | {cells} |")
+    if a.json:
+        record = {"episodes": a.episodes, "timer_clock": clock,
+                  "vehicles": {v: {"stage_us_per_physics_step": steps[v]["us"],
+                                   "physics_steps": steps[v]["steps"],
+                                   "solver": {k: float(x) for k, x in solver[v].items()},
+                                   "part_us_per_control_period": periods[v]["us"],
+                                   "control_periods": periods[v]["periods"],
+                                   "per_step_updates": periods[v]["per_step_updates"],
+                                   "wrapper_us": periods[v]["wrapper_us"]}
+                               for v in a.vehicle},
+                  "provenance": provenance()}
+        Path(a.json).write_text(json.dumps(record, indent=2) + "\n")
 
 
 if __name__ == "__main__":

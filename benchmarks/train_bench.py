@@ -6,12 +6,14 @@
 
 Prints the training wall time, the peak RSS of this process, the episode at which the running
 success rate of the learner (the last 100 epsilon-greedy episodes; warm-start episodes are not
-counted) first reached 90%, and the evaluation metrics of the greedy policy. Evaluation episodes
-use seeds eval_seed + k (k < eval_episodes); training episodes use seeds >= 2^31
-(training.episode_seed), so the two never share a scenario. Evaluation runs in the scenario the
-run trained in (its noise level included). Targets: 2000 episodes in <= 10 minutes on
-the 2-core machine; without noise success >= 98%, collision <= 2%, lane invasion 0%; with noise
-success >= 95%. Timings are noisy wherever other processes share the cores.
+counted) first reached 90%, and the evaluation metrics of the greedy policy; ``--json`` writes
+them with the provenance record (command, code version, libraries, machine and its load at the
+start and end, wall time). Evaluation episodes use seeds eval_seed + k (k < eval_episodes);
+training episodes use seeds >= 2^31 (training.episode_seed), so the two never share a
+scenario. Evaluation runs in the scenario the run trained in (its noise level included).
+Targets: 2000 episodes in <= 10 minutes on the 2-core machine; without noise success >= 98%,
+collision <= 2%, lane invasion 0%; with noise success >= 95%. Timings are noisy wherever other
+processes share the cores.
 """
 
 from __future__ import annotations
@@ -19,7 +21,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import os
 import resource
 import sys
 import tempfile
@@ -30,6 +31,7 @@ from typing import Any, get_type_hints
 from hrl_mujoco.agent.greedy import load_checkpoint_policy
 from hrl_mujoco.agent.run_log import read_progress
 from hrl_mujoco.agent.training import TRAIN_SEED_BIT, WINDOW, TrainConfig, train
+from hrl_mujoco.base.provenance import provenance
 from hrl_mujoco.envs.config import NOISE_STD
 from hrl_mujoco.envs.lane_change import LaneChangeEnv
 from hrl_mujoco.studies.evaluation import evaluate
@@ -101,8 +103,9 @@ def main() -> int:
         "eval": {k: metrics[k] for k in ("success_rate", "collision_rate", "lane_invasion_rate",
                                          "total_average_reward", "episodes",
                                          "mean_episode_seconds", "terminations", "seed")},
-        "train_args": dataclasses.asdict(args), "cpu_count": os.cpu_count(),
-        "load_average_1min": round(os.getloadavg()[0], 2),
+        # The run folder is this machine's (a temporary one unless --out): not recorded.
+        "train_args": {k: v for k, v in dataclasses.asdict(args).items() if k != "out"},
+        "provenance": provenance(),
     }
     print(json.dumps(figures, indent=2))
     if ns.json:
