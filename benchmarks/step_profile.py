@@ -23,6 +23,7 @@ import ctypes
 import json
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -32,7 +33,7 @@ from typing import Any
 import mujoco
 
 from hrl_mujoco.agent.policies import SlotPolicy
-from hrl_mujoco.base.provenance import provenance
+from hrl_mujoco.base.provenance import begin, provenance
 from hrl_mujoco.envs.lane_change import LaneChangeEnv
 
 T = mujoco.mjtTimer
@@ -243,6 +244,7 @@ def main() -> None:
                         default=["default", "results/vehicle/coulomb_no_assists.json"])
     parser.add_argument("--json", default=None, help="also write the figures here")
     a = parser.parse_args()
+    begin(" ".join(["python", *sys.argv]))
     seeds = list(range(a.episodes))
     envs = {v: LaneChangeEnv(vehicle=v) for v in a.vehicle}
     clock = install_clock()

@@ -31,7 +31,7 @@ from typing import Any, get_type_hints
 from hrl_mujoco.agent.greedy import load_checkpoint_policy
 from hrl_mujoco.agent.run_log import read_progress
 from hrl_mujoco.agent.training import TRAIN_SEED_BIT, WINDOW, TrainConfig, train
-from hrl_mujoco.base.provenance import provenance
+from hrl_mujoco.base.provenance import begin, provenance
 from hrl_mujoco.envs.config import NOISE_STD
 from hrl_mujoco.envs.lane_change import LaneChangeEnv
 from hrl_mujoco.studies.evaluation import evaluate
@@ -73,6 +73,7 @@ def main() -> int:
     p.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE")
     p.add_argument("--progress", action="store_true", help="show the progress bars")
     ns = p.parse_args()
+    begin(" ".join(["python", *sys.argv]))
     if ns.eval_seed + ns.eval_episodes > TRAIN_SEED_BIT:
         raise SystemExit("evaluation seeds must stay below 2^31 (training seeds live above)")
     out = ns.out or tempfile.mkdtemp(prefix="train_bench_")

@@ -16,11 +16,12 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import sys
 import time
 from pathlib import Path
 
 from hrl_mujoco.agent.policies import SlotPolicy
-from hrl_mujoco.base.provenance import provenance
+from hrl_mujoco.base.provenance import begin, provenance
 from hrl_mujoco.envs.lane_change import LaneChangeEnv
 from hrl_mujoco.envs.rollout import rollout
 
@@ -50,6 +51,7 @@ def main() -> None:
     parser.add_argument("rounds", type=int, nargs="?", default=3)
     parser.add_argument("--json", default=None, help="also write the figures here")
     a = parser.parse_args()
+    begin(" ".join(["python", *sys.argv]))
     episodes, rounds = a.episodes, a.rounds
     envs = {name: LaneChangeEnv(**fields) for name, fields in VARIANTS.items()}
     period = envs["as_is"].config.control.control_period

@@ -72,6 +72,7 @@ def versions_moved(recorded: dict[str, str]) -> list[str]:
 def begin(command: str, scenario: dict[str, Any] | None = None) -> None:
     """The command under way (its line, the scenario its flags set) and its start time."""
     _run.update(command=command, scenario=scenario, start=time.perf_counter(), load=_load())
+    code_version()  # the checkout as it was at the start, not as edits during the run leave it
 
 
 @cache

@@ -591,6 +591,218 @@ def ablations(src: Sources) -> str:
                            "endings"], rows)
 
 
+# --- benchmarks/README.md -------------------------------------------------------------------
+
+BENCH = "benchmarks/results/bench.json"
+TRAIN_BENCH = "benchmarks/results/train_bench_hddqn-pid-lstm_seed0.json"
+TUNE_PID = ("benchmarks/results/tune_pid.json", "results/pid/report.json")
+DEFAULT_GAINS = "controllers/default_gains.json"
+TYRE_ASSIST = "benchmarks/results/tyre_assist_cost.json"
+STEP_PROFILE = "benchmarks/results/step_profile.json"
+# The benchmarks' targets: (figure, at least / at most, bound).
+SPEED_TARGETS = {"realtime_factor": 300.0, "env_over_raw": 0.75, "env_over_highway_env": 4.0}
+RENDER_FPS_TARGET = 20.0
+TRAIN_TARGETS = {"train_wall_seconds": ("at most", 600.0), "success_rate": ("at least", 98.0),
+                 "collision_rate": ("at most", 2.0), "lane_invasion_rate": ("at most", 0.0)}
+TUNE_PID_TARGET_S = 120.0
+
+
+def _meets(value: float | None, bound: float, at_least: bool = True) -> str:
+    if value is None or not math.isfinite(value):
+        return "not measured"
+    return "met" if (value >= bound if at_least else value <= bound) else "not met"
+
+
+def _made_by(src: Sources, name: str) -> str:
+    """A sentence naming what made a benchmark file: the command, the code version, the
+    libraries that decide its figures, the machine with its load at the start and end, and the
+    wall time (its provenance record)."""
+    record = src.json(name).get("provenance")
+    if not record:
+        return f"`{name}` holds no record of the command, code version or machine that made it."
+    libs, machine = record["libraries"], record["machine"]
+    load = machine.get("load_average_1min") or {}
+    extra = "".join(f", {k} {libs[k]}" for k in ("torch", "highway-env")
+                    if libs.get(k, "absent") != "absent")
+    where = (f"1-minute load {number(load.get('start'), 1)} at the start and "
+             f"{number(load.get('end'), 1)} at the end" if load else "load not recorded")
+    return _wrap(f"`{name}`: made by `{record['command']}` at {record['code_version']} "
+                 f"(MuJoCo {libs['mujoco']}, numpy {libs['numpy']}{extra}, Python "
+                 f"{libs['python']}) on {machine['cpu_count']} cores, {where}, in "
+                 f"{record['wall_seconds']:.0f} s.")
+
+
+def bench_speed(src: Sources) -> str:
+    """benchmarks/README.md: `hrl-mujoco bench`'s real-time figures, each target judged."""
+    b = src.json(BENCH)
+    on, off = (b[f"tyres_assists_{k}_realtime_factor"] for k in ("on", "off"))
+    rows = [
+        ["env with the slot policy (`realtime_factor`)", f"{b['realtime_factor']:.0f}x",
+         f"at least {SPEED_TARGETS['realtime_factor']:g}x",
+         _meets(b["realtime_factor"], SPEED_TARGETS["realtime_factor"])],
+        ["the same model stepped bare (`raw_mj_step_realtime_factor`)",
+         f"{b['raw_mj_step_realtime_factor']:.0f}x", "", ""],
+        ["env over bare `mj_step` (`env_over_raw`)", f"{b['env_over_raw']:.2f}",
+         f"at least {SPEED_TARGETS['env_over_raw']:g}",
+         _meets(b["env_over_raw"], SPEED_TARGETS["env_over_raw"])],
+        [f"highway-env {b.get('highway_env_version') or ''} (`highway_env_realtime_factor`)"
+         .replace("  ", " "), f"{number(b['highway_env_realtime_factor'], 0)}x", "", ""],
+        ["env over highway-env (`env_over_highway_env`)",
+         f"{number(b['env_over_highway_env'], 2)}x",
+         f"at least {SPEED_TARGETS['env_over_highway_env']:g}x",
+         _meets(b["env_over_highway_env"], SPEED_TARGETS["env_over_highway_env"])],
+        ["CommonRoad single-track / kinematic env over the MuJoCo env",
+         f"{b['single_track_over_mujoco']:.2f}x / {b['kinematic_over_mujoco']:.2f}x", "", ""],
+        ["env with the MPC tracker (`mpc_realtime_factor`), over the PID env",
+         f"{number(b['mpc_realtime_factor'], 0)}x, {number(b['mpc_over_pid'], 2)}", "", ""],
+        ["MPC solve time, thread CPU p50 / p99 / largest",
+         (f"{number(b['mpc_solve_cpu_ms_p50'], 2)} / {number(b['mpc_solve_cpu_ms_p99'], 2)} / "
+          f"{number(b['mpc_solve_cpu_ms_max'], 2)} ms ({b['mpc_solves']} solves, "
+          f"{b['mpc_fallbacks']} fallbacks)"), "", ""],
+        [("peak tyre with ABS, traction and stability control over the Coulomb tyre without "
+          "them (`tyres_assists_on_over_off`)"),
+         (f"{b['tyres_assists_on_over_off']:.2f} ({on:.0f}x against {off:.0f}x; "
+          f"{b['tyres_assists_cost_us_per_control_period']:+.0f} us a control period)"),
+         "", ""],
+    ]
+    return (markdown_table(["figure", "value", "target", "target met"], rows) + "\n\n"
+            + _wrap(f"{b['episodes']} episodes in {b['rounds']} rounds, "
+                    f"{b['simulated_seconds']:.0f} simulated seconds of the env. ")
+            + "\n" + _made_by(src, BENCH))
+
+
+def bench_render(src: Sources) -> str:
+    """benchmarks/README.md: `hrl-mujoco bench --render`'s frame rates against the target."""
+    b = src.json(BENCH)
+    rows = [[f"renderer alone (`render_fps`), {b['render_size']}", f"{b['render_fps']:.0f} fps",
+             f"at least {RENDER_FPS_TARGET:g} fps", _meets(b["render_fps"], RENDER_FPS_TARGET)],
+            ["a frame every control period of a running episode (`render_fps_with_physics`)",
+             f"{b['render_fps_with_physics']:.0f} fps", f"at least {RENDER_FPS_TARGET:g} fps",
+             _meets(b["render_fps_with_physics"], RENDER_FPS_TARGET)]]
+    return (markdown_table(["figure", "value", "target", "target met"], rows) + "\n\n"
+            + _made_by(src, BENCH))
+
+
+def train_bench(src: Sources) -> str:
+    """benchmarks/README.md: benchmarks/train_bench.py's run, each target judged."""
+    r = src.json(TRAIN_BENCH)
+    e = r["eval"]
+
+    def judged(key: str, value: float, unit: str) -> list[str]:
+        how, bound = TRAIN_TARGETS[key]
+        return [f"{how} {bound:g}{unit}", _meets(value, bound, how == "at least")]
+
+    rows = [[f"training wall time, {r['episodes']} episodes", f"{r['train_wall_seconds']:.0f} s",
+             *judged("train_wall_seconds", r["train_wall_seconds"], " s")],
+            ["of it network updates", f"{r['update_wall_seconds']:.0f} s ({r['updates']} updates)",
+             "", ""],
+            [(f"evaluation success, {e['episodes']} episodes (seeds {e['seed']}-"
+              f"{e['seed'] + e['episodes'] - 1})"), f"{e['success_rate']:.1f}%",
+             *judged("success_rate", e["success_rate"], "%")],
+            ["evaluation collision", f"{e['collision_rate']:.1f}%",
+             *judged("collision_rate", e["collision_rate"], "%")],
+            ["evaluation lane invasion", f"{e['lane_invasion_rate']:.1f}%",
+             *judged("lane_invasion_rate", e["lane_invasion_rate"], "%")],
+            ["first episode where the running success (100 learning episodes) reached 90%",
+             str(r["first_episode_running_success_90"]), "", ""],
+            ["running success of the last 100 learning episodes (exploration on)",
+             f"{r['final_running_success_rate']:.0f}%", "", ""],
+            ["evaluation wall time", f"{r['eval_wall_seconds']:.0f} s", "", ""],
+            ["peak RSS", f"{r['peak_rss_mib']:.0f} MiB", "", ""]]
+    noise = "no observation noise" if not r["noise_std"] else f"noise {r['noise_std']:g}"
+    return (markdown_table(["figure", "value", "target", "target met"], rows) + "\n\n"
+            + _wrap(f"{r['method']}, training seed {r['seed']}, {noise}.") + "\n"
+            + _made_by(src, TRAIN_BENCH))
+
+
+def tune_pid_time(src: Sources) -> str:
+    """benchmarks/README.md: tune-pid's wall time per phase in its reports, against the target,
+    and whether the run gave the committed default gains."""
+    gains = src.json(DEFAULT_GAINS)
+    rows = []
+    for name in TUNE_PID:
+        r = src.json(name)
+        w = r["wall_seconds"]
+        same = all(r["gains"][k] == gains[k] for k in ("longitudinal", "lateral"))
+        rows.append([f"`{name}`", f"{w['identification']:.1f} s", f"{w['design']:.1f} s",
+                     f"{w['total']:.1f} s",
+                     _meets(w["total"], TUNE_PID_TARGET_S, at_least=False),
+                     "yes" if same else "no"])
+    return (markdown_table(["report", "identification", "design", "total",
+                            f"total under {TUNE_PID_TARGET_S:g} s",
+                            f"gains equal `{DEFAULT_GAINS}`"], rows)
+            + "\n\n" + "\n".join(_made_by(src, n) for n in TUNE_PID))
+
+
+TYRE_VARIANT_NAMES = {
+    "as_is": "Coulomb tyre, no traction or stability control",
+    "peak": "peak tyre",
+    "peak_tc_sc": "peak tyre, traction and stability control",
+    "as_is_patch": "Coulomb, no assists, ice patch (x 20-40 m, mu 0.2)",
+    "peak_tc_sc_patch": "peak tyre and assists, ice patch",
+}
+
+
+def tyre_assist_cost(src: Sources) -> str:
+    """benchmarks/README.md: benchmarks/tyre_assist_cost.py's cost per control period."""
+    r = src.json(TYRE_ASSIST)
+    m = r["medians"]
+    rows = [[TYRE_VARIANT_NAMES.get(k, k), f"{v['us_per_control_period']:.0f}",
+             f"{v['cpu_us_per_control_period']:.0f}", f"{v['realtime_factor']:.0f}x",
+             f"{v['realtime_factor_over_as_is']:.3f}"] for k, v in m.items()]
+    return (markdown_table(["car (ABS on in all)", "us per control period, wall",
+                            "us per control period, thread CPU", "real-time factor",
+                            "real-time factor over the first row's, same round"], rows)
+            + "\n\n" + _wrap(f"{r['episodes_per_round']} episodes a variant in each of "
+                              f"{r['rounds']} rounds; medians over the rounds.")
+            + "\n" + _made_by(src, TYRE_ASSIST))
+
+
+STAGE_ROWS = (("mj_step", 0), ("forward", 1), ("position", 2), ("kinematics", 3),
+              ("inertia", 3), ("collision", 3), ("broad phase", 4), ("narrow phase", 4),
+              ("make constraints", 3), ("velocity", 2), ("actuation", 2),
+              ("constraint solver", 2), ("advance (integrator)", 1))
+PART_ROWS = (("env.step", "env.step, all"), ("mj_step", "mj_step (10 steps)"),
+             ("chassis update", "chassis update (tyres, brakes, assists; sim/chassis.py)"),
+             ("tyre/assist per step", "tyre and assist updates before single steps"),
+             ("state read (ego)", "state read (`physics.ego`)"),
+             ("traffic", "traffic (`task.before_control_period`)"),
+             ("controller", "controller (PID tracking)"),
+             ("events", "events (`task.control_period_events`)"),
+             ("observation", "observation (once a decision)"),
+             ("rest of env.step", "the rest of env.step"), ("policy", "slot policy"))
+
+
+def step_profile(src: Sources) -> str:
+    """benchmarks/README.md: benchmarks/step_profile.py's stage and control-period tables."""
+    r = src.json(STEP_PROFILE)
+    vehicles = r["vehicles"]
+    names = [Path(v).stem for v in vehicles]
+    stages = [["&nbsp;" * 2 * indent + label,
+               *(f"{v['stage_us_per_physics_step'][label]:.1f}" for v in vehicles.values())]
+              for label, indent in STAGE_ROWS]
+
+    def part(v: dict[str, Any], key: str) -> str:
+        us = v["part_us_per_control_period"]
+        share = f" ({100 * us[key] / us['env.step']:.0f}%)" if key != "env.step" else ""
+        return f"{us[key]:.1f}{share}"
+
+    parts = [[label, *(part(v, key) for v in vehicles.values())] for key, label in PART_ROWS]
+    parts.append(["updates before single steps, per control period",
+                  *(f"{v['per_step_updates'] / max(v['control_periods'], 1):.2f}"
+                    for v in vehicles.values())])
+    solver = "; ".join(
+        f"{n}: {s['nbody']:.0f} bodies, {s['nv']:.0f} dof, {s['ngeom']:.0f} geoms, "
+        f"{s['ncon']:.1f} contacts and {s['nefc']:.1f} constraint rows a sampled step, "
+        f"{s['iterations']:.2f} solver iterations on average ({s['max_iterations']:.0f} at most)"
+        for n, s in zip(names, (v["solver"] for v in vehicles.values())))
+    return (markdown_table(["stage (us per physics step)", *names], stages) + "\n\n"
+            + markdown_table(["part (us per control period, share of env.step)", *names], parts)
+            + "\n\n" + _wrap(f"{r['episodes']} slot-pid episodes per vehicle; MuJoCo's timers "
+                              f"with the {r['timer_clock']} clock. {solver}.")
+            + "\n" + _made_by(src, STEP_PROFILE))
+
+
 BLOCKS: dict[str, BlockSpec] = {
     "ablations": BlockSpec(tuple(ABLATIONS), ablations),
     "mpc-curved": BlockSpec(CURVED, mpc_curved),
@@ -609,6 +821,12 @@ BLOCKS: dict[str, BlockSpec] = {
     "transfer-trained": BlockSpec(TRANSFER, transfer_trained),
     "mpc-tracking": BlockSpec(MPC, mpc_tracking),
     "realtime-factors": BlockSpec(BENCH_PAIR + BENCH_RUNS, realtime_factors),
+    "bench-speed": BlockSpec((BENCH,), bench_speed),
+    "bench-render": BlockSpec((BENCH,), bench_render),
+    "train-bench": BlockSpec((TRAIN_BENCH,), train_bench),
+    "tune-pid-time": BlockSpec((*TUNE_PID, DEFAULT_GAINS), tune_pid_time),
+    "tyre-assist-cost": BlockSpec((TYRE_ASSIST,), tyre_assist_cost),
+    "step-profile": BlockSpec((STEP_PROFILE,), step_profile),
 }
 
 
