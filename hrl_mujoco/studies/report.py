@@ -750,7 +750,7 @@ def tyre_assist_cost(src: Sources) -> str:
     rows = [[TYRE_VARIANT_NAMES.get(k, k), f"{v['us_per_control_period']:.0f}",
              f"{v['cpu_us_per_control_period']:.0f}", f"{v['realtime_factor']:.0f}x",
              f"{v['realtime_factor_over_as_is']:.3f}"] for k, v in m.items()]
-    return (markdown_table(["car (ABS on in all)", "us per control period, wall",
+    return (markdown_table(["car", "us per control period, wall",
                             "us per control period, thread CPU", "real-time factor",
                             "real-time factor over the first row's, same round"], rows)
             + "\n\n" + _wrap(f"{r['episodes_per_round']} episodes a variant in each of "
