@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import statistics
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -803,6 +804,34 @@ def step_profile(src: Sources) -> str:
             + "\n" + _made_by(src, STEP_PROFILE))
 
 
+COMMONROAD_SPEED = "benchmarks/commonroad_speed.json"
+
+
+def commonroad_speed(src: Sources) -> str:
+    """benchmarks/README.md: benchmarks/commonroad_speed.py's two trees per scenario file,
+    medians over the rounds (ranges in brackets)."""
+    runs = src.json(COMMONROAD_SPEED)["runs"]
+
+    def ranged(values: list[float], decimals: int, suffix: str = "") -> str:
+        return (f"{statistics.median(values):.{decimals}f}{suffix} ({min(values):.{decimals}f}-"
+                f"{max(values):.{decimals}f})")
+
+    rows = []
+    for name in dict.fromkeys(r["file"] for r in runs):
+        for version in ("old", "new"):
+            mine = [r for r in runs if r["file"] == name and r["version"] == version]
+            rows.append([
+                f"{Path(name).stem} ({mine[0]['obstacles']}), {version}",
+                f"{statistics.median(r['realtime_factor'] for r in mine):.1f}x",
+                ranged([r["cpu_realtime_factor"] for r in mine], 1, "x"),
+                ranged([r["raw_mj_step_cpu_realtime_factor"] for r in mine], 1, "x"),
+                ranged([r["read_seconds"] + r["scene_seconds"] for r in mine], 2),
+                (f"{statistics.median(r['read_seconds'] for r in mine):.2f}, "
+                 f"{statistics.median(r['scene_seconds'] for r in mine):.2f}")])
+    return markdown_table(["file (recorded vehicles), version", "env, wall", "env, CPU",
+                           "bare mj_step, CPU", "read + scene [s]", "read, scene [s]"], rows)
+
+
 BLOCKS: dict[str, BlockSpec] = {
     "ablations": BlockSpec(tuple(ABLATIONS), ablations),
     "mpc-curved": BlockSpec(CURVED, mpc_curved),
@@ -827,6 +856,7 @@ BLOCKS: dict[str, BlockSpec] = {
     "tune-pid-time": BlockSpec((*TUNE_PID, DEFAULT_GAINS), tune_pid_time),
     "tyre-assist-cost": BlockSpec((TYRE_ASSIST,), tyre_assist_cost),
     "step-profile": BlockSpec((STEP_PROFILE,), step_profile),
+    "commonroad-speed": BlockSpec((COMMONROAD_SPEED,), commonroad_speed),
 }
 
 
