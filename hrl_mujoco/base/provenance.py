@@ -34,7 +34,6 @@ LIBRARIES = ("hrl-mujoco", "mujoco", "dm-control", "numpy", "scipy", "control", 
 RECORDED = (*LIBRARIES, "gymnasium")
 
 
-
 def _load() -> float | None:
     """The 1-minute load average (None where the platform has none)."""
     try:
@@ -70,9 +69,10 @@ def versions_moved(recorded: dict[str, str]) -> list[str]:
 
 
 def begin(command: str, scenario: dict[str, Any] | None = None) -> None:
-    """The command under way (its line, the scenario its flags set) and its start time."""
+    """The command under way (its line, the scenario its flags set), its start time and the
+    load then, and the code version as the checkout is at the start."""
     _run.update(command=command, scenario=scenario, start=time.perf_counter(), load=_load())
-    code_version()  # the checkout as it was at the start, not as edits during the run leave it
+    code_version()
 
 
 @cache
