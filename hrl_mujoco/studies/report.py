@@ -646,8 +646,9 @@ def bench_speed(src: Sources) -> str:
         ["env over bare `mj_step` (`env_over_raw`)", f"{b['env_over_raw']:.2f}",
          f"at least {SPEED_TARGETS['env_over_raw']:g}",
          _meets(b["env_over_raw"], SPEED_TARGETS["env_over_raw"])],
-        [f"highway-env {b.get('highway_env_version') or ''} (`highway_env_realtime_factor`)"
-         .replace("  ", " "), f"{number(b['highway_env_realtime_factor'], 0)}x", "", ""],
+        [" ".join(filter(None, ("highway-env", b.get("highway_env_version"),
+                                "(`highway_env_realtime_factor`)"))),
+         f"{number(b['highway_env_realtime_factor'], 0)}x", "", ""],
         ["env over highway-env (`env_over_highway_env`)",
          f"{number(b['env_over_highway_env'], 2)}x",
          f"at least {SPEED_TARGETS['env_over_highway_env']:g}x",
