@@ -833,6 +833,36 @@ def commonroad_speed(src: Sources) -> str:
                            "bare mj_step, CPU", "read + scene [s]", "read, scene [s]"], rows)
 
 
+COMMONROAD_BENCH = tuple(f"results/commonroad/bench/{m}.json" for m in MODELS)
+COMMONROAD_TARGET = 100.0  # x real time with the rule, the file with the most recorded vehicles
+
+
+def commonroad_models(src: Sources) -> str:
+    """docs/commonroad.md: `bench --scenario` on the scenario set for each vehicle model: per
+    file the read and scene-build times (MuJoCo's run) and, per model, the env with the rule
+    against the bare model."""
+    runs = {m: {f["scenario_id"]: f for f in src.json(name)["scenarios"]}
+            for m, name in zip(MODELS, COMMONROAD_BENCH)}
+    rows = []
+    for sid, f in runs["mujoco"].items():
+        rows.append([sid, str(f["obstacles"]), f"{f['read_seconds']:.2f}",
+                     f"{f['build_seconds']:.2f}"]
+                    + [f"{runs[m][sid]['realtime_factor']:.1f} / "
+                       f"{runs[m][sid]['raw_step_realtime_factor']:.0f}" for m in MODELS])
+    busiest = max(runs["mujoco"].values(), key=lambda f: f["obstacles"])
+    target = (f"Target: at least {COMMONROAD_TARGET:g}x real time on MuJoCo with the rule on the "
+              f"file with the most recorded vehicles ({busiest['scenario_id']}, "
+              f"{busiest['obstacles']}): {busiest['realtime_factor']:.1f}x, "
+              f"{_meets(busiest['realtime_factor'], COMMONROAD_TARGET)}; reading plus building "
+              f"under 2 s on every file: "
+              + _meets(max(f["read_seconds"] + f["build_seconds"]
+                           for f in runs["mujoco"].values()), 2.0, at_least=False) + ".")
+    return (markdown_table(["file", "recorded vehicles", "read [s]", "MuJoCo scene [s]",
+                            "MuJoCo: env / bare", "ST: env / bare", "KS: env / bare"], rows)
+            + "\n\n" + _wrap(target) + "\n\n"
+            + "\n".join(_made_by(src, name) for name in COMMONROAD_BENCH))
+
+
 BLOCKS: dict[str, BlockSpec] = {
     "ablations": BlockSpec(tuple(ABLATIONS), ablations),
     "mpc-curved": BlockSpec(CURVED, mpc_curved),
@@ -858,6 +888,7 @@ BLOCKS: dict[str, BlockSpec] = {
     "tyre-assist-cost": BlockSpec((TYRE_ASSIST,), tyre_assist_cost),
     "step-profile": BlockSpec((STEP_PROFILE,), step_profile),
     "commonroad-speed": BlockSpec((COMMONROAD_SPEED,), commonroad_speed),
+    "commonroad-models": BlockSpec(COMMONROAD_BENCH, commonroad_models),
 }
 
 
