@@ -6,26 +6,31 @@ ratios, in the thread's CPU time so that other processes on a shared machine do 
 them), the largest relative change over the 40-episode slot-pid metrics (``evaluate``'s
 JSON without its wall time) and over ``vehicle-check --quick``'s figures, and whether every
 vehicle check still passes. Nothing here changes the default model. Measures and prints (not a
-test).
+test); ``--json`` also writes the figures with the provenance record (command, code version,
+libraries, machine and its load at the start and end, wall time).
 
     OMP_NUM_THREADS=1 python benchmarks/step_variants.py [--episodes 40] [--speed-episodes 4]
-        [--rounds 3] [--vehicle default] [--only NAME,...]
+        [--rounds 3] [--vehicle default] [--only NAME,...] [--speed-only] [--json PATH]
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import math
 import os
 import statistics
+import sys
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 import mujoco
 
 from hrl_mujoco.agent.policies import SlotPolicy
+from hrl_mujoco.base.provenance import begin, provenance
 from hrl_mujoco.envs.config import ScenarioConfig
 from hrl_mujoco.envs.lane_change import LaneChangeEnv
 from hrl_mujoco.envs.rollout import rollout
@@ -171,7 +176,9 @@ def main() -> None:
     parser.add_argument("--only", default=None, help="comma-separated variant names")
     parser.add_argument("--speed-only", action="store_true", help="no slot-pid metrics or "
                         "vehicle-check figures")
+    parser.add_argument("--json", default=None, help="also write the figures here")
     a = parser.parse_args()
+    begin(" ".join(["python", *sys.argv]))
     names = list(VARIANTS) if a.only is None else ["as_is", *a.only.split(",")]
     config = ScenarioConfig.from_overrides(vehicle=a.vehicle)
     envs: dict[str, LaneChangeEnv] = {}
@@ -204,6 +211,8 @@ def main() -> None:
             print(f"| {name} | {statistics.median(env_ratio[name]):.3f} | "
                   f"{statistics.median(raw_ratio[name]):.3f} | {min(raw_ratio[name]):.2f} to "
                   f"{max(raw_ratio[name]):.2f} |")
+        if a.json:
+            write_record(a, names, env_ratio, raw_ratio, loads, None)
         return
     results: dict[str, dict[str, Any]] = {}
     for name in names:
@@ -244,6 +253,49 @@ def main() -> None:
     print()
     for name in names:
         print(f"- {name}: {VARIANTS[name][2]}")
+    if a.json:
+        write_record(a, names, env_ratio, raw_ratio, loads, results)
+
+
+def write_record(a: argparse.Namespace, names: list[str], env_ratio: dict[str, list[float]],
+                 raw_ratio: dict[str, list[float]], loads: list[float],
+                 results: dict[str, dict[str, Any]] | None) -> None:
+    """The figures of the run, per variant, with the provenance record, to ``a.json``."""
+    variants: dict[str, dict[str, Any]] = {}
+    for name in names:
+        entry: dict[str, Any] = {
+            "description": VARIANTS[name][2],
+            "env_speed": statistics.median(env_ratio[name]),
+            "raw_mj_step_speed": statistics.median(raw_ratio[name]),
+            "env_speed_rounds": env_ratio[name], "raw_mj_step_speed_rounds": raw_ratio[name]}
+        if results is not None:
+            base, res = results["as_is"], results[name]
+            m_change, m_where = largest_change(
+                numbers({k: v for k, v in base["metrics"].items() if k != "scenario"}),
+                numbers({k: v for k, v in res["metrics"].items() if k != "scenario"}))
+            c_change, c_where = largest_change(
+                numbers({k: v for k, v in base["check"].items() if k != "checks"}),
+                numbers({k: v for k, v in res["check"].items() if k != "checks"}))
+            checks = res["check"]["checks"]
+            entry.update({
+                "success_rate": res["metrics"]["success_rate"],
+                "collision_rate": res["metrics"]["collision_rate"],
+                "metrics_largest_change": m_change, "metrics_largest_change_at": m_where,
+                "check_largest_change": c_change, "check_largest_change_at": c_where,
+                "checks_passed": sum(checks.values()), "checks": len(checks),
+                "checks_failing": sorted(k for k, ok in checks.items() if not ok),
+                "step_steer": [{"speed_m_s": s["speed_m_s"], "t90_s": s["mujoco"]["t90_s"],
+                                "single_track_t90_s": s["single_track"]["t90_s"],
+                                "t90_ratio": s["t90_ratio"], "checks": s["checks"]}
+                               for s in res["check"]["step_steer"]],
+                "seconds": res["seconds"]})
+        variants[name] = entry
+    record = {"vehicle": a.vehicle, "rounds": a.rounds, "speed_episodes": a.speed_episodes,
+              "episodes": None if results is None else a.episodes,
+              "speed_clock": "thread CPU time",
+              "load_average_1min": {"min": min(loads), "max": max(loads)},
+              "variants": variants, "provenance": provenance()}
+    Path(a.json).write_text(json.dumps(record, indent=2) + "\n")
 
 
 if __name__ == "__main__":

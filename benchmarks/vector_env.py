@@ -7,23 +7,30 @@ modes cost beyond the scenes' own work. Also what
 ``mujoco.rollout`` would give: N scenes' physics batches of one control period (``substeps``
 steps each) in one multithreaded rollout call against the same batches with ``mj_step`` one
 scene after the other; the env's Python around the batches does not run in parallel there.
-Measures and prints the machine's load with it (not a test).
+Measures and prints the machine's load with it (not a test); ``--json`` also writes the figures
+with the provenance record (command, code version, libraries, machine and its load at the start
+and end, wall time) and the 1-minute load after every round.
 
     OMP_NUM_THREADS=1 python benchmarks/vector_env.py [--num-envs 2] [--episodes 8] [--rounds 3]
+        [--modes process,thread,sync] [--json PATH]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from hrl_mujoco.agent.policies import SlotPolicy
+from hrl_mujoco.base.provenance import begin, provenance
 from hrl_mujoco.envs.lane_change import LaneChangeEnv
 from hrl_mujoco.envs.vector import LaneChangeVectorEnv
 
@@ -110,7 +117,9 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=8, help="per round")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--modes", default="process,thread,sync")
+    parser.add_argument("--json", default=None, help="also write the figures here")
     a = parser.parse_args()
+    begin(" ".join(["python", *sys.argv]))
     modes = a.modes.split(",")
     single = LaneChangeEnv()
     vectors = {mode: LaneChangeVectorEnv(a.num_envs, mode=mode) for mode in modes}
@@ -151,6 +160,22 @@ def main() -> None:
     print(f"physics batches of one control period, {a.num_envs} scenes: mj_step in turn "
           f"{batches['serial_us']:.0f} us, mujoco.rollout ({a.num_envs} threads) "
           f"{batches['rollout_us']:.0f} us ({batches['serial_us'] / batches['rollout_us']:.2f}x)")
+    if a.json:
+        runs = {"single": {"realtime_factor": statistics.median(rates["single"]),
+                           "realtime_factor_rounds": rates["single"], "over_single": 1.0,
+                           "cpu_per_simulated_over_single": 1.0,
+                           "simulated_seconds": simulated["single"]}}
+        for mode in modes:
+            runs[mode] = {"realtime_factor": statistics.median(rates[mode]),
+                          "realtime_factor_rounds": rates[mode],
+                          "over_single": statistics.median(ratios[mode]),
+                          "over_single_rounds": ratios[mode],
+                          "cpu_per_simulated_over_single": per_sim[mode] / per_sim["single"],
+                          "simulated_seconds": simulated[mode]}
+        record = {"num_envs": a.num_envs, "episodes_per_round": a.episodes, "rounds": a.rounds,
+                  "modes": modes, "runs": runs, "rollout_batches": batches,
+                  "load_average_1min_rounds": loads, "provenance": provenance()}
+        Path(a.json).write_text(json.dumps(record, indent=2) + "\n")
 
 
 if __name__ == "__main__":
