@@ -829,8 +829,13 @@ def commonroad_speed(src: Sources) -> str:
                 ranged([r["read_seconds"] + r["scene_seconds"] for r in mine], 2),
                 (f"{statistics.median(r['read_seconds'] for r in mine):.2f}, "
                  f"{statistics.median(r['scene_seconds'] for r in mine):.2f}")])
-    return markdown_table(["file (recorded vehicles), version", "env, wall", "env, CPU",
-                           "bare mj_step, CPU", "read + scene [s]", "read, scene [s]"], rows)
+    record = src.json(COMMONROAD_SPEED)
+    made = (_made_by(src, COMMONROAD_SPEED) if record.get("provenance") else _wrap(
+        f"`{COMMONROAD_SPEED}`: made by `{record['command']}`; the file records no code "
+        "version, machine or load."))
+    return (markdown_table(["file (recorded vehicles), version", "env, wall", "env, CPU",
+                            "bare mj_step, CPU", "read + scene [s]", "read, scene [s]"], rows)
+            + "\n\n" + made)
 
 
 COMMONROAD_BENCH = tuple(f"results/commonroad/bench/{m}.json" for m in MODELS)
@@ -863,6 +868,126 @@ def commonroad_models(src: Sources) -> str:
             + "\n".join(_made_by(src, name) for name in COMMONROAD_BENCH))
 
 
+STEP_VARIANTS = "benchmarks/results/step_variants.json"
+STEP_VARIANT_NAMES = {
+    "as_is": "as is",
+    "pairs_only": "pairs only (no geom collides but the tyre pairs)",
+    "traffic_apart": "traffic collides with the ego only",
+    "tolerance_1e-6": "tolerance 1e-6",
+    "tolerance_1e-4": "tolerance 1e-4",
+    "iterations_1": "1 Newton iteration, 10 line search",
+    "cg": "CG solver",
+    "pgs": "PGS solver",
+    "euler": "Euler",
+    "implicit": "implicit",
+    "rk4": "RK4",
+    "no_warmstart": "no warm start",
+    "dt_10ms": "dt 10 ms (5 steps a period)",
+}
+
+
+def _change(value: float, where: str) -> str:
+    return "0" if value == 0 else f"{value:.1e}" + (f" (`{where}`)" if where else "")
+
+
+def step_variants(src: Sources) -> str:
+    """benchmarks/README.md: benchmarks/step_variants.py's speed and result change of each
+    variant of the scene's numerics against the model as it is."""
+    r = src.json(STEP_VARIANTS)
+    v = r["variants"]
+    base_failing = set(v["as_is"].get("checks_failing", []))
+    results = r["episodes"] is not None
+    rows = []
+    for name, f in v.items():
+        row = [STEP_VARIANT_NAMES.get(name, name), f"{f['env_speed']:.3f}",
+               f"{f['raw_mj_step_speed']:.3f} ({span(f['raw_mj_step_speed_rounds'], 2)})"]
+        if results:
+            newly = [k for k in f["checks_failing"] if k not in base_failing]
+            row += [f"{f['success_rate']:.0f}%",
+                    _change(f["metrics_largest_change"], f["metrics_largest_change_at"]),
+                    _change(f["check_largest_change"], f["check_largest_change_at"]),
+                    f"{f['checks_passed']}/{f['checks']}"
+                    + (f" (fails: {', '.join(f'`{k}`' for k in newly)})" if newly else "")]
+        rows.append(row)
+    head = ["variant", "env speed", "bare mj_step speed (per-round range)"]
+    if results:
+        head += ["slot-pid success", "largest change, slot-pid metrics",
+                 "largest change, vehicle-check figures", "quick checks pass"]
+    runs = (f"Speed: {r['rounds']} interleaved rounds of {r['speed_episodes']} slot-pid "
+            f"episodes a variant, {r['speed_clock']}, medians of the per-round ratios to as is.")
+    if results:
+        failing = sorted(base_failing)
+        runs += (f" Results: {r['episodes']} slot-pid episodes and `vehicle-check --quick` "
+                 f"per variant; quick checks failing as the model is: "
+                 + (", ".join(f"`{k}`" for k in failing) if failing else "none") + ".")
+        steer = [(label, s) for n, label in (("as_is", "as is"), ("dt_10ms", "dt 10 ms"))
+                 if n in v for s in v[n]["step_steer"]]
+        if steer:
+            runs += " Step steer yaw-rate rise time t90 against the single-track model's: " + (
+                "; ".join(f"{label}, {s['speed_m_s']:g} m/s: {s['t90_s']:.3f} s against "
+                          f"{s['single_track_t90_s']:.3f} s ({s['t90_ratio']:.2f}, within "
+                          f"25%: {'yes' if s['checks']['t90_within_25pct'] else 'no'})"
+                          for label, s in steer)) + "."
+    return (markdown_table(head, rows) + "\n\n" + _wrap(runs) + "\n"
+            + _made_by(src, STEP_VARIANTS))
+
+
+VECTOR_ENV = "benchmarks/results/vector_env.json"
+VECTOR_MODES = {"single": "one env", "process": "vector, processes", "thread": "vector, threads",
+                "sync": "vector, in turn"}
+
+
+def vector_env(src: Sources) -> str:
+    """benchmarks/README.md: benchmarks/vector_env.py's throughput of the vector env's modes
+    against one env, with the load after every round."""
+    r = src.json(VECTOR_ENV)
+    rows = [[VECTOR_MODES.get(mode, mode),
+             f"{f['realtime_factor']:.0f}x ({span(f['realtime_factor_rounds'], 0, suffix='x')})",
+             "1" if mode == "single" else
+             f"{f['over_single']:.2f} ({span(f['over_single_rounds'], 2)})",
+             "1" if mode == "single" else f"{f['cpu_per_simulated_over_single']:.3f}"]
+            for mode, f in r["runs"].items()]
+    b = r["rollout_batches"]
+    loads = ", ".join(number(x, 1) for x in r["load_average_1min_rounds"])
+    text = (f"{r['num_envs']} scenes, {r['rounds']} interleaved rounds of "
+            f"{r['episodes_per_round']} slot-policy episodes a run; 1-minute load at the start "
+            f"and after each round: {loads}. Physics batches of one control period, "
+            f"{r['num_envs']} scenes: `mj_step` in turn {b['serial_us']:.0f} us, one "
+            f"`mujoco.rollout` call ({r['num_envs']} threads) {b['rollout_us']:.0f} us "
+            f"({b['rollout_us'] / b['serial_us']:.2f} times as long).")
+    return (markdown_table(["run", "real-time factor (median; range)",
+                            "throughput over one env (median of rounds; range)",
+                            "CPU seconds per simulated second, over one env's"], rows)
+            + "\n\n" + _wrap(text) + "\n" + _made_by(src, VECTOR_ENV))
+
+
+STARTUP_EVAL = "benchmarks/results/startup_eval.json"
+
+
+def startup_eval(src: Sources) -> str:
+    """benchmarks/README.md: benchmarks/startup_eval.py's start-up and evaluate --num-envs wall
+    times."""
+    r = src.json(STARTUP_EVAL)
+    w, e = r["wall_seconds"], r["episodes"]
+
+    def times(key: str) -> str:
+        return f"{statistics.median(w[key]):.1f} s ({span(w[key], 1, suffix=' s')})"
+
+    rows = [["`hrl-mujoco --version`", times("version")],
+            [f"`hrl-mujoco evaluate --episodes {e} --num-envs 1`", times("evaluate_1")],
+            [f"`hrl-mujoco evaluate --episodes {e} --num-envs 2`", times("evaluate_2")],
+            ["`--num-envs 2` over `--num-envs 1`, same round (speed-up)",
+             span(r["num_envs_2_over_1"], 2, suffix="x")]]
+    loads = span(r["load_average_1min_runs"], 1)
+    text = (f"Wall time of each command as a fresh process, median over {r['rounds']} rounds "
+            f"(range), the evaluations alternating; 1-minute load {loads} before the commands. "
+            f"The metrics of every evaluation are "
+            + ("equal" if r["metrics_equal"] else "not all equal")
+            + " (their JSON less wall time and provenance).")
+    return (markdown_table(["command", "wall time"], rows) + "\n\n" + _wrap(text) + "\n"
+            + _made_by(src, STARTUP_EVAL))
+
+
 BLOCKS: dict[str, BlockSpec] = {
     "ablations": BlockSpec(tuple(ABLATIONS), ablations),
     "mpc-curved": BlockSpec(CURVED, mpc_curved),
@@ -889,6 +1014,9 @@ BLOCKS: dict[str, BlockSpec] = {
     "step-profile": BlockSpec((STEP_PROFILE,), step_profile),
     "commonroad-speed": BlockSpec((COMMONROAD_SPEED,), commonroad_speed),
     "commonroad-models": BlockSpec(COMMONROAD_BENCH, commonroad_models),
+    "step-variants": BlockSpec((STEP_VARIANTS,), step_variants),
+    "vector-env": BlockSpec((VECTOR_ENV,), vector_env),
+    "startup-eval": BlockSpec((STARTUP_EVAL,), startup_eval),
 }
 
 
