@@ -8,7 +8,14 @@ import pytest
 
 from hrl_mujoco.cli.main import main
 from hrl_mujoco.eval.doc_blocks import BlockError, find_blocks, markdown_table
-from hrl_mujoco.studies.report import BENCH, BLOCKS, TABLE, block_count, documents
+from hrl_mujoco.studies.report import (
+    BENCH,
+    BLOCKS,
+    STEP_VARIANTS,
+    TABLE,
+    block_count,
+    documents,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -136,3 +143,26 @@ def test_a_benchmark_file_names_what_made_it_under_its_table(bench_copy):
     # A report made before the provenance record says that it has none.
     assert ("`results/pid/report.json` holds no record of the command, code version or machine "
             "that made it.") in text
+
+
+def test_a_numerics_variant_lists_only_the_checks_that_pass_as_the_model_is(bench_copy):
+    path = bench_copy / STEP_VARIANTS
+    record = json.loads(path.read_text())
+    readme = bench_copy / "benchmarks/README.md"
+    cg = record["variants"]["cg"]
+    cg.update(checks_passed=cg["checks"] - 1, checks_failing=["step_steer/0/t90_within_25pct"])
+    path.write_text(json.dumps(record))
+    assert main(["report", "--root", str(bench_copy)]) == 0
+    row = next(ln for ln in readme.read_text().splitlines() if ln.startswith("| CG solver |"))
+    assert row.endswith(f"| {cg['checks'] - 1}/{cg['checks']} (fails: "
+                        "`step_steer/0/t90_within_25pct`) |")
+    as_is = record["variants"]["as_is"]
+    as_is.update(checks_passed=as_is["checks"] - 1,
+                 checks_failing=["step_steer/0/t90_within_25pct"])
+    path.write_text(json.dumps(record))
+    assert main(["report", "--root", str(bench_copy)]) == 0
+    text = readme.read_text()
+    row = next(ln for ln in text.splitlines() if ln.startswith("| CG solver |"))
+    assert row.endswith(f"| {cg['checks'] - 1}/{cg['checks']} |")
+    assert ("quick checks failing as the model is: `step_steer/0/t90_within_25pct`"
+            in " ".join(text.split()))
