@@ -152,6 +152,8 @@ class DesignProblem:
             # Where the linear control clips, the linear step promises what the actuator cannot
             # give: the real law must meet the step specs too, and its ITAE counts.
             for yd in self.discrete_unit_steps(gains, index, self._signs(limits)):
+                if not np.all(np.isfinite(yd)):
+                    return 1e4  # max() would pass a NaN figure over as met
                 overshoot = max(overshoot, sample_overshoot(yd))
                 late = max(late, late_error(self.T_discrete, yd, settle_from))
                 itae = max(itae, float(np.trapezoid(self.T_discrete * np.abs(1.0 - yd),

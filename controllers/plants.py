@@ -16,11 +16,18 @@ DEFAULT_DT = 0.05  # s, control period of the environment
 PADE_ORDER = 4  # order of the dead-time approximation: accurate well past the crossover
 
 
+# A dead time this short [s] is none: far below the 5 ms physics step, and its Pade poles
+# (about -2 order / delay) overflow the zero-order-hold discretisation to NaN. A fit whose dead
+# time sits at its bound of 0 can end a rounding error above it (8.7e-17 s, measured), which
+# depends on the CPU's floating point.
+NEGLIGIBLE_DELAY_S = 1e-6
+
+
 def delay_tf(delay: float, order: int = PADE_ORDER) -> ct.TransferFunction:
-    """Pade approximation of e^{-delay s} (delay [s]); 1 for no delay."""
+    """Pade approximation of e^{-delay s} (delay [s]); 1 for no delay (or a negligible one)."""
     if delay < 0:
         raise ValueError(f"delay must be >= 0 s, got {delay}")
-    if delay == 0:
+    if delay < NEGLIGIBLE_DELAY_S:
         return ct.tf([1.0], [1.0])
     num, den = ct.pade(delay, order)
     return ct.tf(num, den)

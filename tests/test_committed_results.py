@@ -1,5 +1,6 @@
-"""The committed results reproduce to the bit: the Table I cells' warm-start episodes (the slot
-rule, PID and MPC tracking) run again with the returns their progress.csv holds.
+"""The committed results reproduce: the Table I cells' warm-start episodes (the slot rule, PID
+and MPC tracking) run again with the returns their progress.csv holds, to the bit with PID and
+to the last digits with the MPC, whose solver's arithmetic follows the CPU.
 
 Bit-equality holds only with the library versions the results were made with (constraints.txt;
 with MuJoCo 4.1.0 the figures move after their eighth significant digit, a single episode's
@@ -76,8 +77,14 @@ def test_warm_start_episodes_reproduce_the_committed_returns(cell):
     episodes = rollout(env, SlotPolicy(env.config), [int(row["env_seed"]) for row in rows])
     for row, episode in zip(rows, episodes):
         assert (episode.termination, episode.steps) == (row["termination"], int(row["steps"]))
-        assert repr(episode.total_reward) == row["return"]  # every digit
         assert repr(episode.sim_seconds) == row["sim_seconds"]
+        if "mpc" in cell:
+            # The MPC's QPs are built and solved on numpy and OpenBLAS, whose SIMD paths
+            # differ by CPU: on an AVX2 machine the return parts from the committed one
+            # (made elsewhere) in its last digit.
+            assert episode.total_reward == pytest.approx(float(row["return"]), rel=1e-12)
+        else:
+            assert repr(episode.total_reward) == row["return"]  # every digit
 
 
 def test_a_run_recorded_before_the_defaults_changed_keeps_the_car_it_trained_with():

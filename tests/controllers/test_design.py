@@ -20,8 +20,12 @@ from hrl_mujoco.controllers.design import (
 from hrl_mujoco.controllers.identification import FOPDTFit, SteeringFit, combine_fits
 from hrl_mujoco.controllers.loops import closed_loop
 from hrl_mujoco.controllers.pid import PID
-from hrl_mujoco.controllers.plants import heading_plant, speed_plant
-from hrl_mujoco.controllers.responses import predict_step_response, simulate_discrete_pid
+from hrl_mujoco.controllers.plants import PADE_ORDER, heading_plant, speed_plant
+from hrl_mujoco.controllers.responses import (
+    discretise,
+    predict_step_response,
+    simulate_discrete_pid,
+)
 from hrl_mujoco.controllers.specs import HeadingSpec, SpeedSpec
 
 DT = 0.05  # s, control period
@@ -72,6 +76,23 @@ def test_plants_carry_dead_time_plus_half_the_control_period():
     h = heading_plant(STEER_FIT, 5.0, dt=DT)(1j * w)
     exact = (5.0 / 2.8) * np.exp(-1j * w * (0.05 + DT / 2)) / (1j * w * (0.15j * w + 1))
     np.testing.assert_allclose(h, exact, rtol=1e-4)
+
+
+def test_a_dead_time_a_rounding_error_above_zero_is_none():
+    # A fit whose dead time ends at its bound of 0 can land 1e-17 s above it (tune-pid's
+    # speed fits of the default car do, by how much depending on the CPU). Pade-approximated,
+    # its poles near -1e17 overflowed the discretisation to NaN, which the design's max()
+    # passed over as met; taken as no delay, the bare plant is a first-order lag.
+    fit = FOPDTFit(K=188.5, tau=79.0, theta=8.7e-17, rms_error=0.0, normalized_rms=0.0)
+    zero = FOPDTFit(K=188.5, tau=79.0, theta=0.0, rms_error=0.0, normalized_rms=0.0)
+    for a, b in zip((speed_plant(fit, 0.0).num, speed_plant(fit, 0.0).den),
+                    (speed_plant(zero, 0.0).num, speed_plant(zero, 0.0).den)):
+        np.testing.assert_array_equal(a[0][0], b[0][0])
+    A, B, C = discretise(speed_plant(fit, 0.0), DT)
+    assert np.all(np.isfinite(A)) and np.all(np.isfinite(B)) and np.all(np.isfinite(C))
+    assert float(A[0, 0]) == pytest.approx(math.exp(-DT / 79.0), rel=1e-12)
+    # A real dead time, however short next to the control period, is still modelled.
+    assert speed_plant(FOPDTFit(2.5, 3.0, 1e-3, 0.0, 0.0), 0.0).den[0][0].size == 2 + PADE_ORDER
 
 
 def test_speed_design_meets_its_spec_checked_by_python_control(speed_design):
