@@ -10,6 +10,8 @@ prose around the blocks is not touched. ``check`` compares the committed text wi
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
 import statistics
@@ -62,12 +64,21 @@ class Sources:
     def __init__(self, root: Path) -> None:
         self.root, self._read = root, {}
 
+    def _text(self, name: str) -> str:
+        path = self.root / name
+        if not path.is_file():
+            raise UserError(f"report: {name} is missing (a block's source)")
+        return path.read_text()
+
     def json(self, name: str) -> Any:
         if name not in self._read:
-            path = self.root / name
-            if not path.is_file():
-                raise UserError(f"report: {name} is missing (a block's source)")
-            self._read[name] = _nan_for_null(json.loads(path.read_text()))
+            self._read[name] = _nan_for_null(json.loads(self._text(name)))
+        return self._read[name]
+
+    def csv(self, name: str) -> list[dict[str, str]]:
+        """A CSV file's rows as {column: text}."""
+        if name not in self._read:
+            self._read[name] = list(csv.DictReader(io.StringIO(self._text(name))))
         return self._read[name]
 
 
@@ -988,6 +999,51 @@ def startup_eval(src: Sources) -> str:
             + _made_by(src, STARTUP_EVAL))
 
 
+SWEEP_METHODS = "results/sweep/methods/sweep.csv"
+SWEEP_RANDOMIZED = "results/sweep/randomized/sweep.csv"
+
+
+def _by_policy(rows: list[dict[str, str]]) -> dict[str, list[dict[str, str]]]:
+    out: dict[str, list[dict[str, str]]] = {}
+    for row in rows:
+        out.setdefault(row["policy"], []).append(row)
+    return out
+
+
+def _point(row: dict[str, str]) -> str:
+    return f"mu {float(row['tyre_friction']):g}, delay {1000 * float(row['actuator_delay']):g} ms"
+
+
+def sweep_methods(src: Sources) -> str:
+    """docs/scenarios.md: each policy of results/sweep/methods over its friction and delay
+    points: its success range (and the point of its lowest), its largest collision rate and its
+    lateral jerk range."""
+    rows = []
+    for policy, points in _by_policy(src.csv(SWEEP_METHODS)).items():
+        success = [float(r["success_rate"]) for r in points]
+        lowest = min(points, key=lambda r: float(r["success_rate"]))
+        jerk = [float(r["jerk_lat_rms"]) for r in points]
+        rows.append([policy, span(success, 0),
+                     _point(lowest) if min(success) < max(success) else "-",
+                     number(max(float(r["collision_rate"]) for r in points), 0),
+                     span(jerk, 2)])
+    return markdown_table(["Policy", "Success % over the points", "lowest at",
+                           "Collision %, highest", "Lat. jerk RMS m/s³"], rows)
+
+
+def sweep_randomized(src: Sources) -> str:
+    """docs/scenarios.md: success of the agent trained on friction 1.0 against the one trained
+    on friction drawn per episode, at each friction of results/sweep/randomized."""
+    by_policy = _by_policy(src.csv(SWEEP_RANDOMIZED))
+    frictions = sorted({float(r["tyre_friction"]) for r in src.csv(SWEEP_RANDOMIZED)},
+                       reverse=True)
+    rows = [[policy] + [number(next(float(r["success_rate"]) for r in points
+                                    if float(r["tyre_friction"]) == mu), 0)
+                        for mu in frictions]
+            for policy, points in by_policy.items()]
+    return markdown_table(["Policy"] + [f"success % at mu {mu:g}" for mu in frictions], rows)
+
+
 BLOCKS: dict[str, BlockSpec] = {
     "ablations": BlockSpec(tuple(ABLATIONS), ablations),
     "mpc-curved": BlockSpec(CURVED, mpc_curved),
@@ -1017,6 +1073,8 @@ BLOCKS: dict[str, BlockSpec] = {
     "step-variants": BlockSpec((STEP_VARIANTS,), step_variants),
     "vector-env": BlockSpec((VECTOR_ENV,), vector_env),
     "startup-eval": BlockSpec((STARTUP_EVAL,), startup_eval),
+    "sweep-methods": BlockSpec((SWEEP_METHODS,), sweep_methods),
+    "sweep-randomized": BlockSpec((SWEEP_RANDOMIZED,), sweep_randomized),
 }
 
 

@@ -166,3 +166,26 @@ def test_a_numerics_variant_lists_only_the_checks_that_pass_as_the_model_is(benc
     assert row.endswith(f"| {cg['checks'] - 1}/{cg['checks']} |")
     assert ("quick checks failing as the model is: `step_steer/0/t90_within_25pct`"
             in " ".join(text.split()))
+
+
+def test_the_sweep_blocks_read_the_sweep_csv(tmp_path):
+    from hrl_mujoco.studies.report import (
+        SWEEP_METHODS,
+        SWEEP_RANDOMIZED,
+        Sources,
+        sweep_methods,
+        sweep_randomized,
+    )
+
+    head = "policy,tyre_friction,actuator_delay,success_rate,collision_rate,jerk_lat_rms\n"
+    methods = ("rule,1.0,0.0,100.0,0.0,0.8\nrule,0.4,0.1,92.0,3.0,1.1\n"
+               "agent,1.0,0.0,99.0,1.0,0.5\nagent,0.4,0.1,99.0,1.0,0.7\n")
+    randomized = "a,1.0,0.1,100.0,0.0,0.6\na,0.2,0.1,2.0,0.0,0.9\n"
+    for name, body in ((SWEEP_METHODS, methods), (SWEEP_RANDOMIZED, randomized)):
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text(head + body)
+    src = Sources(tmp_path)
+    lines = sweep_methods(src).splitlines()
+    assert lines[2] == "| rule | 92 to 100 | mu 0.4, delay 100 ms | 3 | 0.80 to 1.10 |"
+    assert lines[3] == "| agent | 99 | - | 1 | 0.50 to 0.70 |"
+    assert sweep_randomized(src).splitlines()[2] == "| a | 100 | 2 |"
