@@ -163,6 +163,12 @@ def table_i_claims(src: Sources) -> str:
                           check_claims(_table_rows(src)))
 
 
+def table_i_verdicts(src: Sources) -> str:
+    """README's list of the paper's claims and their verdicts (the figures: table-i-claims)."""
+    return markdown_table(["Claim", "Verdict"],
+                          [(claim, verdict) for claim, verdict, _ in check_claims(_table_rows(src))])
+
+
 # --- scenarios and transfer -----------------------------------------------------------------
 
 def _transfer_row(rows: list[dict[str, Any]], method: str, scenario: str, trained_on: str,
@@ -1057,6 +1063,7 @@ BLOCKS: dict[str, BlockSpec] = {
     "table-i-headline": BlockSpec((TABLE,), table_i_headline),
     "table-i-intervals": BlockSpec((TABLE,), table_i_intervals),
     "table-i-claims": BlockSpec((TABLE,), table_i_claims),
+    "table-i-verdicts": BlockSpec((TABLE,), table_i_verdicts),
     "scenarios-headline": BlockSpec((SCENARIOS, NO_ASSISTS), scenarios_headline),
     "scenarios-rule": BlockSpec((SCENARIOS, NO_ASSISTS), scenarios_rule),
     "transfer-trained": BlockSpec(TRANSFER, transfer_trained),
