@@ -6,6 +6,8 @@ values): ``label`` (the policy), ``values`` (condition name -> value) and ``metr
 
 from __future__ import annotations
 
+import csv
+import io
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -26,13 +28,16 @@ def _num(value, decimals: int = 2) -> str:
 
 
 def sweep_csv(results: Sequence[Mapping[str, Any]], names: Sequence[str]) -> str:
-    lines = [",".join(["policy", *names, *CSV_METRICS])]
+    """One row per policy and point; a label with a comma in it (a randomized run's
+    ``training seed 0, tyre_friction=0.4:1.0``) is quoted as CSV quotes it."""
+    text = io.StringIO()
+    writer = csv.writer(text, lineterminator="\n")
+    writer.writerow(["policy", *names, *CSV_METRICS])
     for r in results:
         m = r["metrics"]
-        cells = [r["label"], *(repr(r["values"][n]) for n in names)]
-        cells += ["" if m.get(k) is None else repr(m[k]) for k in CSV_METRICS]
-        lines.append(",".join(cells))
-    return "\n".join(lines) + "\n"
+        writer.writerow([r["label"], *(repr(r["values"][n]) for n in names),
+                         *("" if m.get(k) is None else repr(m[k]) for k in CSV_METRICS)])
+    return text.getvalue()
 
 
 def sweep_markdown(results: Sequence[Mapping[str, Any]], names: Sequence[str],

@@ -1022,8 +1022,8 @@ def _point(row: dict[str, str]) -> str:
 
 def sweep_methods(src: Sources) -> str:
     """docs/scenarios.md: each policy of results/sweep/methods over its friction and delay
-    points: its success range (and the point of its lowest), its largest collision rate and its
-    lateral jerk range."""
+    points: its success range (and the point of its lowest), its largest collision and lane
+    invasion rates and its lateral jerk range."""
     rows = []
     for policy, points in _by_policy(src.csv(SWEEP_METHODS)).items():
         success = [float(r["success_rate"]) for r in points]
@@ -1032,9 +1032,11 @@ def sweep_methods(src: Sources) -> str:
         rows.append([policy, span(success, 0),
                      _point(lowest) if min(success) < max(success) else "-",
                      number(max(float(r["collision_rate"]) for r in points), 0),
+                     number(max(float(r["lane_invasion_rate"]) for r in points), 0),
                      span(jerk, 2)])
     return markdown_table(["Policy", "Success % over the points", "lowest at",
-                           "Collision %, highest", "Lat. jerk RMS m/s³"], rows)
+                           "Collision %, highest", "Lane invasion %, highest",
+                           "Lat. jerk RMS m/s³"], rows)
 
 
 def sweep_randomized(src: Sources) -> str:

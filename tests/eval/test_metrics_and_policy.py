@@ -32,3 +32,16 @@ def test_slot_policy_succeeds_without_noise():
     assert m["success_rate"] >= 95.0
     assert m["lane_invasion_rate"] == 0.0
     assert 15.0 < m["mean_episode_seconds"] < 30.0  # the authors' episodes ran 20 to 25 s
+
+
+def test_a_sweep_label_with_a_comma_stays_one_csv_field():
+    import csv
+    import io
+
+    from hrl_mujoco.eval.sweep_report import CSV_METRICS, sweep_csv
+
+    point = {"label": "hddqn-pid-lstm (training seed 0, tyre_friction=0.4:1.0)",
+             "values": {"tyre_friction": 0.2}, "metrics": {"success_rate": 42.0}}
+    rows = list(csv.reader(io.StringIO(sweep_csv([point], ["tyre_friction"]))))
+    assert rows[0] == ["policy", "tyre_friction", *CSV_METRICS]
+    assert rows[1][:4] == [point["label"], "0.2", "42.0", ""]
