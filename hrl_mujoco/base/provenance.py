@@ -9,7 +9,8 @@ config.json keeps them and a resume on other versions says so.
 ``provenance()`` gives the command line, the code version (``git describe`` of the checkout the
 package runs from, else the package version), the library versions, the machine, the wall
 seconds since the command started, whether it continued earlier work, and the scenario flags
-it ran with (preset, file, every --set value). The machine's entry holds its 1-minute load
+it ran with (preset, file, every --set value). The machine's entry holds its vector
+instruction set (training curves follow it) and its 1-minute load
 average when the command started and when the record was made (other processes' share of the
 cores, which timings depend on). The command line calls ``begin`` once; a
 library caller that does not gets the interpreter's own argv and the time of import.
@@ -94,6 +95,24 @@ def code_version() -> str:
         return "unknown"
 
 
+@cache
+def simd_level() -> str:
+    """The widest vector instruction set numpy finds on this CPU ("AVX512_SKX", "AVX2", ...).
+    torch, numpy and OpenBLAS choose their code by it, and a training curve or the MPC's last
+    digits differ between machines that differ in it (docs/reproducibility.md)."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__ as features
+    except ImportError:
+        try:  # numpy 1.x
+            from numpy.core._multiarray_umath import __cpu_features__ as features
+        except ImportError:
+            return "unknown"
+    for name in ("AVX512_SKX", "AVX512F", "AVX2", "AVX", "SSE42", "ASIMD", "VSX"):
+        if features.get(name):
+            return name
+    return "none found"
+
+
 def provenance(resumed: bool | None = None,
                scenario: dict[str, Any] | None = None) -> dict[str, Any]:
     """The record a result file keeps of what made it (module docstring). ``resumed``: it
@@ -105,6 +124,7 @@ def provenance(resumed: bool | None = None,
     return {"command": command, "code_version": code_version(),
             "libraries": library_versions(RECORDED),
             "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count(),
+                        "simd": simd_level(),
                         "load_average_1min": {"start": _run["load"], "end": _load()}},
             "wall_seconds": round(time.perf_counter() - _run["start"], 3),
             "resumed": resumed,

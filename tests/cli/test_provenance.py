@@ -24,6 +24,7 @@ def test_evaluate_json_records_the_command_versions_machine_and_every_set_value(
     assert set(record["libraries"]) == {*RECORDED, "python"}
     assert record["libraries"]["mujoco"] != "absent"
     assert record["machine"]["cpu_count"] >= 1
+    assert record["machine"]["simd"] not in ("", "unknown")  # training curves follow it
     load = record["machine"]["load_average_1min"]
     assert set(load) == {"start", "end"} and all(v >= 0.0 for v in load.values())
     assert 0.0 < record["wall_seconds"] < 600.0
