@@ -42,18 +42,16 @@ def copy(tmp_path):
 def test_a_changed_figure_in_the_text_is_named_and_nothing_is_written(copy, capsys):
     readme = copy / "README.md"
     text = readme.read_text()
-    assert "| Slot-based + PID | yes | 91.1 (81) |" in text
     lines = text.split("\n")
-    at = next(i for i, ln in enumerate(lines) if ln.startswith("| Slot-based + PID | yes | 91.1"))
-    changed = text.replace("| Slot-based + PID | yes | 91.1 (81) |",
-                           "| Slot-based + PID | yes | 91.2 (81) |")
+    at = next(i for i, ln in enumerate(lines) if ln.startswith("| Slot-based + PID | yes | "))
+    success = lines[at].split(" | ")[2].split(" ")[0]  # "91.1" of "91.1 (81)"
+    edited = lines[at].replace(f"| yes | {success} ", f"| yes | {float(success) + 0.1:.1f} ", 1)
+    changed = "\n".join(lines[:at] + [edited] + lines[at + 1:])
     readme.write_text(changed)
     assert main(["report", "--check", "--root", str(copy)]) == 1
     out = capsys.readouterr().out.splitlines()
-    assert len(out) == 1
-    assert out[0].startswith(f"README.md: block table-i-headline (from {TABLE}): line {at + 1} "
-                             "differs: committed '| Slot-based + PID | yes | 91.2 (81) |")
-    assert "generated '| Slot-based + PID | yes | 91.1 (81) |" in out[0]
+    assert out == [f"README.md: block table-i-headline (from {TABLE}): line {at + 1} "
+                   f"differs: committed '{edited}', generated '{lines[at]}'"]
     assert readme.read_text() == changed
     assert main(["report", "--root", str(copy)]) == 0
     assert readme.read_text() == text
@@ -62,14 +60,16 @@ def test_a_changed_figure_in_the_text_is_named_and_nothing_is_written(copy, caps
 def test_a_changed_figure_in_a_source_file_is_caught(copy, capsys):
     cells = json.loads((copy / TABLE).read_text())
     row = next(r for r in cells["rows"] if r["method"] == "hddqn" and not r["noise"])
-    assert round(row["jerk_lat_rms"][0], 2) == 1.75
-    row["jerk_lat_rms"][0] = 1.796
+    jerk = row["jerk_lat_rms"][0]
+    row["jerk_lat_rms"][0] = jerk + 0.05
     (copy / TABLE).write_text(json.dumps(cells))
+    committed = next(ln for ln in (copy / "README.md").read_text().split("\n")
+                     if ln.startswith("| hDDQN (direct control) | no | "))
+    assert committed.endswith(f" | {jerk:.2f} |")
+    generated = committed[: -len(f"{jerk:.2f} |")] + f"{jerk + 0.05:.2f} |"
     assert main(["report", "--check", "--root", str(copy)]) == 1
     (line,) = capsys.readouterr().out.splitlines()
-    assert line.endswith("committed '| hDDQN (direct control) | no | 97.9 (96) | 2.1 (4) | "
-                         "0.5 (15) | 1.75 |', generated '| hDDQN (direct control) | no | "
-                         "97.9 (96) | 2.1 (4) | 0.5 (15) | 1.80 |'")
+    assert line.endswith(f"committed '{committed}', generated '{generated}'")
 
 
 def test_markers_without_a_pair_or_an_unknown_block_are_one_line_exit_2(tmp_path, capsys):
