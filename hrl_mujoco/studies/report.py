@@ -345,15 +345,23 @@ def cell_wall_times(src: Sources) -> str:
              spans(("hddqn-pid-lstm", "hddqn-pid", "ddqn-pid"))],
             ["hddqn-mpc-lstm", span(times("hddqn-mpc-lstm"), 0) + " s"],
             ["hddqn (direct control)", f"{span(direct, 0)} s ({len(direct)} cells)"]]
+    parts = []
+    if resumed:
+        parts.append(f"{len(resumed)} were resumed from a checkpoint and record only the last "
+                     "part's time (" + ", ".join(f"{_cell_label(c)} from episode "
+                                                 f"{c['training']['resumed_from']}"
+                                                 for c in resumed) + ")")
+    if unrecorded:
+        parts.append(", ".join(_cell_label(c) for c in unrecorded)
+                     + " have no training record (their cell times, "
+                     + span([c["wall_seconds"] for c in unrecorded], 0)
+                     + " s, are the evaluation's)")
+    table = markdown_table(["cell", "wall time per cell"], rows)
+    if not parts:
+        return table + "\n\nEvery cell's record is whole: none was resumed."
     note = ("Some cells' records are partial, and the ranges above leave them out: "
-            f"{len(resumed)} were resumed from a checkpoint and record only the last part's "
-            "time ("
-            + ", ".join(f"{_cell_label(c)} from episode {c['training']['resumed_from']}"
-                        for c in resumed)
-            + "); " + ", ".join(_cell_label(c) for c in unrecorded)
-            + " have no training record (their cell times, "
-            + span([c["wall_seconds"] for c in unrecorded], 0) + " s, are the evaluation's).")
-    return markdown_table(["cell", "wall time per cell"], rows) + "\n\n" + _wrap(note)
+            + "; ".join(parts) + ".")
+    return table + "\n\n" + _wrap(note)
 
 
 def _wrap(text: str, width: int = 96) -> str:
