@@ -16,7 +16,7 @@ import torch
 # Where each committed study was made (its recorded --out) and where it is committed.
 ROOTS = {"/work/grid": "results/table", "/work/grid6": "results/table",
          "/work/scenarios14": "results/scenarios", "/work/transfer14": "results/transfer/dense",
-         "/work/icy14": "results/transfer/icy"}
+         "/work/icy14": "results/transfer/icy", "/tmp/t24_big": "results/commonroad/transfer"}
 ABSOLUTE = re.compile(r"/(?:work|tmp|home)/[^\s\"'`,)]+")
 
 

@@ -103,3 +103,16 @@ def test_a_run_recorded_before_the_defaults_changed_keeps_the_car_it_trained_wit
     asked = ScenarioConfig.from_overrides(tyre_model="peak")
     assert load_policy(str(cell / "policy.pt"), asked)[2].vehicle_params.tyre_model == "peak"
     assert ScenarioConfig().vehicle_params.tyre_model == "peak"
+
+
+def test_no_committed_result_records_a_path_of_the_machine_that_made_it():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("relative_paths",
+                                                  ROOT / "results" / "relative_paths.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    absolute = [str(p.relative_to(ROOT)) for p in sorted((ROOT / "results").rglob("*"))
+                if p.suffix in (".json", ".md", ".csv") and p.is_file()
+                and module.ABSOLUTE.search(p.read_text())]
+    assert absolute == []  # `python results/relative_paths.py` rewrites them
