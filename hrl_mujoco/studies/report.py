@@ -140,11 +140,10 @@ def table_i_headline(src: Sources) -> str:
                            "Lat. jerk RMS m/s³"], out)
 
 
-def table_i_intervals(src: Sources) -> str:
-    """docs/table-i.md's Table I: means with their 95% bootstrap intervals over seeds."""
+def _interval_table(src: Sources, which: tuple[tuple[str, bool], ...]) -> str:
     rows = _table_rows(src)
     out = []
-    for method, noise in INTERVAL_ROWS:
+    for method, noise in which:
         r = _table_row(rows, method, noise)
         name = METHOD_NAMES[method] + (" (not in the paper)" if method in NOT_IN_PAPER else "")
         out.append([name, "yes" if noise else "no", r["seeds"],
@@ -154,6 +153,37 @@ def table_i_intervals(src: Sources) -> str:
                     format_interval(r["jerk_lat_rms"], 2), format_interval(r["jerk_long_rms"], 2)])
     return markdown_table(["Method", "Noise", "Seeds", "Success", "Collision", "Lane invasion",
                            "Lat. jerk RMS m/s³", "Long. jerk RMS m/s³"], out)
+
+
+def table_i_intervals(src: Sources) -> str:
+    """docs/table-i.md's Table I: means with their 95% bootstrap intervals over seeds."""
+    return _interval_table(src, INTERVAL_ROWS)
+
+
+TRACKING_ROWS = (("slot-pid", False), ("slot-pid", True), ("slot-mpc", False), ("slot-mpc", True),
+                 ("hddqn-pid-lstm", False), ("hddqn-pid-lstm", True),
+                 ("hddqn-mpc-lstm", False), ("hddqn-mpc-lstm", True))
+
+
+def table_i_tracking(src: Sources) -> str:
+    """docs/mpc.md: Table I's rows that differ only in the tracker (PID or MPC)."""
+    return _interval_table(src, TRACKING_ROWS)
+
+
+def table_i_decisions(src: Sources) -> str:
+    """docs/table-i.md: how often each method decides per episode, over its cells clean and
+    noisy (the discount and the exploration rate are set per second of driving because of it)."""
+    cells = src.json(TABLE)["cells"]
+    out = []
+    for method in METHOD_NAMES:
+        mine = [c["metrics"] for c in cells if c["cell"]["method"] == method]
+        if not mine:
+            continue
+        decisions = [m["mean_decisions"] for m in mine]
+        step = [m["mean_episode_seconds"] / m["mean_decisions"] for m in mine]
+        out.append([method, len(mine), span(decisions, 1), span(step, 2)])
+    return markdown_table(["method", "cells", "decisions per episode (cell means)",
+                           "simulated seconds per decision"], out)
 
 
 def table_i_claims(src: Sources) -> str:
@@ -1072,6 +1102,8 @@ BLOCKS: dict[str, BlockSpec] = {
     "pid-slot-rule": BlockSpec(PID_EVALS, pid_slot_rule),
     "table-i-headline": BlockSpec((TABLE,), table_i_headline),
     "table-i-intervals": BlockSpec((TABLE,), table_i_intervals),
+    "table-i-tracking": BlockSpec((TABLE,), table_i_tracking),
+    "table-i-decisions": BlockSpec((TABLE,), table_i_decisions),
     "table-i-claims": BlockSpec((TABLE,), table_i_claims),
     "table-i-verdicts": BlockSpec((TABLE,), table_i_verdicts),
     "scenarios-headline": BlockSpec((SCENARIOS, NO_ASSISTS), scenarios_headline),

@@ -50,8 +50,8 @@ def test_a_changed_figure_in_the_text_is_named_and_nothing_is_written(copy, caps
     readme.write_text(changed)
     assert main(["report", "--check", "--root", str(copy)]) == 1
     out = capsys.readouterr().out.splitlines()
-    assert out == [f"README.md: block table-i-headline (from {TABLE}): line {at + 1} "
-                   f"differs: committed '{edited}', generated '{lines[at]}'"]
+    assert out == [(f"README.md: block table-i-headline (from {TABLE}): line {at + 1} "
+                    f"differs: committed '{edited}', generated '{lines[at]}'")]
     assert readme.read_text() == changed
     assert main(["report", "--root", str(copy)]) == 0
     assert readme.read_text() == text
@@ -190,3 +190,17 @@ def test_the_sweep_blocks_read_the_sweep_csv(tmp_path):
     assert lines[2] == "| rule | 92 to 100 | mu 0.4, delay 100 ms | 3 | 0 | 0.80 to 1.10 |"
     assert lines[3] == "| agent | 99 | - | 1 | 24 | 0.50 to 0.70 |"
     assert sweep_randomized(src).splitlines()[2] == "| a, b | 100 | 2 |"
+
+
+def test_decisions_per_episode_span_each_methods_cells(tmp_path):
+    from hrl_mujoco.studies.report import Sources, table_i_decisions
+
+    def cell(method, decisions, seconds):
+        return {"cell": {"method": method}, "metrics": {"mean_decisions": decisions,
+                                                        "mean_episode_seconds": seconds}}
+    (tmp_path / TABLE).parent.mkdir(parents=True)
+    (tmp_path / TABLE).write_text(json.dumps({"cells": [
+        cell("ddqn-pid", 6.0, 24.0), cell("ddqn-pid", 8.0, 24.0), cell("hddqn", 50.0, 25.0)]}))
+    lines = table_i_decisions(Sources(tmp_path)).split("\n")
+    assert lines[2:] == ["| ddqn-pid | 2 | 6.0 to 8.0 | 3.00 to 4.00 |",
+                         "| hddqn | 1 | 50.0 | 0.50 |"]
