@@ -69,6 +69,7 @@ def bootstrap_difference(a: Iterable[float | None], b: Iterable[float | None]
 
 SIGNIFICANCE = 0.05  # two-sided, as the 95% bootstrap interval
 POWER = 0.8  # for the seeds a marginal verdict would need
+MAX_SEEDS = 1000  # per row: the search for those seeds stops here
 
 
 @dataclass(frozen=True)
@@ -129,19 +130,26 @@ def welch_p(a: Iterable[float | None], b: Iterable[float | None]) -> float:
 
 
 def seeds_to_decide(a: Iterable[float | None], b: Iterable[float | None]) -> int | None:
-    """Seeds per row for Welch's test to find the observed difference of means at 5% (two-
-    sided) with 80% power, from the observed seed variances (normal approximation, plus one
-    seed for the t distribution's heavier tails); None without a difference or a spread."""
+    """Seeds per row (the same on both sides) for Welch's test to find the observed difference
+    of means at 5% (two-sided) with 80% power, taking the observed seed variances as the true
+    ones: the power from the noncentral t distribution on Welch-Satterthwaite's degrees of
+    freedom. None without a difference or a spread, or past MAX_SEEDS."""
     from scipy import stats
 
     x, y = finite(a), finite(b)
     if x.size < 2 or y.size < 2:
         return None
-    d, var = abs(x.mean() - y.mean()), x.var(ddof=1) + y.var(ddof=1)
-    if d == 0.0 or var == 0.0:
+    d, vx, vy = abs(x.mean() - y.mean()), x.var(ddof=1), y.var(ddof=1)
+    if d == 0.0 or vx + vy == 0.0:
         return None
-    z = stats.norm.ppf(1.0 - SIGNIFICANCE / 2.0) + stats.norm.ppf(POWER)
-    return math.ceil(z * z * var / (d * d)) + 1
+    for n in range(2, MAX_SEEDS + 1):
+        se2 = (vx + vy) / n
+        df = se2 * se2 / ((vx / n) ** 2 / (n - 1) + (vy / n) ** 2 / (n - 1))
+        t = stats.t.ppf(1.0 - SIGNIFICANCE / 2.0, df)
+        ncp = d / math.sqrt(se2)
+        if stats.nct.sf(t, df, ncp) + stats.nct.cdf(-t, df, ncp) >= POWER:
+            return n
+    return None
 
 
 def judge(a: Iterable[float | None], b: Iterable[float | None]) -> Judgement:

@@ -204,6 +204,8 @@ def test_a_claim_holds_only_where_the_bootstrap_and_welch_agree():
     # interval [+0.1, +1.0] excludes zero, Welch's p is 0.14: marginal.
     j = judge([0, 0, 0.5, 1.5, 0.5], [0.0] * 5)
     assert j.bootstrap == "holds" and j.welch_p == pytest.approx(0.142, abs=1e-3)
-    assert j.verdict == "marginal" and j.seeds_needed == 13
-    assert "Welch p = 0.142; about 13 seeds per row would decide it" in j.text("a - b")
+    # Difference 0.5, variances 0.375 and 0: at n seeds t is noncentral with 0.5 / sqrt(0.375 /
+    # n) on n - 1 degrees of freedom; its power passes 0.8 at n = 14 (0.771 at 13, 0.806 at 14).
+    assert j.verdict == "marginal" and j.seeds_needed == 14
+    assert "Welch p = 0.142; about 14 seeds per row would decide it" in j.text("a - b")
     assert judge([1.0] * 5, [1.0] * 5).verdict == "not significant"  # no spread: bootstrap alone
