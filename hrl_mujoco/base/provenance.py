@@ -8,7 +8,9 @@ config.json keeps them and a resume on other versions says so.
 
 ``provenance()`` gives the command line, the code version (``git describe`` of the checkout the
 package runs from, else the package version), the library versions, the machine, the wall
-seconds since the command started, whether it continued earlier work, and the scenario flags
+seconds since the command started and the CPU seconds spent since (user and system, of the
+process and of the worker processes it has waited for: on a shared machine the wall time
+counts other processes' share too), whether it continued earlier work, and the scenario flags
 it ran with (preset, file, every --set value). The machine's entry holds its vector
 instruction set (training curves follow it) and its 1-minute load
 average when the command started and when the record was made (other processes' share of the
@@ -43,8 +45,14 @@ def _load() -> float | None:
         return None
 
 
+def _cpu() -> float:
+    """User and system CPU seconds of this process and of its waited-for children."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
 _run: dict[str, Any] = {"command": None, "scenario": None, "start": time.perf_counter(),
-                        "load": _load()}
+                        "cpu": _cpu(), "load": _load()}
 
 
 def library_versions(names: tuple[str, ...] = LIBRARIES) -> dict[str, str]:
@@ -72,7 +80,8 @@ def versions_moved(recorded: dict[str, str]) -> list[str]:
 def begin(command: str, scenario: dict[str, Any] | None = None) -> None:
     """The command under way (its line, the scenario its flags set), its start time and the
     load then, and the code version as the checkout is at the start."""
-    _run.update(command=command, scenario=scenario, start=time.perf_counter(), load=_load())
+    _run.update(command=command, scenario=scenario, start=time.perf_counter(), cpu=_cpu(),
+                load=_load())
     code_version()
 
 
@@ -127,5 +136,6 @@ def provenance(resumed: bool | None = None,
                         "simd": simd_level(),
                         "load_average_1min": {"start": _run["load"], "end": _load()}},
             "wall_seconds": round(time.perf_counter() - _run["start"], 3),
+            "cpu_seconds": round(_cpu() - _run["cpu"], 3),
             "resumed": resumed,
             "scenario": scenario if scenario is not None else _run["scenario"]}

@@ -8,7 +8,8 @@ import pytest
 from hrl_mujoco.base.provenance import RECORDED, code_version, provenance
 from hrl_mujoco.cli.main import main
 
-KEYS = {"command", "code_version", "libraries", "machine", "wall_seconds", "resumed", "scenario"}
+KEYS = {"command", "code_version", "libraries", "machine", "wall_seconds", "cpu_seconds", "resumed",
+        "scenario"}
 
 
 def test_evaluate_json_records_the_command_versions_machine_and_every_set_value(tmp_path):
@@ -28,6 +29,8 @@ def test_evaluate_json_records_the_command_versions_machine_and_every_set_value(
     load = record["machine"]["load_average_1min"]
     assert set(load) == {"start", "end"} and all(v >= 0.0 for v in load.values())
     assert 0.0 < record["wall_seconds"] < 600.0
+    # The episode's CPU time, at most every core's for the whole wall time.
+    assert 0.0 < record["cpu_seconds"] <= record["wall_seconds"] * record["machine"]["cpu_count"]
     assert record["resumed"] is None
 
 
