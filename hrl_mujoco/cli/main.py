@@ -31,6 +31,8 @@ from hrl_mujoco.cli.arguments import (
 from hrl_mujoco.cli.scenario_files import file_config, is_scenario_file, scenario_paths
 from hrl_mujoco.cli.scenario_study import ScenarioStudyArgs, cmd_scenario_study
 from hrl_mujoco.envs.config import ScenarioConfig
+from hrl_mujoco.studies.pipeline import pipeline_report
+from hrl_mujoco.studies.summaries import evaluate_line, scenario_summary_line, summary_line
 
 DESCRIPTION = ("a MuJoCo testbed for hierarchical RL trajectory planning (urban lane change): "
                "train, evaluate, render, tune PID gains, reproduce Table I")
@@ -314,30 +316,6 @@ def _json_file(path: str | None) -> str | None:
     return None if path in (None, "-") else path
 
 
-def _seeds(seed: int, episodes: int) -> str:
-    return f"seed {seed}" if episodes == 1 else f"seeds {seed}-{seed + episodes - 1}"
-
-
-def summary_line(metrics: dict[str, Any]) -> str:
-    """evaluate's one line: the paper's three rates, the reward, the episodes."""
-    return (f"{metrics['policy']}: success {metrics['success_rate']:.1f}%, collision "
-            f"{metrics['collision_rate']:.1f}%, lane invasion "
-            f"{metrics['lane_invasion_rate']:.1f}%, mean reward "
-            f"{metrics['total_average_reward']:.0f} over {metrics['episodes']} episodes "
-            f"({_seeds(metrics['seed'], metrics['episodes'])}, noise_std "
-            f"{metrics['noise_std']:g}) in {metrics['wall_seconds']:.0f} s")
-
-
-def scenario_summary_line(metrics: dict[str, Any]) -> str:
-    """evaluate's one line for scenario files: how the episodes ended."""
-    return (f"{metrics['method']}: goal {metrics['goal_rate']:.1f}%, collision "
-            f"{metrics['collision_rate']:.1f}%, off road {metrics['off_road_rate']:.1f}%, "
-            f"loss of control {metrics['loss_of_control_rate']:.1f}% over "
-            f"{metrics['episodes']} episodes of {len(metrics['scenario_files'])} file(s) "
-            f"({_seeds(metrics['seed'], metrics['episodes'])}) in "
-            f"{metrics['wall_seconds']:.0f} s")
-
-
 def _scenario_policy(a: Any) -> tuple[str, Any, ScenarioConfig]:
     """On scenario files: the CommonRoad rule (policy None), or the greedy policy of the run
     in --checkpoint (trained on scenario files), with the scenario fields it runs with."""
@@ -386,7 +364,7 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
         return 0
     if a.json:
         write_json(a.json, metrics)
-    print(line + (f"; every figure in {a.json}" if a.json else "; every figure: --json [FILE]"))
+    print(evaluate_line(line, a.json))
     return 0
 
 
@@ -594,24 +572,6 @@ def cmd_pipeline(a: PipelineArgs) -> int:
                            a.camera, a.quiet, _config(a), say=say)
     print(pipeline_report(summary, a.out))
     return 0
-
-
-def pipeline_report(summary: dict[str, Any], out: str) -> str:
-    """The pipeline's closing table: the agent's and the rule's rates, then the files."""
-    rows = summary["results"]
-    width = max(len(r["policy"]) for r in rows) + 2
-    n, seed = rows[0]["episodes"], rows[0]["seed"]
-    lines = [(f"results on {n} evaluation episodes ({_seeds(seed, n)}), no exploration, "
-              "no observation noise:"),
-             f"  {'':<{width}}{'success':>9}{'collision':>11}{'lane invasion':>15}"]
-    for r in rows:
-        lines.append(f"  {r['policy']:<{width}}{r['success_rate']:>8.1f}%"
-                     f"{r['collision_rate']:>10.1f}%{r['lane_invasion_rate']:>14.1f}%")
-    lines.append(f"files in {out}:")
-    for name, what in summary["described_files"]:
-        lines.append(f"  {name:<20} {what}")
-    lines.append(f"done in {summary['wall_seconds']:.0f} s")
-    return "\n".join(lines)
 
 
 def cmd_bench(a: BenchArgs) -> int:

@@ -17,6 +17,25 @@ from hrl_mujoco.base.errors import UserError
 from hrl_mujoco.base.files import write_json
 from hrl_mujoco.base.provenance import provenance
 from hrl_mujoco.envs.config import ScenarioConfig
+from hrl_mujoco.studies.summaries import seed_range
+
+
+def pipeline_report(summary: dict[str, Any], out: str) -> str:
+    """The pipeline's closing table: the agent's and the rule's rates, then the files."""
+    rows = summary["results"]
+    width = max(len(r["policy"]) for r in rows) + 2
+    n, seed = rows[0]["episodes"], rows[0]["seed"]
+    lines = [(f"results on {n} evaluation episodes ({seed_range(seed, n)}), no exploration, "
+              "no observation noise:"),
+             f"  {'':<{width}}{'success':>9}{'collision':>11}{'lane invasion':>15}"]
+    for r in rows:
+        lines.append(f"  {r['policy']:<{width}}{r['success_rate']:>8.1f}%"
+                     f"{r['collision_rate']:>10.1f}%{r['lane_invasion_rate']:>14.1f}%")
+    lines.append(f"files in {out}:")
+    for name, what in summary["described_files"]:
+        lines.append(f"  {name:<20} {what}")
+    lines.append(f"done in {summary['wall_seconds']:.0f} s")
+    return "\n".join(lines)
 
 
 def training_note(warmup: int) -> str:

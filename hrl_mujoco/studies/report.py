@@ -46,6 +46,8 @@ TRANSFER = ("results/transfer/dense/cells.json", "results/transfer/icy/cells.jso
 MPC = ("results/mpc/slot-pid.json", "results/mpc/slot-mpc.json")
 BENCH_PAIR = ("results/mpc/bench.json", "results/mpc/bench_sample_period_0.05.json")
 BENCH_RUNS = tuple(f"results/mpc/bench_machine_b/run{k}.json" for k in range(1, 7))
+PIPELINE = "results/pipeline/summary.json"
+PIPELINE_RULE = "results/pipeline/eval_slot_pid.json"
 
 # Table I's rows as the paper names them; the ones it does not have are marked where shown.
 METHOD_NAMES = {
@@ -197,6 +199,39 @@ def table_i_verdicts(src: Sources) -> str:
     """README's list of the paper's claims and their verdicts (the figures: table-i-claims)."""
     return markdown_table(["Claim", "Verdict"],
                           [(claim, verdict) for claim, verdict, _ in check_claims(_table_rows(src))])
+
+
+# --- the main job -----------------------------------------------------------------------------
+
+def pipeline_closing(src: Sources) -> str:
+    """README: what ``hrl-mujoco pipeline`` printed at its end, as an indented code block, then
+    how long it took and on what."""
+    from hrl_mujoco.studies.pipeline import pipeline_report
+
+    summary = src.json(PIPELINE)
+    out = Path(summary["files"]["summary"]).parent.as_posix()
+    printed = "\n".join("    " + line for line in pipeline_report(summary, out).split("\n"))
+    return printed + "\n\n" + _pipeline_time(summary)
+
+
+def _pipeline_time(summary: dict[str, Any]) -> str:
+    record = summary["provenance"]
+    machine = record["machine"]
+    arch = next((a for a in ("x86_64", "aarch64", "arm64", "AMD64") if a in machine["platform"]),
+                machine["platform"])
+    return _wrap(f"({summary['wall_seconds']:.0f} s, {record['cpu_seconds']:.0f} s of them CPU "
+                 f"time, on a {machine['cpu_count']}-core {arch} machine ({machine['simd']}) "
+                 f"with a 1-minute load of {machine['load_average_1min']['start']:g} at the "
+                 f"start; `{PIPELINE}`.) Run again into the same folder, it reuses the trained "
+                 "agent and says so.")
+
+
+def evaluate_example(src: Sources) -> str:
+    """README: the line ``hrl-mujoco evaluate --episodes 200`` prints, from the slot rule's
+    evaluation in the main job (the same policy, seeds and scenario)."""
+    from hrl_mujoco.studies.summaries import evaluate_line, summary_line
+
+    return "    " + evaluate_line(summary_line(src.json(PIPELINE_RULE)))
 
 
 # --- scenarios and transfer -----------------------------------------------------------------
@@ -1097,6 +1132,8 @@ BLOCKS: dict[str, BlockSpec] = {
     "mpc-comparison": BlockSpec(MPC_RUNS, mpc_comparison),
     "mpc-bench-runs": BlockSpec(BENCH_RUNS, mpc_bench_runs),
     "cell-wall-times": BlockSpec((TABLE,), cell_wall_times),
+    "pipeline-closing": BlockSpec((PIPELINE,), pipeline_closing),
+    "evaluate-example": BlockSpec((PIPELINE_RULE,), evaluate_example),
     "vehicle-checks": BlockSpec(VEHICLE_REPORTS, vehicle_checks),
     "pid-tuning": BlockSpec(PID_REPORTS, pid_tuning),
     "pid-slot-rule": BlockSpec(PID_EVALS, pid_slot_rule),

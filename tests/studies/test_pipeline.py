@@ -5,9 +5,8 @@ import json
 import pytest
 
 from hrl_mujoco.base.errors import UserError
-from hrl_mujoco.cli.main import pipeline_report
 from hrl_mujoco.envs.config import ScenarioConfig
-from hrl_mujoco.studies.pipeline import run_pipeline, training_note
+from hrl_mujoco.studies.pipeline import pipeline_report, run_pipeline, training_note
 
 
 def test_the_training_note_says_the_running_figures_explore():
