@@ -113,6 +113,7 @@ def child(tree: str, path: str, episodes: int) -> dict:
     fig = json.loads(done.stdout.strip().splitlines()[-1])
     if Path(fig["package"]).resolve() != Path(tree, "hrl_mujoco").resolve():
         raise RuntimeError(f"the child imported {fig['package']}, not {tree}'s hrl_mujoco")
+    del fig["package"]  # a path of this machine; the record names the tree by ``version``
     return fig
 
 
