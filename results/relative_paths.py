@@ -14,7 +14,7 @@ from pathlib import Path
 import torch
 
 # Where each committed study was made (its recorded --out) and where it is committed.
-ROOTS = {"/work/grid": "results/table", "/work/grid6": "results/table",
+ROOTS = {"/work/grid": "results/table_earlier_car", "/work/grid6": "results/table_earlier_car",
          "/work/scenarios14": "results/scenarios", "/work/transfer14": "results/transfer/dense",
          "/work/icy14": "results/transfer/icy", "/tmp/t24_big": "results/commonroad/transfer"}
 ABSOLUTE = re.compile(r"/(?:work|tmp|home)/[^\s\"'`,)]+")

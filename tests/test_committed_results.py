@@ -25,7 +25,8 @@ from hrl_mujoco.envs.lane_change import LaneChangeEnv
 from hrl_mujoco.envs.rollout import rollout
 
 ROOT = Path(__file__).resolve().parents[1]
-CELLS = ROOT / "results" / "table" / "cells"
+CELLS = ROOT / "results" / "table" / "cells"  # Table I on the default car
+EARLIER_CELLS = ROOT / "results" / "table_earlier_car" / "cells"  # before its defaults changed
 
 
 def pins() -> list[Requirement]:
@@ -61,27 +62,29 @@ def test_constraints_pin_only_declared_dependencies_inside_their_ranges():
         assert exact.operator == "==" and declared[pin.name].contains(exact.version)
 
 
+@pytest.mark.parametrize("cells", [CELLS, EARLIER_CELLS], ids=["table", "table_earlier_car"])
 @pytest.mark.parametrize("cell", ["hddqn-pid-lstm__clean__seed0", "hddqn-mpc-lstm__clean__seed0"])
-def test_warm_start_episodes_reproduce_the_committed_returns(cell):
+def test_warm_start_episodes_reproduce_the_committed_returns(cells, cell):
     differ = pinned_versions_differ()
     if differ:
         pytest.skip("the committed results need constraints.txt's versions: " + "; ".join(differ))
-    run = CELLS / cell / "run"
+    run = cells / cell / "run"
     config = json.loads((run / "config.json").read_text())
     rows = list(csv.DictReader((run / "progress.csv").open()))[:2]
     assert all(row["warm_start"] == "1" for row in rows)
     # The run's scenario: its own fields, and the value of each default changed since.
     env = LaneChangeEnv(**fields_before(config["scenario"]), **config["env_overrides"])
     today, recorded = env.config.to_flat(), flat_record(config["scenario"])
-    assert {k: today[k] for k in recorded} == recorded
+    as_json = json.loads(json.dumps({k: today[k] for k in recorded}))  # tuples become lists
+    assert as_json == recorded
     episodes = rollout(env, SlotPolicy(env.config), [int(row["env_seed"]) for row in rows])
     for row, episode in zip(rows, episodes):
         assert (episode.termination, episode.steps) == (row["termination"], int(row["steps"]))
         assert repr(episode.sim_seconds) == row["sim_seconds"]
         if "mpc" in cell:
             # The MPC's QPs are built and solved on numpy and OpenBLAS, whose SIMD paths
-            # differ by CPU: on an AVX2 machine the return parts from the committed one
-            # (made elsewhere) in its last digit.
+            # differ by CPU: on an AVX2 machine the earlier car's return (made on another
+            # kind of machine) parts from the committed one in its last digit.
             assert episode.total_reward == pytest.approx(float(row["return"]), rel=1e-12)
         else:
             assert repr(episode.total_reward) == row["return"]  # every digit
@@ -92,7 +95,7 @@ def test_a_run_recorded_before_the_defaults_changed_keeps_the_car_it_trained_wit
     from hrl_mujoco.agent.policies import load_policy
     from hrl_mujoco.envs.config import RECORDED_BEFORE, ScenarioConfig
 
-    cell = CELLS / "hddqn-pid-lstm__clean__seed0"
+    cell = EARLIER_CELLS / "hddqn-pid-lstm__clean__seed0"
     policy = load_checkpoint_policy(cell / "policy.pt")
     assert {k: policy.env_overrides[k] for k in RECORDED_BEFORE} == {
         "tyre_model": "coulomb", "traction_control": False, "stability_control": False,
