@@ -3,7 +3,7 @@ and the ``provenance`` record every result file the command line writes carries.
 
 A run reproduces to the bit only with the same versions (constraints.txt: with MuJoCo 4.1.0 the
 figures move after their eighth significant digit, a single episode's return after its
-eleventh), so a training run's
+ninth), so a training run's
 config.json keeps them and a resume on other versions says so.
 
 ``provenance()`` gives the command line, the code version (``git describe`` of the checkout the
