@@ -170,34 +170,74 @@ def _f(value) -> str:
     return "-" if value is None else f"{value:.2f}"
 
 
+def _check(r: dict[str, Any], files: dict[str, str], no_crime: bool) -> dict[str, Any]:
+    """One episode's record of evaluate: its solution file's feasibility and crime's measures."""
+    t0 = time.perf_counter()
+    scenario, solution = _load(files[r["scenario_id"]], r["solution_file"])
+    (pps,) = solution.planning_problem_solutions
+    row = {"scenario_id": r["scenario_id"], "solution_file": r["solution_file"],
+           "termination": r["termination"], "states": len(pps.trajectory.state_list),
+           "feasible": feasibility(pps, scenario.dt),
+           **steering_rate(pps.trajectory.state_list, scenario.dt),
+           "min_ttc_s": r["min_ttc_s"], "min_thw_s": r["min_thw_s"]}
+    if not no_crime:
+        row.update(crime_measures(scenario, solution))
+    row["seconds"] = time.perf_counter() - t0
+    return row
+
+
+def steering_rate(states, dt: float) -> dict[str, Any]:
+    """The driven trajectory's largest steering-angle rate between consecutive states [rad/s]
+    and the time step it ends at (the checker's inputs are bounded by the vehicle type's)."""
+    rates = [((b.steering_angle - a.steering_angle) / dt, int(b.time_step))
+             for a, b in itertools.pairwise(states)]
+    if not rates:
+        return {"max_steering_rate_rad_s": None, "max_steering_rate_step": None}
+    rate, step = max(rates, key=lambda r: abs(r[0]))
+    return {"max_steering_rate_rad_s": float(rate), "max_steering_rate_step": step}
+
+
+def _provenance(argv: list[str], made_by: dict[str, Any], seconds: float) -> dict[str, Any]:
+    """What made the file: the command, the venv's CommonRoad libraries, the machine, the
+    evaluate commands that wrote the solutions, wall time."""
+    import platform
+    from importlib import metadata
+
+    libraries = {}
+    for name in ("commonroad-io", "commonroad-crime", "commonroad-drivability-checker",
+                 "commonroad-vehicle-models", "numpy"):
+        try:
+            libraries[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            libraries[name] = None
+    libraries["python"] = platform.python_version()
+    return {"command": " ".join(["python", "benchmarks/commonroad_crosscheck.py", *argv]),
+            "libraries": libraries, "machine": platform.platform(), "evaluate": made_by,
+            "wall_seconds": round(seconds, 3)}
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("metrics", help="evaluate's JSON (with --solutions)")
+    p.add_argument("metrics", nargs="+", help="evaluate's JSON files (with --solutions)")
     p.add_argument("--out", help="the results as JSON")
     p.add_argument("--no-crime", action="store_true", help="feasibility only")
     a = p.parse_args(argv)
     logging.disable(logging.WARNING)
     warnings.simplefilter("ignore")
-    metrics = json.loads(Path(a.metrics).read_text())
-    files = {Path(f).stem: f for f in metrics["scenario_files"]}
-    rows, shares = [], {}
-    for r in metrics["per_episode"]:
-        if "solution_file" not in r:
-            print(f"{a.metrics}: episode records without solution_file (run evaluate with "
-                  "--solutions)", file=sys.stderr)
-            return 2
-        t0 = time.perf_counter()
-        scenario, solution = _load(files[r["scenario_id"]], r["solution_file"])
-        (pps,) = solution.planning_problem_solutions
-        row = {"scenario_id": r["scenario_id"], "solution_file": r["solution_file"],
-               "termination": r["termination"], "states": len(pps.trajectory.state_list),
-               "feasible": feasibility(pps, scenario.dt),
-               "min_ttc_s": r["min_ttc_s"], "min_thw_s": r["min_thw_s"]}
-        if not a.no_crime:
-            row.update(crime_measures(scenario, solution))
-        row["seconds"] = time.perf_counter() - t0
-        rows.append(row)
-        s = shares.setdefault(r["scenario_id"], {"episodes": 0, "KS": 0, "ST": 0})
+    start = time.perf_counter()
+    rows, shares, made_by = [], {}, {}
+    for path in a.metrics:
+        metrics = json.loads(Path(path).read_text())
+        made_by[path] = metrics.get("provenance", {}).get("command")
+        files = {Path(f).stem: f for f in metrics["scenario_files"]}
+        for r in metrics["per_episode"]:
+            if "solution_file" not in r:
+                print(f"{path}: episode records without solution_file (run evaluate with "
+                      "--solutions)", file=sys.stderr)
+                return 2
+            rows.append(_check(r, files, a.no_crime))
+    for row in rows:
+        s = shares.setdefault(row["scenario_id"], {"episodes": 0, "KS": 0, "ST": 0})
         s["episodes"] += 1
         for m in ("KS", "ST"):
             s[m] += int(row["feasible"][m])
@@ -214,8 +254,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{k}: {v['episodes']} episodes, feasible KS {v['feasible_share_KS']:.2f}, "
               f"ST {v['feasible_share_ST']:.2f}")
     if a.out:
-        Path(a.out).write_text(json.dumps({"per_file": per_file, "per_episode": rows},
-                                          indent=1))
+        argv_list = sys.argv[1:] if argv is None else argv
+        record = {"per_file": per_file, "per_episode": rows,
+                  "provenance": _provenance(argv_list, made_by, time.perf_counter() - start)}
+        Path(a.out).write_text(json.dumps(record, indent=1) + "\n")
     return 0
 
 

@@ -958,6 +958,102 @@ def commonroad_models(src: Sources) -> str:
             + "\n".join(_made_by(src, name) for name in COMMONROAD_BENCH))
 
 
+CROSSCHECK = "results/commonroad/crosscheck/check.json"
+
+
+def _crosscheck_made_by(src: Sources) -> str:
+    record = src.json(CROSSCHECK)["provenance"]
+    libs = record["libraries"]
+    return _wrap(f"`{CROSSCHECK}`: made by benchmarks/commonroad_crosscheck.py in a venv with "
+                 f"commonroad-io {libs['commonroad-io']}, commonroad-drivability-checker "
+                 f"{libs['commonroad-drivability-checker']} and commonroad-crime "
+                 f"{libs['commonroad-crime']} (Python {libs['python']}), on the solution "
+                 f"files of {len(record['evaluate'])} `evaluate` runs beside it (their "
+                 f"commands in its provenance record), in {record['wall_seconds']:.0f} s.")
+
+
+def commonroad_feasibility(src: Sources) -> str:
+    """docs/commonroad.md: the drivability checker's KS and ST feasibility of each file's
+    driven trajectory, and where the first infeasible transition is."""
+    episodes = src.json(CROSSCHECK)["per_episode"]
+    rows = []
+    for e in episodes:
+        f = e["feasible"]
+        first = []
+        for model in ("KS", "ST"):
+            where = f.get(f"{model}_first_infeasible")
+            if where:
+                first.append(f"{model}: step {where['time_step']}, steering rate "
+                             f"{where['steering_angle_speed']:.2g} rad/s, "
+                             f"{100 * where['position_error_m']:.1f} cm off")
+        rate = (f"{abs(e['max_steering_rate_rad_s']):.2f} ({e['max_steering_rate_step']})"
+                if e["max_steering_rate_rad_s"] is not None else "-")
+        rows.append([e["scenario_id"], str(e["states"]), rate]
+                    + ["yes" if f[m] else "no" for m in ("KS", "ST")] + ["; ".join(first)])
+    shares = ", ".join(f"{m} {sum(e['feasible'][m] for e in episodes)} of {len(episodes)}"
+                       for m in ("KS", "ST"))
+    return (markdown_table(["file", "states", "largest steering rate [rad/s] (step)",
+                            "KS feasible", "ST feasible", "first infeasible transition"], rows)
+            + f"\n\nFeasible over the {len(episodes)} files: {shares}.\n\n"
+            + _crosscheck_made_by(src))
+
+
+def commonroad_crime(src: Sources) -> str:
+    """docs/commonroad.md: evaluate's TTC and THW against the same definitions on crime's
+    reference path and against commonroad-crime's own measures."""
+    def s(value: float | None, decimals: int) -> str:
+        return "-" if value is None else f"{value:.{decimals}f}"
+
+    rows = [[e["scenario_id"], s(e["min_ttc_s"], 3), s(e["crime_path_min_ttc_s"], 3),
+             s(e["crime_min_ttc_s"], 2), s(e["min_thw_s"], 3), s(e["crime_path_min_thw_s"], 3),
+             s(e["crime_min_thw_s"], 2), s(e["crime_min_hw_m"], 2)]
+            for e in src.json(CROSSCHECK)["per_episode"]]
+    return markdown_table(["file", "TTC ours", "TTC path", "TTC crime", "THW ours", "THW path",
+                           "THW crime", "HW crime [m]"], rows)
+
+
+DESIGN_FACTS = "benchmarks/results/design_facts.json"
+
+
+def design_wheels(src: Sources) -> str:
+    """docs/DESIGN.md: the ego's turn on ellipsoid and cylinder tyres against the kinematic
+    bicycle (benchmarks/design_facts.py)."""
+    rows = [[r["shape"], f"{r['dt_s']:g}", f"{r['front_wheel_angle_rad']:.4f}",
+             f"{r['yaw_rate_rad_s']:.4f}", f"{r['yaw_rate_over_kinematic']:.3f}",
+             f"{r['yaw_rate_over_kinematic_at_command']:.3f}",
+             f"{r['tyre_contacts_min']}" if r["tyre_contacts_min"] == r["tyre_contacts_max"]
+             else f"{r['tyre_contacts_min']}-{r['tyre_contacts_max']}",
+             f"{r['straight_lateral_drift_m']:.0e}"]
+            for r in src.json(DESIGN_FACTS)["wheel_shape"]]
+    return markdown_table(["tyre", "dt [s]", "wheel angle [rad]", "yaw rate [rad/s]",
+                           "over the bicycle at that angle", "over the bicycle at the command",
+                           "tyre contacts", "straight drift [m]"], rows)
+
+
+def design_costs(src: Sources) -> str:
+    """docs/DESIGN.md: one MuJoCo step, dm_control's step(), CommonRoad's model calls, RK4's
+    substep and the IDM cut-in (benchmarks/design_facts.py)."""
+    d = src.json(DESIGN_FACTS)
+    rows = [[name.replace("_", " "), f"{r['mj_step_us']:.1f}", f"{r['mj_step_nstep_us']:.1f}",
+             f"{r['realtime_factor']:.0f}x", f"{r['dm_control_step_us']:.1f}",
+             f"{r['dm_control_overhead_us']:.1f}"] for name, r in d["step_costs"].items()]
+    ref, rk4 = d["reference_models"], d["rk4_substep"]
+    cut = ", ".join(f"{r['collisions']} at {r['gap_m']:g} m" for r in d["idm_cut_in"])
+    episodes = d["idm_cut_in"][0]["episodes"]
+    text = (f"CommonRoad's `vehicle_dynamics_st` costs {ref['vehicle_dynamics_st_us']:.1f} us a "
+            f"call, `vehicle_dynamics_ks_cog` {ref['vehicle_dynamics_ks_cog_us']:.1f} us. RK4 "
+            f"on ST at one step per {rk4['max_substep_s']:g} s control period against "
+            f"{1000 * rk4['fine_step_s']:g} ms steps, slot-rule seeds "
+            f"{', '.join(map(str, rk4['seeds']))}: the lateral position within "
+            f"{1000 * rk4['max_lateral_difference_m']:.2f} mm; ST's fastest mode has "
+            f"k = {rk4['st_fastest_mode_k_per_s']:.0f} /s (lambda about k / v). The cut-in rule "
+            f"on `dense` (IDM drivers), collisions in {episodes} episodes by the smallest "
+            f"centre-to-centre gap it cuts into: {cut}.")
+    return (markdown_table(["model", "mj_step [us]", "mj_step(nstep) [us]", "real time",
+                            "dm_control step() [us]", "dm_control's extra [us]"], rows)
+            + "\n\n" + _wrap(text) + "\n\n" + _made_by(src, DESIGN_FACTS))
+
+
 STEP_VARIANTS = "benchmarks/results/step_variants.json"
 STEP_VARIANT_NAMES = {
     "as_is": "as is",
@@ -1157,6 +1253,10 @@ BLOCKS: dict[str, BlockSpec] = {
     "commonroad-speed": BlockSpec((COMMONROAD_SPEED,), commonroad_speed),
     "commonroad-models": BlockSpec(COMMONROAD_BENCH, commonroad_models),
     "step-variants": BlockSpec((STEP_VARIANTS,), step_variants),
+    "commonroad-feasibility": BlockSpec((CROSSCHECK,), commonroad_feasibility),
+    "commonroad-crime": BlockSpec((CROSSCHECK,), commonroad_crime),
+    "design-wheels": BlockSpec((DESIGN_FACTS,), design_wheels),
+    "design-costs": BlockSpec((DESIGN_FACTS,), design_costs),
     "vector-env": BlockSpec((VECTOR_ENV,), vector_env),
     "startup-eval": BlockSpec((STARTUP_EVAL,), startup_eval),
     "sweep-methods": BlockSpec((SWEEP_METHODS,), sweep_methods),
