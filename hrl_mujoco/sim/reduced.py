@@ -44,7 +44,7 @@ from hrl_mujoco.sim.vehicle import G, VehicleParams
 # a 0.021 s lag after a 0.022 s dead time); one lag of their sum here.
 STEER_LAG = 0.043  # s
 # RK4 step: at most one control period. Measured on three slot-rule episodes against steps of
-# 2 ms: the lateral position differs by at most 0.2 mm.
+# 2 ms: the lateral position differs by at most 0.6 mm (benchmarks/results/design_facts.json).
 MAX_SUBSTEP = 0.05  # s
 # RK4 is stable for |lambda dt| < 2.8; ST's fastest mode (yaw and sideslip) has
 # lambda ~ k / v, so its step is kept below STIFF_MARGIN v / k.

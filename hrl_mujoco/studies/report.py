@@ -1012,6 +1012,44 @@ def commonroad_crime(src: Sources) -> str:
                            "THW crime", "HW crime [m]"], rows)
 
 
+LIBRARY_RUNS = "results/reproducibility/libraries"
+LIBRARY_VARIANTS = ("numpy_2.3.5_scipy_1.15.3", "mujoco_3.17.0", "python_3.12")
+LIBRARY_FILES = tuple(f"{LIBRARY_RUNS}/{n}.json" for n in ("pinned", *LIBRARY_VARIANTS))
+
+
+def _differences(ours: list[float], pinned: list[float]) -> str:
+    """How many of the values differ from the pinned run's, and by how much at most."""
+    rel = [abs(a - b) / abs(b) if b else abs(a - b) for a, b in zip(ours, pinned) if a != b]
+    if not rel:
+        return f"0 of {len(pinned)}"
+    return f"{len(rel)} of {len(pinned)}, up to {max(rel):.1e}"
+
+
+def reproducibility_libraries(src: Sources) -> str:
+    """docs/reproducibility.md: the slot rule's returns and figures with other library versions
+    against constraints.txt's on Python 3.11 (results/reproducibility/slot_rule_figures.py)."""
+    pinned = src.json(LIBRARY_FILES[0])
+    base_libs = pinned["provenance"]["libraries"]
+    rows = []
+    for name in LIBRARY_FILES[1:]:
+        run = src.json(name)
+        libs = run["provenance"]["libraries"]
+        changed = ", ".join(f"{k} {libs[k]}" for k in libs if libs[k] != base_libs.get(k))
+        row = [changed]
+        for method in ("slot-pid", "slot-mpc"):
+            keys = list(pinned[method]["figures"])
+            row += [_differences(run[method]["returns"], pinned[method]["returns"]),
+                    _differences([run[method]["figures"][k] for k in keys],
+                                 [pinned[method]["figures"][k] for k in keys])]
+        rows.append(row)
+    lib = ", ".join(f"{k} {base_libs[k]}" for k in ("mujoco", "numpy", "scipy", "python"))
+    return (markdown_table(["apart from the pinned versions", "slot-pid returns",
+                            "slot-pid figures", "slot-mpc returns", "slot-mpc figures"], rows)
+            + "\n\n" + _wrap(f"Differing values of each run against `{LIBRARY_FILES[0]}` "
+                               f"({lib}), relative; every file's provenance names the machine "
+                               f"({pinned['provenance']['machine']['simd']}) and its command."))
+
+
 DESIGN_FACTS = "benchmarks/results/design_facts.json"
 
 
@@ -1038,8 +1076,12 @@ def design_costs(src: Sources) -> str:
              f"{r['realtime_factor']:.0f}x", f"{r['dm_control_step_us']:.1f}",
              f"{r['dm_control_overhead_us']:.1f}"] for name, r in d["step_costs"].items()]
     ref, rk4 = d["reference_models"], d["rk4_substep"]
-    cut = ", ".join(f"{r['collisions']} at {r['gap_m']:g} m" for r in d["idm_cut_in"])
-    episodes = d["idm_cut_in"][0]["episodes"]
+    cuts = {c["traffic_model"]: c for c in d["cut_in"]}
+
+    def cut(model: str) -> str:
+        return ", ".join(f"{r['collisions']} at {r['gap_m']:g} m" for r in cuts[model]["gaps"])
+
+    episodes = cuts["idm"]["gaps"][0]["episodes"]
     text = (f"CommonRoad's `vehicle_dynamics_st` costs {ref['vehicle_dynamics_st_us']:.1f} us a "
             f"call, `vehicle_dynamics_ks_cog` {ref['vehicle_dynamics_ks_cog_us']:.1f} us. RK4 "
             f"on ST at one step per {rk4['max_substep_s']:g} s control period against "
@@ -1047,8 +1089,10 @@ def design_costs(src: Sources) -> str:
             f"{', '.join(map(str, rk4['seeds']))}: the lateral position within "
             f"{1000 * rk4['max_lateral_difference_m']:.2f} mm; ST's fastest mode has "
             f"k = {rk4['st_fastest_mode_k_per_s']:.0f} /s (lambda about k / v). The cut-in rule "
-            f"on `dense` (IDM drivers), collisions in {episodes} episodes by the smallest "
-            f"centre-to-centre gap it cuts into: {cut}.")
+            f"on `dense`, collisions in {episodes} episodes by the smallest centre-to-centre "
+            f"gap it cuts into: with the IDM drivers {cut('idm')}; with the paper's scripted "
+            f"followers (speed servo lag {cuts['script']['servo_time_s']:.2f} s) "
+            f"{cut('script')}.")
     return (markdown_table(["model", "mj_step [us]", "mj_step(nstep) [us]", "real time",
                             "dm_control step() [us]", "dm_control's extra [us]"], rows)
             + "\n\n" + _wrap(text) + "\n\n" + _made_by(src, DESIGN_FACTS))
@@ -1256,6 +1300,7 @@ BLOCKS: dict[str, BlockSpec] = {
     "commonroad-feasibility": BlockSpec((CROSSCHECK,), commonroad_feasibility),
     "commonroad-crime": BlockSpec((CROSSCHECK,), commonroad_crime),
     "design-wheels": BlockSpec((DESIGN_FACTS,), design_wheels),
+    "reproducibility-libraries": BlockSpec(LIBRARY_FILES, reproducibility_libraries),
     "design-costs": BlockSpec((DESIGN_FACTS,), design_costs),
     "vector-env": BlockSpec((VECTOR_ENV,), vector_env),
     "startup-eval": BlockSpec((STARTUP_EVAL,), startup_eval),
