@@ -223,3 +223,26 @@ def test_a_damaged_training_log_stops_a_resume_with_its_name(tmp_path, capsys):
     err = capsys.readouterr().err
     assert f"{log}: damaged training log" in err and "restore the file" in err
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+
+
+def test_sb3s_vec_video_recorder_keeps_one_frame_per_decision(tmp_path, backend):
+    """What docs/environment.md says of SB3's recorder: it renders once per VecEnv step (one
+    decision), so a 4 s episode gives a frame per decision, not the 81 of the control periods."""
+    pytest.importorskip("moviepy")
+    vec_env = pytest.importorskip("stable_baselines3.common.vec_env")
+    import numpy as np
+
+    venv = vec_env.DummyVecEnv([lambda: gym.make(
+        "hrl_mujoco/LaneChange-v0", render_mode="rgb_array", width=96, height=64,
+        time_limit=4.0)])
+    recorder = vec_env.VecVideoRecorder(venv, str(tmp_path), record_video_trigger=lambda k: k == 0,
+                                        video_length=10_000)
+    recorder.reset()
+    steps, done = 0, False
+    while not done:
+        _, _, dones, infos = recorder.step(np.array([[0, 1]]))
+        steps, done = steps + 1, bool(dones[0])
+    recorded = len(recorder.recorded_frames)
+    recorder.close()
+    assert infos[0]["sim_time"] == pytest.approx(4.0)
+    assert steps == 1 and recorded == 1 + steps == 2
