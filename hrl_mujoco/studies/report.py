@@ -303,6 +303,46 @@ def transfer_trained(src: Sources) -> str:
                            "lat. jerk RMS on MuJoCo / ST / KS, m/s³"], out)
 
 
+# (preset, what is compared, A as (method, trained on, evaluated on), B likewise, metric,
+# decimals): the transfer study's differences that docs/scenarios.md's prose rests on.
+TRANSFER_COMPARISONS = (
+    ("dense", "trained on KS minus trained on MuJoCo, on MuJoCo",
+     ("hddqn-pid-lstm", "kinematic", "mujoco"), ("hddqn-pid-lstm", "mujoco", "mujoco"),
+     "success_rate", 1),
+    ("dense", "trained on KS minus trained on MuJoCo, on MuJoCo",
+     ("hddqn-pid-lstm", "kinematic", "mujoco"), ("hddqn-pid-lstm", "mujoco", "mujoco"),
+     "jerk_lat_rms", 2),
+    ("dense", "the MuJoCo-trained agent minus the rule, on MuJoCo",
+     ("hddqn-pid-lstm", "mujoco", "mujoco"), ("slot-pid", "-", "mujoco"), "success_rate", 1),
+    ("icy", "trained on KS minus trained on MuJoCo, on MuJoCo",
+     ("hddqn-pid-lstm", "kinematic", "mujoco"), ("hddqn-pid-lstm", "mujoco", "mujoco"),
+     "jerk_lat_rms", 2),
+    ("icy", "the rule on KS minus on MuJoCo",
+     ("slot-pid", "-", "kinematic"), ("slot-pid", "-", "mujoco"), "jerk_lat_rms", 2),
+)
+METRIC_NAMES = {"success_rate": "success %", "jerk_lat_rms": "lat. jerk RMS m/s³"}
+
+
+def transfer_comparisons(src: Sources) -> str:
+    """docs/scenarios.md: the transfer study's differences judged on the seed means by the
+    bootstrap and Welch's t-test, as Table I's claims are."""
+    from hrl_mujoco.eval.statistics import judge
+
+    rows = []
+    for scenario, what, a, b, metric, decimals in TRANSFER_COMPARISONS:
+        name = TRANSFER[("dense", "icy").index(scenario)]
+        values = [_transfer_row(src.json(name)["rows"], m, scenario, t, e, name)["values"][metric]
+                  for m, t, e in (a, b)]
+        j = judge(*values)
+        mean, lo, hi = j.difference
+        p = "p < 0.001" if j.welch_p < 0.001 else f"{j.welch_p:.3f}"
+        rows.append([f"`{scenario}`", f"{a[0]}: {what}", METRIC_NAMES[metric],
+                     f"{mean:+.{decimals}f} [{lo:+.{decimals}f}, {hi:+.{decimals}f}]", p,
+                     j.verdict, str(j.seeds_needed) if j.seeds_needed else ""])
+    return markdown_table(["preset", "comparison", "metric", "difference [95%]", "Welch p",
+                           "verdict (bootstrap and Welch)", "seeds per row to decide"], rows)
+
+
 # --- MPC and performance ----------------------------------------------------------------------
 
 def mpc_tracking(src: Sources) -> str:
@@ -480,6 +520,57 @@ def mpc_comparison(src: Sources) -> str:
             row("mean episode [s]", fixed("mean_episode_seconds", 1)),
             row("wall time, 200 episodes [s]", fixed("wall_seconds", 0))]
     return markdown_table(["figure", "PID (tuned)", "MPC, 0.1 s (default)", "MPC, 0.05 s"], rows)
+
+
+MPC_NOISE = ("results/mpc/slot-pid_noise.json", "results/mpc/slot-mpc_noise.json",
+             "results/mpc/outcome_split_slot-pid_noise.json",
+             "results/mpc/outcome_split_slot-mpc_noise.json")
+
+
+def mpc_noise(src: Sources) -> str:
+    """results/mpc/report.md: PID and MPC under observation noise, the successful episodes'
+    smoothness apart (benchmarks/outcome_split.py), and the two success rates compared."""
+    from scipy import stats
+
+    pid, mpc, pid_split, mpc_split = (src.json(n) for n in MPC_NOISE)
+
+    def pair(figure: Callable[[dict[str, Any]], str]) -> list[str]:
+        return [figure(pid), figure(mpc)]
+
+    def split(key: str, outcome: str, fmt: str) -> list[str]:
+        return [format(d[outcome][key], fmt) for d in (pid_split, mpc_split)]
+
+    rows = [["success %", *pair(lambda m: f"{m['success_rate']:.1f}")],
+            ["collision %", *pair(lambda m: f"{m['collision_rate']:.1f}")],
+            ["lateral RMS, lane following / lane changes [cm]",
+             *pair(lambda m: f"{100 * m['lateral_rms_follow_m']:.2f} / "
+                             f"{100 * m['lateral_rms_change_m']:.2f}")],
+            ["lateral jerk RMS, all episodes [m/s³]", *pair(lambda m: f"{m['jerk_lat_rms']:.2f}")],
+            ["longitudinal jerk RMS, all episodes [m/s³]",
+             *pair(lambda m: f"{m['jerk_long_rms']:.2f}")],
+            ["lateral jerk RMS, successful episodes [m/s³]", *split("jerk_lat_rms", "success", ".2f")],
+            ["longitudinal jerk RMS, successful episodes [m/s³]",
+             *split("jerk_long_rms", "success", ".2f")],
+            ["longitudinal jerk RMS, the other episodes [m/s³]",
+             *split("jerk_long_rms", "other", ".1f")],
+            ["jerk beyond 4 m/s³, successful / other episodes (periods)",
+             *[f"{d['success']['violations_jerk']} / {d['other']['violations_jerk']}"
+               for d in (pid_split, mpc_split)]],
+            ["accel outside the limits, successful / other episodes (periods)",
+             *[f"{d['success']['violations_accel']} / {d['other']['violations_accel']}"
+               for d in (pid_split, mpc_split)]],
+            ["MPC fallbacks", "-", str(mpc["mpc_fallbacks"])]]
+    n1, n2 = pid["episodes"], mpc["episodes"]
+    k1, k2 = (round(m["success_rate"] * m["episodes"] / 100.0) for m in (pid, mpc))
+    pooled = (k1 + k2) / (n1 + n2)
+    z = (k1 / n1 - k2 / n2) / math.sqrt(pooled * (1.0 - pooled) * (1.0 / n1 + 1.0 / n2))
+    p = 2.0 * stats.norm.sf(abs(z))
+    others = ", ".join(f"{d['policy']} {d['other']['episodes']}" for d in (pid_split, mpc_split))
+    text = (f"Success, PID against MPC: {k1} of {n1} against {k2} of {n2} episodes, two "
+            f"proportions z = {z:.2f}, p = {p:.2f}. The other episodes ({others}) are "
+            f"{', '.join(sorted(set(mpc['terminations']) - {'success'}))} "
+            f"(`terminations` of the MPC's file).")
+    return (markdown_table(["figure", "PID", "MPC"], rows) + "\n\n" + _wrap(text))
 
 
 def mpc_bench_runs(src: Sources) -> str:
@@ -1271,6 +1362,7 @@ BLOCKS: dict[str, BlockSpec] = {
     "mpc-headline": BlockSpec(MPC + BENCH_RUNS, mpc_headline),
     "mpc-comparison": BlockSpec(MPC_RUNS, mpc_comparison),
     "mpc-bench-runs": BlockSpec(BENCH_RUNS, mpc_bench_runs),
+    "mpc-noise": BlockSpec(MPC_NOISE, mpc_noise),
     "cell-wall-times": BlockSpec((TABLE,), cell_wall_times),
     "pipeline-closing": BlockSpec((PIPELINE,), pipeline_closing),
     "evaluate-example": BlockSpec((PIPELINE_RULE,), evaluate_example),
@@ -1286,6 +1378,7 @@ BLOCKS: dict[str, BlockSpec] = {
     "scenarios-headline": BlockSpec((SCENARIOS, NO_ASSISTS), scenarios_headline),
     "scenarios-rule": BlockSpec((SCENARIOS, NO_ASSISTS), scenarios_rule),
     "transfer-trained": BlockSpec(TRANSFER, transfer_trained),
+    "transfer-comparisons": BlockSpec(TRANSFER, transfer_comparisons),
     "mpc-tracking": BlockSpec(MPC, mpc_tracking),
     "realtime-factors": BlockSpec(BENCH_PAIR + BENCH_RUNS, realtime_factors),
     "bench-speed": BlockSpec((BENCH,), bench_speed),
