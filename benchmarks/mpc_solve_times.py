@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
+import sys
 
 import numpy as np
 
 from hrl_mujoco.agent.policies import SlotPolicy
 from hrl_mujoco.base.files import save_figure, write_json
+from hrl_mujoco.base.provenance import begin, provenance
 from hrl_mujoco.envs.lane_change import LaneChangeEnv
 from hrl_mujoco.envs.rollout import rollout
 from hrl_mujoco.eval.metrics import percentile_figures
@@ -31,6 +32,7 @@ def main() -> None:
     parser.add_argument("--out", default="results/mpc/solve_times",
                         help="writes OUT.png and OUT.json")
     args = parser.parse_args()
+    begin(" ".join(["python", *sys.argv]))
     env = LaneChangeEnv(controller="mpc")
     wall, cpu, fallbacks = [], [], 0
     for episode in rollout(env, SlotPolicy(env.config), range(args.episodes)):
@@ -41,9 +43,7 @@ def main() -> None:
                **percentile_figures("mpc_solve_ms", wall),
                **percentile_figures("mpc_solve_cpu_ms", cpu),
                "share_over_budget_wall": float(np.mean(np.array(wall) > BUDGET_MS)),
-               "share_over_budget_cpu": float(np.mean(np.array(cpu) > BUDGET_MS)),
-               "machine": f"{platform.machine()}, {platform.processor() or 'cpu'}",
-               "command": f"python benchmarks/mpc_solve_times.py --episodes {args.episodes}"}
+               "share_over_budget_cpu": float(np.mean(np.array(cpu) > BUDGET_MS))}
     import matplotlib
 
     matplotlib.use("Agg")
@@ -67,7 +67,7 @@ def main() -> None:
     ax.grid(alpha=0.3)
     fig.tight_layout()
     save_figure(fig, f"{args.out}.png", dpi=110)
-    write_json(f"{args.out}.json", figures)
+    write_json(f"{args.out}.json", {**figures, "provenance": provenance()})
     print(json.dumps(figures, indent=2))
 
 

@@ -85,17 +85,26 @@ def begin(command: str, scenario: dict[str, Any] | None = None) -> None:
     code_version()
 
 
+# What a result is made by: the checkout but its result files and prose. A command that writes
+# a committed result file (an evaluation JSON, a report) leaves the checkout modified, and the
+# next command of the same study still runs the committed code.
+NOT_CODE = (":(exclude)results", ":(exclude)benchmarks/results", ":(exclude)*.md")
+
+
 @cache
 def code_version() -> str:
-    """``git describe --always --dirty`` of the checkout holding the package; outside a git
-    checkout (an installed wheel), the package version."""
+    """``git describe --always`` of the checkout holding the package, with ``-dirty`` where a
+    tracked file other than result files and markdown (NOT_CODE) differs from the commit;
+    outside a git checkout (an installed wheel), the package version."""
     here = Path(__file__).resolve().parents[2]
     try:
-        done = subprocess.run(["git", "-C", str(here), "describe", "--always", "--dirty",
-                               "--abbrev=12"], capture_output=True, text=True, timeout=10,
-                              check=False)
+        done = subprocess.run(["git", "-C", str(here), "describe", "--always", "--abbrev=12"],
+                              capture_output=True, text=True, timeout=10, check=False)
         if done.returncode == 0 and done.stdout.strip() and (here / ".git").exists():
-            return "git " + done.stdout.strip()
+            changed = subprocess.run(["git", "-C", str(here), "diff", "--quiet", "HEAD", "--",
+                                      ".", *NOT_CODE], capture_output=True, timeout=10,
+                                     check=False)
+            return "git " + done.stdout.strip() + ("-dirty" if changed.returncode else "")
     except (OSError, subprocess.SubprocessError):
         pass
     try:

@@ -44,11 +44,21 @@ def test_a_scenario_file_is_recorded_as_a_file(tmp_path):
     assert scenario["file"] == str(spec) and "preset" not in scenario
 
 
-def test_code_version_is_the_checkouts_git_describe():
-    described = subprocess.run(["git", "describe", "--always", "--dirty", "--abbrev=12"],
+def test_code_version_is_the_checkouts_git_describe_dirty_only_for_code():
+    from hrl_mujoco.base.provenance import NOT_CODE
+
+    described = subprocess.run(["git", "describe", "--always", "--abbrev=12"],
                                capture_output=True, text=True, check=False).stdout.strip()
     if described:
-        assert code_version() == "git " + described
+        code_changed = subprocess.run(["git", "diff", "--quiet", "HEAD", "--", ".", *NOT_CODE],
+                                      check=False).returncode != 0
+        assert code_version() == "git " + described + ("-dirty" if code_changed else "")
+        # A result file or a markdown page that differs from the commit is not code.
+        listed = subprocess.run(["git", "ls-files", "results", "*.md"], capture_output=True,
+                                text=True, check=False).stdout.split()
+        excluded = subprocess.run(["git", "ls-files", "--", ".", *NOT_CODE],
+                                  capture_output=True, text=True, check=False).stdout.split()
+        assert listed and not set(listed) & set(excluded)
     assert provenance(resumed=True)["resumed"] is True
 
 
