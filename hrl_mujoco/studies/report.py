@@ -522,6 +522,54 @@ def mpc_comparison(src: Sources) -> str:
     return markdown_table(["figure", "PID (tuned)", "MPC, 0.1 s (default)", "MPC, 0.05 s"], rows)
 
 
+def mpc_targets(src: Sources) -> str:
+    """results/mpc/report.md: the MPC's targets against the PID over the same 200 episodes,
+    each judged from the files."""
+    pid, mpc, fine = (src.json(n) for n in MPC_RUNS)
+
+    def at_most(title: str, key: str, scale: float, unit: str, decimals: int) -> str:
+        ours, theirs = mpc[key] * scale, pid[key] * scale
+        return (f"- {title} at most the PID's: {ours:.{decimals}f} against "
+                f"{theirs:.{decimals}f} {unit}, {_meets(ours, theirs, at_least=False)}")
+
+    violations = sum(mpc[f"violations_{k}"] for k in ("steer", "steer_rate", "accel", "jerk"))
+    lines = [at_most("lateral RMS in lane following", "lateral_rms_follow_m", 100, "cm", 2),
+             *(at_most(f"lateral RMS in the {kind} lane change", f"lateral_rms_change_{kind}_m",
+                       100, "cm", 2) for kind in ("sharp", "normal", "wide")),
+             at_most("lateral jerk RMS", "jerk_lat_rms", 1, "m/s³", 3),
+             at_most("longitudinal jerk RMS", "jerk_long_rms", 1, "m/s³", 3),
+             (f"- no limit violated: {violations} control periods past a limit, "
+             f"{_meets(violations, 0, at_least=False)} (the PID's car: "
+             f"{pid['violations_jerk']} periods of jerk beyond 4 m/s³, a limit it was not "
+             f"built to keep)"),
+             (f"- no fallback: {mpc['mpc_fallbacks']} of {mpc['mpc_solves']} solves, "
+             f"{_meets(mpc['mpc_fallbacks'], 0, at_least=False)}"),
+             (f"- with a 0.05 s sample period: lateral RMS {100 * fine['lateral_rms_follow_m']:.2f}"
+             f" / {100 * fine['lateral_rms_change_m']:.2f} cm (following / lane changes), "
+             f"jerk RMS {fine['jerk_lat_rms']:.2f} / {fine['jerk_long_rms']:.2f} m/s³ "
+             f"(lateral / longitudinal)")]
+    return "\n".join(lines)
+
+
+SOLVE_TIMES = "results/mpc/solve_times.json"
+SOLVE_BUDGET_MS = 2.0  # the target: a solve's p99 within 2 ms on one core
+
+
+def mpc_solve_times(src: Sources) -> str:
+    """results/mpc/report.md: benchmarks/mpc_solve_times.py's percentiles and the target."""
+    t = src.json(SOLVE_TIMES)
+    over = round(t["share_over_budget_cpu"] * t["solves"])
+    text = (f"{t['episodes']} slot-mpc episodes, {t['solves']:,} solves (a solve: reference, "
+            f"condensing and both QPs of one sample period), {t['fallbacks']} fallbacks. CPU "
+            f"time p50 {t['mpc_solve_cpu_ms_p50']:.2f} ms, p99 {t['mpc_solve_cpu_ms_p99']:.2f} "
+            f"ms, max {t['mpc_solve_cpu_ms_max']:.2f} ms ({over} of the solves over "
+            f"{SOLVE_BUDGET_MS:g} ms); wall time p50 {t['mpc_solve_ms_p50']:.2f} ms, p99 "
+            f"{t['mpc_solve_ms_p99']:.2f} ms, max {t['mpc_solve_ms_max']:.2f} ms. Target p99 <= "
+            f"{SOLVE_BUDGET_MS:g} ms on one core (CPU time): "
+            f"{_meets(t['mpc_solve_cpu_ms_p99'], SOLVE_BUDGET_MS, at_least=False)}.")
+    return _wrap(text) + "\n\n" + _made_by(src, SOLVE_TIMES)
+
+
 MPC_NOISE = ("results/mpc/slot-pid_noise.json", "results/mpc/slot-mpc_noise.json",
              "results/mpc/outcome_split_slot-pid_noise.json",
              "results/mpc/outcome_split_slot-mpc_noise.json")
@@ -1363,6 +1411,8 @@ BLOCKS: dict[str, BlockSpec] = {
     "mpc-comparison": BlockSpec(MPC_RUNS, mpc_comparison),
     "mpc-bench-runs": BlockSpec(BENCH_RUNS, mpc_bench_runs),
     "mpc-noise": BlockSpec(MPC_NOISE, mpc_noise),
+    "mpc-targets": BlockSpec(MPC_RUNS, mpc_targets),
+    "mpc-solve-times": BlockSpec((SOLVE_TIMES,), mpc_solve_times),
     "cell-wall-times": BlockSpec((TABLE,), cell_wall_times),
     "pipeline-closing": BlockSpec((PIPELINE,), pipeline_closing),
     "evaluate-example": BlockSpec((PIPELINE_RULE,), evaluate_example),

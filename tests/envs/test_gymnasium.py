@@ -246,3 +246,16 @@ def test_sb3s_vec_video_recorder_keeps_one_frame_per_decision(tmp_path, backend)
     recorder.close()
     assert infos[0]["sim_time"] == pytest.approx(4.0)
     assert steps == 1 and recorded == 1 + steps == 2
+
+
+def test_the_readmes_random_agent_prints_what_the_readme_says(capsys):
+    """README's quick start, run as written: its comment is the line it prints."""
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    block = readme.split("A random agent through Gymnasium:\n\n", 1)[1].split("\n\n", 1)[0]
+    code = textwrap.dedent(block)
+    expected = re.search(r"#\s*(.+)$", code.splitlines()[-1]).group(1).strip()
+    exec(compile(code, "README.md", "exec"), {})  # noqa: S102 (the README's own snippet)
+    assert capsys.readouterr().out.strip() == expected
