@@ -13,9 +13,9 @@
       <geom type="box" contype="2" conaffinity="2" condim="3" friction="0.6" rgba="0.15 0.6 0.25 1"/>
     </default>
     <default class="wheel">
-      <!-- Ellipsoid wheels: they turn the car at the kinematic bicycle's yaw rate within 1%; a
-           cylinder's two-point contact scrubs and holds the steering short of its command
-           (docs/DESIGN.md 6). contype/conaffinity 0: a tyre
+      <!-- Ellipsoid wheels: they turn the car at the kinematic bicycle's yaw rate within 1%; on
+           cylinders the steering servo holds the wheels short of its command and the car
+           turns 9 to 15% less (docs/DESIGN.md 6). contype/conaffinity 0: a tyre
            touches the ground only through its explicit contact pair (mjcf_scenes/builder.py),
            whose softness and friction are the tyre model's. -->
       <geom type="ellipsoid" size="0.33 0.12 0.33" contype="0" conaffinity="0" condim="3"
