@@ -33,7 +33,7 @@ from hrl_mujoco.eval.doc_blocks import (
     replace_blocks,
     span,
 )
-from hrl_mujoco.eval.statistics import format_interval
+from hrl_mujoco.eval.statistics import format_interval, judge
 from hrl_mujoco.eval.table_report import check_claims
 
 # The markdown files that may hold blocks, as globs under the repository root.
@@ -42,7 +42,8 @@ DOCUMENTS = ("README.md", "docs/*.md", "results/**/*.md", "benchmarks/**/*.md")
 TABLE = "results/table/cells.json"
 SCENARIOS = "results/scenarios/cells.json"
 NO_ASSISTS = "results/scenarios/icy_no_assists/cells.json"
-TRANSFER = ("results/transfer/dense/cells.json", "results/transfer/icy/cells.json")
+TRANSFER_BY_PRESET = {p: f"results/transfer/{p}/cells.json" for p in ("dense", "icy")}
+TRANSFER = tuple(TRANSFER_BY_PRESET.values())
 MPC = ("results/mpc/slot-pid.json", "results/mpc/slot-mpc.json")
 BENCH_PAIR = ("results/mpc/bench.json", "results/mpc/bench_sample_period_0.05.json")
 BENCH_RUNS = tuple(f"results/mpc/bench_machine_b/run{k}.json" for k in range(1, 7))
@@ -289,7 +290,7 @@ def scenarios_rule(src: Sources) -> str:
 def transfer_trained(src: Sources) -> str:
     """docs/scenarios.md: hddqn-pid-lstm trained per preset and model, scored on every model."""
     out = []
-    for name, scenario in zip(TRANSFER, ("dense", "icy")):
+    for scenario, name in TRANSFER_BY_PRESET.items():
         rows = src.json(name)["rows"]
         for method, trained in (("slot-pid", "-"), ("hddqn-pid-lstm", "mujoco"),
                                 ("hddqn-pid-lstm", "kinematic")):
@@ -326,11 +327,9 @@ METRIC_NAMES = {"success_rate": "success %", "jerk_lat_rms": "lat. jerk RMS m/sÂ
 def transfer_comparisons(src: Sources) -> str:
     """docs/scenarios.md: the transfer study's differences judged on the seed means by the
     bootstrap and Welch's t-test, as Table I's claims are."""
-    from hrl_mujoco.eval.statistics import judge
-
     rows = []
     for scenario, what, a, b, metric, decimals in TRANSFER_COMPARISONS:
-        name = TRANSFER[("dense", "icy").index(scenario)]
+        name = TRANSFER_BY_PRESET[scenario]
         values = [_transfer_row(src.json(name)["rows"], m, scenario, t, e, name)["values"][metric]
                   for m, t, e in (a, b)]
         j = judge(*values)
