@@ -5,7 +5,15 @@ Importing the package registers the environments ``hrl_mujoco/LaneChange-v0`` (M
 ``hrl_mujoco/CommonRoad-v0`` (a CommonRoad scenario file, MultiDiscrete [3, 3]). It imports neither
 MuJoCo nor torch and loads no OpenGL library: rendering picks its backend when something is
 rendered (hrl_mujoco/envs/rendering.py).
+
+It holds torch's oneDNN kernels to AVX2 (hrl_mujoco/base/kernels.py: one seed, one training curve
+on every x86-64 machine with AVX2) unless ``HRL_MUJOCO_NATIVE_KERNELS=1`` is set or the caller
+set ``ONEDNN_MAX_CPU_ISA`` itself: import hrl_mujoco before running torch operations.
 """
+
+from hrl_mujoco.base.kernels import pin_kernels
+
+pin_kernels()  # before anything below can reach torch
 
 from importlib.metadata import PackageNotFoundError, version
 
@@ -34,4 +42,5 @@ if FLAT_ENV_ID not in gym.registry:
 if COMMONROAD_ENV_ID not in gym.registry:
     gym.register(COMMONROAD_ENV_ID, entry_point="hrl_mujoco.envs.commonroad.env:CommonRoadEnv")
 
-__all__ = ["COMMONROAD_ENV_ID", "ENV_ID", "FLAT_ENV_ID", "ScenarioConfig", "__version__"]
+__all__ = ["COMMONROAD_ENV_ID", "ENV_ID", "FLAT_ENV_ID", "ScenarioConfig", "__version__",
+           "pin_kernels"]

@@ -12,7 +12,8 @@ seconds since the command started and the CPU seconds spent since (user and syst
 process and of the worker processes it has waited for: on a shared machine the wall time
 counts other processes' share too), whether it continued earlier work, and the scenario flags
 it ran with (preset, file, every --set value). The machine's entry holds its vector
-instruction set (training curves follow it) and its 1-minute load
+instruction set, the torch kernel setting in force (hrl_mujoco/base/kernels.py: training curves
+follow it) and its 1-minute load
 average when the command started and when the record was made (other processes' share of the
 cores, which timings depend on). The command line calls ``begin`` once; a
 library caller that does not gets the interpreter's own argv and the time of import.
@@ -29,6 +30,8 @@ from functools import cache
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
+
+from hrl_mujoco.base.kernels import kernel_setting
 
 # The physics, the controllers' numerics (numpy, scipy through python-control, DAQP) and the
 # networks (torch); dm-control builds the scene's MJCF.
@@ -142,7 +145,7 @@ def provenance(resumed: bool | None = None,
     return {"command": command, "code_version": code_version(),
             "libraries": library_versions(RECORDED),
             "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count(),
-                        "simd": simd_level(),
+                        "simd": simd_level(), "kernels": kernel_setting(),
                         "load_average_1min": {"start": _run["load"], "end": _load()}},
             "wall_seconds": round(time.perf_counter() - _run["start"], 3),
             "cpu_seconds": round(_cpu() - _run["cpu"], 3),
