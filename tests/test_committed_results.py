@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from importlib.metadata import version
 from pathlib import Path
 
@@ -108,14 +109,14 @@ def test_a_run_recorded_before_the_defaults_changed_keeps_the_car_it_trained_wit
     assert ScenarioConfig().vehicle_params.tyre_model == "peak"
 
 
-def test_no_committed_result_records_a_path_of_the_machine_that_made_it():
-    import importlib.util
+# An absolute path under the roots a machine's folders sit in.
+MACHINE_PATH = re.compile(r"/(?:work|tmp|home)/[^\s\"'`,)]+")
 
-    spec = importlib.util.spec_from_file_location("relative_paths",
-                                                  ROOT / "results" / "relative_paths.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+
+def test_no_committed_result_records_a_path_of_the_machine_that_made_it():
     absolute = [str(p.relative_to(ROOT)) for p in sorted((ROOT / "results").rglob("*"))
                 if p.suffix in (".json", ".md", ".csv") and p.is_file()
-                and module.ABSOLUTE.search(p.read_text())]
-    assert absolute == []  # `python results/relative_paths.py` rewrites them
+                and MACHINE_PATH.search(p.read_text())]
+    # The writers record paths inside a study's folder or the working directory relatively:
+    # a study run from the repository root with its --out inside it records none.
+    assert absolute == []
