@@ -15,8 +15,6 @@ from hrl_mujoco.studies.blocks import BlockSpec, Sources, made_by, meets, wrap
 
 BENCH = "benchmarks/results/bench.json"
 TRAIN_BENCH = "benchmarks/results/train_bench_hddqn-pid-lstm_seed0.json"
-
-
 TYRE_ASSIST = "benchmarks/results/tyre_assist_cost.json"
 STEP_PROFILE = "benchmarks/results/step_profile.json"
 # The benchmarks' targets: (figure, at least / at most, bound).
