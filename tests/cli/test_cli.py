@@ -101,8 +101,8 @@ def test_a_recorded_command_names_paths_inside_the_working_directory_relatively(
         tmp_path, monkeypatch):
     import importlib
 
-    cli = importlib.import_module("hrl_mujoco.cli.main")
+    recording = importlib.import_module("hrl_mujoco.cli.recording")
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr(cli, "_argv", ["table", "--out", str(tmp_path / "grid"), "--seeds",
-                                       "2", "--report-only"])
-    assert cli._command() == "hrl-mujoco table --out grid --seeds 2"
+    monkeypatch.setattr(recording, "_argv", ["table", "--out", str(tmp_path / "grid"),
+                                             "--seeds", "2", "--report-only"])
+    assert recording.recorded_command() == "hrl-mujoco table --out grid --seeds 2"

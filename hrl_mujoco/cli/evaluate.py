@@ -1,0 +1,159 @@
+"""``hrl-mujoco evaluate`` and ``hrl-mujoco render``: a policy's seeded episodes, scored or
+filmed (on the lane change, or on CommonRoad scenario files with ``--scenario FILE.xml``)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any, Literal
+
+from hrl_mujoco.base.errors import UserError
+from hrl_mujoco.base.fields import arg
+from hrl_mujoco.base.files import check_writable, write_json
+from hrl_mujoco.base.provenance import provenance
+from hrl_mujoco.cli.arguments import NoiseArgs, ScenarioArgs
+from hrl_mujoco.cli.common import check_positive, print_json, scenario_config
+from hrl_mujoco.cli.scenario_files import file_config, is_scenario_file, scenario_paths
+from hrl_mujoco.envs.config import ScenarioConfig
+from hrl_mujoco.studies.summaries import evaluate_line, scenario_summary_line, summary_line
+
+
+@dataclasses.dataclass
+class EvaluateArgs(ScenarioArgs, NoiseArgs):
+    """Evaluate a policy over seeded episodes and print the Table I metrics."""
+
+    method: Literal["slot-pid", "slot-direct", "slot-mpc"] = arg(
+        "slot-pid", "rule policy to evaluate (without --checkpoint)")
+    checkpoint: str | None = arg(None, "a trained run folder (hrl-mujoco train --out DIR)")
+    policy: str | None = arg(None, "an outside policy: module:callable (observation -> action, "
+                                   "or an object with predict) or sb3:PATH.zip (Stable-Baselines3)")
+    episodes: int = arg(200, "number of evaluation episodes")
+    seed: int = arg(0, "seed of the first episode (episode k uses seed + k)")
+    json: str | None = arg(None, "the full metrics as JSON: to this file, or alone (--json) "
+                                 "on stdout instead of the summary line", const="-")
+    quiet: bool = arg(False, "no progress bar")
+    solutions: str | None = arg(None, "with --scenario FILE.xml: a folder for each episode's "
+                                      "driven trajectory as a CommonRoad solution file")
+    num_envs: int = arg(1, "episodes played at once, each worker process with its own env "
+                           "(the same metrics as one env)")
+
+
+@dataclasses.dataclass
+class RenderArgs(ScenarioArgs, NoiseArgs):
+    """Render rollout videos headless (MP4) with an episode plot (PNG) beside each."""
+
+    out: str | None = arg(None, "output video, FILE.mp4", required=True)
+    method: Literal["slot-pid", "slot-direct", "slot-mpc"] = arg(
+        "slot-pid", "rule policy to render (without --checkpoint)")
+    checkpoint: str | None = arg(None, "a trained run folder (hrl-mujoco train --out DIR)")
+    policy: str | None = arg(None, "an outside policy: module:callable (observation -> action, "
+                                   "or an object with predict) or sb3:PATH.zip (Stable-Baselines3)")
+    camera: Literal["chase", "top"] = arg("chase", "camera: chase (behind the ego) or top")
+    seed: int = arg(0, "seed of the first episode (episode k uses seed + k)")
+    episodes: int = arg(1, "episodes, one after the other in the video")
+    width: int = arg(640, "frame width in pixels")
+    height: int = arg(480, "frame height in pixels")
+    compare: str | None = arg(None, "comma-separated policies (rule methods or run folders) "
+                                    "rendered side by side on the same seed")
+    json: str | None = arg(None, "the summary (frames, plots, each episode's figures) as "
+                                 "JSON: to this file, or alone (--json) on stdout", const="-")
+    quiet: bool = arg(False, "no progress bar")
+
+
+def _json_file(path: str | None) -> str | None:
+    """A --json value naming a file (None: the flag alone, stdout, or no flag)."""
+    return None if path in (None, "-") else path
+
+
+def _scenario_policy(a: Any) -> tuple[str, Any, ScenarioConfig]:
+    """On scenario files: the CommonRoad rule (policy None), or the greedy policy of the run
+    in --checkpoint (trained on scenario files), with the scenario fields it runs with."""
+    if not a.checkpoint:
+        return "commonroad-rule", None, file_config(a)
+    from hrl_mujoco.agent.policies import load_policy
+
+    return load_policy(a.checkpoint, file_config(a), scenario_files=True)
+
+
+def cmd_evaluate(a: EvaluateArgs) -> int:
+    from hrl_mujoco.studies.evaluation import evaluate_policy
+
+    check_positive("episodes", a.episodes)
+    check_positive("num_envs", a.num_envs)
+    check_writable(_json_file(a.json))
+    if is_scenario_file(a.scenario):
+        if a.policy or a.method != "slot-pid" or a.noise_level():
+            raise UserError("--scenario FILE.xml runs the CommonRoad rule, or a run trained on "
+                            "scenario files with --checkpoint DIR: leave out --method, "
+                            "--policy and the noise flags")
+        if a.num_envs != 1:
+            raise UserError("--scenario FILE.xml plays its episodes in one env: leave out "
+                            "--num-envs")
+        from hrl_mujoco.studies.commonroad_study import evaluate_scenarios
+
+        if a.solutions is not None:
+            folder = Path(a.solutions)
+            if folder.exists() and not folder.is_dir():
+                raise UserError(f"--solutions {folder}: not a folder")
+            check_writable(folder / "solution.xml" if folder.is_dir() else folder)
+        label, policy, config = _scenario_policy(a)
+        metrics = evaluate_scenarios(scenario_paths(a.scenario), a.episodes, a.seed,
+                                     config, progress=not a.quiet, policy=policy,
+                                     label=label, solutions=a.solutions)
+        line = scenario_summary_line(metrics)
+    else:
+        if a.solutions is not None:
+            raise UserError("--solutions needs --scenario FILE.xml (CommonRoad scenario files)")
+        metrics = evaluate_policy(a.policy or a.checkpoint or a.method, a.episodes, a.seed,
+                                  scenario_config(a), progress=not a.quiet, num_envs=a.num_envs)
+        line = summary_line(metrics)
+    metrics["provenance"] = provenance()
+    if a.json == "-":
+        print_json(metrics)
+        return 0
+    if a.json:
+        write_json(a.json, metrics)
+    print(evaluate_line(line, a.json))
+    return 0
+
+
+def cmd_render(a: RenderArgs) -> int:
+    from hrl_mujoco.studies.videos import render_video
+
+    out = Path(a.out)  # type: ignore[arg-type]
+    if out.suffix.lower() != ".mp4":
+        raise UserError(f"--out must end in .mp4, got '{a.out}'")
+    check_writable(out)
+    check_positive("episodes", a.episodes)
+    check_writable(_json_file(a.json))
+    if is_scenario_file(a.scenario):
+        if a.policy or a.compare or a.method != "slot-pid":
+            raise UserError("--scenario FILE.xml renders the CommonRoad rule, or a run "
+                            "trained on scenario files with --checkpoint DIR: leave out "
+                            "--method, --policy and --compare")
+        from hrl_mujoco.studies.commonroad_study import render_scenarios
+
+        _, policy, config = _scenario_policy(a)
+        print_json(render_scenarios(out, scenario_paths(a.scenario), config,
+                                     camera=a.camera, width=a.width, height=a.height,
+                                     seed=a.seed, episodes=a.episodes, policy=policy))
+        return 0
+    specs = ([s.strip() for s in a.compare.split(",")] if a.compare
+             else [a.policy or a.checkpoint or a.method])
+    if any(not s for s in specs):
+        raise UserError(f"--compare has an empty entry: '{a.compare}'")
+    summary = render_video(out, specs, scenario_config(a), camera=a.camera, width=a.width,
+                           height=a.height, seed=a.seed, episodes=a.episodes,
+                           progress=not a.quiet)
+    summary["provenance"] = provenance()
+    if a.json == "-":
+        print_json(summary)
+        return 0
+    if a.json:
+        write_json(a.json, summary)
+    print(f"wrote {summary['video']}: {summary['frames']} frames at {summary['fps']:g} fps "
+          f"({summary['frames'] / summary['fps']:.1f} s)")
+    for episode, plot in zip(summary["episodes"], summary["plots"]):
+        print(f"  {episode['policy']}, seed {episode['seed']}: {episode['termination']} after "
+              f"{episode['sim_seconds']:.1f} s simulated; episode plot {plot}")
+    return 0

@@ -1,0 +1,46 @@
+"""``hrl-mujoco train``: train a (hierarchical) Double DQN agent on the lane change or on
+CommonRoad scenario files, and checkpoint it (its arguments: TrainArgs, in
+hrl_mujoco/cli/arguments.py beside the scenario flags it shares)."""
+
+from __future__ import annotations
+
+import sys
+
+from hrl_mujoco.base.errors import UserError
+from hrl_mujoco.cli.arguments import TrainArgs
+from hrl_mujoco.cli.common import print_json
+from hrl_mujoco.cli.scenario_files import file_config, is_scenario_file, scenario_paths
+
+
+def cmd_train(a: TrainArgs) -> int:
+    from hrl_mujoco.agent.training import train
+
+    if a.noise_std is not None and not a.noise_std >= 0.0:
+        raise UserError(f"--noise-std must be >= 0, got {a.noise_std!r}")
+    files = is_scenario_file(a.scenario)
+    config = file_config(a) if files else a.scenario_config()
+    if not a.quiet:
+        from hrl_mujoco.studies.pipeline import training_note
+
+        note = training_note(a.warmup_episodes)
+        if files:
+            note = note.replace("the slot rule", "the CommonRoad rule").replace(
+                "success", "success (goal)", 1)
+        print(f"train: {note}", file=sys.stderr)
+    try:
+        if files:
+            from hrl_mujoco.agent.scenario_training import train_scenarios
+
+            summary = train_scenarios(a.train_config(), scenario_paths(a.scenario), config,
+                                      a.noise_level())
+        else:
+            from hrl_mujoco.envs.scenarios import parse_set
+
+            summary = train(a.train_config(), config, a.noise_level(),
+                            user_fields=parse_set(a.set or []))
+    except KeyboardInterrupt as exc:  # the checkpoint is saved; training said where
+        return 128 + getattr(exc, "signum", 2)  # 130 for SIGINT, 143 for SIGTERM
+    print_json(summary)
+    print(f"score the agent without exploration: hrl-mujoco evaluate --checkpoint {a.out}",
+          file=sys.stderr)
+    return 0
