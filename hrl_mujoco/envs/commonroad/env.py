@@ -35,14 +35,16 @@ is reached at the first time step inside it), ``collision`` (a MuJoCo contact wi
 ``off_road`` (a footprint corner outside the lanelets' union), ``loss_of_control`` (the
 config's sideslip bound, when set), ``physics`` (a MuJoCo fault), or ``timeout`` at the goal's
 last time step.
+
+The env's concerns lie in their own modules, joined here: planning.py (a decision's
+waypoints, the ego's lanelet), neighbours.py (the recorded vehicles around the ego, criticality),
+observation.py, endings.py (the events and the goal), records.py and replay.py.
 """
 
 from __future__ import annotations
 
-import copy
 import math
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -53,32 +55,30 @@ import shapely
 from hrl_mujoco.controllers.curved_path import FrenetPath
 from hrl_mujoco.controllers.gains import load_gains
 from hrl_mujoco.controllers.mpc import MPCTracker
-from hrl_mujoco.controllers.tracking import LanePath, WaypointTracker
+from hrl_mujoco.controllers.tracking import WaypointTracker
+from hrl_mujoco.envs.commonroad.endings import EpisodeEndings
 from hrl_mujoco.envs.commonroad.lanes import Polyline
+from hrl_mujoco.envs.commonroad.neighbours import Neighbours
+from hrl_mujoco.envs.commonroad.observation import OBS_SIZE, Observation
+from hrl_mujoco.envs.commonroad.planning import LanePlanning, smooth_heading
 from hrl_mujoco.envs.commonroad.reader import (
     CommonRoadScenario,
     heading_error,
     read_scenario,
     scenario_files,
 )
+from hrl_mujoco.envs.commonroad.records import DrivenState, TrackingFigures
+from hrl_mujoco.envs.commonroad.replay import make_replay
 from hrl_mujoco.envs.commonroad.traffic import LaneTraffic
 from hrl_mujoco.envs.config import ScenarioConfig
 from hrl_mujoco.envs.control import MPCControl, gains_file, gains_path
 from hrl_mujoco.envs.scenarios import scenario_fields
-from hrl_mujoco.envs.task import sideslip
 from hrl_mujoco.sim.network_reduced import NetworkReducedPhysics, network_physics
 from hrl_mujoco.sim.physics import EgoState
 from hrl_mujoco.sim.road_network import NetworkPhysics, NetworkSceneSpec, ObstacleReplay
 
-OBS_SIZE = 39
-ABSENT_GAP = 100.0  # m
-SEARCH_RANGE = 100.0  # m, vehicles farther along a lane are not observed
-FOLLOW_CHOICES = (2.0, 0.0, -2.0)  # m/s added to the speed: faster, keep, slower
-FOLLOW_TIME, FOLLOW_MIN = 1.0, 5.0  # s, m: the follow waypoint's distance
-CHANGE_CHOICES = ((2.0, 10.0), (2.5, 12.0), (3.0, 14.0))  # (s ahead, at least m): sharp..wide
-STEP_SLACK = 1.0  # s past the waypoint's planned time that a step may last
-MAX_SPEED = 45.0  # m/s, the highest target speed
-MAX_HEIGHT_CHANGE = 0.5  # m
+__all__ = ["OBS_SIZE", "CommonRoadEnv", "DrivenState", "smooth_heading"]
+
 START_DRAWS = 20  # tries of a perturbed start before the file's own start is taken
 # The MPC's steering bias estimate (CommonRoadEnv._estimate_steer_bias).
 STEER_BIAS_TIME, STEER_BIAS_SPEED, STEER_BIAS_MAX = 0.5, 2.0, 0.1  # s, m/s, rad
@@ -88,35 +88,8 @@ STEER_BIAS_TIME, STEER_BIAS_SPEED, STEER_BIAS_MAX = 0.5, 2.0, 0.1  # s, m/s, rad
 MPC_LATERAL_ACCEL = 4.0  # m/s^2
 
 
-@dataclass(frozen=True)
-class DrivenState:
-    """The ego at one of the file's time steps: position of the centre of gravity [m], yaw
-    [rad], longitudinal and lateral speed of the centre of mass in the car frame [m/s], yaw
-    rate [rad/s], the front wheels' mean steering angle [rad]."""
 
-    time_step: int
-    x: float
-    y: float
-    yaw: float
-    speed: float
-    lateral_speed: float
-    yaw_rate: float
-    steer: float
-
-
-@dataclass
-class _Step:
-    """The sub-trajectory of one step, in the frame of ``lane`` (its centre-line polyline)."""
-
-    lane: Polyline
-    lanelet: int
-    path: LanePath
-    end_s: float
-    time_bound: float
-    target_speed: float
-
-
-class CommonRoadEnv(gym.Env):
+class CommonRoadEnv(EpisodeEndings, LanePlanning, Neighbours, Observation, gym.Env):
     """A CommonRoad scenario (or one drawn per episode from several) on MuJoCo physics."""
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "rgb_array_list"],
@@ -386,310 +359,6 @@ class CommonRoadEnv(gym.Env):
             renderer.close()
         self._renderers = {}
 
-    # --- planning ---------------------------------------------------------------------------
-    def adjacent(self, side: str) -> int | None:
-        """The same-direction lanelet beside the ego's on ``side`` ('left' or 'right')."""
-        ll = self.scenario.network.lanelets[self.lanelet]
-        return ll.left_same if side == "left" else ll.right_same
-
-    def _plan(self, option: int, choice: int, ego: EgoState) -> _Step:
-        net = self.scenario.network
-        target = self.lanelet
-        if option in (1, 2):
-            side = self.adjacent("left" if option == 1 else "right")
-            if side is not None and side in net.lanelets:
-                target = side
-            else:
-                option = 0
-        lane = self.lane if target == self.lanelet else net.lane_polyline(target)
-        s, d = lane.project(ego.x, ego.y)
-        if option == 0:
-            speed = min(max(ego.speed + FOLLOW_CHOICES[choice], 0.0), MAX_SPEED)
-            dist = max(FOLLOW_MIN, FOLLOW_TIME * speed)
-            end_s = s + dist
-            path = LanePath(s, d, s + min(dist, max(FOLLOW_MIN, 2.0 * ego.speed)), 0.0)
-            bound = FOLLOW_TIME
-        else:
-            seconds, least = CHANGE_CHOICES[choice]
-            speed = min(max(self.tracker.speed_ref.value, 0.0), MAX_SPEED)
-            dist = max(least, seconds * max(ego.speed, 1.0))
-            end_s = s + dist
-            path = LanePath(s, d, end_s, 0.0)
-            bound = seconds + STEP_SLACK
-        return _Step(lane, target, path, end_s, bound, speed)
-
-    def lanelet_at(self, x: float, y: float, yaw: float, prefer: int | None = None) -> int:
-        """The lanelet under (x, y) whose direction is nearest ``yaw``; ``prefer`` where it is
-        one of them; else the nearest centre line."""
-        net = self.scenario.network
-        point = shapely.Point(x, y)
-        best, best_err = None, math.inf
-        for k in net.lanelets:
-            poly = self._polygon(k)
-            if not poly.contains(point):
-                continue
-            line = self._line(k, "center")
-            s, _ = line.project(x, y)
-            err = abs(heading_error(yaw, line.heading(s)))
-            if k == prefer and err < 0.8:
-                return k
-            if err < best_err:
-                best, best_err = k, err
-        if best is not None:
-            return best
-        return min(net.lanelets, key=lambda k: abs(self._line(k, "center").project(x, y)[1]))
-
-    def _line(self, k: int, bound: str) -> Polyline:
-        """A new Polyline of lanelet ``k``'s ``bound`` ('center', 'left' or 'right'), copied
-        from one built once per scenario."""
-        key = (self.index, k, bound)
-        line = self._lines.get(key)
-        if line is None:
-            line = self._lines[key] = Polyline(getattr(self.scenario.network.lanelets[k], bound))
-        return copy.copy(line)
-
-    def _polygon(self, k: int) -> shapely.Geometry:
-        cache = self.scenario.__dict__.setdefault("_polygons", {})
-        if k not in cache:
-            ll = self.scenario.network.lanelets[k]
-            cache[k] = shapely.Polygon(np.concatenate([ll.left, ll.right[::-1]])).buffer(0.01)
-            shapely.prepare(cache[k])
-        return cache[k]
-
-    # --- events and measures ----------------------------------------------------------------
-    def _corners(self, ego: EgoState) -> np.ndarray:
-        hx, hy = self.physics.ego_half_extents
-        c, s = math.cos(ego.yaw), math.sin(ego.yaw)
-        local = self._footprint.get((hx, hy))
-        if local is None:
-            local = self._footprint[(hx, hy)] = np.array([[hx, hy], [hx, -hy], [-hx, hy],
-                                                          [-hx, -hy]])
-        return np.array([ego.x, ego.y]) + local @ np.array([[c, s], [-s, c]])
-
-    def _events(self, ego: EgoState, t_before: float) -> str | None:
-        phys, cfg = self.physics, self.config
-        if (phys.time < t_before or not math.isfinite(ego.x + ego.y + ego.speed)
-                or abs(phys.ego_height() - self._ride_height) > MAX_HEIGHT_CHANGE
-                or phys.diverged()):
-            return "physics"
-        if phys.ego_obstacle_contact() is not None:
-            return "collision"
-        corners = self._corners(ego)
-        if not shapely.contains_xy(self.scenario.road, corners[:, 0], corners[:, 1]).all():
-            return "off_road"
-        bound = cfg.task.loss_of_control_sideslip
-        if bound > 0.0 and abs(sideslip(ego, self.vehicle.b)) > bound:
-            return "loss_of_control"
-        if self._at_file_step():  # at the file's time steps, as commonroad-crime
-            self._criticality(ego)
-            if self.goal_reached(ego):
-                return "goal"
-        return None
-
-    def _at_file_step(self) -> bool:
-        steps = self.physics.time / self.scenario.dt
-        return abs(steps - round(steps)) < 1e-6
-
-    def _driven_state(self, ego: EgoState) -> DrivenState:
-        return DrivenState(self.time_step(), ego.x, ego.y, ego.yaw, ego.speed, ego.lateral_speed,
-                           ego.yaw_rate, self.physics.steer_angle())
-
-    def time_step(self) -> int:
-        """The file's time step of the current simulated time."""
-        sc = self.scenario
-        return sc.start.time_step + round(self.physics.time / sc.dt)
-
-    def goal_reached(self, ego: EgoState) -> bool:
-        """CommonRoad's goal semantics (GoalRegion.is_reached) on the ego's state now: some
-        goal state whose every given interval (time step, position, orientation, velocity)
-        holds; a goal with only a time interval is reached at the first time step inside it
-        (after the start). Checked at the file's time steps, where CommonRoad's trajectories
-        have their states."""
-        from commonroad.scenario.state import CustomState
-
-        areas = self.scenario.goal_areas
-        step = self.time_step()
-        # Cheap necessary conditions first (is_reached copies the state and the goal): some
-        # goal state's time and velocity intervals and position hold.
-        point = None
-        for k, goal_state in enumerate(self.scenario.goal.state_list):
-            ts = getattr(goal_state, "time_step", None)
-            if ts is not None and not (float(getattr(ts, "start", ts)) <= step
-                                       <= float(getattr(ts, "end", ts))):
-                continue
-            v = getattr(goal_state, "velocity", None)
-            if v is not None and hasattr(v, "start") and not (
-                    float(v.start) <= ego.speed <= float(v.end)):
-                continue
-            if areas is not None:
-                point = point or shapely.Point(ego.x, ego.y)
-                if not areas[k].contains(point):
-                    continue
-            break
-        else:
-            return False
-        state = CustomState(position=np.array([ego.x, ego.y]), orientation=ego.yaw,
-                            velocity=ego.speed, time_step=self.time_step())
-        return bool(self.scenario.goal.is_reached(state))
-
-    def _track_comfort(self, ego: EgoState) -> None:
-        dt = self.config.control.control_period
-        accel = (ego.speed - self._speed_prev) / dt
-        if self._accel_prev is not None:
-            jerk = (accel - self._accel_prev) / dt
-            self.jerk_sq += jerk * jerk
-            self.jerk_n += 1
-        self._accel_prev, self._speed_prev = accel, ego.speed
-
-    def _criticality(self, ego: EgoState) -> None:
-        """Time headway and time to collision to the leader in the ego's lane (the nearest
-        vehicle ahead within half a lane of its centre line), at the file's time steps: THW =
-        gap / v_ego, TTC = gap / (v_ego - v_leader) while closing; gap bumper to bumper along
-        the lane, speeds along it."""
-        leader = self.neighbours(ego, self.lane)[0]
-        if leader is None:
-            return
-        gap, _, rel_speed = leader
-        if ego.speed > 0.1:
-            self.min_thw = min(self.min_thw, max(gap, 0.0) / ego.speed)
-        if rel_speed < -1e-6:
-            self.min_ttc = min(self.min_ttc, max(gap, 0.0) / -rel_speed)
-
-    def obstacle_states(self) -> tuple[np.ndarray, ...]:
-        """x, y [m], yaw [rad] and speed [m/s] of the obstacles present now (their replay),
-        and the mask of those present among all."""
-        r = self.physics.replay
-        k = min(self.physics.step_index, r.steps - 1)
-        present = r.present[k]
-        speeds = self._replay_speeds()[k]
-        return r.x[k][present], r.y[k][present], r.yaw[k][present], speeds[present], present
-
-    def _replay_speeds(self) -> np.ndarray:
-        cache = self.__dict__.setdefault("_speed_tables", {})
-        if self.index not in cache:
-            cache[self.index] = replay_speeds(self.scenario, self.config.vehicle.physics_dt,
-                                              self.physics.replay.steps)
-        return cache[self.index]
-
-    def neighbours(self, ego: EgoState, lane: Polyline | None
-                   ) -> tuple[tuple[float, float, float] | None, tuple[float, float, float] | None]:
-        """(ahead, behind) in ``lane``: (gap [m], offset from the lane centre [m], speed
-        relative to the ego's [m/s]) of the nearest vehicle within half a lane width. A lane
-        of ``LaneNetwork.lane_polyline`` takes the obstacles' projections kept per lanelet
-        and replay row (``LaneTraffic``); the figures are those of ``neighbours_reference``."""
-        if lane is None:
-            return None, None
-        if lane.lanelet is None:
-            return self.neighbours_reference(ego, lane)
-        r = self.physics.replay
-        k = min(self.physics.step_index, r.steps - 1)
-        key = (self.index, k, ego.x, ego.y)
-        if self._near_key != key:
-            near = r.present[k] & (np.hypot(r.x[k] - ego.x, r.y[k] - ego.y)
-                                   < SEARCH_RANGE + 10.0)
-            self._near_key, self._near = key, (near, bool(near.any()))
-        near, any_near = self._near
-        if not any_near:
-            return None, None
-        s_e, _ = lane.project(ego.x, ego.y)
-        c = self._lane_traffic().row(lane.lanelet, k)
-        if not c.count:
-            return None, None
-        half_e = self.physics.ego_half_extents[0]
-        ahead = behind = None
-        best_ahead = best_behind = math.inf
-        # The obstacles' order and a strict '<' keep the first of equal distances (argmin's).
-        for i, close in zip(c.positions, near[c.index].tolist()):
-            if not close:
-                continue
-            rel = c.s[i] - s_e
-            if 0.0 < rel < SEARCH_RANGE:
-                if abs(rel) < best_ahead:
-                    best_ahead, ahead = abs(rel), (i, rel)
-            elif -SEARCH_RANGE < rel <= 0.0 and abs(rel) < best_behind:
-                best_behind, behind = abs(rel), (i, rel)
-        out = []
-        for found in (ahead, behind):
-            if found is None:
-                out.append(None)
-                continue
-            i, rel = found
-            gap = abs(rel) - half_e - 0.5 * c.length[i]
-            out.append((gap, c.d[i], c.along[i] - ego.speed))
-        return out[0], out[1]
-
-    def _lane_traffic(self) -> LaneTraffic:
-        if self.index not in self._traffic:
-            cfg = self.config
-            stride = max(1, round(cfg.control.control_period / cfg.vehicle.physics_dt))
-            self._traffic[self.index] = LaneTraffic(self.scenario.network, self.physics.replay,
-                                                    self._replay_speeds(), self._lengths(),
-                                                    stride)
-        return self._traffic[self.index]
-
-    def neighbours_reference(self, ego: EgoState, lane: Polyline
-                             ) -> tuple[tuple[float, float, float] | None,
-                                        tuple[float, float, float] | None]:
-        """``neighbours`` from the obstacles' states now, every obstacle projected afresh."""
-        x, y, yaw, speed, present = self.obstacle_states()
-        lengths = self._lengths()[present]
-        near = np.hypot(x - ego.x, y - ego.y) < SEARCH_RANGE + 10.0
-        x, y, yaw, speed, lengths = x[near], y[near], yaw[near], speed[near], lengths[near]
-        if len(x) == 0:
-            return None, None
-        s_e, _ = lane.project(ego.x, ego.y)
-        s, d = lane.project_many(np.stack([x, y], axis=1))
-        inside = np.abs(d) < 1.75
-        rel = s - s_e
-        half_e = self.physics.ego_half_extents[0]
-        gap = np.abs(rel) - half_e - 0.5 * lengths
-        lane_heading = lane.headings(s)
-        along = speed * np.cos(yaw - lane_heading)
-        out = []
-        for mask in (inside & (rel > 0) & (rel < SEARCH_RANGE),
-                     inside & (rel <= 0) & (rel > -SEARCH_RANGE)):
-            if not mask.any():
-                out.append(None)
-                continue
-            j = np.flatnonzero(mask)[np.argmin(np.abs(rel[mask]))]
-            out.append((float(gap[j]), float(d[j]), float(along[j] - ego.speed)))
-        return out[0], out[1]
-
-    def _lengths(self) -> np.ndarray:
-        return np.array([o.length for o in self.scenario.obstacles])
-
-    # --- observation and info ---------------------------------------------------------------
-    def _observe(self, ego: EgoState) -> np.ndarray:
-        sc, net = self.scenario, self.scenario.network
-        lane = self.lane
-        s, d = lane.project(ego.x, ego.y)
-        obs = np.zeros(OBS_SIZE, dtype=np.float64)
-        obs[0], obs[1], obs[2] = ego.speed, self._last_accel, ego.yaw_rate
-        obs[3], obs[4] = d, heading_error(ego.yaw, lane.heading(s))
-        obs[5:8] = [lane.curvature(s + a) for a in (10.0, 25.0, 50.0)]
-        for k, side in ((8, "left"), (9, "right")):
-            bound = self._line(net.outermost(self.lanelet, side), side)
-            obs[k] = abs(bound.project(ego.x, ego.y)[1])
-        if sc.goal_centre is not None:
-            gx, gy = sc.goal_centre
-            obs[10] = math.hypot(gx - ego.x, gy - ego.y)
-            obs[11] = heading_error(math.atan2(gy - ego.y, gx - ego.x), ego.yaw)
-            obs[12] = 1.0
-        lanes = []
-        for j, side in ((13, "left"), (14, "right")):
-            k = self.adjacent(side)
-            obs[j] = float(k is not None and k in net.lanelets)
-        left, right = self.adjacent("left"), self.adjacent("right")
-        for k in (left, self.lanelet, right):
-            lanes.append(None if k is None or k not in net.lanelets
-                         else lane if k == self.lanelet else net.lane_polyline(k))
-        i = 15
-        for ln in lanes:
-            for car in self.neighbours(ego, ln):
-                obs[i:i + 4] = (ABSENT_GAP, 0.0, 0.0, 0.0) if car is None else (*car, 1.0)
-                i += 4
-        return obs.astype(np.float32)
-
     def _info(self, ego: EgoState) -> dict[str, Any]:
         return {"scenario_id": self.scenario.scenario_id, "termination": self.termination,
                 "time_step": self.time_step(), "lanelet": self.lanelet,
@@ -719,62 +388,3 @@ class CommonRoadEnv(gym.Env):
                 "mpc_solve_ms": [1e3 * s for s in t.solve_seconds],
                 "mpc_solve_cpu_ms": [1e3 * s for s in t.solve_cpu_seconds]}
 
-
-def smooth_heading(lane: Polyline, s: float) -> float:
-    """The centre line's heading [rad] at ``s``, linear between the segments' midpoints (so
-    its rate is the vertex curvature Polyline.kappa), each segment's own beyond the first and
-    last midpoints."""
-    mid = lane.s[:-1] + 0.5 * lane.seg_len
-    i = int(np.searchsorted(mid, s, side="right")) - 1
-    if i < 0 or i >= len(mid) - 1:
-        return float(lane.heading_seg[min(max(i, 0), len(mid) - 1)])
-    w = (s - mid[i]) / (mid[i + 1] - mid[i])
-    turn = heading_error(float(lane.heading_seg[i + 1]), float(lane.heading_seg[i]))
-    return float(lane.heading_seg[i]) + w * turn
-
-
-class TrackingFigures:
-    """Lateral tracking over an episode's control periods: the offset from the followed
-    lane's centre line in lane-following steps (peak and RMS, m), and the distance from the
-    planned path (offset less the path's at the same arc length) in every step (peak, m)."""
-
-    def __init__(self) -> None:
-        self.peak_follow, self.sq_follow, self.n_follow, self.peak_path = 0.0, 0.0, 0, 0.0
-
-    def add(self, offset: float, path_error: float, follow: bool) -> None:
-        if follow:
-            self.peak_follow = max(self.peak_follow, abs(offset))
-            self.sq_follow += offset * offset
-            self.n_follow += 1
-        self.peak_path = max(self.peak_path, abs(path_error))
-
-    def record(self) -> dict[str, float | None]:
-        rms = math.sqrt(self.sq_follow / self.n_follow) if self.n_follow else None
-        return {"peak_offset_follow_m": self.peak_follow if self.n_follow else None,
-                "rms_offset_follow_m": rms, "peak_path_error_m": self.peak_path}
-
-
-def make_replay(sc: CommonRoadScenario, physics_dt: float, margin: float = 2.0) -> ObstacleReplay:
-    """Every obstacle's pose at every physics step from 0 to the time limit plus ``margin`` s."""
-    steps = math.ceil((sc.time_limit + margin) / physics_dt) + 2
-    at = np.arange(steps) * physics_dt
-    n = len(sc.obstacles)
-    x, y, yaw = np.zeros((steps, n)), np.zeros((steps, n)), np.zeros((steps, n))
-    present = np.zeros((steps, n), dtype=bool)
-    from hrl_mujoco.sim.road_network import sample_trajectory
-
-    for j, o in enumerate(sc.obstacles):
-        if o.static:
-            x[:, j], y[:, j], yaw[:, j], present[:, j] = o.x[0], o.y[0], o.yaw[0], True
-            continue
-        x[:, j], y[:, j], yaw[:, j], present[:, j] = sample_trajectory(o.times, o.x, o.y, o.yaw, at)
-    return ObstacleReplay(x, y, yaw, present)
-
-
-def replay_speeds(sc: CommonRoadScenario, physics_dt: float, steps: int) -> np.ndarray:
-    """The obstacles' recorded speeds [m/s] interpolated at every physics step."""
-    at = np.arange(steps) * physics_dt
-    out = np.zeros((steps, len(sc.obstacles)))
-    for j, o in enumerate(sc.obstacles):
-        out[:, j] = o.speed[0] if len(o.times) == 1 else np.interp(at, o.times, o.speed)
-    return out
