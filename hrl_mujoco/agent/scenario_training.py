@@ -4,8 +4,8 @@
 The env is ``ScenarioTaskEnv`` (hrl_mujoco/envs/commonroad/task.py): the files' episodes with
 the scenario-file rewards; each training episode's env seed (``episode_seed``) draws its file.
 The agent's option count is the env's (3: follow, change left, change right) and its input the
-39-value observation, scaled by ``OBS_SCALE``. The warm-start episodes act with the CommonRoad
-rule (hrl_mujoco/agent/commonroad_rule.py); ``--demo-margin`` / ``--pretrain-updates`` learn
+observation (``OBS_SIZE`` values), scaled by ``OBS_SCALE``. The warm-start episodes act with the
+CommonRoad rule (hrl_mujoco/agent/commonroad_rule.py); ``--demo-margin`` / ``--pretrain-updates`` learn
 from them as DQfD does, as for the lane-change methods. Checkpoints, ``--resume`` and
 progress.csv are the lane-change training's; config.json and the checkpoint also hold
 ``scenario_files`` and ``scenario_ids``, and a resume must name the same files.
@@ -47,6 +47,16 @@ class CommonRoadRulePolicy:
 
     def __call__(self, obs: np.ndarray) -> tuple[int, int]:
         return commonroad_rule(self.env)
+
+
+def check_checkpoint_observation(checkpoint: str, obs_size: int) -> None:
+    """A run trained on scenario files whose observation size is not the env's, refused in one
+    line (UserError): its networks' input is another observation."""
+    from hrl_mujoco.envs.commonroad.observation import OBS_SIZE
+
+    if obs_size != OBS_SIZE:
+        raise UserError(f"checkpoint {checkpoint} was trained on observations of {obs_size} "
+                        f"values; this env gives {OBS_SIZE}: train again")
 
 
 def check_scenario_training(a: TrainConfig, config: ScenarioConfig, noise_std: float) -> None:

@@ -56,6 +56,8 @@ class EvaluateArgs(ScenarioArgs, NoiseArgs):
                                       "driven trajectory as a CommonRoad solution file")
     num_envs: int = arg(1, "episodes played at once, each worker process with its own env "
                            "(the same metrics as one env)")
+    strict: bool = arg(False, "with --scenario FOLDER or a list: stop at the first file that "
+                              "cannot be used (exit 2) instead of skipping it")
 
 
 @dataclasses.dataclass
@@ -322,8 +324,11 @@ def _scenario_policy(a: Any) -> tuple[str, Any, ScenarioConfig]:
     if not a.checkpoint:
         return "commonroad-rule", None, file_config(a)
     from hrl_mujoco.agent.policies import load_policy
+    from hrl_mujoco.agent.scenario_training import check_checkpoint_observation
 
-    return load_policy(a.checkpoint, file_config(a), scenario_files=True)
+    label, policy, config = load_policy(a.checkpoint, file_config(a), scenario_files=True)
+    check_checkpoint_observation(a.checkpoint, policy.obs_size)
+    return label, policy, config
 
 
 def cmd_evaluate(a: EvaluateArgs) -> int:
@@ -350,7 +355,7 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
         label, policy, config = _scenario_policy(a)
         metrics = evaluate_scenarios(scenario_paths(a.scenario), a.episodes, a.seed,
                                      config, progress=not a.quiet, policy=policy,
-                                     label=label, solutions=a.solutions)
+                                     label=label, solutions=a.solutions, strict=a.strict)
         line = scenario_summary_line(metrics)
     else:
         if a.solutions is not None:

@@ -1,5 +1,5 @@
-"""``--scenario`` naming CommonRoad scenario files (a .xml file, a folder of them, or a
-comma-separated list) rather than a preset or a fields file."""
+"""``--scenario`` naming CommonRoad scenario files (a .xml or .xml.gz file, a folder of them, or
+a comma-separated list) rather than a preset or a fields file."""
 
 from __future__ import annotations
 
@@ -7,12 +7,14 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
+from hrl_mujoco.envs.commonroad.names import is_scenario_name
 from hrl_mujoco.envs.config import ScenarioConfig
 
 
 def is_scenario_file(spec: str) -> bool:
+    """Whether ``spec`` names scenario files: .xml or .xml.gz files or folders, comma-separated."""
     parts = [p for p in spec.split(",") if p]
-    return bool(parts) and all(p.lower().endswith(".xml") or Path(p).is_dir() for p in parts)
+    return bool(parts) and all(is_scenario_name(p) or Path(p).is_dir() for p in parts)
 
 
 def scenario_paths(spec: str) -> list[str]:

@@ -58,14 +58,17 @@ def run_episode(env: CommonRoadEnv, seed: int, policy: Any = None) -> dict[str, 
 def evaluate_scenarios(scenario: str | Path | list, episodes: int, seed: int,
                        config: ScenarioConfig, progress: bool = True, policy: Any = None,
                        label: str = "commonroad-rule",
-                       solutions: str | Path | None = None) -> dict[str, Any]:
+                       solutions: str | Path | None = None,
+                       strict: bool = False) -> dict[str, Any]:
     """The rule (or ``policy``, named ``label``) on scenario files: episode k uses seed
     ``seed + k`` (which draws its file). Each episode's driven trajectory is checked for
     CommonRoad's KS and ST models where commonroad_dc imports, and written as a solution file
-    into ``solutions`` when given (hrl_mujoco/studies/commonroad_solution.py)."""
+    into ``solutions`` when given (hrl_mujoco/studies/commonroad_solution.py). A file of a
+    folder or list that cannot be used is skipped and listed in ``skipped`` ({file, reason});
+    ``strict`` raises ScenarioFileError at the first instead."""
     if episodes <= 0:
         raise ValueError(f"episodes must be > 0, got {episodes}")
-    env = CommonRoadEnv(scenario=scenario, config=config)
+    env = CommonRoadEnv(scenario=scenario, config=config, strict=strict)
     modules, why_not = feasibility_checker()
     start = time.perf_counter()
     records = []
@@ -87,6 +90,7 @@ def evaluate_scenarios(scenario: str | Path | list, episodes: int, seed: int,
             "mean_episode_seconds": sum(r["time_s"] for r in records) / n,
             "wall_seconds": wall, "seed": seed,
             "scenario_files": [str(p) for p in env.files],
+            "skipped": [{"file": str(path), "reason": reason} for path, reason in env.skipped],
             "dynamics": config.vehicle.dynamics, "vehicle": config.vehicle.name,
             "gains_file": env.gains_file,
             "controller": config.control.controller, **tracking_summary(records, solves),

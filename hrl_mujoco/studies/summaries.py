@@ -28,11 +28,18 @@ def evaluate_line(line: str, json_file: str | None = None) -> str:
                    "; every figure: --json [FILE]")
 
 
+def skipped_note(metrics: dict[str, Any]) -> str:
+    """'(N skipped) ' where files of the folder or list could not be used, else ''."""
+    n = len(metrics.get("skipped", []))
+    return f"({n} skipped: cannot be used) " if n else ""
+
+
 def scenario_summary_line(metrics: dict[str, Any]) -> str:
     """evaluate's one line for scenario files: how the episodes ended."""
     return (f"{metrics['method']}: goal {metrics['goal_rate']:.1f}%, collision "
             f"{metrics['collision_rate']:.1f}%, off road {metrics['off_road_rate']:.1f}%, "
             f"loss of control {metrics['loss_of_control_rate']:.1f}% over "
             f"{metrics['episodes']} episodes of {len(metrics['scenario_files'])} file(s) "
+            f"{skipped_note(metrics)}"
             f"({seed_range(metrics['seed'], metrics['episodes'])}) in "
             f"{metrics['wall_seconds']:.0f} s")

@@ -13,7 +13,7 @@ import numpy as np
 import shapely
 
 from hrl_mujoco.envs.commonroad.records import DrivenState
-from hrl_mujoco.envs.task import sideslip
+from hrl_mujoco.envs.task import SIDESLIP_MIN_SPEED, sideslip
 from hrl_mujoco.sim.physics import EgoState
 
 MAX_HEIGHT_CHANGE = 0.5  # m
@@ -43,8 +43,12 @@ class EpisodeEndings:
         corners = self._corners(ego)
         if not shapely.contains_xy(self.scenario.road, corners[:, 0], corners[:, 1]).all():
             return "off_road"
+        # The sideslip bound judges a moving car only, as the lane-change task does: at rest the
+        # angle atan2(v_y, v_x) of speeds of a few mm/s is noise (an ego starting at 0 m/s
+        # would otherwise end at its first control period).
         bound = cfg.task.loss_of_control_sideslip
-        if bound > 0.0 and abs(sideslip(ego, self.vehicle.b)) > bound:
+        if (bound > 0.0 and math.hypot(ego.speed, ego.lateral_speed) > SIDESLIP_MIN_SPEED
+                and abs(sideslip(ego, self.vehicle.b)) > bound):
             return "loss_of_control"
         if self._at_file_step():  # at the file's time steps, as commonroad-crime
             self._criticality(ego)

@@ -63,6 +63,7 @@ from hrl_mujoco.envs.commonroad.observation import OBS_SIZE, Observation
 from hrl_mujoco.envs.commonroad.planning import LanePlanning, smooth_heading
 from hrl_mujoco.envs.commonroad.reader import (
     CommonRoadScenario,
+    ScenarioFileError,
     heading_error,
     read_scenario,
     scenario_files,
@@ -98,13 +99,16 @@ class CommonRoadEnv(EpisodeEndings, LanePlanning, Neighbours, Observation, gym.E
     def __init__(self, scenario: str | Path | list | None = None,
                  config: ScenarioConfig | None = None, preset: str | None = None,
                  render_mode: str | None = None, camera: str = "chase", width: int = 640,
-                 height: int = 480, **overrides: Any):
+                 height: int = 480, strict: bool = False, **overrides: Any):
         """``scenario``: a CommonRoad .xml file, a folder of them or a list; each episode
         draws one with the env's seeded generator. ``config`` / ``preset`` and the keywords:
         the testbed's scenario fields (vehicle, tyre friction, control period, gains ...).
         ``render_mode`` 'rgb_array' (render() gives the current frame) or 'rgb_array_list'
         (the frames since the last render(), one per control period), with ``camera`` 'chase'
-        (behind the ego, turning with it) or 'top' and the frame size in pixels."""
+        (behind the ego, turning with it) or 'top' and the frame size in pixels. A file of a
+        folder or list that cannot be used (read, or its scene built) is skipped with a warning
+        naming it and its reason, and kept in ``skipped`` as (path, reason); ``strict`` raises
+        ScenarioFileError at the first such file instead, as does a single file."""
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r} is not one of "
                              f"{', '.join(self.metadata['render_modes'])}")
@@ -120,19 +124,18 @@ class CommonRoadEnv(EpisodeEndings, LanePlanning, Neighbours, Observation, gym.E
         if config is None:
             config = ScenarioConfig.from_overrides(**(scenario_fields(preset) if preset else {}))
         self.config = cfg = config.replace(**overrides)
-        self.files = scenario_files(scenario)
-        self.scenarios = [read_scenario(f) for f in self.files]
+        self.vehicle = cfg.vehicle_params
+        self._physics: dict[int, NetworkPhysics | NetworkReducedPhysics] = {}
+        self.files, self.scenarios, self.skipped = self._usable(scenario_files(scenario), strict)
         for sc in self.scenarios:
             if sc.ignored:
                 warnings.warn(f"scenario file {sc.path}: not modelled, ignored: "
                               f"{'; '.join(sc.ignored)}", stacklevel=2)
-        self.vehicle = cfg.vehicle_params
         self.gains_file = gains_file(cfg)
         self.gains = load_gains(gains_path(cfg))
         # The MPC (built once: its terminal costs take a moment), or None for the PID pair.
         self._mpc = (MPCControl(cfg, self.gains).tracker if cfg.control.controller == "mpc"
                      else None)
-        self._physics: dict[int, NetworkPhysics | NetworkReducedPhysics] = {}
         self._replays: dict[int, ObstacleReplay] = {}
         self._traffic: dict[int, LaneTraffic] = {}
         self._lines: dict[tuple[int, int, str], Polyline] = {}
@@ -149,15 +152,49 @@ class CommonRoadEnv(EpisodeEndings, LanePlanning, Neighbours, Observation, gym.E
         self._done = True
 
     # --- building ---------------------------------------------------------------------------
-    def _physics_for(self, i: int) -> NetworkPhysics | NetworkReducedPhysics:
-        if i not in self._physics:
-            sc, cfg = self.scenarios[i], self.config
-            spec = NetworkSceneSpec(sc.lanelets, sc.obstacle_geometry(), cfg.vehicle.physics_dt,
-                                    self.vehicle.car_spec())
+    def _usable(self, files: list[Path], strict: bool
+                ) -> tuple[list[Path], list[CommonRoadScenario], list[tuple[Path, str]]]:
+        """The files that can be read and whose scene builds, their scenarios, and the others
+        with their reasons (ScenarioFileError at the first with ``strict`` or a single file,
+        or where none is left). The first usable file's scene is kept (the env starts on it);
+        the others' are built to check them and built again when an episode draws them."""
+        usable, scenarios, skipped = [], [], []
+        for path in files:
+            try:
+                sc = read_scenario(path)
+                phys = self._build_physics(sc)
+            except ScenarioFileError as exc:
+                if strict or len(files) == 1:
+                    raise
+                warnings.warn(f"{exc}: skipped", stacklevel=3)
+                skipped.append((path, str(exc)))
+                continue
+            if not scenarios:
+                self._physics[0] = phys
+            usable.append(path)
+            scenarios.append(sc)
+        if not scenarios:
+            raise ScenarioFileError(f"none of the {len(files)} scenario files can be used "
+                                    f"(the first: {skipped[0][1]})")
+        return usable, scenarios, skipped
+
+    def _build_physics(self, sc: CommonRoadScenario) -> NetworkPhysics | NetworkReducedPhysics:
+        cfg = self.config
+        spec = NetworkSceneSpec(sc.lanelets, sc.obstacle_geometry(), cfg.vehicle.physics_dt,
+                                self.vehicle.car_spec())
+        try:
             phys = network_physics(spec, self.vehicle, cfg.control.control_period,
                                    cfg.vehicle.dynamics)
-            phys.set_conditions(cfg.vehicle.tyre_friction)
-            self._physics[i] = phys
+        except ValueError as exc:  # MuJoCo's compiler on a scene it refuses
+            reason = " ".join(str(exc).split())
+            raise ScenarioFileError(f"scenario file {sc.path}: its scene cannot be built "
+                                    f"({reason})") from None
+        phys.set_conditions(cfg.vehicle.tyre_friction)
+        return phys
+
+    def _physics_for(self, i: int) -> NetworkPhysics | NetworkReducedPhysics:
+        if i not in self._physics:
+            self._physics[i] = self._build_physics(self.scenarios[i])
         return self._physics[i]
 
     def _replay_for(self, i: int) -> ObstacleReplay:

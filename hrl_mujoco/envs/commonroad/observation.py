@@ -13,7 +13,7 @@ import numpy as np
 from hrl_mujoco.envs.commonroad.reader import heading_error
 from hrl_mujoco.sim.physics import EgoState
 
-OBS_SIZE = 39
+OBS_SIZE = 41
 ABSENT_GAP = 100.0  # m
 
 
@@ -50,5 +50,14 @@ class Observation:
             for car in self.neighbours(ego, ln):
                 obs[i:i + 4] = (ABSENT_GAP, 0.0, 0.0, 0.0) if car is None else (*car, 1.0)
                 i += 4
+        obs[39:41] = self.goal_window_left()
         return obs.astype(np.float32)
 
+    def goal_window_left(self) -> tuple[float, float]:
+        """Seconds from now to the goal's time window's start and to its end, neither below 0:
+        the window is the goal states' earliest start and latest end; a goal without a time
+        interval is open from the start to the episode's last time step (its horizon)."""
+        sc = self.scenario
+        start, end = sc.goal_window or (sc.start.time_step, sc.last_time_step)
+        now = self.time_step()
+        return max(start - now, 0) * sc.dt, max(end - now, 0) * sc.dt

@@ -11,6 +11,7 @@ top-level ``CommonRoadFileReader`` also imports the protobuf reader, which needs
 
 from __future__ import annotations
 
+import gzip
 import logging
 import math
 from dataclasses import dataclass, field
@@ -22,6 +23,7 @@ import shapely
 from shapely.ops import unary_union
 
 from hrl_mujoco.envs.commonroad.lanes import LaneletInfo, LaneNetwork
+from hrl_mujoco.envs.commonroad.names import is_scenario_name
 from hrl_mujoco.envs.commonroad.trajectories import (
     States,
     keep_first_states,
@@ -29,6 +31,16 @@ from hrl_mujoco.envs.commonroad.trajectories import (
     tree_reader,
 )
 from hrl_mujoco.sim.road_network import LaneletGeometry, ObstacleGeometry
+
+# The drivable area is the union of the lanelet polygons closed morphologically (grown by
+# ROAD_CLOSING, then shrunk by it): adjacent lanelets of real networks leave gaps and slivers of
+# a few cm between their polygons inside junctions, which a car driving across them has not
+# left the road by. A gap narrower than twice ROAD_CLOSING (1 m) is filled; the outer boundary
+# and wider holes (traffic islands) stay where they are.
+ROAD_CLOSING = 0.5  # m
+# The episode's horizon where neither the goal's time intervals nor the obstacles' recorded
+# states give one (a goal without a time interval among static obstacles only).
+DEFAULT_HORIZON = 20.0  # s
 
 
 class ScenarioFileError(ValueError):
@@ -73,15 +85,16 @@ class CommonRoadScenario:
     start: StartState
     goal: object  # commonroad.planning.goal.GoalRegion (``is_reached`` is its semantics)
     goal_centre: tuple[float, float] | None  # m, the goal position's centre, if it has one
-    last_time_step: int  # the goal's latest time step
+    last_time_step: int  # the episode's last: the goal's latest, else horizon() of the file
     goal_areas: list | None = None  # the goal states' position shapes (shapely), if all have one
+    goal_window: tuple[int, int] | None = None  # time steps: the goal's earliest start, latest end
     ignored: list[str] = field(default_factory=list)
     planning_problem_id: int = 0  # the driven planning problem's id
     benchmark_id: object = None  # commonroad.common.common_scenario.ScenarioID of the file
 
     @property
     def time_limit(self) -> float:
-        """Seconds from the start to the goal's last time step."""
+        """Seconds from the start to the episode's last time step (``last_time_step``)."""
         return (self.last_time_step - self.start.time_step) * self.dt
 
     def obstacle_geometry(self) -> tuple[ObstacleGeometry, ...]:
@@ -141,9 +154,7 @@ def _obstacle(o, t0: int, dt: float, static: bool,
               recorded: States | None = None) -> RecordedObstacle:
     """``recorded``: the trajectory's states read from the XML (trajectories.py), in place of
     commonroad-io's."""
-    shape = o.obstacle_shape
-    length = float(getattr(shape, "length", 0.0) or 2.0 * getattr(shape, "radius", 0.0))
-    width = float(getattr(shape, "width", 0.0) or 2.0 * getattr(shape, "radius", 0.0))
+    length, width, offset = _footprint(o.obstacle_shape)
     states = [o.initial_state]
     if not static and recorded is None:
         traj = getattr(o.prediction, "trajectory", None)
@@ -154,6 +165,8 @@ def _obstacle(o, t0: int, dt: float, static: bool,
             for s in states]
     if not static and recorded is not None:
         rows += recorded
+    if offset is not None:
+        rows = [_shifted(r, offset) for r in rows]
     steps = np.array([r[0] for r in rows])
     order = np.argsort(steps, kind="stable")
     rows = [rows[i] for i in order]
@@ -165,6 +178,57 @@ def _obstacle(o, t0: int, dt: float, static: bool,
                             times, pos[:, 0], pos[:, 1], yaw, speed)
 
 
+def _footprint(shape) -> tuple[float, float, tuple[float, float, float] | None]:
+    """An obstacle shape's box: length and width [m], and for a shape without them (a polygon
+    or a shape group, in the obstacle's frame) the pose (dx, dy, dyaw) of its smallest enclosing
+    rectangle in that frame (None for a rectangle or circle, centred on the state)."""
+    length = float(getattr(shape, "length", 0.0) or 2.0 * getattr(shape, "radius", 0.0) or 0.0)
+    width = float(getattr(shape, "width", 0.0) or 2.0 * getattr(shape, "radius", 0.0) or 0.0)
+    if length > 0.0 and width > 0.0:
+        return length, width, None
+    geom = getattr(shape, "shapely_object", None)
+    if geom is None or geom.is_empty:
+        return length, width, None
+    box = np.asarray(geom.minimum_rotated_rectangle.exterior.coords)[:4]
+    sides = np.diff(np.concatenate([box, box[:1]]), axis=0)
+    lengths = np.linalg.norm(sides, axis=1)
+    long = int(np.argmax(lengths[:2]))
+    yaw = math.atan2(sides[long, 1], sides[long, 0])
+    centre = box.mean(axis=0)
+    return float(lengths[long]), float(lengths[1 - long]), (float(centre[0]), float(centre[1]),
+                                                            yaw)
+
+
+def _shifted(row: tuple, offset: tuple[float, float, float]) -> tuple:
+    """A state row (time step, x, y, yaw, speed) moved to the footprint box's centre."""
+    step, x, y, yaw, speed = row
+    dx, dy, dyaw = offset
+    c, s = math.cos(yaw), math.sin(yaw)
+    return step, x + c * dx - s * dy, y + s * dx + c * dy, yaw + dyaw, speed
+
+
+def _open_tree(path: Path) -> ElementTree.ElementTree:
+    """The file's XML tree; a .gz file is read through gzip."""
+    if path.suffix.lower() == ".gz":
+        with gzip.open(path, "rb") as f:
+            return ElementTree.parse(f)
+    return ElementTree.parse(path)
+
+
+def horizon(goal_window: tuple[int, int] | None, obstacles: list[RecordedObstacle],
+            t0: int, dt: float) -> int:
+    """The episode's last time step: the goal's latest time step where every goal state has a
+    time interval; else (a goal that may be reached at any time) the later of that and the
+    obstacles' last recorded time step; with neither after the start, DEFAULT_HORIZON s."""
+    if goal_window is not None:
+        return goal_window[1]
+    recorded = max((t0 + round(float(o.times[-1]) / dt) for o in obstacles if not o.static),
+                   default=t0)
+    if recorded > t0:
+        return recorded
+    return t0 + max(1, round(DEFAULT_HORIZON / dt))
+
+
 def read_scenario(path: str | Path) -> CommonRoadScenario:
     """The scenario and its first planning problem; ScenarioFileError on a file that cannot
     be used."""
@@ -172,10 +236,12 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
     if not path.is_file():
         raise _fail(path, "no such file")
     try:
-        tree = ElementTree.parse(path)
+        tree = _open_tree(path)
         root = tree.getroot()
     except ElementTree.ParseError as exc:
         raise _fail(path, f"malformed XML ({exc})") from None
+    except (OSError, EOFError) as exc:  # gzip: not a gzip file, truncated
+        raise _fail(path, f"cannot be read ({exc})") from None
     if root.tag != "commonRoad":
         raise _fail(path, f"not a CommonRoad file (root element <{root.tag}>)")
     from commonroad import SUPPORTED_COMMONROAD_VERSIONS
@@ -225,6 +291,9 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
     set_based = 0
     for o in scenario.static_obstacles:
         obstacles.append(_obstacle(o, t0, dt, static=True))
+    for o in obstacles:
+        if not (o.length > 0.0 and o.width > 0.0):
+            raise _fail(path, f"obstacle {o.id} has a shape without an area")
     people = 0
     for o in scenario.dynamic_obstacles:
         if o.prediction is not None and getattr(o.prediction, "trajectory", None) is None:
@@ -236,6 +305,8 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
         if recorded is not None and getattr(o.prediction, "trajectory", None) is not None:
             states = recorded[int(o.obstacle_id)]
         obstacles.append(_obstacle(o, t0, dt, static=False, recorded=states))
+        if not (obstacles[-1].length > 0.0 and obstacles[-1].width > 0.0):
+            raise _fail(path, f"obstacle {o.obstacle_id} has a shape without an area")
     if set_based:
         ignored.append(f"{set_based} obstacle(s) with set-based predictions")
     if people:
@@ -252,8 +323,7 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
             tuple(ll.successor or ()), tuple(ll.predecessor or ()),
             ll.adj_left if ll.adj_left_same_direction else None,
             ll.adj_right if ll.adj_right_same_direction else None)
-    road = unary_union([p.buffer(0.05) for p in polygons])
-    shapely.prepare(road)
+    road = drivable_area(polygons)
 
     pos = _position(start_state.position)
     start = StartState(float(pos[0]), float(pos[1]),
@@ -267,11 +337,12 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
     goal = problem.goal
     goal_lanelets: set[int] = set()
     centres, areas = [], []
-    last = t0
+    starts, ends = [], []
     for k, state in enumerate(goal.state_list):
         ts = getattr(state, "time_step", None)
         if ts is not None:
-            last = max(last, int(getattr(ts, "end", ts)))
+            starts.append(int(getattr(ts, "start", ts)))
+            ends.append(int(getattr(ts, "end", ts)))
         shape = getattr(state, "position", None)
         if shape is not None:
             geom = shape.shapely_object
@@ -283,20 +354,33 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
                     goal_lanelets.add(ll.lanelet_id)
         lanelets_of_goal = goal.lanelets_of_goal_position or {}
         goal_lanelets.update(lanelets_of_goal.get(k, []))
-    if last <= t0:
-        raise _fail(path, "the goal has no time interval after the start")
+    # Every goal state with a time interval: the goal's window; one without: no time bound.
+    window = (min(starts), max(ends)) if len(ends) == len(goal.state_list) else None
+    if window is not None and window[1] <= t0:
+        raise _fail(path, "the goal's time interval ends before the start")
+    last = horizon(window, obstacles, t0, dt)
     centre = (float(np.mean([c[0] for c in centres])), float(np.mean([c[1] for c in centres]))) \
         if centres else None
     scenario_id = str(scenario.scenario_id)
     return CommonRoadScenario(path, scenario_id, dt, tuple(geometry),
                               LaneNetwork(infos, goal_lanelets), road, obstacles, start, goal,
                               centre, last, areas if len(areas) == len(goal.state_list) else None,
-                              ignored, int(problem.planning_problem_id), scenario.scenario_id)
+                              window, ignored, int(problem.planning_problem_id),
+                              scenario.scenario_id)
+
+
+def drivable_area(polygons: list) -> shapely.Geometry:
+    """The union of the lanelet polygons (each grown by 5 cm, the tolerance of the polygons'
+    shared edges) closed by ROAD_CLOSING, prepared for point queries."""
+    union = unary_union([p.buffer(0.05) for p in polygons])
+    road = union.buffer(ROAD_CLOSING).buffer(-ROAD_CLOSING).union(union)
+    shapely.prepare(road)
+    return road
 
 
 def scenario_files(spec: str | Path | list) -> list[Path]:
-    """The files a scenario argument names: one .xml file, a folder's .xml files (sorted), or
-    a list of either."""
+    """The files a scenario argument names: one .xml (or .xml.gz) file, a folder's such files
+    (sorted), or a list of either."""
     if isinstance(spec, (list, tuple)):
         out = []
         for s in spec:
@@ -304,12 +388,12 @@ def scenario_files(spec: str | Path | list) -> list[Path]:
         return out
     p = Path(spec)
     if p.is_dir():
-        files = sorted(p.glob("*.xml"))
+        files = sorted(f for f in p.iterdir() if f.is_file() and is_scenario_name(f.name))
         if not files:
-            raise ScenarioFileError(f"scenario folder {p}: no .xml files")
+            raise ScenarioFileError(f"scenario folder {p}: no .xml or .xml.gz files")
         return files
-    if p.suffix.lower() != ".xml":
-        raise ScenarioFileError(f"scenario {p}: not a .xml file or a folder")
+    if not is_scenario_name(p.name):
+        raise ScenarioFileError(f"scenario {p}: not a .xml or .xml.gz file or a folder")
     return [p]
 
 

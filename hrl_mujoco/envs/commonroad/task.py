@@ -39,9 +39,10 @@ PLANNER_TERMS = ("time", "comfort", "collision", "off_road", "loss_of_control")
 # Scale of each observation value for the networks' input (the observation divided by it):
 # speed, acceleration, yaw rate, lane offset, heading error, three curvatures, two edge
 # distances, goal distance and direction, goal flag, two lane flags, then per (lane, side)
-# gap, offset, relative speed, presence.
+# gap, offset, relative speed, presence, then the time to the goal window's start and end.
 OBS_SCALE = np.array([30.0, 5.0, 0.5, 2.0, 0.5, 0.05, 0.05, 0.05, 10.0, 10.0, 200.0, math.pi,
-                      1.0, 1.0, 1.0] + [100.0, 2.0, 10.0, 1.0] * 6, dtype=np.float64)
+                      1.0, 1.0, 1.0] + [100.0, 2.0, 10.0, 1.0] * 6 + [10.0, 10.0],
+                     dtype=np.float64)
 assert len(OBS_SCALE) == OBS_SIZE
 
 
@@ -124,5 +125,5 @@ class ScenarioTaskEnv(CommonRoadEnv):
 
 
 def obs_scale() -> np.ndarray:
-    """The networks' input scale for the 39-value observation (a copy)."""
+    """The networks' input scale for the observation (OBS_SIZE values; a copy)."""
     return OBS_SCALE.copy()
