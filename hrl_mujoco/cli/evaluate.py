@@ -73,7 +73,6 @@ def _scenario_policy(a: Any) -> tuple[str, Any, ScenarioConfig]:
     if not a.checkpoint:
         return "commonroad-rule", None, file_config(a)
     from hrl_mujoco.agent.policies import load_policy
-
     from hrl_mujoco.agent.scenario_training import check_checkpoint_observation
 
     label, policy, config = load_policy(a.checkpoint, file_config(a), scenario_files=True)
