@@ -44,10 +44,12 @@ exact without a matrix exponential per stage. Terminal costs are discrete Riccat
 grid of speeds (solved when first needed, then interpolated).
 
 Each sample period is two QPs, each condensed to its N inputs (the states eliminated through
-the dynamics, see HorizonQP) and solved from scratch with DAQP, a dual active-set solver for
-small dense QPs (benchmarks/mpc_solvers.py measures the choice against OSQP, Clarabel and
-python-control's own nonlinear MPC on the same problems). The longitudinal QP's matrices never
-change, so its condensed Hessian and constraint rows are computed once.
+the dynamics, see HorizonQP in controllers/mpc_qp.py) and solved from scratch with DAQP, a dual
+active-set solver for small dense QPs (benchmarks/mpc_solvers.py measures the choice against
+OSQP, Clarabel and python-control's own nonlinear MPC on the same problems). The longitudinal
+QP's matrices never change, so its condensed Hessian and constraint rows are computed once.
+The identified plants (SpeedModel, SteeringModel) and their small simulator (IdentifiedCar)
+are in controllers/mpc_models.py; every name stays importable from here.
 """
 
 from __future__ import annotations
@@ -55,15 +57,19 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import control as ct
-import daqp
 import numpy as np
 
 from .curved_path import FrenetPath
+from .mpc_models import (  # noqa: F401  (IdentifiedCar, models_from_provenance: callers')
+    IdentifiedCar,
+    SpeedModel,
+    SteeringModel,
+    models_from_provenance,
+)
+from .mpc_qp import DAQP_OPTIMAL, DAQP_SETTINGS, DAQP_STATUS, HorizonQP  # noqa: F401  (DAQP_*)
 from .tracking import HOLD_SPEED, LanePath, SpeedReference
 
 EY, EPSI, DEFF, STEER = range(4)  # lateral states
@@ -74,89 +80,6 @@ SPEED, ACCEL = range(2)  # longitudinal states
 # states can hardly be steered (none at 0 m/s: no Riccati solution), and the terminal cost of
 # 0.5 m/s stands for slower ones.
 TERMINAL_SPEED_MIN, TERMINAL_SPEED_RATIO, TERMINAL_SPEEDS = 0.5, 1.2, 24
-
-# DAQP (ours): its default tolerances (primal 1e-6, far below what the commands need: 1e-4 rad
-# of steer), and a cap on iterations so that a hard problem ends in a fallback rather than a
-# late command (the QPs here take 1 to 10).
-DAQP_SETTINGS: dict[str, Any] = {"iter_limit": 1000}
-DAQP_OPTIMAL = 1
-DAQP_STATUS = {1: "solved", 2: "solved with soft constraints", -1: "infeasible", -2: "cycling",
-               -3: "unbounded", -4: "iteration limit", -5: "non-convex",
-               -6: "overdetermined initial working set", -7: "time limit", -8: "unsupported"}
-
-
-@dataclass(frozen=True)
-class SpeedModel:
-    """The identified speed loop (FOPDT, controllers/identification.py) as the gains file's
-    ``provenance.speed_model_median`` holds it, with the brake's own gain:
-
-        v'(t) = (K (throttle(t - theta) - u0) - (v(t) - y0)) / tau - brake_gain brake(t)
-
-    K in (m/s) per unit pedal, tau in s, u0 the pedal that held the speed y0 [m/s] in the
-    experiments; the pedal is in [-1, 1], positive throttle, negative brake. Assumed here:
-
-    - the pedal acts at once (the identified dead time is 5 ms, a tenth of a period);
-    - above zero pedal the identified model holds: about 3.1 m/s^2 per unit throttle, less
-      the drag term (v - y0) / tau;
-    - below it the brake acts at ``brake_gain`` [m/s^2 per unit brake], the vehicle's brake
-      torque over wheel radius and mass (13 m/s^2 for today's car), not the identified K:
-      tune-pid's brake steps (-0.1 from the hold pedal of about 0.08) mostly release the
-      throttle and reach only 0.02 of brake, so the fit does not see the brake's gain; with
-      the fitted gain on the brake the car braked 2.5 times harder than planned (measured:
-      10 m/s^3 jerk spikes where the plan had 2.6).
-
-    The MPC plans accelerations and turns them into a pedal with ``pedal``."""
-
-    K: float  # (m/s) per unit pedal
-    tau: float  # s
-    u0: float  # pedal
-    y0: float  # m/s
-    brake_gain: float  # m/s^2 per unit brake pedal
-
-    def pedal(self, accel: float, speed: float) -> float:
-        """The pedal whose model acceleration at ``speed`` [m/s] is ``accel`` [m/s^2]."""
-        throttle = self.u0 + (self.tau * accel + speed - self.y0) / self.K
-        if throttle >= 0.0:
-            return throttle
-        return (accel - self.accel(0.0, speed)) / self.brake_gain  # below coasting: brake
-
-    def accel(self, pedal: float, speed: float) -> float:
-        """The model acceleration [m/s^2] of a pedal at ``speed`` [m/s]."""
-        coast = (self.K * (max(pedal, 0.0) - self.u0) - (speed - self.y0)) / self.tau
-        return coast + self.brake_gain * min(pedal, 0.0)
-
-
-@dataclass(frozen=True)
-class SteeringModel:
-    """The identified steering (``provenance.steering_model_median``): a lag tau [s] after a
-    dead time theta [s], then a kinematic bicycle of wheelbase L [m]. ``cg_to_rear`` [m] is
-    the vehicle's own (not identified): where the CG sits sets its side-slip."""
-
-    L: float
-    tau: float
-    theta: float
-    cg_to_rear: float
-
-
-def models_from_provenance(provenance: Mapping[str, Any], cg_to_rear: float,
-                           brake_gain: float) -> tuple[SpeedModel, SteeringModel]:
-    """The two identified plants from a gains file's provenance (ValueError if absent), with
-    the vehicle's CG to rear axle [m] and brake gain [m/s^2 per unit brake]."""
-    try:
-        s, d = provenance["speed_model_median"], provenance["steering_model_median"]
-        speed = SpeedModel(float(s["K"]), float(s["tau"]), float(s["u0"]), float(s["y0"]),
-                           float(brake_gain))
-        steering = SteeringModel(float(d["L"]), float(d["tau"]), float(d["theta"]),
-                                 float(cg_to_rear))
-    except (KeyError, TypeError, ValueError):
-        raise ValueError("the gains file's provenance has no identified speed_model_median (K, "
-                         "tau, u0, y0) and steering_model_median (L, tau, theta), which the "
-                         "MPC is built from: use a gains file that hrl-mujoco tune-pid "
-                         "wrote") from None
-    if not (speed.K > 0 and speed.tau > 0 and speed.brake_gain > 0 and steering.L > 0
-            and steering.tau >= 0 and steering.theta >= 0 and steering.tau + steering.theta > 0):
-        raise ValueError(f"identified models out of range for the MPC: {speed}, {steering}")
-    return speed, steering
 
 
 @dataclass(frozen=True)
@@ -211,125 +134,6 @@ class _Clock:
 
 def wrap_angle(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-class HorizonQP:
-    """One MPC problem over N stages, condensed to its inputs and solved with DAQP:
-
-        min  sum_{k=1..N} 1/2 (x_k - r_k)' W_k (x_k - r_k) + sum_{k=0..N-1} 1/2 u_k' R u_k
-        s.t. x_{k+1} = A_k x_k + B_k u_k + c_k  (x_0 given),
-             lower <= x_k[i] <= upper for the bounded states i, and the same for every input,
-
-    W_k = Q before the last stage and the terminal cost at it. Condensing: the stacked states
-    X = [x_1 .. x_N] = S U + X_free, found by running the dynamics forward once for every
-    input's unit move and once from x_0 with the affine terms (see _propagate); then the QP is
-    in the N nu inputs alone: Hessian H = S' W_bar S + R_bar, linear cost
-    f = S' W_bar (X_free - r), and the state bounds are rows of S. ``fixed``: (A, B, terminal)
-    of a time-invariant problem, whose S, H and constraint rows are then computed once.
-    """
-
-    def __init__(self, steps: int, Q: np.ndarray, R: np.ndarray,
-                 state_bounds: Mapping[int, tuple[float, float]],
-                 input_bounds: Sequence[tuple[float, float]],
-                 fixed: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None):
-        N, nx, nu = steps, Q.shape[0], R.shape[0]
-        self.steps, self.nx, self.nu = N, nx, nu
-        n_u = N * nu
-        self._n_u = n_u
-        # What enters each stage, for every input's unit move and (last column) for the free
-        # response: B_k in input k's columns at stage k + 1; x_0, then the c_k, in the last.
-        self._inputs = np.zeros((N + 1, nx, n_u + 1))
-        k, i, j = np.meshgrid(np.arange(N), np.arange(nx), np.arange(nu), indexing="ij")
-        self._b_at = (((k + 1) * nx + i) * (n_u + 1) + k * nu + j).ravel()
-        self._weights = np.zeros((N * nx, N * nx))  # W_bar, its terminal block set per solve
-        for k in range(N - 1):
-            self._weights[k * nx:(k + 1) * nx, k * nx:(k + 1) * nx] = Q
-        self._terminal_block = slice((N - 1) * nx, N * nx)
-        self._input_weights = np.kron(np.eye(N), R)  # R_bar
-        # Bounds: the inputs' first (DAQP's simple bounds), then the bounded states' rows.
-        self._bounded = np.array([k * nx + i for i in state_bounds for k in range(N)], dtype=int)
-        self._state_lower = np.repeat([lo for lo, _ in state_bounds.values()], N).astype(float)
-        self._state_upper = np.repeat([hi for _, hi in state_bounds.values()], N).astype(float)
-        self._lower = np.concatenate([np.tile([lo for lo, _ in input_bounds], N),
-                                      self._state_lower])
-        self._upper = np.concatenate([np.tile([hi for _, hi in input_bounds], N),
-                                      self._state_upper])
-        self._free_map: np.ndarray | None = None
-        if fixed is not None:
-            A, B, terminal = fixed
-            A = np.broadcast_to(A, (N, nx, nx))
-            self._inputs.ravel()[self._b_at] = np.broadcast_to(B, (N, nx, nu)).ravel()
-            S = _propagate(A, self._inputs)[1:, :, :n_u].reshape(N * nx, n_u)
-            self._fixed_states, self._fixed_hessian = S, self._hessian(S, terminal)
-            self._fixed_rows = np.ascontiguousarray(S[self._bounded])
-            # The free response is linear in (x_0, c_0 .. c_{N-1}): its matrix, once.
-            unit = np.eye((N + 1) * nx).reshape(N + 1, nx, (N + 1) * nx)
-            self._free_map = _propagate(A, unit)[1:].reshape(N * nx, (N + 1) * nx)
-        self.objective = math.nan  # DAQP's objective of the last solve (without the constant)
-        self._problem: tuple[np.ndarray, ...] | None = None  # see problem()
-
-    def _hessian(self, S: np.ndarray, terminal: np.ndarray) -> np.ndarray:
-        """H = S' W_bar S + R_bar, with ``terminal`` as W_N; keeps S' W_bar for f."""
-        self._weights[self._terminal_block, self._terminal_block] = terminal
-        self._s_weighted = S.T @ self._weights
-        return self._s_weighted @ S + self._input_weights
-
-    def solve(self, x0: np.ndarray, c: np.ndarray, x_ref: np.ndarray,
-              A: np.ndarray | None = None, B: np.ndarray | None = None,
-              terminal: np.ndarray | None = None,
-              state_bounds: tuple[np.ndarray, np.ndarray] | None = None
-              ) -> tuple[str, np.ndarray | None, np.ndarray | None]:
-        """(status, states x_1..x_N (N, nx), inputs (N, nu)) from ``x0``, the affine terms
-        ``c`` (N, nx) and the references ``x_ref`` (N, nx) of x_1..x_N; a time-varying problem
-        also takes A (N, nx, nx), B (N, nx, nu) and the terminal cost (nx, nx). The solution
-        is None unless DAQP found the optimum. ``state_bounds``: (lower, upper) of the bounded
-        states for this solve (each stage of each, in the constructor's order), in place of
-        the constructor's."""
-        N, nx, n_u = self.steps, self.nx, self._n_u
-        if self._free_map is not None:
-            free = self._free_map @ np.concatenate((x0, c.ravel()))
-            S, H, rows = self._fixed_states, self._fixed_hessian, self._fixed_rows
-        else:
-            assert A is not None and B is not None and terminal is not None
-            inputs = self._inputs
-            inputs.ravel()[self._b_at] = B.ravel()
-            inputs[0, :, n_u], inputs[1:, :, n_u] = x0, c
-            condensed = _propagate(A, inputs)[1:].reshape(N * nx, n_u + 1)
-            S, free = condensed[:, :n_u], condensed[:, n_u]
-            H = self._hessian(S, terminal)
-            rows = S[self._bounded]
-        f = self._s_weighted @ (free - x_ref.ravel())
-        free_bounded = free[self._bounded]
-        state_lower, state_upper = (state_bounds if state_bounds is not None
-                                    else (self._state_lower, self._state_upper))
-        np.subtract(state_lower, free_bounded, out=self._lower[n_u:])
-        np.subtract(state_upper, free_bounded, out=self._upper[n_u:])
-        self._problem = (H, f, rows, self._lower, self._upper)
-        u, self.objective, flag, _ = daqp.solve(H, f, rows, self._upper, self._lower,
-                                                **DAQP_SETTINGS)
-        status = DAQP_STATUS.get(flag, f"DAQP exit flag {flag}")
-        if flag != DAQP_OPTIMAL:
-            return status, None, None
-        X = S @ u + free
-        return status, X.reshape(self.steps, nx), u.reshape(self.steps, self.nu)
-
-    def problem(self) -> tuple[np.ndarray, ...]:
-        """(H, f, G, lower, upper) of the QP as last solved, min 1/2 z'Hz + f'z s.t.
-        lower[:n] <= z <= upper[:n] (n = N nu) and lower[n:] <= G z <= upper[n:], copies: the
-        same problem for another solver (benchmarks/mpc_solvers.py)."""
-        assert self._problem is not None, "no solve yet"
-        return tuple(np.array(a) for a in self._problem)
-
-
-def _propagate(A: np.ndarray, inputs: np.ndarray) -> np.ndarray:
-    """X (N + 1, nx, m): X_0 = inputs_0, X_{k+1} = A_k X_k + inputs_{k+1}, for m columns at
-    once. A loop of small products: BLAS's triangular solve of the same system is faster alone
-    but runs a second thread at these sizes (measured: twice the CPU time of its wall time)."""
-    X = np.empty_like(inputs)
-    X[0] = inputs[0]
-    for k in range(len(A)):
-        np.add(A[k] @ X[k], inputs[k + 1], out=X[k + 1])
-    return X
 
 
 class TrackingMPC:
@@ -622,32 +426,3 @@ class MPCTracker:
         step = lim.steer_rate * dt
         steer = min(max(wanted, self.steer - step, -lim.steer), self.steer + step, lim.steer)
         return steer, accel
-
-
-@dataclass
-class IdentifiedCar:
-    """The identified plants as a small simulator (the MPC's own model without its
-    linearisation: steering lag, kinematic bicycle at the CG, speed model), integrated in
-    ``substeps`` per period: the tracker checked offline, without MuJoCo (tests, benchmarks)."""
-
-    speed_model: SpeedModel
-    steering: SteeringModel
-    x: float = 0.0  # m
-    y: float = 0.0  # m
-    yaw: float = 0.0  # rad
-    speed: float = 0.0  # m/s
-    delta: float = 0.0  # rad, front-wheel angle after the lag
-
-    def step(self, steer: float, throttle: float, brake: float, dt: float,
-             substeps: int = 10) -> None:
-        st = self.steering
-        accel = self.speed_model.accel(throttle - brake, self.speed)
-        h = dt / substeps
-        decay = 1.0 - math.exp(-h / (st.tau + st.theta))
-        for _ in range(substeps):
-            self.delta += (steer - self.delta) * decay
-            slip = math.atan(st.cg_to_rear / st.L * math.tan(self.delta))
-            self.x += self.speed * math.cos(self.yaw + slip) * h
-            self.y += self.speed * math.sin(self.yaw + slip) * h
-            self.yaw += self.speed * math.cos(slip) * math.tan(self.delta) / st.L * h
-            self.speed = max(self.speed + accel * h, 0.0)
