@@ -148,3 +148,14 @@ def test_nothing_imports_the_command_line():
                  if any(t.startswith("hrl_mujoco.cli") for t in targets)
                  and not name.startswith("hrl_mujoco.cli")]
     assert importers == []
+
+
+# A file past this many lines has been found to hold more than one concern: split it where the
+# concerns part, not in halves.
+MAX_LINES = 600
+
+
+def test_no_source_file_is_over_the_line_limit():
+    long = {str(path.relative_to(ROOT)): n for path in module_files().values()
+            if (n := len(path.read_text().splitlines())) > MAX_LINES}
+    assert not long, f"over {MAX_LINES} lines: {long}"
