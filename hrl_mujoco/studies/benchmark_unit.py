@@ -1,0 +1,151 @@
+"""One unit of a benchmark run: one scenario file driven once by one vehicle model under one
+traffic mode, its record kept atomically in the unit's file (and its CommonRoad solution file
+beside the others of its model and traffic mode).
+
+A unit whose file exists is read, not run again: a killed benchmark continues where it was.
+The record is CommonRoadEnv.episode_record's fields (lists of per-solve times left out) with
+the file, its family, the model, the traffic mode, the method, the seed, the file's time step
+``dt``, the step count, KS / ST feasibility (None without commonroad_dc), the solution file
+(relative to the benchmark's folder) and ``trace``: the ego at the file's time steps
+(CommonRoadEnv.driven) as columns, rounded to TRACE_DIGITS decimals. A file that cannot be
+read gives a record with ``skipped`` (the reader's one-line reason); a run that fails on a
+readable file one with ``error``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+from hrl_mujoco.base.files import read_kept, write_json
+from hrl_mujoco.eval.benchmark_report import TRACE_FIELDS, family
+
+REPLAY = "replay"
+TRACE_DIGITS = 4  # decimals kept of the trace: 0.1 mm, 0.1 mrad, 0.1 mm/s
+
+
+@dataclasses.dataclass(frozen=True)
+class UnitSpec:
+    """What one unit drives and where it keeps its result."""
+
+    file: str  # the scenario file, as the set names it
+    model: str  # the vehicle model: mujoco, single_track, kinematic
+    traffic: str  # the traffic mode: replay, reactive
+    fields: tuple[tuple[str, Any], ...]  # scenario fields of every unit (vehicle, --set ...)
+    seed: int  # the episode's seed
+    done: Path  # the unit's record (JSON)
+    solution: Path  # the episode's CommonRoad solution file
+    root: Path  # the benchmark's folder (paths in the record are relative to it)
+    checkpoint: str | None = None  # a run trained on scenario files; None: the rule
+    method: str = "commonroad-rule"
+
+
+def run_unit(spec: UnitSpec) -> dict[str, Any]:
+    """The unit's record: read from its file when it exists (and is intact), else driven and
+    kept."""
+    if spec.done.exists():
+        kept = read_kept(spec.done, "benchmark record")
+        if kept is not None:
+            return kept
+    record = drive(spec)
+    write_json(spec.done, record)
+    return record
+
+
+def _base(spec: UnitSpec) -> dict[str, Any]:
+    return {"file": spec.file, "family": family(spec.file), "dynamics": spec.model,
+            "traffic": spec.traffic, "method": spec.method, "seed": spec.seed}
+
+
+def unit_config(spec: UnitSpec):
+    """The unit's scenario config: the common fields, its model and its traffic mode. Where
+    the config has no ``traffic`` field, the env replays the file's recorded obstacles, so
+    'replay' is that env as it is and any other mode fails (ValueError naming the field)."""
+    from hrl_mujoco.envs.config import FLAT, ScenarioConfig
+
+    fields = dict(spec.fields)
+    fields["dynamics"] = spec.model
+    if "traffic" in FLAT or spec.traffic != REPLAY:
+        fields["traffic"] = spec.traffic
+    return ScenarioConfig.from_overrides(**fields)
+
+
+def drive(spec: UnitSpec) -> dict[str, Any]:
+    """The unit's episode and its record (module docstring)."""
+    from hrl_mujoco.envs.commonroad.env import CommonRoadEnv
+    from hrl_mujoco.envs.commonroad.reader import ScenarioFileError
+    from hrl_mujoco.studies.commonroad_study import run_episode
+
+    out = _base(spec)
+    try:
+        config = unit_config(spec)
+    except ValueError as exc:
+        return {**out, "error": str(exc)}
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # elements not modelled: the env names them
+            env = CommonRoadEnv(scenario=spec.file, config=config)
+    except ScenarioFileError as exc:
+        return {**out, "skipped": str(exc)}
+    except Exception as exc:  # noqa: BLE001  (one unit's failure must not stop the set)
+        return {**out, "error": f"{type(exc).__name__}: {exc}"}
+    try:
+        record = run_episode(env, spec.seed, _policy(spec.checkpoint))
+    except Exception as exc:  # noqa: BLE001
+        return {**out, "error": f"{type(exc).__name__}: {exc}"}
+    record = {k: v for k, v in record.items() if not isinstance(v, list)}
+    out.update(record)
+    out.update(dt=env.scenario.dt, feasible=_feasibility(env),
+               **_solution(env, spec), trace=trace_columns(env.driven))
+    return out
+
+
+def trace_columns(driven) -> dict[str, list[float]]:
+    """CommonRoadEnv.driven (DrivenState per file time step) as TRACE_FIELDS columns."""
+    return {name: [int(getattr(d, name)) if name == "time_step"
+                   else round(float(getattr(d, name)), TRACE_DIGITS) for d in driven]
+            for name in TRACE_FIELDS}
+
+
+def _solution(env, spec: UnitSpec) -> dict[str, Any]:
+    from hrl_mujoco.studies.commonroad_solution import vehicle_type_name, write_solution
+
+    out: dict[str, Any] = {"vehicle_type": vehicle_type_name(env.config.vehicle.name)}
+    try:
+        write_solution(env, spec.solution)
+    except Exception as exc:  # noqa: BLE001  (the record stands without its solution file)
+        out["solution_error"] = f"{type(exc).__name__}: {exc}"
+        return out
+    out["solution_file"] = str(spec.solution.relative_to(spec.root))
+    return out
+
+
+@cache
+def _checker():
+    from hrl_mujoco.studies.commonroad_solution import feasibility_checker
+
+    return feasibility_checker()[0]
+
+
+def _feasibility(env) -> dict[str, bool] | None:
+    from hrl_mujoco.studies.commonroad_solution import feasible
+
+    modules = _checker()
+    return None if modules is None else {m: feasible(env, m, modules) for m in ("KS", "ST")}
+
+
+@cache
+def _policy(checkpoint: str | None):
+    """The greedy policy of a run trained on scenario files (loaded once per worker), or None
+    for the CommonRoad rule."""
+    if checkpoint is None:
+        return None
+    import torch
+
+    from hrl_mujoco.studies.commonroad_ladder import checkpoint_policy
+
+    torch.set_num_threads(1)  # a worker per core
+    return checkpoint_policy(checkpoint).agent
