@@ -28,6 +28,7 @@ from hrl_mujoco.cli.arguments import (
     TrainArgs,
     add_dataclass_args,
 )
+from hrl_mujoco.cli.benchmark import BenchmarkArgs, cmd_benchmark
 from hrl_mujoco.cli.scenario_files import file_config, is_scenario_file, scenario_paths
 from hrl_mujoco.cli.scenario_study import ScenarioStudyArgs, cmd_scenario_study
 from hrl_mujoco.envs.config import ScenarioConfig
@@ -668,6 +669,7 @@ def _verbs() -> dict[str, tuple[type, Callable[[Any], int]]]:
         "vehicle-check": (VehicleCheckArgs, cmd_vehicle_check),
         "report": (ReportArgs, cmd_report),
         "scenario-study": (ScenarioStudyArgs, cmd_scenario_study),
+        "benchmark": (BenchmarkArgs, cmd_benchmark),
     }
 
 

@@ -73,7 +73,7 @@ def test_bare_command_lists_every_verb_with_one_line(capsys):
     verbs = [line.split()[0] for line in out.splitlines() if line.startswith("  ")]
     assert verbs == ["pipeline", "train", "evaluate", "render", "tune-pid", "table", "sweep",
                      "transfer", "bench", "vehicle-check", "report",
-                     "scenario-study"]
+                     "scenario-study", "benchmark"]
 
 
 def test_version(capsys):
