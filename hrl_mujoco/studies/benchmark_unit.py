@@ -82,8 +82,9 @@ def drive(spec: UnitSpec) -> dict[str, Any]:
     out = _base(spec)
     try:
         config = unit_config(spec)
-    except ValueError as exc:
-        return {**out, "error": str(exc)}
+    except ValueError as exc:  # a mode this env lacks: still, a bad file is named as one
+        unreadable = _unreadable(spec.file)
+        return {**out, **({"skipped": unreadable} if unreadable else {"error": str(exc)})}
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # elements not modelled: the env names them
@@ -101,6 +102,19 @@ def drive(spec: UnitSpec) -> dict[str, Any]:
     out.update(dt=env.scenario.dt, feasible=_feasibility(env),
                **_solution(env, spec), trace=trace_columns(env.driven))
     return out
+
+
+def _unreadable(file: str) -> str | None:
+    """The reader's reason why ``file`` cannot be used, or None."""
+    from hrl_mujoco.envs.commonroad.reader import ScenarioFileError, read_scenario
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            read_scenario(file)
+    except ScenarioFileError as exc:
+        return str(exc)
+    return None
 
 
 def trace_columns(driven) -> dict[str, list[float]]:
