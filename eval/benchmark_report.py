@@ -34,8 +34,7 @@ def family(file_name: str) -> str:
     name's stem where it does not follow CommonRoad's naming."""
     name = re.split(r"[\\/]", file_name)[-1]
     name = re.sub(r"\.xml(\.gz)?$", "", name, flags=re.IGNORECASE)
-    if name.startswith("C-"):
-        name = name[2:]
+    name = name.removeprefix("C-")
     match = re.match(r"([A-Z]{3}_[^-]+)-", name)
     return match.group(1) if match else name
 
@@ -237,16 +236,16 @@ def fidelity_markdown(entries: Sequence[Mapping[str, Any]], deviation_m: float =
                       score_gap: float = SCORE_GAP, note: str = "") -> str:
     """The fidelity list as a markdown table: file, traffic, the two models' endings and end
     times, where their paths part and how."""
-    lines = [f"Files whose ending (or score, by more than {score_gap:g} points) differs "
+    intro = (f"Files whose ending (or score, by more than {score_gap:g} points) differs "
              f"between a model and the reference model under the same traffic mode: "
              f"{len(entries)}. Where: the first of the file's time steps at which the two "
-             f"paths are more than {deviation_m:g} m apart.", ""]
-    if note:
-        lines += [note, ""]
+             f"paths are more than {deviation_m:g} m apart.")
+    lines = [intro, ""] + ([note, ""] if note else [])
     if not entries:
         return "\n".join(lines + ["None."]) + "\n"
-    lines += ["| file | traffic | models | endings | end [s] | parted at [s] | sideslip [rad] "
-              "| lateral speed gap [m/s] | cause |", "|---|---|---|---|---|---:|---|---:|---|"]
+    header = ("| file | traffic | models | endings | end [s] | parted at [s] | sideslip [rad] "
+              "| lateral speed gap [m/s] | cause |")
+    lines += [header, "|---|---|---|---|---|---:|---|---:|---|"]
     for e in entries:
         p = e["part"]
         at = _num(p.get("time_s"))
