@@ -147,13 +147,32 @@ def sideslip(speed: float, lateral_speed: float) -> float:
     return math.atan2(lateral_speed, max(speed, 1e-9))
 
 
+def _states_at(a: Mapping[str, Sequence[float]], b: Mapping[str, Sequence[float]], i: int,
+               j: int, first: int, dt: float) -> dict[str, Any]:
+    """Two models' states at one common time step (a's index i, b's j): the time since the
+    first common step [s], the deviation [m] and its parts along and across a's heading,
+    each model's sideslip [rad], and the lateral-speed, speed, yaw and steering gaps
+    (b - a)."""
+    dx, dy = b["x"][j] - a["x"][i], b["y"][j] - a["y"][i]
+    c, s = math.cos(a["yaw"][i]), math.sin(a["yaw"][i])
+    yaw_gap = (b["yaw"][j] - a["yaw"][i] + math.pi) % (2.0 * math.pi) - math.pi
+    return {"time_step": int(a["time_step"][i]), "time_s": (int(a["time_step"][i]) - first) * dt,
+            "deviation_m": math.hypot(dx, dy), "along_m": c * dx + s * dy,
+            "across_m": -s * dx + c * dy,
+            "sideslip_rad": [sideslip(a["speed"][i], a["lateral_speed"][i]),
+                             sideslip(b["speed"][j], b["lateral_speed"][j])],
+            "lateral_speed_gap_mps": b["lateral_speed"][j] - a["lateral_speed"][i],
+            "speed_gap_mps": b["speed"][j] - a["speed"][i], "yaw_gap_rad": yaw_gap,
+            "steer_gap_rad": b["steer"][j] - a["steer"][i]}
+
+
 def where_paths_part(a: Mapping[str, Sequence[float]], b: Mapping[str, Sequence[float]],
                      dt: float, deviation_m: float = DEVIATION_M) -> dict[str, Any]:
-    """Two models' traces of one file compared at their common time steps: the first step
-    where the distance between their positions passes ``deviation_m``, with the time since
-    the first common step [s], the deviation, each model's sideslip [rad], the lateral-speed,
-    speed, yaw and steering gaps (b - a) there; or, where the paths never part that far, the
-    largest deviation. ``common_steps``: how many steps both traces hold."""
+    """Two models' traces of one file compared at their common time steps: ``parted`` and
+    the two states (``_states_at``) at the first step where the distance between their
+    positions passes ``deviation_m``; where it never does, the states at the last common
+    step and the largest deviation (``max_deviation_m``). ``common_steps``: how many steps
+    both traces hold."""
     index_b = {int(t): k for k, t in enumerate(b["time_step"])}
     common = [(i, index_b[int(t)]) for i, t in enumerate(a["time_step"]) if int(t) in index_b]
     out: dict[str, Any] = {"common_steps": len(common), "parted": False}
@@ -165,18 +184,8 @@ def where_paths_part(a: Mapping[str, Sequence[float]], b: Mapping[str, Sequence[
         dev = math.hypot(b["x"][j] - a["x"][i], b["y"][j] - a["y"][i])
         largest = max(largest, dev)
         if dev > deviation_m:
-            slip_a = sideslip(a["speed"][i], a["lateral_speed"][i])
-            slip_b = sideslip(b["speed"][j], b["lateral_speed"][j])
-            yaw_gap = (b["yaw"][j] - a["yaw"][i] + math.pi) % (2.0 * math.pi) - math.pi
-            out.update(parted=True, time_step=int(a["time_step"][i]),
-                       time_s=(int(a["time_step"][i]) - first) * dt, deviation_m=dev,
-                       sideslip_rad=[slip_a, slip_b],
-                       lateral_speed_gap_mps=b["lateral_speed"][j] - a["lateral_speed"][i],
-                       speed_gap_mps=b["speed"][j] - a["speed"][i], yaw_gap_rad=yaw_gap,
-                       steer_gap_rad=b["steer"][j] - a["steer"][i])
-            return out
-    out["max_deviation_m"] = largest
-    return out
+            return {**out, "parted": True, **_states_at(a, b, i, j, first, dt)}
+    return {**out, "max_deviation_m": largest, **_states_at(a, b, *common[-1], first, dt)}
 
 
 def cause_text(part: Mapping[str, Any], models: Sequence[str],
@@ -185,15 +194,17 @@ def cause_text(part: Mapping[str, Any], models: Sequence[str],
     a, b = models
     if not part["common_steps"]:
         return "no common time steps"
+    slip_a, slip_b = part["sideslip_rad"]
+    state = (f"sideslip {a} {slip_a:.3f} rad, {b} {slip_b:.3f} rad; lateral speed {b} - {a} "
+             f"{part['lateral_speed_gap_mps']:+.2f} m/s, speed {part['speed_gap_mps']:+.2f} "
+             f"m/s, yaw {part['yaw_gap_rad']:+.3f} rad")
     if not part["parted"]:
         return (f"paths within {deviation_m:g} m over {part['common_steps']} common steps "
-                f"(largest {part['max_deviation_m']:.2f} m): the endings part without the "
-                f"paths parting")
-    slip_a, slip_b = part["sideslip_rad"]
+                f"(largest {part['max_deviation_m']:.2f} m); at the last, {part['time_s']:.1f} "
+                f"s: {state}")
     return (f"paths part by {deviation_m:g} m at {part['time_s']:.1f} s (step "
-            f"{part['time_step']}): sideslip {a} {slip_a:.3f} rad, {b} {slip_b:.3f} rad; "
-            f"lateral speed {b} - {a} {part['lateral_speed_gap_mps']:+.2f} m/s, speed "
-            f"{part['speed_gap_mps']:+.2f} m/s, yaw {part['yaw_gap_rad']:+.3f} rad")
+            f"{part['time_step']}; {part['along_m']:+.2f} m along {a}'s heading, "
+            f"{part['across_m']:+.2f} m across): {state}")
 
 
 def fidelity_list(records: Sequence[Record], models: Sequence[str],
@@ -235,11 +246,13 @@ def fidelity_list(records: Sequence[Record], models: Sequence[str],
 def fidelity_markdown(entries: Sequence[Mapping[str, Any]], deviation_m: float = DEVIATION_M,
                       score_gap: float = SCORE_GAP, note: str = "") -> str:
     """The fidelity list as a markdown table: file, traffic, the two models' endings and end
-    times, where their paths part and how."""
+    times, where their paths part and how (the sideslips and the lateral-speed gap there, or
+    at the last common step where the paths never part)."""
     intro = (f"Files whose ending (or score, by more than {score_gap:g} points) differs "
              f"between a model and the reference model under the same traffic mode: "
              f"{len(entries)}. Where: the first of the file's time steps at which the two "
-             f"paths are more than {deviation_m:g} m apart.")
+             f"paths are more than {deviation_m:g} m apart; the sideslips and the "
+             f"lateral-speed gap there, or at the last common step where they never are.")
     lines = [intro, ""] + ([note, ""] if note else [])
     if not entries:
         return "\n".join(lines + ["None."]) + "\n"
@@ -248,8 +261,8 @@ def fidelity_markdown(entries: Sequence[Mapping[str, Any]], deviation_m: float =
     lines += [header, "|---|---|---|---|---|---:|---|---:|---|"]
     for e in entries:
         p = e["part"]
-        at = _num(p.get("time_s"))
-        slip = (" / ".join(f"{s:.3f}" for s in p["sideslip_rad"]) if p["parted"] else "-")
+        at = _num(p.get("time_s")) if p["parted"] else "-"
+        slip = " / ".join(f"{s:.3f}" for s in p.get("sideslip_rad", ()))
         gap = _num(p.get("lateral_speed_gap_mps"), 2)
         lines.append(f"| {e['scenario_id']} | {e['traffic']} | {' / '.join(e['models'])} | "
                      f"{' / '.join(str(x) for x in e['endings'])} | "

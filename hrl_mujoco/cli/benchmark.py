@@ -90,12 +90,12 @@ def cmd_benchmark(a: BenchmarkArgs) -> int:
             raise UserError(f"--set {name}=...: use {flag}")
     if a.vehicle != "default":
         fields["vehicle"] = a.vehicle
-    ScenarioConfig.from_overrides(**fields)  # a bad field or value: one line, before any work
+    config = ScenarioConfig.from_overrides(**fields)  # a bad field or value: one line, now
     method = METHOD
     if a.checkpoint:
-        from hrl_mujoco.studies.commonroad_ladder import checkpoint_policy
+        from hrl_mujoco.agent.policies import load_policy
 
-        method = checkpoint_policy(a.checkpoint).label  # a bad run folder: one line
+        method = load_policy(a.checkpoint, config, scenario_files=True)[0]  # a bad run: one line
     settings = BenchmarkSettings(models, traffic, fields, a.seed,
                                  str(Path(a.checkpoint).resolve()) if a.checkpoint else None,
                                  method)
@@ -110,6 +110,6 @@ def cmd_benchmark(a: BenchmarkArgs) -> int:
           f"traffic modes = {summary['records']} records ({len(summary['skipped'])} files "
           f"skipped, {len(summary['failed'])} runs failed); {fidelity['files']} files in the "
           f"fidelity list ({out / 'fidelity.md'}); wrote {out / 'records.jsonl'}, "
-          f"{out / 'records.csv'}, {out / 'table.md'}, {out / 'summary.json'} in "
-          f"{summary['provenance']['wall_seconds']:.1f} s", file=sys.stderr)
+          f"{out / 'records.csv'}, {out / 'table.md'}, {out / 'summary.json'} (its "
+          f"provenance: the wall time)", file=sys.stderr)
     return 0

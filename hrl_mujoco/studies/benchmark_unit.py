@@ -84,24 +84,32 @@ def drive(spec: UnitSpec) -> dict[str, Any]:
         config = unit_config(spec)
     except ValueError as exc:  # a mode this env lacks: still, a bad file is named as one
         unreadable = _unreadable(spec.file)
-        return {**out, **({"skipped": unreadable} if unreadable else {"error": str(exc)})}
+        return {**out, **({"skipped": unreadable} if unreadable else {"error": _line(exc)})}
     try:
+        policy, config = _policy_and_config(spec, config)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # elements not modelled: the env names them
             env = CommonRoadEnv(scenario=spec.file, config=config)
     except ScenarioFileError as exc:
-        return {**out, "skipped": str(exc)}
+        return {**out, "skipped": _line(exc)}
     except Exception as exc:  # noqa: BLE001  (one unit's failure must not stop the set)
-        return {**out, "error": f"{type(exc).__name__}: {exc}"}
+        return {**out, "error": _line(exc, named=True)}
     try:
-        record = run_episode(env, spec.seed, _policy(spec.checkpoint))
+        record = run_episode(env, spec.seed, policy)
     except Exception as exc:  # noqa: BLE001
-        return {**out, "error": f"{type(exc).__name__}: {exc}"}
+        return {**out, "error": _line(exc, named=True)}
     record = {k: v for k, v in record.items() if not isinstance(v, list)}
     out.update(record)
     out.update(dt=env.scenario.dt, feasible=_feasibility(env),
                **_solution(env, spec), trace=trace_columns(env.driven))
     return out
+
+
+def _line(exc: Exception, named: bool = False) -> str:
+    """An exception's message on one line (MuJoCo's compiler errors span several), after its
+    type's name where ``named``."""
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text}" if named else text
 
 
 def _unreadable(file: str) -> str | None:
@@ -113,7 +121,7 @@ def _unreadable(file: str) -> str | None:
             warnings.simplefilter("ignore")
             read_scenario(file)
     except ScenarioFileError as exc:
-        return str(exc)
+        return _line(exc)
     return None
 
 
@@ -131,7 +139,7 @@ def _solution(env, spec: UnitSpec) -> dict[str, Any]:
     try:
         write_solution(env, spec.solution)
     except Exception as exc:  # noqa: BLE001  (the record stands without its solution file)
-        out["solution_error"] = f"{type(exc).__name__}: {exc}"
+        out["solution_error"] = _line(exc, named=True)
         return out
     out["solution_file"] = str(spec.solution.relative_to(spec.root))
     return out
@@ -151,15 +159,22 @@ def _feasibility(env) -> dict[str, bool] | None:
     return None if modules is None else {m: feasible(env, m, modules) for m in ("KS", "ST")}
 
 
-@cache
-def _policy(checkpoint: str | None):
-    """The greedy policy of a run trained on scenario files (loaded once per worker), or None
-    for the CommonRoad rule."""
-    if checkpoint is None:
-        return None
-    import torch
+_runs: dict[tuple[str, str, str], tuple[Any, Any]] = {}  # a worker's loaded checkpoints
 
-    from hrl_mujoco.studies.commonroad_ladder import checkpoint_policy
 
-    torch.set_num_threads(1)  # a worker per core
-    return checkpoint_policy(checkpoint).agent
+def _policy_and_config(spec: UnitSpec, config):
+    """The policy (None: the CommonRoad rule) and the config it runs in: a trained run's own
+    fields (control, gains) under the unit's (agent/policies.py load_policy), loaded once per
+    worker, model and traffic mode."""
+    if spec.checkpoint is None:
+        return None, config
+    key = (spec.checkpoint, spec.model, spec.traffic)
+    if key not in _runs:
+        import torch
+
+        from hrl_mujoco.agent.policies import load_policy
+
+        torch.set_num_threads(1)  # a worker per core
+        _, policy, run_config = load_policy(spec.checkpoint, config, scenario_files=True)
+        _runs[key] = (policy, run_config)
+    return _runs[key]

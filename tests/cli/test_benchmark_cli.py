@@ -23,7 +23,7 @@ def _refused(capsys, argv: list[str], expect: str) -> None:
 
 
 @pytest.mark.parametrize("case", ["empty_folder", "traffic", "dynamics", "out_file", "strict",
-                                  "twice", "preset"])
+                                  "twice", "preset", "checkpoint"])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, case):
     out = tmp_path / "out"
     scenario, extra = str(SIMPLE), []
@@ -45,6 +45,8 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, case
         scenario, extra, expect = str(folder), ["--strict"], "not_commonroad.xml"
     elif case == "twice":
         extra, expect = ["--dynamics", "kinematic,kinematic"], "given twice"
+    elif case == "checkpoint":
+        extra, expect = ["--checkpoint", str(tmp_path / "no_run")], "checkpoint not found"
     else:
         scenario, expect = "paper", "not a CommonRoad .xml file"
     _refused(capsys, ["--scenario", scenario, "--out", str(out), "--dynamics", "kinematic",

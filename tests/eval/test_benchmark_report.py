@@ -8,6 +8,7 @@ import math
 import pytest
 
 from hrl_mujoco.eval.benchmark_report import (
+    cause_text,
     family,
     fidelity_list,
     fidelity_markdown,
@@ -57,6 +58,7 @@ def test_paths_part_where_the_deviation_first_passes_the_threshold():
     assert part["parted"] and part["time_step"] == 3 + 10
     assert part["time_s"] == pytest.approx(1.0)
     assert part["deviation_m"] == pytest.approx(0.6)
+    assert part["along_m"] == pytest.approx(0.0) and part["across_m"] == pytest.approx(0.6)
     assert part["sideslip_rad"] == pytest.approx([0.0, math.atan2(1.0, 10.0)])
     assert part["lateral_speed_gap_mps"] == pytest.approx(1.0)
     assert part["common_steps"] == 20
@@ -67,6 +69,9 @@ def test_paths_that_stay_close_report_their_largest_deviation():
     part = where_paths_part(a, b, dt=0.1)
     assert not part["parted"]
     assert part["max_deviation_m"] == pytest.approx(0.2)
+    # The states at the last common step: b still moving sideways.
+    assert part["time_step"] == 3 + 19 and part["lateral_speed_gap_mps"] == pytest.approx(0.5)
+    assert "largest 0.20 m" in cause_text(part, ("mujoco", "kinematic"))
 
 
 def test_the_fidelity_list_names_files_whose_endings_differ_with_the_cause():
