@@ -147,18 +147,32 @@ def sideslip(speed: float, lateral_speed: float) -> float:
     return math.atan2(lateral_speed, max(speed, 1e-9))
 
 
+def distance_to_path(x: float, y: float, xs: Sequence[float], ys: Sequence[float]) -> float:
+    """The distance [m] from (x, y) to the polyline through (xs, ys)."""
+    if len(xs) == 1:
+        return math.hypot(x - xs[0], y - ys[0])
+    best = math.inf
+    for k in range(len(xs) - 1):
+        ax, ay, bx, by = xs[k], ys[k], xs[k + 1], ys[k + 1]
+        dx, dy = bx - ax, by - ay
+        length_sq = dx * dx + dy * dy
+        t = 0.0 if length_sq == 0.0 else min(1.0, max(0.0, ((x - ax) * dx + (y - ay) * dy)
+                                                      / length_sq))
+        best = min(best, math.hypot(x - ax - t * dx, y - ay - t * dy))
+    return best
+
+
 def _states_at(a: Mapping[str, Sequence[float]], b: Mapping[str, Sequence[float]], i: int,
                j: int, first: int, dt: float) -> dict[str, Any]:
     """Two models' states at one common time step (a's index i, b's j): the time since the
-    first common step [s], the deviation [m] and its parts along and across a's heading,
-    each model's sideslip [rad], and the lateral-speed, speed, yaw and steering gaps
-    (b - a)."""
+    first common step [s], the gap between their positions [m] and its parts along and across
+    a's heading, each model's sideslip [rad], and the lateral-speed, speed, yaw and steering
+    gaps (b - a)."""
     dx, dy = b["x"][j] - a["x"][i], b["y"][j] - a["y"][i]
     c, s = math.cos(a["yaw"][i]), math.sin(a["yaw"][i])
     yaw_gap = (b["yaw"][j] - a["yaw"][i] + math.pi) % (2.0 * math.pi) - math.pi
     return {"time_step": int(a["time_step"][i]), "time_s": (int(a["time_step"][i]) - first) * dt,
-            "deviation_m": math.hypot(dx, dy), "along_m": c * dx + s * dy,
-            "across_m": -s * dx + c * dy,
+            "gap_m": math.hypot(dx, dy), "along_m": c * dx + s * dy, "across_m": -s * dx + c * dy,
             "sideslip_rad": [sideslip(a["speed"][i], a["lateral_speed"][i]),
                              sideslip(b["speed"][j], b["lateral_speed"][j])],
             "lateral_speed_gap_mps": b["lateral_speed"][j] - a["lateral_speed"][i],
@@ -168,11 +182,12 @@ def _states_at(a: Mapping[str, Sequence[float]], b: Mapping[str, Sequence[float]
 
 def where_paths_part(a: Mapping[str, Sequence[float]], b: Mapping[str, Sequence[float]],
                      dt: float, deviation_m: float = DEVIATION_M) -> dict[str, Any]:
-    """Two models' traces of one file compared at their common time steps: ``parted`` and
-    the two states (``_states_at``) at the first step where the distance between their
-    positions passes ``deviation_m``; where it never does, the states at the last common
-    step and the largest deviation (``max_deviation_m``). ``common_steps``: how many steps
-    both traces hold."""
+    """Two models' traces of one file compared at their common time steps. The path
+    deviation at a step is the distance from b's position to a's driven path (the polyline
+    through a's positions), so a model that only runs ahead or behind on the same path does
+    not part. ``parted`` and the two states (``_states_at``) with ``deviation_m`` at the
+    first step where it passes ``deviation_m``; where it never does, the states at the last
+    common step and the largest deviation. ``common_steps``: how many steps both hold."""
     index_b = {int(t): k for k, t in enumerate(b["time_step"])}
     common = [(i, index_b[int(t)]) for i, t in enumerate(a["time_step"]) if int(t) in index_b]
     out: dict[str, Any] = {"common_steps": len(common), "parted": False}
@@ -181,16 +196,19 @@ def where_paths_part(a: Mapping[str, Sequence[float]], b: Mapping[str, Sequence[
     first = int(a["time_step"][common[0][0]])
     largest = 0.0
     for i, j in common:
-        dev = math.hypot(b["x"][j] - a["x"][i], b["y"][j] - a["y"][i])
+        dev = distance_to_path(b["x"][j], b["y"][j], a["x"], a["y"])
         largest = max(largest, dev)
         if dev > deviation_m:
-            return {**out, "parted": True, **_states_at(a, b, i, j, first, dt)}
-    return {**out, "max_deviation_m": largest, **_states_at(a, b, *common[-1], first, dt)}
+            return {**out, "parted": True, "deviation_m": dev,
+                    **_states_at(a, b, i, j, first, dt)}
+    return {**out, "deviation_m": largest, **_states_at(a, b, *common[-1], first, dt)}
 
 
 def cause_text(part: Mapping[str, Any], models: Sequence[str],
-               deviation_m: float = DEVIATION_M) -> str:
-    """One line saying where and how two models part (``where_paths_part``)."""
+               deviation_m: float = DEVIATION_M,
+               end_sideslip: Sequence[float | None] | None = None) -> str:
+    """One line saying where and how two models part (``where_paths_part``), and their
+    sideslips at their ends where given."""
     a, b = models
     if not part["common_steps"]:
         return "no common time steps"
@@ -198,13 +216,25 @@ def cause_text(part: Mapping[str, Any], models: Sequence[str],
     state = (f"sideslip {a} {slip_a:.3f} rad, {b} {slip_b:.3f} rad; lateral speed {b} - {a} "
              f"{part['lateral_speed_gap_mps']:+.2f} m/s, speed {part['speed_gap_mps']:+.2f} "
              f"m/s, yaw {part['yaw_gap_rad']:+.3f} rad")
-    if not part["parted"]:
-        return (f"paths within {deviation_m:g} m over {part['common_steps']} common steps "
-                f"(largest {part['max_deviation_m']:.2f} m); at the last, {part['time_s']:.1f} "
-                f"s: {state}")
-    return (f"paths part by {deviation_m:g} m at {part['time_s']:.1f} s (step "
-            f"{part['time_step']}; {part['along_m']:+.2f} m along {a}'s heading, "
-            f"{part['across_m']:+.2f} m across): {state}")
+    if part["parted"]:
+        text = (f"paths part at {part['time_s']:.1f} s (step {part['time_step']}: {b} "
+                f"{part['deviation_m']:.2f} m from {a}'s path; positions "
+                f"{part['along_m']:+.2f} m along, {part['across_m']:+.2f} m across {a}'s "
+                f"heading): {state}")
+    else:
+        text = (f"paths within {deviation_m:g} m over {part['common_steps']} common steps "
+                f"(largest {part['deviation_m']:.2f} m); at the last, {part['time_s']:.1f} s: "
+                f"{state}")
+    if end_sideslip is not None and None not in end_sideslip:
+        text += (f"; at their ends: sideslip {a} {end_sideslip[0]:.3f} rad, {b} "
+                 f"{end_sideslip[1]:.3f} rad")
+    return text
+
+
+def end_sideslip(record: Record) -> float | None:
+    """The sideslip [rad] of the ego's state at the episode's end (``end_state``)."""
+    end = record.get("end_state")
+    return None if not end else sideslip(end["speed"], end["lateral_speed"])
 
 
 def fidelity_list(records: Sequence[Record], models: Sequence[str],
@@ -233,13 +263,15 @@ def fidelity_list(records: Sequence[Record], models: Sequence[str],
                 continue
             part = where_paths_part(ref["trace"], other["trace"], ref["dt"], deviation_m)
             pair = (present[0], model)
+            slips = [end_sideslip(ref), end_sideslip(other)]
             out.append({"file": file, "family": ref["family"],
                         "scenario_id": ref["scenario_id"], "traffic": traffic,
                         "models": list(pair),
                         "endings": [ref["termination"], other["termination"]],
                         "time_s": [ref["time_s"], other["time_s"]],
                         "scores": list(scores) if None not in scores else None,
-                        "part": part, "cause": cause_text(part, pair, deviation_m)})
+                        "part": part, "end_sideslip_rad": slips,
+                        "cause": cause_text(part, pair, deviation_m, slips)})
     return out
 
 
@@ -250,9 +282,10 @@ def fidelity_markdown(entries: Sequence[Mapping[str, Any]], deviation_m: float =
     at the last common step where the paths never part)."""
     intro = (f"Files whose ending (or score, by more than {score_gap:g} points) differs "
              f"between a model and the reference model under the same traffic mode: "
-             f"{len(entries)}. Where: the first of the file's time steps at which the two "
-             f"paths are more than {deviation_m:g} m apart; the sideslips and the "
-             f"lateral-speed gap there, or at the last common step where they never are.")
+             f"{len(entries)}. Where: the first of the file's time steps at which the other "
+             f"model is more than {deviation_m:g} m from the reference's driven path; the "
+             f"sideslips and the lateral-speed gap there, or at the last common step where "
+             f"it never is.")
     lines = [intro, ""] + ([note, ""] if note else [])
     if not entries:
         return "\n".join(lines + ["None."]) + "\n"

@@ -6,10 +6,11 @@ A unit whose file exists is read, not run again: a killed benchmark continues wh
 The record is CommonRoadEnv.episode_record's fields (lists of per-solve times left out) with
 the file, its family, the model, the traffic mode, the method, the seed, the file's time step
 ``dt``, the step count, KS / ST feasibility (None without commonroad_dc), the solution file
-(relative to the benchmark's folder) and ``trace``: the ego at the file's time steps
-(CommonRoadEnv.driven) as columns, rounded to TRACE_DIGITS decimals. A file that cannot be
-read gives a record with ``skipped`` (the reader's one-line reason); a run that fails on a
-readable file one with ``error``.
+(relative to the benchmark's folder), ``trace``: the ego at the file's time steps
+(CommonRoadEnv.driven) as columns, rounded to TRACE_DIGITS decimals, and ``end_state``: the
+ego at the episode's last physics step. A file that cannot be read gives a record with
+``skipped`` (the reader's one-line reason); a run that fails on a readable file one with
+``error``.
 """
 
 from __future__ import annotations
@@ -101,7 +102,8 @@ def drive(spec: UnitSpec) -> dict[str, Any]:
     record = {k: v for k, v in record.items() if not isinstance(v, list)}
     out.update(record)
     out.update(dt=env.scenario.dt, feasible=_feasibility(env),
-               **_solution(env, spec), trace=trace_columns(env.driven))
+               **_solution(env, spec), trace=trace_columns(env.driven),
+               end_state=end_state(env))
     return out
 
 
@@ -130,6 +132,16 @@ def trace_columns(driven) -> dict[str, list[float]]:
     return {name: [int(getattr(d, name)) if name == "time_step"
                    else round(float(getattr(d, name)), TRACE_DIGITS) for d in driven]
             for name in TRACE_FIELDS}
+
+
+def end_state(env) -> dict[str, float]:
+    """The ego at the episode's last physics step (an ending between two of the file's time
+    steps is not in the trace): the trace's fields with the time [s] instead of the step."""
+    ego, phys = env.physics.ego(), env.physics
+    state = {"time_s": phys.time, "x": ego.x, "y": ego.y, "yaw": ego.yaw, "speed": ego.speed,
+             "lateral_speed": ego.lateral_speed, "yaw_rate": ego.yaw_rate,
+             "steer": phys.steer_angle()}
+    return {k: round(float(v), TRACE_DIGITS) for k, v in state.items()}
 
 
 def _solution(env, spec: UnitSpec) -> dict[str, Any]:

@@ -9,6 +9,7 @@ import pytest
 
 from hrl_mujoco.eval.benchmark_report import (
     cause_text,
+    distance_to_path,
     family,
     fidelity_list,
     fidelity_markdown,
@@ -57,7 +58,7 @@ def test_paths_part_where_the_deviation_first_passes_the_threshold():
     # b's y after step k > 4 is 0.1 (k - 4): 0.6 m at k = 10, the first past 0.5 m.
     assert part["parted"] and part["time_step"] == 3 + 10
     assert part["time_s"] == pytest.approx(1.0)
-    assert part["deviation_m"] == pytest.approx(0.6)
+    assert part["deviation_m"] == pytest.approx(0.6) and part["gap_m"] == pytest.approx(0.6)
     assert part["along_m"] == pytest.approx(0.0) and part["across_m"] == pytest.approx(0.6)
     assert part["sideslip_rad"] == pytest.approx([0.0, math.atan2(1.0, 10.0)])
     assert part["lateral_speed_gap_mps"] == pytest.approx(1.0)
@@ -68,16 +69,28 @@ def test_paths_that_stay_close_report_their_largest_deviation():
     a, b = _trace(20), _trace(20, lateral_from=15, vy=0.5)
     part = where_paths_part(a, b, dt=0.1)
     assert not part["parted"]
-    assert part["max_deviation_m"] == pytest.approx(0.2)
+    assert part["deviation_m"] == pytest.approx(0.2)
     # The states at the last common step: b still moving sideways.
     assert part["time_step"] == 3 + 19 and part["lateral_speed_gap_mps"] == pytest.approx(0.5)
     assert "largest 0.20 m" in cause_text(part, ("mujoco", "kinematic"))
 
 
+def test_a_model_running_behind_on_the_same_path_does_not_part():
+    a = _trace(20)
+    b = {**a, "x": [0.8 * x for x in a["x"]], "speed": [8.0] * 20}  # 2 m/s slower
+    part = where_paths_part(a, b, dt=0.1)
+    assert not part["parted"] and part["deviation_m"] == pytest.approx(0.0)
+    assert part["gap_m"] == pytest.approx(0.2 * 19.0)  # 19 m against 15.2 m at the last step
+    assert distance_to_path(5.0, 3.0, [0.0, 10.0], [0.0, 0.0]) == pytest.approx(3.0)
+    assert distance_to_path(13.0, 4.0, [0.0, 10.0], [0.0, 0.0]) == pytest.approx(5.0)
+
+
 def test_the_fidelity_list_names_files_whose_endings_differ_with_the_cause():
     records = [
-        _record("A-1_1_T-1.xml", "mujoco", "off_road", _trace(20, lateral_from=4)),
-        _record("A-1_1_T-1.xml", "kinematic", "goal"),
+        _record("A-1_1_T-1.xml", "mujoco", "off_road", _trace(20, lateral_from=4),
+                end_state={"speed": 10.0, "lateral_speed": -2.0}),
+        _record("A-1_1_T-1.xml", "kinematic", "goal",
+                end_state={"speed": 10.0, "lateral_speed": 0.0}),
         _record("B-1_1_T-1.xml", "mujoco", "goal"),
         _record("B-1_1_T-1.xml", "kinematic", "goal"),
         _record("C-1_1_T-1.xml", "mujoco", "goal", score=90.0),
@@ -91,7 +104,11 @@ def test_the_fidelity_list_names_files_whose_endings_differ_with_the_cause():
     assert first["models"] == ["mujoco", "kinematic"]
     assert first["endings"] == ["off_road", "goal"]
     assert first["part"]["parted"] and first["part"]["time_step"] == 13
-    assert "1.0 s" in first["cause"] and "sideslip mujoco 0.100 rad" in first["cause"]
+    assert first["cause"].startswith("paths part at 1.0 s (step 13: kinematic 0.60 m from "
+                                     "mujoco's path")
+    assert "sideslip mujoco 0.100 rad, kinematic 0.000 rad" in first["cause"]
+    assert first["end_sideslip_rad"] == pytest.approx([math.atan2(-2.0, 10.0), 0.0])
+    assert "at their ends: sideslip mujoco -0.197 rad, kinematic 0.000 rad" in first["cause"]
     assert entries[1]["scores"] == [90.0, 70.0]
     text = fidelity_markdown(entries)
     assert "| A-1_1_T-1 | replay | mujoco / kinematic | off_road / goal |" in text
