@@ -2,7 +2,8 @@
 traffic mode, its record kept atomically in the unit's file (and its CommonRoad solution file
 beside the others of its model and traffic mode).
 
-A unit whose file exists is read, not run again: a killed benchmark continues where it was.
+A unit whose file exists is read, not run again: a killed benchmark continues where it was
+(a scenario file whose content changed since is driven again).
 The record is CommonRoadEnv.episode_record's fields (lists of per-solve times left out) with
 the file, its family, the model, the traffic mode, the method, the seed, the file's time step
 ``dt``, the step count, KS / ST feasibility (None without commonroad_dc), the solution file
@@ -16,6 +17,7 @@ ego at the episode's last physics step. A file that cannot be read gives a recor
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import warnings
 from functools import cache
 from pathlib import Path
@@ -45,15 +47,25 @@ class UnitSpec:
 
 
 def run_unit(spec: UnitSpec) -> dict[str, Any]:
-    """The unit's record: read from its file when it exists (and is intact), else driven and
-    kept."""
+    """The unit's record: read from its file when it exists, is intact and was made from the
+    same file content (``file_sha1``), else driven and kept. A kept record names the file as
+    this run does."""
+    digest = file_digest(spec.file)
     if spec.done.exists():
         kept = read_kept(spec.done, "benchmark record")
-        if kept is not None:
-            return kept
-    record = drive(spec)
+        if kept is not None and kept.get("file_sha1") == digest:
+            return {**kept, "file": spec.file}
+    record = {**drive(spec), "file_sha1": digest}
     write_json(spec.done, record)
     return record
+
+
+def file_digest(file: str) -> str | None:
+    """The SHA-1 of a file's bytes (None where it cannot be read)."""
+    try:
+        return hashlib.sha1(Path(file).read_bytes()).hexdigest()
+    except OSError:
+        return None
 
 
 def _base(spec: UnitSpec) -> dict[str, Any]:
