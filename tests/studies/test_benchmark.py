@@ -100,3 +100,24 @@ def test_a_folder_of_another_run_is_refused(first):
     files, out, _ = first
     with pytest.raises(UserError, match="other seed"):
         run_benchmark(files, out, _settings(seed=1), workers=1, progress=False)
+
+
+def test_kept_units_follow_the_file_content_not_its_folder(first, tmp_path):
+    files, out, summary = first
+    moved = tmp_path / "moved"
+    moved.mkdir()
+    for f in files:
+        shutil.copy(f, moved / Path(f).name)
+    edited = moved / "ZAM_Merge-1_1_T-1.xml"
+    edited.write_text(edited.read_text() + "\n<!-- edited -->\n")
+    copy = tmp_path / "out"
+    shutil.copytree(out, copy)
+    before = _mtimes(copy)
+    again = run_benchmark(sorted(str(p) for p in moved.glob("*.xml")), copy, _settings(),
+                          workers=1, progress=False)
+    after = _mtimes(copy)
+    rerun = {k for k in before if after[k] != before[k]}
+    assert rerun == {f"units/{m}_replay/ZAM_Merge-1_1_T-1.json" for m in MODELS}
+    records = [json.loads(line) for line in (copy / "records.jsonl").read_text().splitlines()]
+    assert {Path(r["file"]).parent for r in records} == {moved}
+    assert again["by_model"] == summary["by_model"]
