@@ -299,6 +299,6 @@ def fidelity_markdown(entries: Sequence[Mapping[str, Any]], deviation_m: float =
         gap = _num(p.get("lateral_speed_gap_mps"), 2)
         lines.append(f"| {e['scenario_id']} | {e['traffic']} | {' / '.join(e['models'])} | "
                      f"{' / '.join(str(x) for x in e['endings'])} | "
-                     f"{' / '.join(_num(t) for t in e['time_s'])} | {at} | {slip} | {gap} | "
+                     f"{' / '.join(_num(t, 2) for t in e['time_s'])} | {at} | {slip} | {gap} | "
                      f"{e['cause']} |")
     return "\n".join(lines) + "\n"
