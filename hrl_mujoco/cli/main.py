@@ -21,6 +21,7 @@ from hrl_mujoco.base.errors import UserError
 from hrl_mujoco.base.provenance import begin
 from hrl_mujoco.cli.arguments import add_dataclass_args
 from hrl_mujoco.cli.bench import BenchArgs, cmd_bench
+from hrl_mujoco.cli.benchmark import BenchmarkArgs, cmd_benchmark
 from hrl_mujoco.cli.evaluate import EvaluateArgs, RenderArgs, cmd_evaluate, cmd_render
 from hrl_mujoco.cli.pipeline import PipelineArgs, cmd_pipeline
 from hrl_mujoco.cli.recording import recorded_command, remember_argv, scenario_record
@@ -68,6 +69,7 @@ VERBS: dict[str, Verb] = {
     "vehicle-check": Verb(VehicleCheckArgs, cmd_vehicle_check),
     "report": Verb(ReportArgs, cmd_report),
     "scenario-study": Verb(ScenarioStudyArgs, cmd_scenario_study, network=True),
+    "benchmark": Verb(BenchmarkArgs, cmd_benchmark, network=True),
 }
 
 NETWORK_VERBS = frozenset(name for name, verb in VERBS.items() if verb.network)
