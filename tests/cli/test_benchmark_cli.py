@@ -29,7 +29,7 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, case
     scenario, extra = str(SIMPLE), []
     if case == "empty_folder":
         (tmp_path / "empty").mkdir()
-        scenario, expect = str(tmp_path / "empty"), "no .xml files"
+        scenario, expect = str(tmp_path / "empty"), "no .xml or .xml.gz files"
     elif case == "traffic":
         extra, expect = ["--traffic", "replay,swarm"], "--traffic: unknown value 'swarm'"
     elif case == "dynamics":
