@@ -1,0 +1,419 @@
+"""The recorded vehicles of a road network scene, as pose tables the physics reads
+(``ObstacleReplay``, hrl_mujoco/sim/road_network.py), in two modes behind one interface
+(``RecordedTraffic``, hrl_mujoco/sim/interface.py):
+
+- ``ReplayTraffic``: every vehicle replays its recording, whatever the ego does.
+- ``ReactiveTraffic``: every vehicle keeps its recorded path and appearance time, and follows its
+  recording until a leader that is not in the recording (the ego, or a vehicle the ego held
+  back) makes nuPlan's IDM brake harder than the recording does; it then drives its path with
+  IDM towards its recorded speed until it is back on its recorded schedule, and snaps to the
+  recording again. docs/reactive-traffic.md states the model, its parameters and the rule.
+
+The recorded obstacles come in as plain records (``RecordedTrack``: the reader's
+``RecordedObstacle`` is one); nothing here reads a file.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from hrl_mujoco.sim.road_network import ObstacleReplay, sample_trajectory
+
+# m, half a 3.5 m lane: an object whose centre is nearer than this to a vehicle's path ahead
+# (and whose heading is within 90 degrees of the path's) is on that path.
+ON_PATH_HALF_WIDTH = 1.75
+# m, a recorded point nearer than this to the previous one adds nothing to the path's shape (a
+# standing vehicle records the same point again); the path keeps its arc length.
+MIN_PATH_STEP = 1e-6
+# m, between two vehicles' paths in the one arc-length table that interpolates all of them.
+_PATH_SPACING = 1.0
+
+
+class RecordedTrack(Protocol):
+    """A recorded obstacle: footprint [m] and states at ``times`` [s from the start]."""
+
+    length: float
+    width: float
+    static: bool
+    times: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    yaw: np.ndarray
+    speed: np.ndarray
+
+
+@dataclass(frozen=True)
+class EgoFootprint:
+    """The ego as the traffic sees it: centre [m], heading [rad], speed [m/s], half extents [m]."""
+
+    x: float
+    y: float
+    yaw: float
+    speed: float
+    half_length: float
+    half_width: float
+
+
+@dataclass(frozen=True)
+class IDMParams:
+    """The Intelligent Driver Model's parameters; the defaults are nuPlan's IDM agents'
+    (nuplan-devkit, config/simulation/observation/idm_agents_observation.yaml), the desired
+    speed excepted: here it is the vehicle's recorded speed."""
+
+    min_gap: float = 1.0  # m, s0, the bumper gap at standstill
+    headway_time: float = 1.5  # s, T, the desired time gap to the leader
+    accel_max: float = 1.0  # m/s^2, a, the largest acceleration
+    decel_max: float = 2.0  # m/s^2, b, the comfortable deceleration and the braking cap
+    exponent: float = 4.0  # delta, the free-road acceleration exponent
+    # m/s, the least desired speed: IDM's free-road term divides by it, and a vehicle behind its
+    # schedule while its recording stands creeps up to its recorded place at this speed.
+    min_desired_speed: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("min_gap", "headway_time", "accel_max", "decel_max", "exponent",
+                     "min_desired_speed"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"IDMParams.{name} must be a positive number, got {value}")
+
+
+def idm_acceleration(p: IDMParams, v: np.ndarray, v0: np.ndarray, gap: np.ndarray,
+                     v_lead: np.ndarray) -> np.ndarray:
+    """IDM's acceleration [m/s^2] at speed ``v`` towards desired speed ``v0`` behind a leader
+    ``gap`` m ahead (bumper to bumper; inf for none) at ``v_lead`` [m/s], clipped to
+    [-decel_max, accel_max] as nuPlan does. The desired gap's dynamic part is floored at 0
+    (Treiber's form): a leader pulling away never makes the vehicle brake."""
+    dynamic = v * p.headway_time + v * (v - v_lead) / (2.0 * math.sqrt(p.accel_max * p.decel_max))
+    desired_gap = p.min_gap + np.maximum(dynamic, 0.0)
+    # nuPlan's clamp: a gap under s0 counts as s0 (no division by zero, full braking).
+    gap = np.maximum(gap, p.min_gap)
+    a = p.accel_max * (1.0 - (v / v0) ** p.exponent - (desired_gap / gap) ** 2)
+    return np.clip(a, -p.decel_max, p.accel_max)
+
+
+def replay_rows(obstacles: Sequence[RecordedTrack], physics_dt: float,
+                steps: int) -> ObstacleReplay:
+    """Every obstacle's recorded pose at every physics step 0 .. steps-1 (a static obstacle at
+    its one pose throughout)."""
+    at = np.arange(steps) * physics_dt
+    n = len(obstacles)
+    x, y, yaw = np.zeros((steps, n)), np.zeros((steps, n)), np.zeros((steps, n))
+    present = np.zeros((steps, n), dtype=bool)
+    for j, o in enumerate(obstacles):
+        if o.static:
+            x[:, j], y[:, j], yaw[:, j], present[:, j] = o.x[0], o.y[0], o.yaw[0], True
+            continue
+        x[:, j], y[:, j], yaw[:, j], present[:, j] = sample_trajectory(o.times, o.x, o.y, o.yaw, at)
+    return ObstacleReplay(x, y, yaw, present)
+
+
+def recorded_speeds(obstacles: Sequence[RecordedTrack], physics_dt: float,
+                    steps: int) -> np.ndarray:
+    """The obstacles' recorded speeds [m/s] interpolated at every physics step."""
+    at = np.arange(steps) * physics_dt
+    out = np.zeros((steps, len(obstacles)))
+    for j, o in enumerate(obstacles):
+        out[:, j] = o.speed[0] if len(o.times) == 1 else np.interp(at, o.times, o.speed)
+    return out
+
+
+class ReplayTraffic:
+    """The recording, row for row: the ego changes nothing."""
+
+    def __init__(self, obstacles: Sequence[RecordedTrack], physics_dt: float, steps: int):
+        self._replay = replay_rows(obstacles, physics_dt, steps)
+        self._speeds = recorded_speeds(obstacles, physics_dt, steps)
+
+    def reset(self) -> ObstacleReplay:
+        return self._replay  # never written: one table serves every episode
+
+    def advance(self, step_index: int, nstep: int, ego: EgoFootprint) -> None:
+        """Nothing to compute: every row is the recording's."""
+
+    def speeds(self) -> np.ndarray:
+        return self._speeds
+
+    @property
+    def rows_valid_until(self) -> int:
+        return self._replay.steps - 1
+
+
+def _path_arc(o: RecordedTrack) -> np.ndarray:
+    """Arc length [m] of a recorded trajectory at each of its states."""
+    return np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(o.x), np.diff(o.y)))])
+
+
+def _movable(o: RecordedTrack) -> bool:
+    """A vehicle with a path to drive: dynamic, more than one state, moving somewhere."""
+    return not o.static and len(o.times) > 1 and _path_arc(o)[-1] > MIN_PATH_STEP
+
+
+class RecordedPaths:
+    """The recorded paths of some vehicles (polylines of their recorded positions, by arc
+    length), padded to one segment count so that points project onto all of them at once."""
+
+    def __init__(self, tracks: Sequence[RecordedTrack]):
+        starts, units, lengths, arcs0, arcs, xs, ys, yaws = [], [], [], [], [], [], [], []
+        offset, offsets = 0.0, []
+        for o in tracks:
+            arc = _path_arc(o)
+            keep = np.concatenate([[True], np.diff(arc) > MIN_PATH_STEP])
+            arc, px, py, yaw = arc[keep], o.x[keep], o.y[keep], np.unwrap(o.yaw)[keep]
+            seg = np.diff(np.stack([px, py], axis=1), axis=0)
+            seg_len = np.diff(arc)
+            starts.append(np.stack([px[:-1], py[:-1]], axis=1))
+            units.append(seg / seg_len[:, None])
+            lengths.append(seg_len)
+            arcs0.append(arc[:-1])
+            offsets.append(offset)
+            arcs.append(arc + offset)
+            xs.append(px)
+            ys.append(py)
+            yaws.append(yaw)
+            offset += arc[-1] + _PATH_SPACING
+        k = len(tracks)
+        width = max((len(s) for s in lengths), default=1)
+        # Padding segments sit far away with no length: no point is ever nearest to them.
+        self.seg_start = np.full((k, width, 2), 1e12)
+        self.seg_unit = np.zeros((k, width, 2))
+        self.seg_unit[..., 0] = 1.0
+        self.seg_length = np.zeros((k, width))
+        self.seg_arc = np.zeros((k, width))  # m, arc length at each segment's start
+        for j in range(k):
+            c = len(lengths[j])
+            self.seg_start[j, :c] = starts[j]
+            self.seg_unit[j, :c] = units[j]
+            self.seg_length[j, :c] = lengths[j]
+            self.seg_arc[j, :c] = arcs0[j]
+        self.seg_end_arc = self.seg_arc + self.seg_length
+        self.seg_heading = np.arctan2(self.seg_unit[..., 1], self.seg_unit[..., 0])
+        self.length = np.array([a[-1] - o for a, o in zip(arcs, offsets)])  # m, each path's
+        # Every path in one strictly increasing arc-length table (path j shifted by offset[j]),
+        # so one np.interp places any number of vehicles on their own paths.
+        self.offset = np.array(offsets)
+        self._arc = np.concatenate(arcs) if arcs else np.zeros(1)
+        self._x = np.concatenate(xs) if xs else np.zeros(1)
+        self._y = np.concatenate(ys) if ys else np.zeros(1)
+        self._yaw = np.concatenate(yaws) if yaws else np.zeros(1)
+
+    def pose(self, path: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x, y [m] and the recorded heading [rad] at arc length ``s`` along paths ``path``."""
+        at = np.clip(s, 0.0, self.length[path]) + self.offset[path]
+        return (np.interp(at, self._arc, self._x), np.interp(at, self._arc, self._y),
+                np.interp(at, self._arc, self._yaw))
+
+    def project(self, path: np.ndarray, points: np.ndarray,
+                from_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each of ``points`` (m x 2) onto each of the paths ``path`` (k,), on the part of the
+        path from ``from_s`` (k,) on: arc length there, squared distance to it and the path's
+        heading there, each (k, m)."""
+        start = self.seg_start[path][:, None]  # k, 1, M, 2
+        unit = self.seg_unit[path][:, None]
+        d = points[None, :, None, :] - start  # k, m, M, 2
+        t = np.clip(np.einsum("kmsi,kmsi->kms", d, np.broadcast_to(unit, d.shape)), 0.0,
+                    self.seg_length[path][:, None])
+        c = d - t[..., None] * unit
+        dist2 = np.einsum("kmsi,kmsi->kms", c, c)
+        behind = self.seg_end_arc[path] <= from_s[:, None]  # k, M
+        dist2 = np.where(behind[:, None, :], np.inf, dist2)
+        best = dist2.argmin(axis=2)[..., None]  # k, m, 1
+        arc = np.take_along_axis(self.seg_arc[path][:, None] + t, best, 2)[..., 0]
+        heading = np.take_along_axis(
+            np.broadcast_to(self.seg_heading[path][:, None], t.shape), best, 2)[..., 0]
+        return arc, np.take_along_axis(dist2, best, 2)[..., 0], heading
+
+
+def _on_path(arc: np.ndarray, dist2: np.ndarray, path_heading: np.ndarray,
+             yaw: np.ndarray, from_s: np.ndarray) -> np.ndarray:
+    """Projections (k, m) of objects heading ``yaw`` (m,) that put them on the path ahead:
+    centre within ON_PATH_HALF_WIDTH, ahead of ``from_s`` (k,), heading within 90 degrees."""
+    return ((dist2 < ON_PATH_HALF_WIDTH ** 2) & (arc > from_s[:, None])
+            & (np.cos(yaw[None, :] - path_heading) > 0.0))
+
+
+class ReactiveTraffic:
+    """The recording, except where the ego holds a vehicle back: then that vehicle (and any
+    vehicle it holds back in turn) drives its recorded path with IDM until it is back on its
+    recorded schedule. Rows are written ``advance`` by ``advance``; ``reset`` restores the
+    recording for a new episode."""
+
+    def __init__(self, obstacles: Sequence[RecordedTrack], physics_dt: float, steps: int,
+                 idm: IDMParams = IDMParams()):
+        self.idm = idm
+        self._dt = physics_dt
+        self._steps = steps
+        self._base = replay_rows(obstacles, physics_dt, steps)
+        self._base_speeds = recorded_speeds(obstacles, physics_dt, steps)
+        b = self._base
+        self._rows = ObstacleReplay(b.x.copy(), b.y.copy(), b.yaw.copy(), b.present.copy())
+        self._speeds = self._base_speeds.copy()
+        n = len(obstacles)
+        self._half_length = np.array([0.5 * o.length for o in obstacles])
+        self._half_width = np.array([0.5 * o.width for o in obstacles])
+        mov = [j for j, o in enumerate(obstacles) if _movable(o)]
+        self._mov = np.array(mov, dtype=int)  # obstacle index of each path
+        self._paths = RecordedPaths([obstacles[j] for j in mov])
+        at = np.arange(steps) * physics_dt
+        # The recorded schedule: arc length [m] along its path at every step, and the rate
+        # [m/s] at which the recording covers it, the desired speed of IDM (the file's speeds
+        # differ from the positions' rate by up to some tenths of a m/s; IDM drives the
+        # positions). After the recording's end the rate stays its last one: a vehicle still
+        # behind its schedule then drives on to its path's end as the recording left.
+        self._s_rec = np.zeros((steps, len(mov)))
+        self._v_rec = np.zeros((steps, len(mov)))
+        for c, j in enumerate(mov):
+            o = obstacles[j]
+            self._s_rec[:, c] = np.interp(at, o.times, _path_arc(o))
+            rate = np.diff(self._s_rec[:, c]) / physics_dt
+            last = int(np.searchsorted(at, o.times[-1], side="right")) - 1  # its last row
+            if last >= 1:
+                rate[last:] = rate[last - 1]
+            self._v_rec[:-1, c] = rate
+            self._v_rec[-1, c] = rate[-1] if rate.size else 0.0
+        self._path_of = np.full(n + 1, -1)  # path index of each obstacle (and the ego, last)
+        self._path_of[self._mov] = np.arange(len(mov))
+        # State of the vehicles off their recording (held): arc length [m] and speed [m/s].
+        self._held = np.zeros(len(mov), dtype=bool)
+        self._s = np.zeros(len(mov))
+        self._v = np.zeros(len(mov))
+        self._valid = 0
+
+    # --- the interface ----------------------------------------------------------------------
+    def reset(self) -> ObstacleReplay:
+        """The recording again in every row an episode wrote (row 0 is never written)."""
+        if self._valid > 0:
+            rows = slice(1, self._valid + 1)
+            w, b = self._rows, self._base
+            for name in ("x", "y", "yaw", "present", "pos", "quat"):
+                getattr(w, name)[rows] = getattr(b, name)[rows]
+            self._speeds[rows] = self._base_speeds[rows]
+        self._held[:] = False
+        self._valid = 0
+        return self._rows
+
+    def speeds(self) -> np.ndarray:
+        return self._speeds
+
+    @property
+    def rows_valid_until(self) -> int:
+        return self._valid
+
+    def advance(self, step_index: int, nstep: int, ego: EgoFootprint) -> None:
+        """Rows step_index+1 .. step_index+nstep (at most the table's last) from the state at
+        row ``step_index`` and the ego's there. Each vehicle's leader is found once per call
+        and its IDM acceleration held over the call's steps (nuPlan likewise evaluates IDM once
+        per simulation step)."""
+        if step_index != self._valid:
+            raise ValueError(f"advance from row {step_index}: the rows are valid up to row "
+                             f"{self._valid}; advance from there (or reset)")
+        k = step_index
+        end = min(k + nstep, self._steps - 1)
+        if end <= k or len(self._mov) == 0:
+            self._valid = max(self._valid, end)
+            return
+        followers = self._followers(k, ego)
+        if followers.size:
+            self._drive(k, end, followers, ego)
+        self._valid = end
+
+    # --- the steps of advance ---------------------------------------------------------------
+    def _progress_now(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Arc length [m] and speed [m/s] of every path's vehicle at row ``k``."""
+        held = self._held
+        return (np.where(held, self._s, self._s_rec[k]), np.where(held, self._v, self._v_rec[k]))
+
+    def _followers(self, k: int, ego: EgoFootprint) -> np.ndarray:
+        """The paths whose vehicle may leave its recording at row ``k``: the held ones and the
+        present ones with the ego or a held vehicle on their path ahead. Everything else
+        follows its recording without a look at its leader (the recording holds it)."""
+        w, mov, held = self._rows, self._mov, self._held
+        s_now, _ = self._progress_now(k)
+        present = w.present[k, mov]
+        hj = np.flatnonzero(held)
+        points = np.empty((1 + hj.size, 2))
+        points[0] = (ego.x, ego.y)
+        points[1:, 0], points[1:, 1] = w.x[k, mov[hj]], w.y[k, mov[hj]]
+        yaw = np.concatenate([[ego.yaw], w.yaw[k, mov[hj]]])
+        paths = np.arange(mov.size)
+        arc, dist2, heading = self._paths.project(paths, points, s_now)
+        on = _on_path(arc, dist2, heading, yaw, s_now)
+        on[hj, 1 + np.arange(hj.size)] = False  # a vehicle is not on its own path ahead
+        return np.flatnonzero(held | (present & on.any(axis=1)))
+
+    def _leaders(self, k: int, paths: np.ndarray, s_now: np.ndarray, ego: EgoFootprint
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Each path's nearest object ahead on it at row ``k`` (index, n for the ego, -1 for
+        none), the bumper gap to it [m] (inf for none), its speed along the path [m/s], and
+        whether it is out of the recording (the ego or a held vehicle)."""
+        w, n = self._rows, self._half_length.size
+        points = np.empty((n + 1, 2))
+        points[:n, 0], points[:n, 1] = w.x[k], w.y[k]
+        points[n] = (ego.x, ego.y)
+        yaw = np.concatenate([w.yaw[k], [ego.yaw]])
+        speed = np.concatenate([self._speeds[k], [ego.speed]])
+        half_length = np.concatenate([self._half_length, [ego.half_length]])
+        half_width = np.concatenate([self._half_width, [ego.half_width]])
+        present = np.concatenate([w.present[k], [True]])
+        arc, dist2, heading = self._paths.project(paths, points, s_now)
+        on = _on_path(arc, dist2, heading, yaw, s_now) & present[None, :]
+        on[np.arange(paths.size), self._mov[paths]] = False  # itself
+        ahead = np.where(on, arc, np.inf)
+        leader = ahead.argmin(axis=1)
+        rows = np.arange(paths.size)
+        has = np.isfinite(ahead[rows, leader])
+        relative = yaw[leader] - heading[rows, leader]
+        # The leader's half extent along the path, and its speed along it (nuPlan projects it).
+        along = (half_length[leader] * np.abs(np.cos(relative))
+                 + half_width[leader] * np.abs(np.sin(relative)))
+        gap = ahead[rows, leader] - s_now - self._half_length[self._mov[paths]] - along
+        out_of_recording = np.concatenate([self._held[self._path_of[:n]] & (self._path_of[:n] >= 0),
+                                           [True]])
+        return (np.where(has, leader, -1), np.where(has, gap, np.inf),
+                np.where(has, speed[leader] * np.cos(relative), 0.0),
+                has & out_of_recording[leader])
+
+    def _drive(self, k: int, end: int, paths: np.ndarray, ego: EgoFootprint) -> None:
+        """IDM over rows k+1 .. end for the vehicles of ``paths`` that leave, or are off,
+        their recording; the others keep the recording's rows."""
+        p, dt, mov = self.idm, self._dt, self._mov
+        s_all, v_all = self._progress_now(k)
+        s, v = s_all[paths], v_all[paths]
+        _, gap, v_lead, unrecorded = self._leaders(k, paths, s, ego)
+        v0 = np.maximum(self._v_rec[k, paths], p.min_desired_speed)
+        a = idm_acceleration(p, v, v0, gap, v_lead)
+        # Constant acceleration over the call, exactly integrated; a braking vehicle stops.
+        t = dt * np.arange(1, end - k + 1)[:, None]
+        braking = a < 0.0
+        t_stop = np.where(braking, v / np.where(braking, -a, 1.0), np.inf)
+        tt = np.minimum(t, t_stop[None, :])
+        s_idm = s + v * tt + 0.5 * a * tt * tt  # (rows, paths)
+        v_idm = np.maximum(v + a * tt, 0.0)
+        s_rec = self._s_rec[k + 1:end + 1, paths]
+        was_held = self._held[paths]
+        # On its recording: it leaves when a leader out of the recording puts IDM behind the
+        # recording's place at the call's end; its rows are the recording's wherever IDM's
+        # are not behind them (so the hand-over is continuous).
+        leaves = ~was_held & unrecorded & (s_idm[-1] < s_rec[-1])
+        # Off its recording: it snaps back at the first row where IDM has caught up.
+        caught = np.logical_or.accumulate(s_idm >= s_rec, axis=0)
+        off = np.where(was_held[None, :], ~caught, leaves[None, :] & (s_idm < s_rec))
+        self._held[paths] = off[-1]
+        self._s[paths], self._v[paths] = s_idm[-1], v_idm[-1]
+        r, c = np.nonzero(off)
+        if r.size == 0:
+            return
+        row, obstacle = k + 1 + r, mov[paths[c]]
+        x, y, yaw = self._paths.pose(paths[c], s_idm[r, c])
+        w = self._rows
+        w.x[row, obstacle], w.y[row, obstacle], w.yaw[row, obstacle] = x, y, yaw
+        w.present[row, obstacle] = True
+        w.pos[row, obstacle] = np.stack([x, y, np.zeros_like(x)], axis=1)
+        half = 0.5 * yaw
+        w.quat[row, obstacle] = np.stack([np.cos(half), np.zeros_like(half),
+                                          np.zeros_like(half), np.sin(half)], axis=1)
+        self._speeds[row, obstacle] = v_idm[r, c]
