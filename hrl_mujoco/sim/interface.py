@@ -8,6 +8,10 @@ Both take the same constructor arguments (``make_physics`` in hrl_mujoco/envs/la
 builds either): lane_width [m], road_length [m], road_start [m], physics_dt [s], vehicle
 (VehicleParams), control_period [s], target_lane_cars; the reduced models add ``dynamics``
 ('single_track' or 'kinematic').
+
+Beside it, the interface of a road network scene's recorded traffic (``RecordedTraffic``):
+ReplayTraffic and ReactiveTraffic (hrl_mujoco/sim/recorded_traffic.py) fill the pose tables
+that NetworkPhysics and NetworkReducedPhysics read before each physics step.
 """
 
 from __future__ import annotations
@@ -16,9 +20,12 @@ from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
 import mujoco
+import numpy as np
 
 from hrl_mujoco.mjcf_scenes import SceneSpec
 from hrl_mujoco.sim.physics import EgoState
+from hrl_mujoco.sim.recorded_traffic import EgoFootprint
+from hrl_mujoco.sim.road_network import ObstacleReplay
 from hrl_mujoco.sim.vehicle import VehicleParams
 
 
@@ -72,3 +79,29 @@ class VehiclePhysics(Protocol):
     def diverged(self) -> bool: ...
 
     def sync_scene(self) -> None: ...
+
+
+@runtime_checkable
+class RecordedTraffic(Protocol):
+    """A scene's recorded vehicles as the pose table the physics reads. Each takes
+    ``(obstacles, physics_dt, steps)``: the recorded tracks, the physics step [s] and the
+    table's number of rows."""
+
+    def reset(self) -> ObstacleReplay:
+        """The table for a new episode: the recording in every row; the physics reads it."""
+        ...
+
+    def advance(self, step_index: int, nstep: int, ego: EgoFootprint) -> None:
+        """Rows step_index+1 .. step_index+nstep from the state at row ``step_index``, where
+        the ego is ``ego``; called before the physics steps through them."""
+        ...
+
+    def speeds(self) -> np.ndarray:
+        """steps x obstacles speeds [m/s] along their paths; rows up to ``rows_valid_until``
+        hold."""
+        ...
+
+    @property
+    def rows_valid_until(self) -> int:
+        """The last row written for this episode (the table's last for a replay)."""
+        ...

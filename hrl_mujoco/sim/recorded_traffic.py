@@ -367,10 +367,16 @@ class ReactiveTraffic:
         rows = np.arange(paths.size)
         has = np.isfinite(ahead[rows, leader])
         relative = yaw[leader] - heading[rows, leader]
-        # The leader's half extent along the path, and its speed along it (nuPlan projects it).
+        # The gap is the distance of the centres less the half extents along the path (the
+        # leader's at its heading): nuPlan measures footprints' distance, and the arc length
+        # of a recorded path runs longer than the way (the positions jitter by centimetres
+        # every 0.1 s: 5% more at 2 m/s on USA_US101-4_1). The leader's speed counts along
+        # the path (nuPlan projects it likewise).
         along = (half_length[leader] * np.abs(np.cos(relative))
                  + half_width[leader] * np.abs(np.sin(relative)))
-        gap = ahead[rows, leader] - s_now - self._half_length[self._mov[paths]] - along
+        own = self._mov[paths]
+        centres = np.hypot(points[leader, 0] - w.x[k, own], points[leader, 1] - w.y[k, own])
+        gap = centres - self._half_length[own] - along
         out_of_recording = np.concatenate([self._held[self._path_of[:n]] & (self._path_of[:n] >= 0),
                                            [True]])
         return (np.where(has, leader, -1), np.where(has, gap, np.inf),
