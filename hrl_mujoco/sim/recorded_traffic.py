@@ -32,6 +32,8 @@ ON_PATH_HALF_WIDTH = 1.75
 MIN_PATH_STEP = 1e-6
 # m, between two vehicles' paths in the one arc-length table that interpolates all of them.
 _PATH_SPACING = 1.0
+# Segments per piece of a path: a point projects onto the pieces near it only.
+PIECE = 8
 
 
 class RecordedTrack(Protocol):
@@ -155,43 +157,48 @@ def _movable(o: RecordedTrack) -> bool:
 
 class RecordedPaths:
     """The recorded paths of some vehicles (polylines of their recorded positions, by arc
-    length), padded to one segment count so that points project onto all of them at once."""
+    length), cut into pieces of PIECE segments, each with its bounding box widened by
+    ON_PATH_HALF_WIDTH: a point projects only onto the pieces whose box holds it (any point
+    that near a segment lies in its piece's box), all pairs at once."""
 
     def __init__(self, tracks: Sequence[RecordedTrack]):
-        starts, units, lengths, arcs0, arcs, xs, ys, yaws = [], [], [], [], [], [], [], []
-        offset, offsets = 0.0, []
-        for o in tracks:
+        k = len(tracks)
+        pieces = max((-(-(len(o.times) - 1) // PIECE) for o in tracks), default=1)
+        shape = (k, pieces * PIECE)
+        # Padding segments sit far away with no length: no point is ever nearest to them.
+        seg_x, seg_y = np.full(shape, 1e12), np.full(shape, 1e12)
+        seg_ux, seg_uy = np.ones(shape), np.zeros(shape)
+        seg_length, seg_arc = np.zeros(shape), np.zeros(shape)
+        lo, hi = np.full((k, pieces, 2), np.inf), np.full((k, pieces, 2), -np.inf)
+        arcs, xs, ys, yaws, offsets = [], [], [], [], []
+        offset = 0.0
+        for j, o in enumerate(tracks):
             arc = _path_arc(o)
             keep = np.concatenate([[True], np.diff(arc) > MIN_PATH_STEP])
             arc, px, py, yaw = arc[keep], o.x[keep], o.y[keep], np.unwrap(o.yaw)[keep]
-            seg = np.diff(np.stack([px, py], axis=1), axis=0)
-            seg_len = np.diff(arc)
-            starts.append(np.stack([px[:-1], py[:-1]], axis=1))
-            units.append(seg / seg_len[:, None])
-            lengths.append(seg_len)
-            arcs0.append(arc[:-1])
-            offsets.append(offset)
+            c = len(arc) - 1
+            length = np.diff(arc)
+            seg_x[j, :c], seg_y[j, :c] = px[:-1], py[:-1]
+            seg_ux[j, :c], seg_uy[j, :c] = np.diff(px) / length, np.diff(py) / length
+            seg_length[j, :c], seg_arc[j, :c] = length, arc[:-1]
+            for i, first in enumerate(range(0, c, PIECE)):
+                ends = slice(first, min(first + PIECE, c) + 1)  # the piece's points
+                lo[j, i] = px[ends].min(), py[ends].min()
+                hi[j, i] = px[ends].max(), py[ends].max()
             arcs.append(arc + offset)
             xs.append(px)
             ys.append(py)
             yaws.append(yaw)
+            offsets.append(offset)
             offset += arc[-1] + _PATH_SPACING
-        k = len(tracks)
-        width = max((len(s) for s in lengths), default=1)
-        # Padding segments sit far away with no length: no point is ever nearest to them.
-        self.seg_start = np.full((k, width, 2), 1e12)
-        self.seg_unit = np.zeros((k, width, 2))
-        self.seg_unit[..., 0] = 1.0
-        self.seg_length = np.zeros((k, width))
-        self.seg_arc = np.zeros((k, width))  # m, arc length at each segment's start
-        for j in range(k):
-            c = len(lengths[j])
-            self.seg_start[j, :c] = starts[j]
-            self.seg_unit[j, :c] = units[j]
-            self.seg_length[j, :c] = lengths[j]
-            self.seg_arc[j, :c] = arcs0[j]
+        self.pieces = pieces
+        flat = (k * pieces, PIECE)  # one row per piece: path j's piece i is row j * pieces + i
+        self.seg_x, self.seg_y = seg_x.reshape(flat), seg_y.reshape(flat)
+        self.seg_ux, self.seg_uy = seg_ux.reshape(flat), seg_uy.reshape(flat)
+        self.seg_length, self.seg_arc = seg_length.reshape(flat), seg_arc.reshape(flat)
         self.seg_end_arc = self.seg_arc + self.seg_length
-        self.seg_heading = np.arctan2(self.seg_unit[..., 1], self.seg_unit[..., 0])
+        self.box_lo, self.box_hi = lo - ON_PATH_HALF_WIDTH, hi + ON_PATH_HALF_WIDTH
+        self.piece_end_arc = self.seg_end_arc.max(axis=1).reshape(k, pieces)
         self.length = np.array([a[-1] - o for a, o in zip(arcs, offsets)])  # m, each path's
         # Every path in one strictly increasing arc-length table (path j shifted by offset[j]),
         # so one np.interp places any number of vehicles on their own paths.
@@ -207,33 +214,48 @@ class RecordedPaths:
         return (np.interp(at, self._arc, self._x), np.interp(at, self._arc, self._y),
                 np.interp(at, self._arc, self._yaw))
 
-    def project(self, path: np.ndarray, points: np.ndarray,
+    def near(self, paths: np.ndarray, points: np.ndarray,
+             from_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The (path, piece, point) triples worth a projection: the piece of path ``paths[r]``
+        (k,) reaches past ``from_s[r]`` and its box holds the point (of ``points``, m x 2).
+        Returns r, the piece's row in the segment tables, and the point's index."""
+        lo, hi = self.box_lo[paths][:, :, None], self.box_hi[paths][:, :, None]  # k, P, 1, 2
+        x, y = points[:, 0], points[:, 1]
+        inside = ((x > lo[..., 0]) & (x < hi[..., 0]) & (y > lo[..., 1]) & (y < hi[..., 1])
+                  & (self.piece_end_arc[paths] > from_s[:, None])[:, :, None])
+        r, piece, point = np.nonzero(inside)
+        return r, paths[r] * self.pieces + piece, point
+
+    def project(self, piece: np.ndarray, points: np.ndarray,
                 from_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Each of ``points`` (m x 2) onto each of the paths ``path`` (k,), on the part of the
-        path from ``from_s`` (k,) on: arc length there, squared distance to it and the path's
-        heading there, each (k, m)."""
-        start = self.seg_start[path][:, None]  # k, 1, M, 2
-        unit = self.seg_unit[path][:, None]
-        d = points[None, :, None, :] - start  # k, m, M, 2
-        t = np.clip(np.einsum("kmsi,kmsi->kms", d, np.broadcast_to(unit, d.shape)), 0.0,
-                    self.seg_length[path][:, None])
-        c = d - t[..., None] * unit
-        dist2 = np.einsum("kmsi,kmsi->kms", c, c)
-        behind = self.seg_end_arc[path] <= from_s[:, None]  # k, M
-        dist2 = np.where(behind[:, None, :], np.inf, dist2)
-        best = dist2.argmin(axis=2)[..., None]  # k, m, 1
-        arc = np.take_along_axis(self.seg_arc[path][:, None] + t, best, 2)[..., 0]
-        heading = np.take_along_axis(
-            np.broadcast_to(self.seg_heading[path][:, None], t.shape), best, 2)[..., 0]
-        return arc, np.take_along_axis(dist2, best, 2)[..., 0], heading
+        """Pairs: point ``points[i]`` (q x 2) onto the segments of piece row ``piece[i]`` that
+        reach past ``from_s[i]``: arc length there, squared distance to it and the recorded
+        heading there, each (q,)."""
+        # By components: numpy's einsum and sum over a last axis of 2 cost more than these.
+        dx = points[:, 0:1] - self.seg_x[piece]  # q, PIECE
+        dy = points[:, 1:2] - self.seg_y[piece]
+        ux, uy = self.seg_ux[piece], self.seg_uy[piece]
+        t = np.minimum(np.maximum(dx * ux + dy * uy, 0.0), self.seg_length[piece])
+        dx -= t * ux
+        dy -= t * uy
+        dist2 = dx * dx + dy * dy
+        dist2[self.seg_end_arc[piece] <= from_s[:, None]] = np.inf  # behind
+        best = dist2.argmin(axis=1)
+        q = np.arange(piece.size)
+        arc = self.seg_arc[piece, best] + t[q, best]
+        # The recorded heading there, not the segment's: at walking pace a 0.1 s segment is
+        # a few cm of jittering positions, its direction off by degrees.
+        heading = np.interp(arc + self.offset[piece // self.pieces], self._arc, self._yaw)
+        return arc, dist2[q, best], heading
 
 
 def _on_path(arc: np.ndarray, dist2: np.ndarray, path_heading: np.ndarray,
              yaw: np.ndarray, from_s: np.ndarray) -> np.ndarray:
-    """Projections (k, m) of objects heading ``yaw`` (m,) that put them on the path ahead:
-    centre within ON_PATH_HALF_WIDTH, ahead of ``from_s`` (k,), heading within 90 degrees."""
-    return ((dist2 < ON_PATH_HALF_WIDTH ** 2) & (arc > from_s[:, None])
-            & (np.cos(yaw[None, :] - path_heading) > 0.0))
+    """Projections (each of the same shape) that put an object heading ``yaw`` on the path
+    ahead: its centre within ON_PATH_HALF_WIDTH, ahead of ``from_s``, heading within 90
+    degrees of the path's."""
+    return ((dist2 < ON_PATH_HALF_WIDTH ** 2) & (arc > from_s)
+            & (np.cos(yaw - path_heading) > 0.0))
 
 
 class ReactiveTraffic:
@@ -275,13 +297,17 @@ class ReactiveTraffic:
                 rate[last:] = rate[last - 1]
             self._v_rec[:-1, c] = rate
             self._v_rec[-1, c] = rate[-1] if rate.size else 0.0
-        self._path_of = np.full(n + 1, -1)  # path index of each obstacle (and the ego, last)
-        self._path_of[self._mov] = np.arange(len(mov))
         # State of the vehicles off their recording (held): arc length [m] and speed [m/s].
         self._held = np.zeros(len(mov), dtype=bool)
         self._s = np.zeros(len(mov))
         self._v = np.zeros(len(mov))
         self._valid = 0
+        # Every object a vehicle may follow, the obstacles and then the ego (the last entry,
+        # written per call): half extents [m] and whether it is out of the recording.
+        self._object_half_length = np.append(self._half_length, 0.0)
+        self._object_half_width = np.append(self._half_width, 0.0)
+        self._object_unrecorded = np.zeros(n + 1, dtype=bool)
+        self._object_unrecorded[n] = True
 
     # --- the interface ----------------------------------------------------------------------
     def reset(self) -> ObstacleReplay:
@@ -293,6 +319,7 @@ class ReactiveTraffic:
                 getattr(w, name)[rows] = getattr(b, name)[rows]
             self._speeds[rows] = self._base_speeds[rows]
         self._held[:] = False
+        self._object_unrecorded[:-1] = False
         self._valid = 0
         return self._rows
 
@@ -332,56 +359,68 @@ class ReactiveTraffic:
         present ones with the ego or a held vehicle on their path ahead. Everything else
         follows its recording without a look at its leader (the recording holds it)."""
         w, mov, held = self._rows, self._mov, self._held
-        s_now, _ = self._progress_now(k)
-        present = w.present[k, mov]
         hj = np.flatnonzero(held)
         points = np.empty((1 + hj.size, 2))
         points[0] = (ego.x, ego.y)
         points[1:, 0], points[1:, 1] = w.x[k, mov[hj]], w.y[k, mov[hj]]
-        yaw = np.concatenate([[ego.yaw], w.yaw[k, mov[hj]]])
-        paths = np.arange(mov.size)
-        arc, dist2, heading = self._paths.project(paths, points, s_now)
-        on = _on_path(arc, dist2, heading, yaw, s_now)
-        on[hj, 1 + np.arange(hj.size)] = False  # a vehicle is not on its own path ahead
-        return np.flatnonzero(held | (present & on.any(axis=1)))
+        s_now = np.where(held, self._s, self._s_rec[k])
+        live = np.flatnonzero(w.present[k, mov])
+        r, piece, obj = self._paths.near(live, points, s_now[live])
+        path = live[r]
+        mine = obj > 0
+        mine[mine] = hj[obj[mine] - 1] == path[mine]
+        path, piece, obj = path[~mine], piece[~mine], obj[~mine]  # not on its own path
+        affected = held.copy()
+        if path.size:
+            yaw = np.append(ego.yaw, w.yaw[k, mov[hj]])[obj]
+            arc, dist2, heading = self._paths.project(piece, points[obj], s_now[path])
+            affected[path[_on_path(arc, dist2, heading, yaw, s_now[path])]] = True
+        return np.flatnonzero(affected)
 
     def _leaders(self, k: int, paths: np.ndarray, s_now: np.ndarray, ego: EgoFootprint
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Each path's nearest object ahead on it at row ``k`` (index, n for the ego, -1 for
-        none), the bumper gap to it [m] (inf for none), its speed along the path [m/s], and
-        whether it is out of the recording (the ego or a held vehicle)."""
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For each path, the bumper gap [m] to its nearest object ahead on it at row ``k``
+        (inf for none), that object's speed along the path [m/s], and whether the object is
+        out of the recording (the ego or a held vehicle)."""
         w, n = self._rows, self._half_length.size
         points = np.empty((n + 1, 2))
         points[:n, 0], points[:n, 1] = w.x[k], w.y[k]
         points[n] = (ego.x, ego.y)
-        yaw = np.concatenate([w.yaw[k], [ego.yaw]])
-        speed = np.concatenate([self._speeds[k], [ego.speed]])
-        half_length = np.concatenate([self._half_length, [ego.half_length]])
-        half_width = np.concatenate([self._half_width, [ego.half_width]])
-        present = np.concatenate([w.present[k], [True]])
-        arc, dist2, heading = self._paths.project(paths, points, s_now)
-        on = _on_path(arc, dist2, heading, yaw, s_now) & present[None, :]
-        on[np.arange(paths.size), self._mov[paths]] = False  # itself
-        ahead = np.where(on, arc, np.inf)
-        leader = ahead.argmin(axis=1)
-        rows = np.arange(paths.size)
-        has = np.isfinite(ahead[rows, leader])
-        relative = yaw[leader] - heading[rows, leader]
+        yaw = np.append(w.yaw[k], ego.yaw)
+        own = self._mov[paths]
+        row, piece, obj = self._paths.near(paths, points, s_now)
+        keep = (obj == n) | w.present[k, np.minimum(obj, n - 1)]
+        keep &= obj != own[row]  # itself
+        row, piece, obj = row[keep], piece[keep], obj[keep]
+        arc, dist2, heading = self._paths.project(piece, points[obj], s_now[row])
+        on = _on_path(arc, dist2, heading, yaw[obj], s_now[row])
+        row, obj, arc, heading = row[on], obj[on], arc[on], heading[on]
+        # The nearest ahead per path: sort the pairs by path, then by arc length.
+        order = np.lexsort((arc, row))
+        row, obj, heading = row[order], obj[order], heading[order]
+        first = np.concatenate([[True], row[1:] != row[:-1]]) if row.size else row.astype(bool)
+        row, leader, heading = row[first], obj[first], heading[first]
+        relative = yaw[leader] - heading
         # The gap is the distance of the centres less the half extents along the path (the
         # leader's at its heading): nuPlan measures footprints' distance, and the arc length
         # of a recorded path runs longer than the way (the positions jitter by centimetres
         # every 0.1 s: 5% more at 2 m/s on USA_US101-4_1). The leader's speed counts along
         # the path (nuPlan projects it likewise).
-        along = (half_length[leader] * np.abs(np.cos(relative))
-                 + half_width[leader] * np.abs(np.sin(relative)))
-        own = self._mov[paths]
-        centres = np.hypot(points[leader, 0] - w.x[k, own], points[leader, 1] - w.y[k, own])
-        gap = centres - self._half_length[own] - along
-        out_of_recording = np.concatenate([self._held[self._path_of[:n]] & (self._path_of[:n] >= 0),
-                                           [True]])
-        return (np.where(has, leader, -1), np.where(has, gap, np.inf),
-                np.where(has, speed[leader] * np.cos(relative), 0.0),
-                has & out_of_recording[leader])
+        self._object_half_length[n] = ego.half_length
+        self._object_half_width[n] = ego.half_width
+        half_length = self._object_half_length[leader]
+        half_width = self._object_half_width[leader]
+        along = half_length * np.abs(np.cos(relative)) + half_width * np.abs(np.sin(relative))
+        centres = np.hypot(points[leader, 0] - w.x[k, own[row]],
+                           points[leader, 1] - w.y[k, own[row]])
+        gap = np.full(paths.size, np.inf)
+        gap[row] = centres - self._half_length[own[row]] - along
+        speed = np.append(self._speeds[k], ego.speed)
+        v_lead = np.zeros(paths.size)
+        v_lead[row] = speed[leader] * np.cos(relative)
+        unrecorded = np.zeros(paths.size, dtype=bool)
+        unrecorded[row] = self._object_unrecorded[leader]
+        return gap, v_lead, unrecorded
 
     def _drive(self, k: int, end: int, paths: np.ndarray, ego: EgoFootprint) -> None:
         """IDM over rows k+1 .. end for the vehicles of ``paths`` that leave, or are off,
@@ -389,7 +428,7 @@ class ReactiveTraffic:
         p, dt, mov = self.idm, self._dt, self._mov
         s_all, v_all = self._progress_now(k)
         s, v = s_all[paths], v_all[paths]
-        _, gap, v_lead, unrecorded = self._leaders(k, paths, s, ego)
+        gap, v_lead, unrecorded = self._leaders(k, paths, s, ego)
         v0 = np.maximum(self._v_rec[k, paths], p.min_desired_speed)
         a = idm_acceleration(p, v, v0, gap, v_lead)
         # Constant acceleration over the call, exactly integrated; a braking vehicle stops.
@@ -409,6 +448,7 @@ class ReactiveTraffic:
         caught = np.logical_or.accumulate(s_idm >= s_rec, axis=0)
         off = np.where(was_held[None, :], ~caught, leaves[None, :] & (s_idm < s_rec))
         self._held[paths] = off[-1]
+        self._object_unrecorded[mov[paths]] = off[-1]
         self._s[paths], self._v[paths] = s_idm[-1], v_idm[-1]
         r, c = np.nonzero(off)
         if r.size == 0:
