@@ -198,6 +198,7 @@ class RecordedPaths:
         self.seg_length, self.seg_arc = seg_length.reshape(flat), seg_arc.reshape(flat)
         self.seg_end_arc = self.seg_arc + self.seg_length
         self.box_lo, self.box_hi = lo - ON_PATH_HALF_WIDTH, hi + ON_PATH_HALF_WIDTH
+        self.path_lo, self.path_hi = self.box_lo.min(axis=1), self.box_hi.max(axis=1)
         self.piece_end_arc = self.seg_end_arc.max(axis=1).reshape(k, pieces)
         self.length = np.array([a[-1] - o for a, o in zip(arcs, offsets)])  # m, each path's
         # Every path in one strictly increasing arc-length table (path j shifted by offset[j]),
@@ -219,12 +220,18 @@ class RecordedPaths:
         """The (path, piece, point) triples worth a projection: the piece of path ``paths[r]``
         (k,) reaches past ``from_s[r]`` and its box holds the point (of ``points``, m x 2).
         Returns r, the piece's row in the segment tables, and the point's index."""
-        lo, hi = self.box_lo[paths][:, :, None], self.box_hi[paths][:, :, None]  # k, P, 1, 2
+        # The whole path's box first, then its pieces' boxes for the pairs that pass.
         x, y = points[:, 0], points[:, 1]
+        lo, hi = self.path_lo[paths], self.path_hi[paths]  # k, 2
+        r, point = np.nonzero((x > lo[:, 0:1]) & (x < hi[:, 0:1])
+                              & (y > lo[:, 1:2]) & (y < hi[:, 1:2]))
+        x, y = x[point, None], y[point, None]
+        lo, hi = self.box_lo[paths[r]], self.box_hi[paths[r]]  # pairs, P, 2
         inside = ((x > lo[..., 0]) & (x < hi[..., 0]) & (y > lo[..., 1]) & (y < hi[..., 1])
-                  & (self.piece_end_arc[paths] > from_s[:, None])[:, :, None])
-        r, piece, point = np.nonzero(inside)
-        return r, paths[r] * self.pieces + piece, point
+                  & (self.piece_end_arc[paths[r]] > from_s[r, None]))
+        pair, piece = np.nonzero(inside)
+        r = r[pair]
+        return r, paths[r] * self.pieces + piece, point[pair]
 
     def project(self, piece: np.ndarray, points: np.ndarray,
                 from_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
