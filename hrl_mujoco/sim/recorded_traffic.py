@@ -34,11 +34,15 @@ MIN_PATH_STEP = 1e-6
 _PATH_SPACING = 1.0
 # Segments per piece of a path: a point projects onto the pieces near it only.
 PIECE = 8
+# CommonRoad obstacle types that replay whatever happens, as nuPlan keeps pedestrians and
+# bicycles open loop (its IDM agents are the vehicles).
+OPEN_LOOP_KINDS = frozenset({"pedestrian", "bicycle"})
 
 
 class RecordedTrack(Protocol):
     """A recorded obstacle: footprint [m] and states at ``times`` [s from the start]."""
 
+    kind: str  # CommonRoad's obstacle type ('car', 'truck', 'pedestrian', ...)
     length: float
     width: float
     static: bool
@@ -151,8 +155,10 @@ def _path_arc(o: RecordedTrack) -> np.ndarray:
 
 
 def _movable(o: RecordedTrack) -> bool:
-    """A vehicle with a path to drive: dynamic, more than one state, moving somewhere."""
-    return not o.static and len(o.times) > 1 and _path_arc(o)[-1] > MIN_PATH_STEP
+    """A vehicle with a path to drive: dynamic, not of an open-loop kind, more than one
+    state, moving somewhere."""
+    return (not o.static and o.kind not in OPEN_LOOP_KINDS and len(o.times) > 1
+            and _path_arc(o)[-1] > MIN_PATH_STEP)
 
 
 class RecordedPaths:

@@ -35,6 +35,7 @@ EGO_HALF = (2.3, 0.9)  # m, half length and half width of the test's ego
 class Track:
     """A recorded track in the reader's form (RecordedTrack)."""
 
+    kind: str
     length: float
     width: float
     static: bool
@@ -46,16 +47,16 @@ class Track:
 
 
 def straight(x0: float, speed: float, seconds: float, length: float = 4.5,
-             y: float = 0.0) -> Track:
-    """A car along +x at a constant speed, recorded every 0.1 s."""
+             y: float = 0.0, kind: str = "car") -> Track:
+    """A car (or another ``kind``) along +x at a constant speed, recorded every 0.1 s."""
     t = np.arange(0.0, seconds + 1e-9, 0.1)
     n = len(t)
-    return Track(length, 1.8, False, t, x0 + speed * t, np.full(n, y), np.zeros(n),
+    return Track(kind, length, 1.8, False, t, x0 + speed * t, np.full(n, y), np.zeros(n),
                  np.full(n, speed))
 
 
 def standing(x: float, y: float = 0.0) -> Track:
-    return Track(4.0, 1.8, True, np.zeros(1), np.array([x]), np.array([y]), np.zeros(1),
+    return Track("parkedVehicle", 4.0, 1.8, True, np.zeros(1), np.array([x]), np.array([y]), np.zeros(1),
                  np.zeros(1))
 
 
@@ -165,6 +166,22 @@ def test_vehicle_in_the_next_lane_keeps_its_recording():
     assert np.array_equal(rows.x, ReplayTraffic([beside], DT, steps).reset().x)
 
 
+def test_pedestrians_and_bicycles_replay_and_count_as_leaders():
+    """A cyclist with the ego standing in front replays (nuPlan's open-loop kinds); the car
+    behind it stops for the ego all the same, the cyclist not being held."""
+    cyclist = straight(0.0, 5.0, 20.0, length=1.8, kind="bicycle")
+    car = straight(-20.0, 5.0, 20.0)
+    steps = int(20.0 / DT)
+    traffic = ReactiveTraffic([cyclist, car], DT, steps)
+    ego = EgoFootprint(30.0, 0.0, 0.0, 0.0, *EGO_HALF)
+    rows = episode(traffic, lambda k: ego)
+    replay = ReplayTraffic([cyclist, car], DT, steps).reset()
+    assert np.array_equal(rows.x[:, 0], replay.x[:, 0])
+    assert (rows.x[:, 1] != replay.x[:, 1]).any()
+    gap = bumper_gap(rows, 1, np.full(steps, 30.0), 0.5 * car.length, EGO_HALF[0])
+    assert gap.min() > 0.0 and gap[-1] == pytest.approx(IDMParams().min_gap, abs=0.05)
+
+
 def test_held_vehicle_snaps_back_onto_its_schedule():
     """Recorded: 10 m/s to x = 40 m, a 36 s stand there, then on. The ego stands 30 m ahead
     for 2 s: the car brakes, falls behind, creeps up to its standing place and from there
@@ -172,7 +189,7 @@ def test_held_vehicle_snaps_back_onto_its_schedule():
     t = np.arange(0.0, 60.0 + 1e-9, 0.1)
     x = np.interp(t, [0.0, 4.0, 40.0, 60.0], [0.0, 40.0, 40.0, 240.0])
     speed = np.gradient(x, t)
-    car = Track(4.5, 1.8, False, t, x, np.zeros_like(t), np.zeros_like(t), speed)
+    car = Track("car", 4.5, 1.8, False, t, x, np.zeros_like(t), np.zeros_like(t), speed)
     steps = int(60.0 / DT)
     traffic = ReactiveTraffic([car], DT, steps)
     stand = EgoFootprint(30.0, 0.0, 0.0, 0.0, *EGO_HALF)
