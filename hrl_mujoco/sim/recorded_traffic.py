@@ -296,7 +296,7 @@ class ReactiveTraffic:
         at = np.arange(steps) * physics_dt
         # The recorded schedule: arc length [m] along its path at every step, and the rate
         # [m/s] at which the recording covers it, the desired speed of IDM (the file's speeds
-        # differ from the positions' rate by up to some tenths of a m/s; IDM drives the
+        # differ from the positions' rate, by up to 1.2 m/s on USA_US101-4_1; IDM drives the
         # positions). After the recording's end the rate stays its last one: a vehicle still
         # behind its schedule then drives on to its path's end as the recording left.
         self._s_rec = np.zeros((steps, len(mov)))

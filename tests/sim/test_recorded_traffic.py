@@ -204,6 +204,35 @@ def test_held_vehicle_snaps_back_onto_its_schedule():
     assert (rows.x[:, 0] <= replay.x[:, 0] + 1e-9).all()  # never ahead of its recording
 
 
+def test_vehicle_appears_at_its_recorded_time():
+    car = straight(0.0, 10.0, 8.0)
+    car.times = car.times + 2.0  # recorded from 2 s on
+    steps = int(10.0 / DT)
+    traffic = ReactiveTraffic([car], DT, steps)
+    rows = episode(traffic, lambda k: EgoFootprint(50.0, 0.0, 0.0, 0.0, *EGO_HALF))
+    replay = ReplayTraffic([car], DT, steps).reset()
+    assert np.array_equal(rows.present[:, 0], replay.present[:, 0])  # present as recorded
+    assert not rows.present[:int(2.0 / DT) - 1, 0].any()
+    assert (rows.x[:, 0] != replay.x[:, 0]).any()
+
+
+def test_held_vehicle_leaves_at_the_end_of_its_path():
+    """Recorded: 10 m/s for 6 s, to x = 60 m. The ego stands at 40 m for 3 s: the car is
+    behind its schedule when its recording ends, drives on to its path's end and leaves
+    there, never past it."""
+    car = straight(0.0, 10.0, 6.0)
+    steps = int(12.0 / DT)
+    traffic = ReactiveTraffic([car], DT, steps)
+    stand = EgoFootprint(40.0, 0.0, 0.0, 0.0, *EGO_HALF)
+    rows = episode(traffic, lambda k: stand if k < int(3.0 / DT) else FAR)
+    present = rows.present[:, 0]
+    assert present[int(6.5 / DT)] and not present[-1]  # present after its recorded end
+    last = np.flatnonzero(present)[-1]
+    assert (rows.x[present, 0] <= 60.0 + 1e-9).all()
+    assert rows.x[last, 0] > 60.0 - 10.0 * NSTEP * DT  # gone once it got there
+    assert not present[last + 1:].any()
+
+
 def test_static_obstacle_never_moves():
     car, parked = straight(0.0, 10.0, 10.0), standing(60.0)
     steps = int(10.0 / DT)
