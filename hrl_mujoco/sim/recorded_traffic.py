@@ -446,10 +446,9 @@ class ReactiveTraffic:
         a = idm_acceleration(p, v, v0, gap, v_lead)
         # Constant acceleration over the call, exactly integrated; a braking vehicle stops.
         t = dt * np.arange(1, end - k + 1)[:, None]
-        braking = a < 0.0
-        t_stop = np.where(braking, v / np.where(braking, -a, 1.0), np.inf)
-        tt = np.minimum(t, t_stop[None, :])
-        s_idm = s + v * tt + 0.5 * a * tt * tt  # (rows, paths)
+        t_stop = np.divide(v, -a, out=np.full_like(a, np.inf), where=a < 0.0)
+        tt = np.minimum(t, t_stop)
+        s_idm = s + (v + 0.5 * a * tt) * tt  # (rows, paths)
         v_idm = np.maximum(v + a * tt, 0.0)
         s_rec = self._s_rec[k + 1:end + 1, paths]
         was_held = self._held[paths]
@@ -471,8 +470,7 @@ class ReactiveTraffic:
         w = self._rows
         w.x[row, obstacle], w.y[row, obstacle], w.yaw[row, obstacle] = x, y, yaw
         w.present[row, obstacle] = True
-        w.pos[row, obstacle] = np.stack([x, y, np.zeros_like(x)], axis=1)
-        half = 0.5 * yaw
-        w.quat[row, obstacle] = np.stack([np.cos(half), np.zeros_like(half),
-                                          np.zeros_like(half), np.sin(half)], axis=1)
+        w.pos[row, obstacle, 0], w.pos[row, obstacle, 1], w.pos[row, obstacle, 2] = x, y, 0.0
+        # A yaw-only quaternion: its x and y parts are 0 in every row already.
+        w.quat[row, obstacle, 0], w.quat[row, obstacle, 3] = np.cos(0.5 * yaw), np.sin(0.5 * yaw)
         self._speeds[row, obstacle] = v_idm[r, c]
