@@ -368,27 +368,22 @@ class ReactiveTraffic:
         return (np.where(held, self._s, self._s_rec[k]), np.where(held, self._v, self._v_rec[k]))
 
     def _followers(self, k: int, ego: EgoFootprint) -> np.ndarray:
-        """The paths whose vehicle may leave its recording at row ``k``: the held ones and the
-        present ones with the ego or a held vehicle on their path ahead. Everything else
-        follows its recording without a look at its leader (the recording holds it)."""
-        w, mov, held = self._rows, self._mov, self._held
-        hj = np.flatnonzero(held)
-        points = np.empty((1 + hj.size, 2))
-        points[0] = (ego.x, ego.y)
-        points[1:, 0], points[1:, 1] = w.x[k, mov[hj]], w.y[k, mov[hj]]
-        s_now = np.where(held, self._s, self._s_rec[k])
+        """The paths whose vehicle may leave its recording at row ``k``. With a vehicle held,
+        every present one (a held vehicle may lead any of them); else those with the ego on
+        their path ahead, found by projecting the ego alone. The others follow their
+        recording without a look at their leader (the recording holds it)."""
+        w, mov = self._rows, self._mov
         live = np.flatnonzero(w.present[k, mov])
-        r, piece, obj = self._paths.near(live, points, s_now[live])
+        if self._held.any():
+            return live
+        point = np.array([[ego.x, ego.y]])
+        s_now = self._s_rec[k]
+        r, piece, _ = self._paths.near(live, point, s_now[live])
+        if r.size == 0:
+            return r
         path = live[r]
-        mine = obj > 0
-        mine[mine] = hj[obj[mine] - 1] == path[mine]
-        path, piece, obj = path[~mine], piece[~mine], obj[~mine]  # not on its own path
-        affected = held.copy()
-        if path.size:
-            yaw = np.append(ego.yaw, w.yaw[k, mov[hj]])[obj]
-            arc, dist2, heading = self._paths.project(piece, points[obj], s_now[path])
-            affected[path[_on_path(arc, dist2, heading, yaw, s_now[path])]] = True
-        return np.flatnonzero(affected)
+        arc, dist2, heading = self._paths.project(piece, point[[0] * r.size], s_now[path])
+        return np.unique(path[_on_path(arc, dist2, heading, ego.yaw, s_now[path])])
 
     def _leaders(self, k: int, paths: np.ndarray, s_now: np.ndarray, ego: EgoFootprint
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
