@@ -21,6 +21,7 @@ from hrl_mujoco.sim.recorded_traffic import (
     ReplayTraffic,
     idm_acceleration,
 )
+from hrl_mujoco.sim.road_network import NetworkPhysics, NetworkSceneSpec
 
 SET = Path(__file__).resolve().parents[2] / "mjcf_scenes" / "commonroad"
 HIGHWAY = SET / "USA_US101-4_1_T-1.xml"
@@ -78,6 +79,30 @@ def bumper_gap(rows, i: int, lead_x: np.ndarray, half_i: float, half_lead: float
 def highway():
     scenario = read_scenario(HIGHWAY)
     return scenario, make_replay(scenario, DT)
+
+
+def test_the_scene_shows_the_reactive_rows(highway):
+    """NetworkPhysics steps with the table ReactiveTraffic writes: after each control period
+    the obstacles' bodies stand at the rows of its end, held vehicles included."""
+    scenario, replay = highway
+    physics = NetworkPhysics(NetworkSceneSpec(scenario.lanelets, scenario.obstacle_geometry(),
+                                              DT))
+    head = next(j for j, o in enumerate(scenario.obstacles) if o.id == 422)
+    o = scenario.obstacles[head]
+    ego = EgoFootprint(float(o.x[-1]), float(o.y[-1]), float(o.yaw[-1]), 0.0, *EGO_HALF)
+    traffic = ReactiveTraffic(scenario.obstacles, DT, replay.steps)
+    rows = traffic.reset()
+    st = scenario.start
+    physics.reset(st.x, st.y, st.yaw, st.speed, st.yaw_rate, rows)
+    for _ in range(int(2.0 / DT) // NSTEP):
+        traffic.advance(physics.step_index, NSTEP, ego)
+        physics.step(NSTEP)
+        k = physics.step_index
+        for j in (head, 0):
+            x, y, yaw = physics.obstacle_pose(j)
+            assert (x, y) == pytest.approx((rows.x[k, j], rows.y[k, j]), abs=1e-9)
+            assert np.cos(yaw - rows.yaw[k, j]) == pytest.approx(1.0, abs=1e-12)
+    assert (rows.x[:k + 1, head] != replay.x[:k + 1, head]).any()
 
 
 def test_both_are_recorded_traffic():
