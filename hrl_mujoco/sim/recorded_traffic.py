@@ -411,9 +411,9 @@ class ReactiveTraffic:
         relative = yaw[leader] - heading
         # The gap is the distance of the centres less the half extents along the path (the
         # leader's at its heading): nuPlan measures footprints' distance, and the arc length
-        # of a recorded path runs longer than the way (the positions jitter by centimetres
-        # every 0.1 s: 5% more at 2 m/s on USA_US101-4_1). The leader's speed counts along
-        # the path (nuPlan projects it likewise).
+        # of a recorded path runs longer than the way (its positions jitter by centimetres
+        # every 0.1 s: 3.1% over vehicle 427's path on USA_US101-4_1, at 1 m/s). The leader's
+        # speed counts along the path (nuPlan projects it likewise).
         self._object_half_length[n] = ego.half_length
         self._object_half_width[n] = ego.half_width
         half_length = self._object_half_length[leader]
