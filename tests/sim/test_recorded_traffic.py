@@ -57,11 +57,13 @@ def straight(x0: float, speed: float, seconds: float, length: float = 4.5,
 
 
 def standing(x: float, y: float = 0.0) -> Track:
-    return Track("parkedVehicle", 4.0, 1.8, True, np.zeros(1), np.array([x]), np.array([y]), np.zeros(1),
-                 np.zeros(1))
+    """A static obstacle at (x, y)."""
+    return Track("parkedVehicle", 4.0, 1.8, True, np.zeros(1), np.array([x]), np.array([y]),
+                 np.zeros(1), np.zeros(1))
 
 
 def episode(traffic: ReactiveTraffic, ego_at):
+    """A whole episode a control period at a time, ``ego_at(k)`` the ego at row k; the rows."""
     rows = traffic.reset()
     k = 0
     while k < rows.steps - 1:
