@@ -125,9 +125,10 @@ def test_replay_is_the_envs_replay(highway):
     assert np.array_equal(traffic.reset().x, replay.x)
 
 
-def test_reactive_equals_replay_with_the_ego_away(highway):
-    scenario, replay = highway
-    assert len(scenario.obstacles) == 22
+@pytest.mark.parametrize("path", sorted(SET.glob("*.xml")), ids=lambda p: p.stem)
+def test_reactive_equals_replay_with_the_ego_away(path):
+    scenario = read_scenario(path)
+    replay = make_replay(scenario, DT)
     traffic = ReactiveTraffic(scenario.obstacles, DT, replay.steps)
     rows = episode(traffic, lambda k: FAR)
     assert traffic.rows_valid_until == replay.steps - 1
