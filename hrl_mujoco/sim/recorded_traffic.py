@@ -347,14 +347,20 @@ class ReactiveTraffic:
         """Rows step_index+1 .. step_index+nstep (at most the table's last) from the state at
         row ``step_index`` and the ego's there. Each vehicle's leader is found once per call
         and its IDM acceleration held over the call's steps (nuPlan likewise evaluates IDM once
-        per simulation step)."""
+        per simulation step). Past the table's last row there is nothing to write: the physics
+        holds the last row."""
+        last = self._steps - 1
+        if self._valid == last and step_index >= last:
+            return
         if step_index != self._valid:
             raise ValueError(f"advance from row {step_index}: the rows are valid up to row "
                              f"{self._valid}; advance from there (or reset)")
         k = step_index
-        end = min(k + nstep, self._steps - 1)
-        if end <= k or len(self._mov) == 0:
-            self._valid = max(self._valid, end)
+        end = min(k + nstep, last)
+        if end <= k:
+            return
+        if len(self._mov) == 0:
+            self._valid = end
             return
         followers = self._followers(k, ego)
         if followers.size:

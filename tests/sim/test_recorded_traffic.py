@@ -289,6 +289,10 @@ def test_rows_before_step_index_never_change():
         k = traffic.rows_valid_until
     with pytest.raises(ValueError, match="valid up to row"):
         traffic.advance(k - NSTEP, NSTEP, ego)
+    # Past the table's end (the physics holds its last row) there is nothing to write.
+    final = rows.x.copy()
+    traffic.advance(k + NSTEP, NSTEP, ego)
+    assert traffic.rows_valid_until == steps - 1 and np.array_equal(rows.x, final)
 
 
 def test_same_episode_twice_is_the_same():
