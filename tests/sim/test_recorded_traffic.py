@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hrl_mujoco.envs.commonroad.env import make_replay, replay_speeds
+from hrl_mujoco.envs.commonroad.replay import make_replay, replay_speeds
 from hrl_mujoco.envs.commonroad.reader import read_scenario
 from hrl_mujoco.sim.interface import RecordedTraffic
 from hrl_mujoco.sim.recorded_traffic import (
