@@ -105,7 +105,9 @@ def drive(files: list[Path], samples_path: Path) -> dict[str, Any]:
 
 def road_boundaries(scenario_path: str) -> tuple[dict[str, Any], Any]:
     """CommonRoad's road boundaries (BOUNDARIES) of the file's lanelet network, each as a
-    collision checker holding it, and the network's lanelet polygons (shapely)."""
+    collision checker holding it, and the plain union of its lanelet polygons (shapely, each
+    polygon made valid first: some files' self-intersect), or the one-line reason it fails."""
+    import shapely
     from commonroad.common.file_reader import CommonRoadFileReader
     from commonroad_dc import pycrcc
     from commonroad_dc.boundary.boundary import create_road_boundary_obstacle
@@ -117,24 +119,29 @@ def road_boundaries(scenario_path: str) -> tuple[dict[str, Any], Any]:
         checker = pycrcc.CollisionChecker()
         checker.add_collision_object(shape_group)
         checkers[name] = checker
-    return checkers, [lanelet.polygon.shapely_object
-                      for lanelet in scenario.lanelet_network.lanelets]
+    try:
+        union = shapely.union_all([shapely.make_valid(lanelet.polygon.shapely_object)
+                                   for lanelet in scenario.lanelet_network.lanelets])
+    except shapely.errors.GEOSException as exc:
+        union = f"{type(exc).__name__}: {exc}".splitlines()[0]
+    return checkers, union
 
 
-def contact_contour(lanelets: list, row: dict[str, Any], i: int) -> str:
-    """Which contour of the plain union of the lanelet polygons (shapely; the checker unions
-    them with GPC) the footprint at sample ``i`` meets: ``outer`` (the road's edge or end),
-    ``inner`` only (a hole or sliver inside the road), or ``neither`` (the two unions differ
-    there)."""
+def contact_contour(union: Any, row: dict[str, Any], i: int) -> str:
+    """Which contour of ``union``, the plain union of the lanelet polygons (shapely; the checker
+    unions them with GPC), the footprint at sample ``i`` meets: ``outer`` (the road's edge or
+    end), ``inner`` only (a hole or sliver inside the road), ``neither`` (the two unions differ
+    there), or ``unknown`` where shapely could not union them."""
     import shapely
-    from shapely.ops import unary_union
 
+    if isinstance(union, str):
+        return "unknown"
     c, s = math.cos(row["yaw"][i]), math.sin(row["yaw"][i])
     hx, hy = row["half_length"], row["half_width"]
     corners = [(row["x"][i] + c * a - s * b, row["y"][i] + s * a + c * b)
                for a, b in ((hx, hy), (hx, -hy), (-hx, -hy), (-hx, hy))]
     footprint = shapely.Polygon(corners)
-    parts = getattr(unary_union(lanelets), "geoms", None) or [unary_union(lanelets)]
+    parts = [g for g in getattr(union, "geoms", [union]) if isinstance(g, shapely.Polygon)]
     if any(footprint.intersects(part.exterior) for part in parts):
         return "outer"
     if any(footprint.intersects(ring) for part in parts for ring in part.interiors):
@@ -170,7 +177,7 @@ def check_row(row: dict[str, Any]) -> dict[str, Any]:
     out["samples"] = len(row["t"])
     t0 = time.perf_counter()
     try:
-        checkers, lanelets = road_boundaries(row["scenario_file"])
+        checkers, union = road_boundaries(row["scenario_file"])
     except Exception as exc:  # noqa: BLE001  (the boundary's construction raises several kinds)
         out["checker_error"] = f"{type(exc).__name__}: {exc}".splitlines()[0]
         return out
@@ -179,9 +186,11 @@ def check_row(row: dict[str, Any]) -> dict[str, Any]:
         out[name] = {"leaves_road": i is not None,
                      "first_time_s": None if i is None else row["t"][i],
                      "at_start": i == 0,
-                     "contour": None if i is None else contact_contour(lanelets, row, i)}
+                     "contour": None if i is None else contact_contour(union, row, i)}
     if out["off_road_ending"]:  # the contour our ending's footprint meets
-        out["ending_contour"] = contact_contour(lanelets, row, len(row["t"]) - 1)
+        out["ending_contour"] = contact_contour(union, row, len(row["t"]) - 1)
+    if isinstance(union, str):
+        out["union_error"] = union
     out["check_seconds"] = round(time.perf_counter() - t0, 3)
     return out
 
