@@ -83,7 +83,8 @@ def drive(files: list[Path], samples_path: Path) -> dict[str, Any]:
                     env = CommonRoadEnv(scenario=str(path), config=config)
                     record = run_episode(env, SEED)
             except Exception as exc:  # noqa: BLE001  (a file the env refuses, whatever the kind)
-                row["error"] = f"{type(exc).__name__}: {exc}".splitlines()[0]
+                message = f"{type(exc).__name__}: {exc}".splitlines()[0]
+                row["error"] = message.replace(str(path), path.name)  # no machine's path
             else:
                 hx, hy = env.physics.ego_half_extents
                 t, x, y, yaw, _ = (list(v) for v in zip(*env.trajectory, strict=True))
@@ -168,8 +169,9 @@ def first_contact(checker, row: dict[str, Any]) -> int | None:
 
 def check_row(row: dict[str, Any]) -> dict[str, Any]:
     """One file's record: our ending beside the checker's verdict per boundary."""
-    out = {k: row.get(k) for k in ("scenario_file", "scenario_id", "termination", "time_s",
-                                   "start_speed", "error")}
+    out = {k: row.get(k) for k in ("scenario_id", "termination", "time_s", "start_speed",
+                                   "error")}
+    out = {"scenario_file": Path(row["scenario_file"]).name, **out}
     if row.get("error") is not None:
         return out
     out["off_road_ending"] = row["termination"] == "off_road"
@@ -272,6 +274,18 @@ def scenario_paths(inputs: list[str]) -> list[Path]:
     return files
 
 
+def recorded_path(argument: str) -> str:
+    """An argument as the record keeps it: a path outside the working directory by its last
+    part after "…/" (a result records no path of the machine that made it)."""
+    path = Path(argument)
+    if not path.is_absolute():
+        return argument
+    try:
+        return str(path.relative_to(Path.cwd()))
+    except ValueError:
+        return f"…/{path.name}"
+
+
 def summary_lines(result: dict[str, Any]) -> list[str]:
     lines = []
     for boundary, a in result["agreement"].items():
@@ -310,9 +324,9 @@ def main(argv: list[str] | None = None) -> int:
     result = json.loads(checked.read_text())
     checked.unlink()
     argv_list = sys.argv[1:] if argv is None else argv
-    made["command"] = " ".join(["python", "benchmarks/offroad_crosscheck.py", *argv_list])
+    made["command"] = " ".join(["python", "benchmarks/offroad_crosscheck.py",
+                                *map(recorded_path, argv_list)])
     result["provenance"] = made
-    result["samples_file"] = str(samples)
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps(result, indent=1, allow_nan=False) + "\n")
     for line in summary_lines(result):
