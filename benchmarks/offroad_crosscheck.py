@@ -5,9 +5,9 @@ commonroad-drivability-checker 2025.4.0 does not import beside the testbed's com
 2026.1 (its boundary module imports ``commonroad.geometry.shape``), so the check runs in a
 venv of its own with commonroad-io 2024.3, as benchmarks/commonroad_crosscheck.py does:
 
-    python -m venv /work/venvs/dc
-    /work/venvs/dc/bin/pip install commonroad-drivability-checker==2025.4.0 commonroad-io==2024.3
-    python benchmarks/offroad_crosscheck.py /work/sets/real --dc-python /work/venvs/dc/bin/python \\
+    python -m venv DC_VENV
+    DC_VENV/bin/pip install commonroad-drivability-checker==2025.4.0 commonroad-io==2024.3
+    python benchmarks/offroad_crosscheck.py SCENARIO_FOLDER --dc-python DC_VENV/bin/python \\
         --out results/commonroad/offroad_crosscheck/real.json
 
 One command, two stages:
