@@ -129,8 +129,9 @@ def collision_kind(c: CollisionGeometry) -> str:
     """nuPlan's collision type (no_ego_at_fault_collisions, _get_collision_type), checked in its
     order: ``ego_standing`` (the ego at or below STANDING_SPEED), ``other_standing`` (a static
     obstacle or a vehicle at or below it), ``rear`` (the other's centre behind the ego's rear
-    axle, BEHIND_ANGLE, while the ego drives forward: a reversing ego is not struck from
-    behind), ``front`` (the ego's front edge touches the other's footprint), else ``side``."""
+    axle, BEHIND_ANGLE, while the ego drives forward), ``front`` (the ego's leading edge
+    touches the other's footprint: its front, or its rear while it reverses; nuPlan does not
+    look at the sign of the speed), else ``side``."""
     if abs(c.ego_speed) <= STANDING_SPEED:
         return "ego_standing"
     if c.other_static or abs(c.other_speed) <= STANDING_SPEED:
@@ -145,7 +146,8 @@ def collision_kind(c: CollisionGeometry) -> str:
         return "rear"
     ego = _box_corners(c.ego_x, c.ego_y, c.ego_yaw, c.ego_length, c.ego_width)
     other = _box_corners(c.other_x, c.other_y, c.other_yaw, c.other_length, c.other_width)
-    if _segment_meets_box(ego[0], ego[1], other):
+    leading = (ego[0], ego[1]) if c.ego_speed > 0.0 else (ego[2], ego[3])
+    if _segment_meets_box(*leading, other):
         return "front"
     return "side"
 

@@ -67,9 +67,9 @@ def test_struck_from_behind_within_its_lane_is_not_at_fault():
     assert collision_multiplier(at_fault(c), c.other_static) == 1.0
 
 
-def test_reversing_into_the_car_behind_is_not_being_struck_from_behind():
+def test_reversing_into_the_car_behind_is_at_fault():
     c = contact(-4.4, 0.0, ego_speed=-2.0, other_speed=1.0)
-    assert collision_kind(c) != "rear"
+    assert collision_kind(c) == "front" and at_fault(c)
 
 
 def test_side_swipe_while_changing_lanes_is_at_fault_and_within_the_lane_is_not():
