@@ -5,9 +5,9 @@ commonroad-drivability-checker 2025.4.0 does not import beside the testbed's com
 2026.1 (its boundary module imports ``commonroad.geometry.shape``), so the check runs in a
 venv of its own with commonroad-io 2024.3, as benchmarks/commonroad_crosscheck.py does:
 
-    python -m venv /work/venvs/dc
-    /work/venvs/dc/bin/pip install commonroad-drivability-checker==2025.4.0 commonroad-io==2024.3
-    python benchmarks/offroad_crosscheck.py /work/sets/real --dc-python /work/venvs/dc/bin/python \\
+    python -m venv DC_VENV
+    DC_VENV/bin/pip install commonroad-drivability-checker==2025.4.0 commonroad-io==2024.3
+    python benchmarks/offroad_crosscheck.py SCENARIO_FOLDER --dc-python DC_VENV/bin/python \\
         --out results/commonroad/offroad_crosscheck/real.json
 
 One command, two stages:
@@ -83,7 +83,8 @@ def drive(files: list[Path], samples_path: Path) -> dict[str, Any]:
                     env = CommonRoadEnv(scenario=str(path), config=config)
                     record = run_episode(env, SEED)
             except Exception as exc:  # noqa: BLE001  (a file the env refuses, whatever the kind)
-                row["error"] = f"{type(exc).__name__}: {exc}".splitlines()[0]
+                message = f"{type(exc).__name__}: {exc}".splitlines()[0]
+                row["error"] = message.replace(str(path), path.name)  # no machine's path
             else:
                 hx, hy = env.physics.ego_half_extents
                 t, x, y, yaw, _ = (list(v) for v in zip(*env.trajectory, strict=True))
@@ -105,7 +106,9 @@ def drive(files: list[Path], samples_path: Path) -> dict[str, Any]:
 
 def road_boundaries(scenario_path: str) -> tuple[dict[str, Any], Any]:
     """CommonRoad's road boundaries (BOUNDARIES) of the file's lanelet network, each as a
-    collision checker holding it, and the network's lanelet polygons (shapely)."""
+    collision checker holding it, and the plain union of its lanelet polygons (shapely, each
+    polygon made valid first: some files' self-intersect), or the one-line reason it fails."""
+    import shapely
     from commonroad.common.file_reader import CommonRoadFileReader
     from commonroad_dc import pycrcc
     from commonroad_dc.boundary.boundary import create_road_boundary_obstacle
@@ -117,24 +120,29 @@ def road_boundaries(scenario_path: str) -> tuple[dict[str, Any], Any]:
         checker = pycrcc.CollisionChecker()
         checker.add_collision_object(shape_group)
         checkers[name] = checker
-    return checkers, [lanelet.polygon.shapely_object
-                      for lanelet in scenario.lanelet_network.lanelets]
+    try:
+        union = shapely.union_all([shapely.make_valid(lanelet.polygon.shapely_object)
+                                   for lanelet in scenario.lanelet_network.lanelets])
+    except shapely.errors.GEOSException as exc:
+        union = f"{type(exc).__name__}: {exc}".splitlines()[0]
+    return checkers, union
 
 
-def contact_contour(lanelets: list, row: dict[str, Any], i: int) -> str:
-    """Which contour of the plain union of the lanelet polygons (shapely; the checker unions
-    them with GPC) the footprint at sample ``i`` meets: ``outer`` (the road's edge or end),
-    ``inner`` only (a hole or sliver inside the road), or ``neither`` (the two unions differ
-    there)."""
+def contact_contour(union: Any, row: dict[str, Any], i: int) -> str:
+    """Which contour of ``union``, the plain union of the lanelet polygons (shapely; the checker
+    unions them with GPC), the footprint at sample ``i`` meets: ``outer`` (the road's edge or
+    end), ``inner`` only (a hole or sliver inside the road), ``neither`` (the two unions differ
+    there), or ``unknown`` where shapely could not union them."""
     import shapely
-    from shapely.ops import unary_union
 
+    if isinstance(union, str):
+        return "unknown"
     c, s = math.cos(row["yaw"][i]), math.sin(row["yaw"][i])
     hx, hy = row["half_length"], row["half_width"]
     corners = [(row["x"][i] + c * a - s * b, row["y"][i] + s * a + c * b)
                for a, b in ((hx, hy), (hx, -hy), (-hx, -hy), (-hx, hy))]
     footprint = shapely.Polygon(corners)
-    parts = getattr(unary_union(lanelets), "geoms", None) or [unary_union(lanelets)]
+    parts = [g for g in getattr(union, "geoms", [union]) if isinstance(g, shapely.Polygon)]
     if any(footprint.intersects(part.exterior) for part in parts):
         return "outer"
     if any(footprint.intersects(ring) for part in parts for ring in part.interiors):
@@ -161,8 +169,9 @@ def first_contact(checker, row: dict[str, Any]) -> int | None:
 
 def check_row(row: dict[str, Any]) -> dict[str, Any]:
     """One file's record: our ending beside the checker's verdict per boundary."""
-    out = {k: row.get(k) for k in ("scenario_file", "scenario_id", "termination", "time_s",
-                                   "start_speed", "error")}
+    out = {k: row.get(k) for k in ("scenario_id", "termination", "time_s", "start_speed",
+                                   "error")}
+    out = {"scenario_file": Path(row["scenario_file"]).name, **out}
     if row.get("error") is not None:
         return out
     out["off_road_ending"] = row["termination"] == "off_road"
@@ -170,7 +179,7 @@ def check_row(row: dict[str, Any]) -> dict[str, Any]:
     out["samples"] = len(row["t"])
     t0 = time.perf_counter()
     try:
-        checkers, lanelets = road_boundaries(row["scenario_file"])
+        checkers, union = road_boundaries(row["scenario_file"])
     except Exception as exc:  # noqa: BLE001  (the boundary's construction raises several kinds)
         out["checker_error"] = f"{type(exc).__name__}: {exc}".splitlines()[0]
         return out
@@ -179,9 +188,11 @@ def check_row(row: dict[str, Any]) -> dict[str, Any]:
         out[name] = {"leaves_road": i is not None,
                      "first_time_s": None if i is None else row["t"][i],
                      "at_start": i == 0,
-                     "contour": None if i is None else contact_contour(lanelets, row, i)}
+                     "contour": None if i is None else contact_contour(union, row, i)}
     if out["off_road_ending"]:  # the contour our ending's footprint meets
-        out["ending_contour"] = contact_contour(lanelets, row, len(row["t"]) - 1)
+        out["ending_contour"] = contact_contour(union, row, len(row["t"]) - 1)
+    if isinstance(union, str):
+        out["union_error"] = union
     out["check_seconds"] = round(time.perf_counter() - t0, 3)
     return out
 
@@ -263,6 +274,18 @@ def scenario_paths(inputs: list[str]) -> list[Path]:
     return files
 
 
+def recorded_path(argument: str) -> str:
+    """An argument as the record keeps it: a path outside the working directory by its last
+    part after "…/" (a result records no path of the machine that made it)."""
+    path = Path(argument)
+    if not path.is_absolute():
+        return argument
+    try:
+        return str(path.relative_to(Path.cwd()))
+    except ValueError:
+        return f"…/{path.name}"
+
+
 def summary_lines(result: dict[str, Any]) -> list[str]:
     lines = []
     for boundary, a in result["agreement"].items():
@@ -301,9 +324,9 @@ def main(argv: list[str] | None = None) -> int:
     result = json.loads(checked.read_text())
     checked.unlink()
     argv_list = sys.argv[1:] if argv is None else argv
-    made["command"] = " ".join(["python", "benchmarks/offroad_crosscheck.py", *argv_list])
+    made["command"] = " ".join(["python", "benchmarks/offroad_crosscheck.py",
+                                *map(recorded_path, argv_list)])
     result["provenance"] = made
-    result["samples_file"] = str(samples)
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps(result, indent=1, allow_nan=False) + "\n")
     for line in summary_lines(result):
