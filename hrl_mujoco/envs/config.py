@@ -259,6 +259,8 @@ class TaskConfig:
     #     car inside a 3.5 m lane's road
     start_speed_spread: float = setting(0.0, "m/s", 0.0, 5.0)  # CommonRoad files only: > 0
     #     adds a uniform draw in +-this to the start speed (never below 0)
+    traffic: str = setting("replay", "", choices=("replay", "reactive"))  # CommonRoad files
+    #     only: the recorded vehicles replay their trajectories, or react to the ego
 
 
 @dataclasses.dataclass(frozen=True)

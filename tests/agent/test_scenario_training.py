@@ -17,6 +17,7 @@ from hrl_mujoco.agent.run_log import CSV_NAME
 from hrl_mujoco.agent.scenario_training import train_scenarios
 from hrl_mujoco.agent.training import TrainConfig, Trainer
 from hrl_mujoco.cli import main
+from hrl_mujoco.envs.commonroad.observation import OBS_SIZE
 from hrl_mujoco.envs.commonroad.task import (
     OBS_SCALE,
     PLANNER_TERMS,
@@ -94,7 +95,7 @@ def test_lane_change_trainer_reads_two_options_from_its_env(tmp_path):
 def test_task_env_reward_is_the_sum_of_its_terms():
     env = ScenarioTaskEnv(scenario=str(TUTORIAL))
     obs, info = env.reset(seed=0)
-    assert obs.shape == (39,) and info["reward_option"] == info["reward_planner"] == 0.0
+    assert obs.shape == (OBS_SIZE,) and info["reward_option"] == info["reward_planner"] == 0.0
     _, reward, _, _, info = env.step((0, 1))
     terms = info["reward_terms"]
     assert reward == pytest.approx(sum(terms["option"].values()) + sum(terms["planner"].values()))
@@ -138,7 +139,7 @@ def test_same_seed_gives_the_same_curve_and_weights(run, tmp_path):
 @pytest.mark.slow
 def test_run_records_files_options_and_draws_both_files(run):
     ckpt = torch.load(run / FILENAME, weights_only=True)
-    assert ckpt["network"]["n_options"] == 3 and ckpt["obs_size"] == 39
+    assert ckpt["network"]["n_options"] == 3 and ckpt["obs_size"] == OBS_SIZE
     assert ckpt["scenario_ids"] == ["ZAM_Tutorial-1_1_T-1", "USA_US101-3_3_T-1"]
     assert json.loads((run / "config.json").read_text())["scenario_files"] == FILES
     options = ckpt["agent"]["levels"]["options"]["online"]

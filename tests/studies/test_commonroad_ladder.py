@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from hrl_mujoco.cli.main import main
+from hrl_mujoco.envs.commonroad.observation import OBS_SIZE
 from hrl_mujoco.envs.config import ScenarioConfig
 from hrl_mujoco.studies.commonroad_ladder import (
     COLUMNS,
@@ -119,7 +120,7 @@ def test_a_lane_change_checkpoint_is_refused_by_its_observation_size(tmp_path, c
     assert main(["scenario-study", "--out", str(out), "--no-videos", "--scenario", str(SIMPLE),
                  "--checkpoint", str(run)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "size 14" in err[0] and "gives 39" in err[0]
+    assert len(err) == 1 and "size 14" in err[0] and f"gives {OBS_SIZE}" in err[0]
     assert not out.exists()
 
 

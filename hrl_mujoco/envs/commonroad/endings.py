@@ -38,7 +38,9 @@ class EpisodeEndings:
                 or abs(phys.ego_height() - self._ride_height) > MAX_HEIGHT_CHANGE
                 or phys.diverged()):
             return "physics"
-        if phys.ego_obstacle_contact() is not None:
+        contact = phys.ego_obstacle_contact()
+        if contact is not None:
+            self.collision = (contact, self.collision_geometry(contact, ego))
             return "collision"
         corners = self._corners(ego)
         if not shapely.contains_xy(self.scenario.road, corners[:, 0], corners[:, 1]).all():

@@ -68,12 +68,13 @@ from hrl_mujoco.envs.commonroad.reader import (
     read_scenario,
     scenario_files,
 )
-from hrl_mujoco.envs.commonroad.records import DrivenState, TrackingFigures
-from hrl_mujoco.envs.commonroad.replay import make_replay
+from hrl_mujoco.envs.commonroad.records import DrivenState, EpisodeRecord, TrackingFigures
+from hrl_mujoco.envs.commonroad.replay import ReplayTraffic, make_traffic, traffic_ego
 from hrl_mujoco.envs.commonroad.traffic import LaneTraffic
 from hrl_mujoco.envs.config import ScenarioConfig
 from hrl_mujoco.envs.control import MPCControl, gains_file, gains_path
 from hrl_mujoco.envs.scenarios import scenario_fields
+from hrl_mujoco.eval.planner_score import CollisionGeometry
 from hrl_mujoco.sim.network_reduced import NetworkReducedPhysics, network_physics
 from hrl_mujoco.sim.physics import EgoState
 from hrl_mujoco.sim.road_network import NetworkPhysics, NetworkSceneSpec, ObstacleReplay
@@ -90,7 +91,8 @@ MPC_LATERAL_ACCEL = 4.0  # m/s^2
 
 
 
-class CommonRoadEnv(EpisodeEndings, LanePlanning, Neighbours, Observation, gym.Env):
+class CommonRoadEnv(EpisodeEndings, EpisodeRecord, LanePlanning, Neighbours, Observation,
+                    gym.Env):
     """A CommonRoad scenario (or one drawn per episode from several) on MuJoCo physics."""
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "rgb_array_list"],
@@ -136,8 +138,8 @@ class CommonRoadEnv(EpisodeEndings, LanePlanning, Neighbours, Observation, gym.E
         # The MPC (built once: its terminal costs take a moment), or None for the PID pair.
         self._mpc = (MPCControl(cfg, self.gains).tracker if cfg.control.controller == "mpc"
                      else None)
-        self._replays: dict[int, ObstacleReplay] = {}
-        self._traffic: dict[int, LaneTraffic] = {}
+        self._traffics: dict[int, Any] = {}  # per file: ReplayTraffic or another (replay.py)
+        self._lane_traffics: dict[int, LaneTraffic] = {}
         self._lines: dict[tuple[int, int, str], Polyline] = {}
         self._near_key: tuple[int, int, float, float] | None = None  # neighbours: file, row, ego
         self._near: tuple[np.ndarray, bool] = (np.zeros(0, dtype=bool), False)
@@ -197,10 +199,16 @@ class CommonRoadEnv(EpisodeEndings, LanePlanning, Neighbours, Observation, gym.E
             self._physics[i] = self._build_physics(self.scenarios[i])
         return self._physics[i]
 
+    def _traffic_for(self, i: int) -> Any:
+        """File ``i``'s traffic (the scenario field ``traffic``: replay.py's make_traffic)."""
+        if i not in self._traffics:
+            self._traffics[i] = make_traffic(self.config.task.traffic, self.scenarios[i],
+                                             self.config.vehicle.physics_dt)
+        return self._traffics[i]
+
     def _replay_for(self, i: int) -> ObstacleReplay:
-        if i not in self._replays:
-            self._replays[i] = make_replay(self.scenarios[i], self.config.vehicle.physics_dt)
-        return self._replays[i]
+        """File ``i``'s obstacle rows for a new episode (its traffic's ``reset``)."""
+        return self._traffic_for(i).reset()
 
     def _place_ego(self, phys: NetworkPhysics | NetworkReducedPhysics,
                    sc: CommonRoadScenario) -> float:
@@ -210,7 +218,7 @@ class CommonRoadEnv(EpisodeEndings, LanePlanning, Neighbours, Observation, gym.E
         (up to START_DRAWS times) while the car would stand off the road or touch a recorded
         vehicle, and the file's own start if no draw fits. Its start speed [m/s]."""
         st, task = sc.start, self.config.task
-        replay = self._replay_for(self.index)
+        replay = self.traffic.reset()
         offset_max, spread = task.start_offset_max, task.start_speed_spread
         if offset_max > 0.0 or spread > 0.0:
             nx, ny = -math.sin(st.yaw), math.cos(st.yaw)  # left of the heading
@@ -232,6 +240,10 @@ class CommonRoadEnv(EpisodeEndings, LanePlanning, Neighbours, Observation, gym.E
         self.index = int(self.np_random.integers(len(self.scenarios))) if len(self.scenarios) > 1 else 0
         sc = self.scenario = self.scenarios[self.index]
         self.physics = phys = self._physics_for(self.index)
+        self.traffic = self._traffic_for(self.index)
+        if not isinstance(self.traffic, ReplayTraffic):
+            self._lane_traffics.pop(self.index, None)  # its rows are this episode's (neighbours.py)
+        self._near_key = None
         start_speed = self._place_ego(phys, sc)
         self._ride_height = phys.ego_height()
         cfg = self.config
@@ -250,6 +262,7 @@ class CommonRoadEnv(EpisodeEndings, LanePlanning, Neighbours, Observation, gym.E
         self.lanelet = self.lanelet_at(ego.x, ego.y, ego.yaw)
         self.lane = sc.network.lane_polyline(self.lanelet)
         self.min_ttc = math.inf
+        self.collision: tuple[int, CollisionGeometry] | None = None  # obstacle index, geometry
         self.min_thw = math.inf
         self.jerk_sq, self.jerk_n = 0.0, 0
         self._accel_prev: float | None = None
@@ -299,6 +312,8 @@ class CommonRoadEnv(EpisodeEndings, LanePlanning, Neighbours, Observation, gym.E
                 steer += self.physics.wheelbase * plan.lane.curvature(ahead)
             phys.set_ego_controls(steer, throttle, brake)
             t_before = phys.time
+            self.traffic.advance(phys.step_index, substeps,
+                                 traffic_ego(self.traffic, ego, phys.ego_half_extents))
             phys.step(substeps)
             ego = phys.ego()
             self._track_comfort(ego)
@@ -402,26 +417,4 @@ class CommonRoadEnv(EpisodeEndings, LanePlanning, Neighbours, Observation, gym.E
                 "collision": self.termination == "collision",
                 "success": self.termination == "goal",
                 "min_ttc_s": self.min_ttc, "min_thw_s": self.min_thw}
-
-    def episode_record(self) -> dict[str, Any]:
-        """The figures of the finished (or current) episode, for evaluation."""
-        st = self.start_ego
-        ttc = self.min_ttc if math.isfinite(self.min_ttc) else None
-        thw = self.min_thw if math.isfinite(self.min_thw) else None
-        return {"scenario_id": self.scenario.scenario_id, "termination": self.termination,
-                "start_x": st.x, "start_y": st.y, "start_speed": st.speed,
-                "min_ttc_s": ttc, "min_thw_s": thw, "time_s": self.physics.time,
-                "rms_jerk": math.sqrt(self.jerk_sq / self.jerk_n) if self.jerk_n else 0.0,
-                "controller": self.config.control.controller, **self._tracking.record(),
-                **self._mpc_record()}
-
-    def _mpc_record(self) -> dict[str, Any]:
-        """The MPC's solves of the episode: count, failed ones, each one's wall and CPU time
-        [ms] (nothing with the PID pair)."""
-        t = self._mpc
-        if t is None:
-            return {}
-        return {"mpc_solves": len(t.solve_seconds), "mpc_fallbacks": t.fallbacks,
-                "mpc_solve_ms": [1e3 * s for s in t.solve_seconds],
-                "mpc_solve_cpu_ms": [1e3 * s for s in t.solve_cpu_seconds]}
 

@@ -137,6 +137,7 @@ class LaneletInfo:
     predecessors: tuple[int, ...]
     left_same: int | None  # the adjacent lanelet to the left in the same direction
     right_same: int | None
+    speed_limit: float | None = None  # m/s, the lowest of its speed-limit signs (None: none)
 
 
 class LaneNetwork:

@@ -13,8 +13,8 @@ import math
 import numpy as np
 
 from hrl_mujoco.envs.commonroad.lanes import Polyline
-from hrl_mujoco.envs.commonroad.reader import CommonRoadScenario
-from hrl_mujoco.envs.commonroad.traffic import LaneTraffic
+from hrl_mujoco.envs.commonroad.replay import ReplayTraffic
+from hrl_mujoco.envs.commonroad.traffic import BLOCK_ROWS, LaneTraffic
 from hrl_mujoco.sim.physics import EgoState
 
 SEARCH_RANGE = 100.0  # m, vehicles farther along a lane are not observed
@@ -48,11 +48,8 @@ class Neighbours:
         return r.x[k][present], r.y[k][present], r.yaw[k][present], speeds[present], present
 
     def _replay_speeds(self) -> np.ndarray:
-        cache = self.__dict__.setdefault("_speed_tables", {})
-        if self.index not in cache:
-            cache[self.index] = replay_speeds(self.scenario, self.config.vehicle.physics_dt,
-                                              self.physics.replay.steps)
-        return cache[self.index]
+        """The obstacles' speeds along their paths at every row (the traffic's)."""
+        return self.traffic.speeds()
 
     def neighbours(self, ego: EgoState, lane: Polyline | None
                    ) -> tuple[tuple[float, float, float] | None, tuple[float, float, float] | None]:
@@ -102,13 +99,17 @@ class Neighbours:
         return out[0], out[1]
 
     def _lane_traffic(self) -> LaneTraffic:
-        if self.index not in self._traffic:
+        """The obstacles in the lanes' frames, kept per file for the replay (its rows are the
+        same every episode) and per episode for another traffic, which computes one row at
+        a time (its rows ahead of the physics are not written yet)."""
+        if self.index not in self._lane_traffics:
             cfg = self.config
             stride = max(1, round(cfg.control.control_period / cfg.vehicle.physics_dt))
-            self._traffic[self.index] = LaneTraffic(self.scenario.network, self.physics.replay,
-                                                    self._replay_speeds(), self._lengths(),
-                                                    stride)
-        return self._traffic[self.index]
+            block = BLOCK_ROWS if isinstance(self.traffic, ReplayTraffic) else 1
+            self._lane_traffics[self.index] = LaneTraffic(self.scenario.network, self.physics.replay,
+                                                    self.traffic.speeds, self._lengths(),
+                                                    stride, block)
+        return self._lane_traffics[self.index]
 
     def neighbours_reference(self, ego: EgoState, lane: Polyline
                              ) -> tuple[tuple[float, float, float] | None,
@@ -140,12 +141,3 @@ class Neighbours:
 
     def _lengths(self) -> np.ndarray:
         return np.array([o.length for o in self.scenario.obstacles])
-
-
-def replay_speeds(sc: CommonRoadScenario, physics_dt: float, steps: int) -> np.ndarray:
-    """The obstacles' recorded speeds [m/s] interpolated at every physics step."""
-    at = np.arange(steps) * physics_dt
-    out = np.zeros((steps, len(sc.obstacles)))
-    for j, o in enumerate(sc.obstacles):
-        out[:, j] = o.speed[0] if len(o.times) == 1 else np.interp(at, o.times, o.speed)
-    return out

@@ -186,8 +186,8 @@ def _footprint(shape) -> tuple[float, float, tuple[float, float, float] | None]:
     width = float(getattr(shape, "width", 0.0) or 2.0 * getattr(shape, "radius", 0.0) or 0.0)
     if length > 0.0 and width > 0.0:
         return length, width, None
-    geom = getattr(shape, "shapely_object", None)
-    if geom is None or geom.is_empty:
+    geom = _shape_geometry(shape)
+    if geom is None or geom.is_empty or geom.area <= 0.0:
         return length, width, None
     box = np.asarray(geom.minimum_rotated_rectangle.exterior.coords)[:4]
     sides = np.diff(np.concatenate([box, box[:1]]), axis=0)
@@ -197,6 +197,20 @@ def _footprint(shape) -> tuple[float, float, tuple[float, float, float] | None]:
     centre = box.mean(axis=0)
     return float(lengths[long]), float(lengths[1 - long]), (float(centre[0]), float(centre[1]),
                                                             yaw)
+
+
+def _shape_geometry(shape) -> shapely.Geometry | None:
+    """A shape as a shapely geometry: commonroad-io's own, a polygon's vertices, or the union
+    of a shape group's shapes (None for a shape of none of these forms)."""
+    geom = getattr(shape, "shapely_object", None)
+    if geom is not None:
+        return geom
+    vertices = getattr(shape, "vertices", None)
+    if vertices is not None and len(vertices) >= 3:
+        return shapely.Polygon(np.asarray(vertices, dtype=float)[:, :2]).buffer(0)
+    parts = [_shape_geometry(s) for s in getattr(shape, "shapes", None) or ()]
+    parts = [p for p in parts if p is not None]
+    return unary_union(parts) if parts else None
 
 
 def _shifted(row: tuple, offset: tuple[float, float, float]) -> tuple:
@@ -312,6 +326,7 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
     if people:
         ignored.append(f"intentions of {people} pedestrian(s)/cyclist(s) (replayed as boxes)")
 
+    limits = speed_limits(net)
     infos, geometry, polygons = {}, [], []
     for ll in net.lanelets:
         geometry.append(_lanelet_geometry(ll))
@@ -322,7 +337,8 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
             np.asarray(ll.right_vertices, dtype=float)[:, :2],
             tuple(ll.successor or ()), tuple(ll.predecessor or ()),
             ll.adj_left if ll.adj_left_same_direction else None,
-            ll.adj_right if ll.adj_right_same_direction else None)
+            ll.adj_right if ll.adj_right_same_direction else None,
+            min((limits[t] for t in ll.traffic_signs or () if t in limits), default=None))
     road = drivable_area(polygons)
 
     pos = _position(start_state.position)
@@ -367,6 +383,24 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
                               centre, last, areas if len(areas) == len(goal.state_list) else None,
                               window, ignored, int(problem.planning_problem_id),
                               scenario.scenario_id)
+
+
+def speed_limits(net) -> dict[int, float]:
+    """The speed limit [m/s] of each traffic sign of a lanelet network that has one (the
+    lowest of its MAX_SPEED elements, whatever the country's sign ids)."""
+    out = {}
+    for sign in net.traffic_signs:
+        values = []
+        for element in sign.traffic_sign_elements:
+            if getattr(element.traffic_sign_element_id, "name", "") != "MAX_SPEED":
+                continue
+            try:
+                values.append(float(element.additional_values[0]))
+            except (IndexError, TypeError, ValueError):
+                continue
+        if values:
+            out[sign.traffic_sign_id] = min(values)
+    return out
 
 
 def drivable_area(polygons: list) -> shapely.Geometry:

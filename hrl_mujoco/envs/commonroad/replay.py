@@ -1,5 +1,14 @@
-"""The recorded obstacles' poses at every physics step: the replay the scene's kinematic bodies
-follow."""
+"""The recorded obstacles' poses at every physics step (the rows the scene's kinematic bodies
+follow) from a traffic object, the env's seam between the scene and its traffic.
+
+The env (env.py) calls, per episode, ``rows = traffic.reset()`` (the ObstacleReplay the physics
+reads), then once per control period, before the physics steps, ``traffic.advance(step_index,
+nstep, ego)`` (the rows step_index + 1 .. step_index + nstep written from the ego's state at
+step_index), and reads the obstacles' speeds along their paths from ``traffic.speeds()``.
+``ReplayTraffic`` is the recording replayed (every row known before the episode: advance does
+nothing); ``make_traffic`` gives it or, for the scenario field ``traffic = 'reactive'``,
+hrl_mujoco.sim.recorded_traffic.ReactiveTraffic (its vehicles react to the ego).
+"""
 
 from __future__ import annotations
 
@@ -7,13 +16,22 @@ import math
 
 import numpy as np
 
+from hrl_mujoco.base.errors import UserError
 from hrl_mujoco.envs.commonroad.reader import CommonRoadScenario
 from hrl_mujoco.sim.road_network import ObstacleReplay
 
+REPLAY_MARGIN = 2.0  # s of rows past the episode's last time step
 
-def make_replay(sc: CommonRoadScenario, physics_dt: float, margin: float = 2.0) -> ObstacleReplay:
+
+def replay_steps(sc: CommonRoadScenario, physics_dt: float, margin: float = REPLAY_MARGIN) -> int:
+    """The rows of a replay: physics steps from 0 to the time limit plus ``margin`` s."""
+    return math.ceil((sc.time_limit + margin) / physics_dt) + 2
+
+
+def make_replay(sc: CommonRoadScenario, physics_dt: float,
+                margin: float = REPLAY_MARGIN) -> ObstacleReplay:
     """Every obstacle's pose at every physics step from 0 to the time limit plus ``margin`` s."""
-    steps = math.ceil((sc.time_limit + margin) / physics_dt) + 2
+    steps = replay_steps(sc, physics_dt, margin)
     at = np.arange(steps) * physics_dt
     n = len(sc.obstacles)
     x, y, yaw = np.zeros((steps, n)), np.zeros((steps, n)), np.zeros((steps, n))
@@ -27,3 +45,58 @@ def make_replay(sc: CommonRoadScenario, physics_dt: float, margin: float = 2.0) 
         x[:, j], y[:, j], yaw[:, j], present[:, j] = sample_trajectory(o.times, o.x, o.y, o.yaw, at)
     return ObstacleReplay(x, y, yaw, present)
 
+
+def replay_speeds(sc: CommonRoadScenario, physics_dt: float, steps: int) -> np.ndarray:
+    """The obstacles' recorded speeds [m/s] interpolated at every physics step."""
+    at = np.arange(steps) * physics_dt
+    out = np.zeros((steps, len(sc.obstacles)))
+    for j, o in enumerate(sc.obstacles):
+        out[:, j] = o.speed[0] if len(o.times) == 1 else np.interp(at, o.times, o.speed)
+    return out
+
+
+class ReplayTraffic:
+    """The recording replayed: the same rows every episode, known before it (so the env may
+    compute rows ahead of the physics)."""
+
+    def __init__(self, sc: CommonRoadScenario, physics_dt: float):
+        self.replay = make_replay(sc, physics_dt)
+        self._speeds = replay_speeds(sc, physics_dt, self.replay.steps)
+
+    def reset(self) -> ObstacleReplay:
+        return self.replay
+
+    def advance(self, step_index: int, nstep: int, ego) -> None:
+        """Nothing to write: every row is the recording's."""
+
+    def speeds(self) -> np.ndarray:
+        return self._speeds
+
+    @property
+    def rows_valid_until(self) -> int:
+        return self.replay.steps - 1
+
+
+def make_traffic(kind: str, sc: CommonRoadScenario, physics_dt: float):
+    """The traffic of the scenario field ``traffic``: 'replay' (ReplayTraffic) or 'reactive'
+    (ReactiveTraffic(obstacles, physics_dt, steps) of hrl_mujoco.sim.recorded_traffic, a
+    UserError where that module is not installed)."""
+    if kind == "replay":
+        return ReplayTraffic(sc, physics_dt)
+    if kind != "reactive":
+        raise UserError(f"traffic {kind!r} is not one of replay, reactive")
+    try:
+        from hrl_mujoco.sim.recorded_traffic import ReactiveTraffic
+    except ImportError:
+        raise UserError("reactive traffic is not available") from None
+    return ReactiveTraffic(sc.obstacles, physics_dt, replay_steps(sc, physics_dt))
+
+
+def traffic_ego(traffic, ego, half_extents: tuple[float, float]):
+    """The ego as ``traffic.advance`` takes it: the EgoState for the replay (which reads
+    nothing of it), recorded_traffic.EgoFootprint for another traffic."""
+    if isinstance(traffic, ReplayTraffic):
+        return ego
+    from hrl_mujoco.sim.recorded_traffic import EgoFootprint
+
+    return EgoFootprint(ego.x, ego.y, ego.yaw, ego.speed, *half_extents)

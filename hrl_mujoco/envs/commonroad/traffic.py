@@ -16,6 +16,7 @@ first of equal distances is the same obstacle
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,18 +54,23 @@ class LaneTraffic:
     """The obstacles of one replay in the frames of a network's lanes
     (``LaneNetwork.lane_polyline``), per (lanelet, replay row)."""
 
-    def __init__(self, network: LaneNetwork, replay: ObstacleReplay, speeds: np.ndarray,
-                 lengths: np.ndarray, stride: int):
+    def __init__(self, network: LaneNetwork, replay: ObstacleReplay,
+                 speeds: Callable[[], np.ndarray], lengths: np.ndarray, stride: int,
+                 block_rows: int = BLOCK_ROWS):
+        """``speeds``: the traffic's table of speeds along the paths (read when rows are
+        computed); ``block_rows``: rows computed at once (1 where rows are written during the
+        episode, so no row is read before it is written)."""
         self.network = network
         self.replay = replay
         self.speeds = speeds
         self.lengths = lengths
         self.stride = max(int(stride), 1)
+        self.block_rows = max(int(block_rows), 1)
         self._rows: dict[int, dict[int, LaneRow]] = {}
 
     def row(self, lanelet: int, row: int) -> LaneRow:
         """The obstacles in lanelet ``lanelet``'s lane at replay row ``row`` (clipped to the
-        table); the rows ``row``, ``row + stride``, ... (BLOCK_ROWS of them) are computed
+        table); the rows ``row``, ``row + stride``, ... (``block_rows`` of them) are computed
         together on the first request."""
         row = min(row, self.replay.steps - 1)
         rows = self._rows.setdefault(lanelet, {})
@@ -76,13 +82,13 @@ class LaneTraffic:
 
     def _fill(self, lanelet: int, first: int, rows: dict[int, LaneRow]) -> None:
         r = self.replay
-        block = [k for k in range(first, min(first + BLOCK_ROWS * self.stride, r.steps),
+        block = [k for k in range(first, min(first + self.block_rows * self.stride, r.steps),
                                   self.stride) if k not in rows]
         lane = self.network.lane_polyline(lanelet)
         x, y = r.x[block], r.y[block]
         s, d = lane.project_many(np.stack([x.ravel(), y.ravel()], axis=1))
         s, d = s.reshape(x.shape), d.reshape(x.shape)
-        along = self.speeds[block] * np.cos(r.yaw[block] - lane.headings(s))
+        along = self.speeds()[block] * np.cos(r.yaw[block] - lane.headings(s))
         keep = r.present[block] & (np.abs(d) < LANE_HALF_WIDTH)
         for i, k in enumerate(block):
             m = keep[i]
