@@ -1,5 +1,6 @@
-"""Bad CommonRoad scenario files are refused in one line with exit 2; evaluate --scenario
-FILE.xml writes the per-episode records."""
+"""Bad CommonRoad scenario files are refused in one line with exit 2 (skipped and listed in a
+folder, unless --strict); evaluate --scenario FILE.xml writes the per-episode records; a
+checkpoint of another observation size is refused in one line."""
 
 from __future__ import annotations
 
@@ -65,3 +66,55 @@ def test_evaluate_writes_per_episode_records(tmp_path, capsys):
     assert (rec["start_x"], rec["start_y"]) == (15.0, 0.0)
     assert rec["start_speed"] == pytest.approx(22.0, abs=1e-6)
     assert set(rec) >= {"min_ttc_s", "min_thw_s"}
+
+
+def _folder_with_a_bad_file(tmp_path: Path) -> tuple[Path, Path]:
+    folder = tmp_path / "files"
+    folder.mkdir()
+    (folder / "a_good.xml").write_text(SIMPLE.read_text())
+    bad = folder / "b_bad.xml"
+    bad.write_text(SIMPLE.read_text()[:1000])
+    return folder, bad
+
+
+def test_a_folder_with_one_bad_file_runs_the_rest_and_names_it(tmp_path, capsys):
+    folder, bad = _folder_with_a_bad_file(tmp_path)
+    out = tmp_path / "metrics.json"
+    assert main(["evaluate", "--scenario", str(folder), "--episodes", "2", "--quiet",
+                 "--json", str(out)]) == 0
+    metrics = json.loads(out.read_text())
+    assert metrics["scenario_files"] == [str(folder / "a_good.xml")]
+    assert len(metrics["skipped"]) == 1
+    assert metrics["skipped"][0]["file"] == str(bad)
+    assert "malformed XML" in metrics["skipped"][0]["reason"]
+    assert [r["termination"] for r in metrics["per_episode"]] == ["goal", "goal"]
+    assert "(1 skipped: cannot be used)" in capsys.readouterr().out
+
+
+def test_strict_stops_at_the_first_bad_file_with_exit_2(tmp_path, capsys):
+    folder, bad = _folder_with_a_bad_file(tmp_path)
+    out = tmp_path / "metrics.json"
+    code = main(["evaluate", "--scenario", str(folder), "--episodes", "1", "--quiet",
+                 "--strict", "--json", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1 and str(bad) in err[0] and "malformed XML" in err[0]
+    assert not out.exists()
+
+
+def test_a_checkpoint_trained_on_39_observation_values_is_refused_in_one_line(tmp_path, capsys):
+    # results/commonroad/agent was trained before the goal's time window joined the
+    # observation (39 values).
+    from hrl_mujoco.agent.greedy import load_checkpoint_policy
+
+    agent = Path(__file__).resolve().parents[2] / "results" / "commonroad" / "agent" / "policy.pt"
+    assert load_checkpoint_policy(agent).obs_size == 39
+    out = tmp_path / "metrics.json"
+    code = main(["evaluate", "--scenario", str(SIMPLE), "--checkpoint", str(agent), "--episodes",
+                 "1", "--quiet", "--json", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    want = (f"hrl-mujoco: error: checkpoint {agent} was trained on observations of 39 values; "
+            "this env gives 41: train again")
+    assert err == [want]
+    assert not out.exists()

@@ -370,8 +370,10 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
                     goal_lanelets.add(ll.lanelet_id)
         lanelets_of_goal = goal.lanelets_of_goal_position or {}
         goal_lanelets.update(lanelets_of_goal.get(k, []))
-    # Every goal state with a time interval: the goal's window; one without: no time bound.
-    window = (min(starts), max(ends)) if len(ends) == len(goal.state_list) else None
+    # Every goal state with a time interval: the goal's window; one without (or a goal of no
+    # states, which CommonRoad's GoalRegion.is_reached never finds reached): no time bound.
+    window = ((min(starts), max(ends)) if ends and len(ends) == len(goal.state_list)
+              else None)
     if window is not None and window[1] <= t0:
         raise _fail(path, "the goal's time interval ends before the start")
     last = horizon(window, obstacles, t0, dt)
