@@ -136,6 +136,7 @@ def test_a_goal_without_a_time_interval_is_driven_to_the_obstacles_horizon(tmp_p
 def test_the_horizon_without_a_goal_time_nor_moving_obstacles_is_the_default():
     assert horizon(None, [], 10, 0.1) == 10 + round(DEFAULT_HORIZON / 0.1)
     assert horizon((12, 30), [], 10, 0.1) == 30
+    assert horizon(None, [], 10, 0.1, goal_end=50) == 50  # a goal state without a time interval
 
 
 def test_the_observation_carries_the_goals_time_window():

@@ -16,7 +16,7 @@ config's ``controller='mpc'``, the MPC does with the lane's curvature in its pat
 (controllers/curved_path.py). A lane-following step lasts until its waypoint is passed or
 1 s; a lane change until its waypoint is passed or 1 s after its planned time.
 
-Observation (OBS_SIZE = 39 float32), documented in docs/commonroad.md:
+Observation (OBS_SIZE = 41 float32), documented in docs/commonroad.md:
 
     0 speed [m/s], 1 longitudinal acceleration over the last step [m/s^2], 2 yaw rate [rad/s],
     3 offset from the lane centre [m, left +], 4 heading error to the lane [rad],
@@ -27,14 +27,16 @@ Observation (OBS_SIZE = 39 float32), documented in docs/commonroad.md:
     13 1 if a lane exists to the left, 14 to the right,
     15-38: for lanes (left, own, right) x (ahead, behind): gap along the lane [m, bumper to
     bumper, 100 when none], lateral offset from that lane's centre [m], relative speed
-    [m/s, theirs - ours], 1 if present (4 values each).
+    [m/s, theirs - ours], 1 if present (4 values each),
+    39, 40 time to the start and to the end of the goal's time window [s] (observation.py).
 
 Episode end: ``goal`` (CommonRoad's goal region: position, orientation, velocity and time
 intervals, ``GoalRegion.is_reached`` at the file's time steps; a goal with only a time interval
 is reached at the first time step inside it), ``collision`` (a MuJoCo contact with an obstacle),
-``off_road`` (a footprint corner outside the lanelets' union), ``loss_of_control`` (the
-config's sideslip bound, when set), ``physics`` (a MuJoCo fault), or ``timeout`` at the goal's
-last time step.
+``off_road`` (a footprint corner outside the drivable area: the lanelets' union closed by
+reader.ROAD_CLOSING), ``loss_of_control`` (the config's sideslip bound, when set, on a car
+moving faster than SIDESLIP_MIN_SPEED), ``physics`` (a MuJoCo fault), or ``timeout`` at the
+episode's horizon (reader.horizon: the goal's last time step, else the file's).
 
 The env's concerns lie in their own modules, joined here: planning.py (a decision's
 waypoints, the ego's lanelet), neighbours.py (the recorded vehicles around the ego, criticality),

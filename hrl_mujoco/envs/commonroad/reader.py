@@ -230,16 +230,18 @@ def _open_tree(path: Path) -> ElementTree.ElementTree:
 
 
 def horizon(goal_window: tuple[int, int] | None, obstacles: list[RecordedObstacle],
-            t0: int, dt: float) -> int:
+            t0: int, dt: float, goal_end: int | None = None) -> int:
     """The episode's last time step: the goal's latest time step where every goal state has a
-    time interval; else (a goal that may be reached at any time) the later of that and the
-    obstacles' last recorded time step; with neither after the start, DEFAULT_HORIZON s."""
+    time interval (``goal_window``); else (a goal that may be reached at any time) the later
+    of the obstacles' last recorded time step and ``goal_end`` (the latest end of the goal
+    states that have a time interval); with neither after the start, DEFAULT_HORIZON s."""
     if goal_window is not None:
         return goal_window[1]
     recorded = max((t0 + round(float(o.times[-1]) / dt) for o in obstacles if not o.static),
                    default=t0)
-    if recorded > t0:
-        return recorded
+    last = max(recorded, goal_end if goal_end is not None else t0)
+    if last > t0:
+        return last
     return t0 + max(1, round(DEFAULT_HORIZON / dt))
 
 
@@ -376,7 +378,7 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
               else None)
     if window is not None and window[1] <= t0:
         raise _fail(path, "the goal's time interval ends before the start")
-    last = horizon(window, obstacles, t0, dt)
+    last = horizon(window, obstacles, t0, dt, max(ends, default=None))
     centre = (float(np.mean([c[0] for c in centres])), float(np.mean([c[1] for c in centres]))) \
         if centres else None
     scenario_id = str(scenario.scenario_id)
