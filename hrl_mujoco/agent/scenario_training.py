@@ -5,8 +5,8 @@ The env is ``ScenarioTaskEnv`` (hrl_mujoco/envs/commonroad/task.py): the files' 
 the scenario-file rewards; each training episode's env seed (``episode_seed``) draws its file.
 The agent's option count is the env's (3: follow, change left, change right) and its input the
 observation (``OBS_SIZE`` values), scaled by ``OBS_SCALE``. The warm-start episodes act with the
-CommonRoad rule (hrl_mujoco/agent/commonroad_rule.py); ``--demo-margin`` / ``--pretrain-updates`` learn
-from them as DQfD does, as for the lane-change methods. Checkpoints, ``--resume`` and
+CommonRoad rule (hrl_mujoco/agent/commonroad_rule.py); ``--demo-margin`` /
+``--pretrain-updates`` learn from them as DQfD does, as for the lane-change methods. Checkpoints, ``--resume`` and
 progress.csv are the lane-change training's; config.json and the checkpoint also hold
 ``scenario_files`` and ``scenario_ids``, and a resume must name the same files.
 
