@@ -11,7 +11,8 @@ import pytest
 
 from hrl_mujoco.cli import main
 
-SET = Path(__file__).resolve().parents[2] / "mjcf_scenes" / "commonroad"
+ROOT = Path(__file__).resolve().parents[2]
+SET = ROOT / "mjcf_scenes" / "commonroad"
 SIMPLE = SET / "ZAM_Tutorial-1_1_T-1.xml"
 
 
@@ -102,13 +103,31 @@ def test_strict_stops_at_the_first_bad_file_with_exit_2(tmp_path, capsys):
     assert not out.exists()
 
 
+def _checkpoint_of_39_values(tmp_path: Path) -> Path:
+    """results/commonroad/agent/policy.pt cut to a 39-value observation (the inputs 39 and 40
+    left out of its networks), as a run of an env without the goal window would be."""
+    import torch
+
+    ckpt = torch.load(ROOT / "results" / "commonroad" / "agent" / "policy.pt",
+                      weights_only=False)
+    size = ckpt["obs_size"]
+    ckpt["obs_size"], ckpt["obs_scale"] = 39, list(ckpt["obs_scale"])[:39]
+    for level in ckpt["agent"]["levels"].values():
+        for key, value in level["online"].items():
+            # The input weights: the observation's values, then (the planner's) the option.
+            if key in ("input_scale", "lstm.weight_ih_l0") and value.shape[-1] >= size:
+                keep = [*range(39), *range(size, value.shape[-1])]
+                level["online"][key] = value[..., keep].clone()
+    path = tmp_path / "policy39.pt"
+    torch.save(ckpt, path)
+    return path
+
+
 def test_a_checkpoint_trained_on_39_observation_values_is_refused_in_one_line(tmp_path, capsys):
-    # results/commonroad/agent was trained before the goal's time window joined the
-    # observation (39 values).
     from hrl_mujoco.agent.greedy import load_checkpoint_policy
 
-    agent = Path(__file__).resolve().parents[2] / "results" / "commonroad" / "agent" / "policy.pt"
-    assert load_checkpoint_policy(agent).obs_size == 39
+    agent = _checkpoint_of_39_values(tmp_path)
+    assert load_checkpoint_policy(agent).obs_size == 39  # a checkpoint that loads
     out = tmp_path / "metrics.json"
     code = main(["evaluate", "--scenario", str(SIMPLE), "--checkpoint", str(agent), "--episodes",
                  "1", "--quiet", "--json", str(out)])
