@@ -184,3 +184,15 @@ def test_a_polygon_obstacle_is_its_enclosing_box(tmp_path):
     assert math.sin(box.yaw[0]) == pytest.approx(0.0, abs=1e-9)
     env = _env(path)  # the scene builds with the box
     env.reset(seed=0)
+
+
+def test_the_planning_problems_own_vehicle_among_the_obstacles_is_not_replayed(tmp_path):
+    # The tutorial's recorded car moved to the ego's start (15, 0), heading 0, at time step 0:
+    # a file that keeps the ego's own recording among its obstacles.
+    path = _edited(tmp_path, "<x>2.25</x>\n          <y>3.5</y>", "<x>15.0</x>\n          <y>0.0</y>")
+    sc = read_scenario(path)
+    assert 42 not in [o.id for o in sc.obstacles]
+    assert any("obstacle(s) 42: the planning problem's own vehicle" in i for i in sc.ignored)
+    assert 42 in [o.id for o in read_scenario(SIMPLE).obstacles]  # elsewhere it stays
+    record = run_episode(_env(path), 0)
+    assert record["termination"] == "goal"

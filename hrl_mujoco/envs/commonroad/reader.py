@@ -221,6 +221,23 @@ def _shifted(row: tuple, offset: tuple[float, float, float]) -> tuple:
     return step, x + c * dx - s * dy, y + s * dx + c * dy, yaw + dyaw, speed
 
 
+# A recorded vehicle whose first state is the planning problem's initial state (same time,
+# position within OWN_VEHICLE_GAP, heading within OWN_VEHICLE_HEADING) is the ego's own
+# recording, which some files keep among their obstacles: replayed, it would stand inside the
+# ego from the first step.
+OWN_VEHICLE_GAP = 0.1  # m
+OWN_VEHICLE_HEADING = 0.1  # rad
+
+
+def is_the_ego(o: RecordedObstacle, start: StartState) -> bool:
+    """Whether obstacle ``o`` is the planning problem's own vehicle (OWN_VEHICLE_GAP)."""
+    if o.static or abs(float(o.times[0])) > 1e-9:
+        return False
+    turn = (float(o.yaw[0]) - start.yaw + math.pi) % (2.0 * math.pi) - math.pi
+    return (math.hypot(float(o.x[0]) - start.x, float(o.y[0]) - start.y) < OWN_VEHICLE_GAP
+            and abs(turn) < OWN_VEHICLE_HEADING)
+
+
 def _open_tree(path: Path) -> ElementTree.ElementTree:
     """The file's XML tree; a .gz file is read through gzip."""
     if path.suffix.lower() == ".gz":
@@ -351,6 +368,11 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
     if not road.contains(shapely.Point(start.x, start.y)):
         raise _fail(path, f"the planning problem's start ({start.x:.2f}, {start.y:.2f}) is off "
                           "the road")
+    own = [o for o in obstacles if is_the_ego(o, start)]
+    if own:
+        obstacles = [o for o in obstacles if not any(o is e for e in own)]
+        ignored.append(f"obstacle(s) {', '.join(str(o.id) for o in own)}: the planning "
+                       "problem's own vehicle (recorded at its start), not replayed")
 
     goal = problem.goal
     goal_lanelets: set[int] = set()
