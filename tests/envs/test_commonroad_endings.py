@@ -196,3 +196,38 @@ def test_the_planning_problems_own_vehicle_among_the_obstacles_is_not_replayed(t
     assert 42 in [o.id for o in read_scenario(SIMPLE).obstacles]  # elsewhere it stays
     record = run_episode(_env(path), 0)
     assert record["termination"] == "goal"
+
+
+def test_a_start_over_the_road_edge_is_not_leaving_the_road(tmp_path):
+    # The start 1.0 m right of the lane centre: the right corners (0.9 m further) lie 0.1 m
+    # past the road's edge at y = -1.8 (the lanelet's -1.75 and the 5 cm tolerance).
+    path = _edited(tmp_path, "<x>15</x>\n          <y>0</y>", "<x>15</x>\n          <y>-1.0</y>")
+    env = _env(path)
+    env.reset(seed=0)
+    corners = env._corners(env.physics.ego())
+    assert not shapely.contains_xy(env.scenario.road, corners[:, 0], corners[:, 1]).all()
+    assert not env.on_road
+    record = run_episode(env, 0)
+    assert record["termination"] == "goal"
+    assert env.on_road  # the lane following brought the footprint onto the road
+
+
+def test_a_car_on_the_road_ends_off_road_when_a_corner_crosses_its_edge(tmp_path):
+    # Heading 0.3 rad to the right at 22 m/s from the lane centre: the footprint starts on the
+    # road and its front right corner crosses the edge before the lane following turns it.
+    old = """      <orientation>
+        <exact>0.0</exact>
+      </orientation>
+      <time>
+        <exact>0</exact>
+      </time>
+      <velocity>
+        <exact>22.0</exact>"""
+    path = _edited(tmp_path, old, old.replace("<exact>0.0</exact>", "<exact>-0.3</exact>", 1))
+    env = _env(path)
+    env.reset(seed=0)
+    assert env.on_road
+    record = run_episode(env, 0)
+    assert record["termination"] == "off_road" and not record["drivable_area_ok"]
+    ego = env.physics.ego()
+    assert shapely.contains_xy(env.scenario.road, ego.x, ego.y)  # a corner, not the centre

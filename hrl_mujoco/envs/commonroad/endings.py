@@ -43,7 +43,12 @@ class EpisodeEndings:
             self.collision = (contact, self.collision_geometry(contact, ego))
             return "collision"
         corners = self._corners(ego)
-        if not shapely.contains_xy(self.scenario.road, corners[:, 0], corners[:, 1]).all():
+        road = self.scenario.road
+        if shapely.contains_xy(road, corners[:, 0], corners[:, 1]).all():
+            self.on_road = True
+        elif self.on_road or not shapely.contains_xy(road, ego.x, ego.y):
+            # Leaving the road: a corner outside once the footprint has been on it; before
+            # that (a file's start with a corner over the edge) the centre outside.
             return "off_road"
         # The sideslip bound judges a moving car only, as the lane-change task does: at rest the
         # angle atan2(v_y, v_x) of speeds of a few mm/s is noise (an ego starting at 0 m/s

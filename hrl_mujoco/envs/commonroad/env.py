@@ -261,6 +261,9 @@ class CommonRoadEnv(EpisodeEndings, EpisodeRecord, LanePlanning, Neighbours, Obs
             self._mpc.solve_seconds, self._mpc.solve_cpu_seconds, self._mpc.fallbacks = [], [], 0
         ego = phys.ego()
         self.start_ego = ego
+        corners = self._corners(ego)
+        # Whether the footprint has been on the road (endings.py: leaving the road).
+        self.on_road = bool(shapely.contains_xy(sc.road, corners[:, 0], corners[:, 1]).all())
         self.lanelet = self.lanelet_at(ego.x, ego.y, ego.yaw)
         self.lane = sc.network.lane_polyline(self.lanelet)
         self.min_ttc = math.inf
