@@ -186,8 +186,8 @@ def _footprint(shape) -> tuple[float, float, tuple[float, float, float] | None]:
     width = float(getattr(shape, "width", 0.0) or 2.0 * getattr(shape, "radius", 0.0) or 0.0)
     if length > 0.0 and width > 0.0:
         return length, width, None
-    geom = getattr(shape, "shapely_object", None)
-    if geom is None or geom.is_empty:
+    geom = _shape_geometry(shape)
+    if geom is None or geom.is_empty or geom.area <= 0.0:
         return length, width, None
     box = np.asarray(geom.minimum_rotated_rectangle.exterior.coords)[:4]
     sides = np.diff(np.concatenate([box, box[:1]]), axis=0)
@@ -199,12 +199,43 @@ def _footprint(shape) -> tuple[float, float, tuple[float, float, float] | None]:
                                                             yaw)
 
 
+def _shape_geometry(shape) -> shapely.Geometry | None:
+    """A shape as a shapely geometry: commonroad-io's own, a polygon's vertices, or the union
+    of a shape group's shapes (None for a shape of none of these forms)."""
+    geom = getattr(shape, "shapely_object", None)
+    if geom is not None:
+        return geom
+    vertices = getattr(shape, "vertices", None)
+    if vertices is not None and len(vertices) >= 3:
+        return shapely.Polygon(np.asarray(vertices, dtype=float)[:, :2]).buffer(0)
+    parts = [_shape_geometry(s) for s in getattr(shape, "shapes", None) or ()]
+    parts = [p for p in parts if p is not None]
+    return unary_union(parts) if parts else None
+
+
 def _shifted(row: tuple, offset: tuple[float, float, float]) -> tuple:
     """A state row (time step, x, y, yaw, speed) moved to the footprint box's centre."""
     step, x, y, yaw, speed = row
     dx, dy, dyaw = offset
     c, s = math.cos(yaw), math.sin(yaw)
     return step, x + c * dx - s * dy, y + s * dx + c * dy, yaw + dyaw, speed
+
+
+# A recorded vehicle whose first state is the planning problem's initial state (same time,
+# position within OWN_VEHICLE_GAP, heading within OWN_VEHICLE_HEADING) is the ego's own
+# recording, which some files keep among their obstacles: replayed, it would stand inside the
+# ego from the first step.
+OWN_VEHICLE_GAP = 0.1  # m
+OWN_VEHICLE_HEADING = 0.1  # rad
+
+
+def is_the_ego(o: RecordedObstacle, start: StartState) -> bool:
+    """Whether obstacle ``o`` is the planning problem's own vehicle (OWN_VEHICLE_GAP)."""
+    if o.static or abs(float(o.times[0])) > 1e-9:
+        return False
+    turn = (float(o.yaw[0]) - start.yaw + math.pi) % (2.0 * math.pi) - math.pi
+    return (math.hypot(float(o.x[0]) - start.x, float(o.y[0]) - start.y) < OWN_VEHICLE_GAP
+            and abs(turn) < OWN_VEHICLE_HEADING)
 
 
 def _open_tree(path: Path) -> ElementTree.ElementTree:
@@ -216,16 +247,18 @@ def _open_tree(path: Path) -> ElementTree.ElementTree:
 
 
 def horizon(goal_window: tuple[int, int] | None, obstacles: list[RecordedObstacle],
-            t0: int, dt: float) -> int:
+            t0: int, dt: float, goal_end: int | None = None) -> int:
     """The episode's last time step: the goal's latest time step where every goal state has a
-    time interval; else (a goal that may be reached at any time) the later of that and the
-    obstacles' last recorded time step; with neither after the start, DEFAULT_HORIZON s."""
+    time interval (``goal_window``); else (a goal that may be reached at any time) the later
+    of the obstacles' last recorded time step and ``goal_end`` (the latest end of the goal
+    states that have a time interval); with neither after the start, DEFAULT_HORIZON s."""
     if goal_window is not None:
         return goal_window[1]
     recorded = max((t0 + round(float(o.times[-1]) / dt) for o in obstacles if not o.static),
                    default=t0)
-    if recorded > t0:
-        return recorded
+    last = max(recorded, goal_end if goal_end is not None else t0)
+    if last > t0:
+        return last
     return t0 + max(1, round(DEFAULT_HORIZON / dt))
 
 
@@ -312,6 +345,7 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
     if people:
         ignored.append(f"intentions of {people} pedestrian(s)/cyclist(s) (replayed as boxes)")
 
+    limits = speed_limits(net)
     infos, geometry, polygons = {}, [], []
     for ll in net.lanelets:
         geometry.append(_lanelet_geometry(ll))
@@ -322,7 +356,8 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
             np.asarray(ll.right_vertices, dtype=float)[:, :2],
             tuple(ll.successor or ()), tuple(ll.predecessor or ()),
             ll.adj_left if ll.adj_left_same_direction else None,
-            ll.adj_right if ll.adj_right_same_direction else None)
+            ll.adj_right if ll.adj_right_same_direction else None,
+            min((limits[t] for t in ll.traffic_signs or () if t in limits), default=None))
     road = drivable_area(polygons)
 
     pos = _position(start_state.position)
@@ -333,6 +368,11 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
     if not road.contains(shapely.Point(start.x, start.y)):
         raise _fail(path, f"the planning problem's start ({start.x:.2f}, {start.y:.2f}) is off "
                           "the road")
+    own = [o for o in obstacles if is_the_ego(o, start)]
+    if own:
+        obstacles = [o for o in obstacles if not any(o is e for e in own)]
+        ignored.append(f"obstacle(s) {', '.join(str(o.id) for o in own)}: the planning "
+                       "problem's own vehicle (recorded at its start), not replayed")
 
     goal = problem.goal
     goal_lanelets: set[int] = set()
@@ -354,11 +394,13 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
                     goal_lanelets.add(ll.lanelet_id)
         lanelets_of_goal = goal.lanelets_of_goal_position or {}
         goal_lanelets.update(lanelets_of_goal.get(k, []))
-    # Every goal state with a time interval: the goal's window; one without: no time bound.
-    window = (min(starts), max(ends)) if len(ends) == len(goal.state_list) else None
+    # Every goal state with a time interval: the goal's window; one without (or a goal of no
+    # states, which CommonRoad's GoalRegion.is_reached never finds reached): no time bound.
+    window = ((min(starts), max(ends)) if ends and len(ends) == len(goal.state_list)
+              else None)
     if window is not None and window[1] <= t0:
         raise _fail(path, "the goal's time interval ends before the start")
-    last = horizon(window, obstacles, t0, dt)
+    last = horizon(window, obstacles, t0, dt, max(ends, default=None))
     centre = (float(np.mean([c[0] for c in centres])), float(np.mean([c[1] for c in centres]))) \
         if centres else None
     scenario_id = str(scenario.scenario_id)
@@ -367,6 +409,24 @@ def read_scenario(path: str | Path) -> CommonRoadScenario:
                               centre, last, areas if len(areas) == len(goal.state_list) else None,
                               window, ignored, int(problem.planning_problem_id),
                               scenario.scenario_id)
+
+
+def speed_limits(net) -> dict[int, float]:
+    """The speed limit [m/s] of each traffic sign of a lanelet network that has one (the
+    lowest of its MAX_SPEED elements, whatever the country's sign ids)."""
+    out = {}
+    for sign in net.traffic_signs:
+        values = []
+        for element in sign.traffic_sign_elements:
+            if getattr(element.traffic_sign_element_id, "name", "") != "MAX_SPEED":
+                continue
+            try:
+                values.append(float(element.additional_values[0]))
+            except (IndexError, TypeError, ValueError):
+                continue
+        if values:
+            out[sign.traffic_sign_id] = min(values)
+    return out
 
 
 def drivable_area(polygons: list) -> shapely.Geometry:
