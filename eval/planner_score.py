@@ -71,8 +71,10 @@ class EgoTrace:
 @dataclass(frozen=True)
 class CollisionGeometry:
     """Both vehicles at the first contact: centre positions [m], yaws [rad], speeds [m/s] and
-    footprints [m]; whether the other stands (a static obstacle, or a vehicle slower than
-    STANDING_SPEED), and whether the ego's footprint lay within one lane then."""
+    footprints [m]; whether the other is a static object (no vehicle: a construction zone, a
+    pillar, a building; a parked vehicle is a vehicle, as nuPlan's agents are), and whether
+    the ego's footprint lay within one lane then. Whether a vehicle stands follows from its
+    speed (STANDING_SPEED)."""
 
     ego_x: float
     ego_y: float

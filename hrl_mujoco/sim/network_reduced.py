@@ -131,6 +131,11 @@ class NetworkReducedPhysics(ReducedPhysics):
         r, i = self.replay, self._replay_row()
         return float(r.x[i, k]), float(r.y[i, k]), float(r.yaw[i, k])
 
+    def obstacle_contact_in_step(self) -> int | None:
+        """The obstacle the ego's footprint overlaps now (a reduced model's ego does not bounce
+        off: an overlap begun in a step lasts to its end), else None."""
+        return self.ego_obstacle_contact()
+
     def ego_obstacle_contact(self) -> int | None:
         """The index of an obstacle whose footprint the ego's overlaps, else None."""
         r = self.replay

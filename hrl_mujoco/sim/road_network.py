@@ -277,6 +277,7 @@ class NetworkPhysics:
         self._tyre_geoms = [int(m.geom(f"ego/{w}_tyre").id) for w in WHEELS]
         self._tyre_pairs = [int(m.pair(f"tyre_{w}").id) for w in WHEELS]
         self._spin_dofs = [int(m.joint(f"ego/{w}_spin").dofadr[0]) for w in WHEELS]
+        self._ground_contacts, self._step_contact = len(self._spin_dofs), None
         self._steer_qpos = [int(m.joint(f"ego/{w}_steer").qposadr[0]) for w in WHEELS[:2]]
         self.wheel_radius = float(m.geom_size[self._tyre_geoms[2], 0])
         self.ego_half_extents = tuple(float(v) for v in m.geom("ego/chassis_body").size[:2])
@@ -332,6 +333,9 @@ class NetworkPhysics:
         self._controls = (0.0, 0.0, 0.0)
         self.chassis.reset()
         mujoco.mj_forward(m, d)
+        # The tyres' contacts with the ground at the start (obstacle contacts come on top).
+        self._ground_contacts = len(self._spin_dofs)
+        self._step_contact = None
 
     def _write_obstacles(self, k: int) -> None:
         r = self.replay
@@ -350,6 +354,11 @@ class NetworkPhysics:
         self.chassis.update(*self._controls)
         per_step = self.chassis.per_step_now
         r, model, data, step = self.replay, self.model, self.data, mujoco.mj_step
+        # A contact with an obstacle may begin and end between two control periods (the ego
+        # bounces off): the first one seen after any physics step is kept. More contacts than
+        # the tyres' alone is the cheap sign to look for one.
+        self._step_contact = None
+        ground = self._ground_contacts
         if r is None or not self._mocap:
             for _ in range(nstep):
                 self._step_index += 1
@@ -370,6 +379,8 @@ class NetworkPhysics:
             if per_step:
                 self.chassis.step_update()
             step(model, data)
+            if data.ncon > ground and self._step_contact is None:
+                self._step_contact = self.ego_obstacle_contact()
             if observe is not None:
                 observe()
 
@@ -397,6 +408,14 @@ class NetworkPhysics:
         x, y, _ = self.data.xpos[body]
         w, _, _, z = self.data.xquat[body]
         return float(x), float(y), 2.0 * math.atan2(float(z), float(w))
+
+    def obstacle_contact_in_step(self) -> int | None:
+        """The obstacle the ego touched first during the last ``step`` call (after any of its
+        physics steps, though the contact may have ended since), else the one it touches now,
+        else None."""
+        if self._step_contact is not None:
+            return self._step_contact
+        return self.ego_obstacle_contact()
 
     def ego_obstacle_contact(self) -> int | None:
         """The index of an obstacle the ego touches (a MuJoCo contact), else None."""

@@ -4,7 +4,6 @@ advances its traffic once per control period."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import warnings
 from pathlib import Path
@@ -13,12 +12,12 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from hrl_mujoco.base.errors import UserError
 from hrl_mujoco.envs.commonroad.env import CommonRoadEnv
 from hrl_mujoco.envs.commonroad.reader import read_scenario, speed_limits
-from hrl_mujoco.envs.commonroad.replay import ReplayTraffic
+from hrl_mujoco.envs.commonroad.replay import ReplayTraffic, replay_steps
 from hrl_mujoco.envs.config import ScenarioConfig
 from hrl_mujoco.eval.planner_score import CollisionGeometry
+from hrl_mujoco.sim.recorded_traffic import ReactiveTraffic
 from hrl_mujoco.studies.commonroad_study import run_episode
 
 SET = Path(__file__).resolve().parents[2] / "mjcf_scenes" / "commonroad"
@@ -104,7 +103,8 @@ def test_the_env_advances_its_traffic_once_per_control_period():
         def advance(self, step_index, nstep, ego):
             calls.append((step_index, nstep))
 
-    counting = CountingReplay(read_scenario(HIGHWAY), env.config.vehicle.physics_dt)
+    sc, dt = read_scenario(HIGHWAY), env.config.vehicle.physics_dt
+    counting = CountingReplay(sc.obstacles, dt, replay_steps(sc, dt))
     env._traffics[0] = counting
     record = run_episode(env, 0)
     substeps = round(env.config.control.control_period / env.config.vehicle.physics_dt)
@@ -118,12 +118,7 @@ def test_the_traffic_field_takes_replay_or_reactive():
     with pytest.raises(ValueError, match="traffic.*replay, reactive"):
         ScenarioConfig.from_overrides(traffic="crowd")
     config = ScenarioConfig.from_overrides(traffic="reactive")
-    if importlib.util.find_spec("hrl_mujoco.sim.recorded_traffic") is None:
-        env = _env(SIMPLE, config=config)
-        with pytest.raises(UserError, match="^reactive traffic is not available$"):
-            env.reset(seed=0)
-    else:
-        env = _env(SIMPLE, config=config)
-        env.reset(seed=0)
-        assert not isinstance(env.traffic, ReplayTraffic)
+    env = _env(SIMPLE, config=config)
+    env.reset(seed=0)
+    assert isinstance(env.traffic, ReactiveTraffic)
 

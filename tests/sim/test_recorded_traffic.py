@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hrl_mujoco.envs.commonroad.replay import make_replay, replay_speeds
 from hrl_mujoco.envs.commonroad.reader import read_scenario
+from hrl_mujoco.envs.commonroad.replay import make_replay, replay_speeds
 from hrl_mujoco.sim.interface import RecordedTraffic
 from hrl_mujoco.sim.recorded_traffic import (
     EgoFootprint,
@@ -113,16 +113,21 @@ def test_both_are_recorded_traffic():
     assert isinstance(ReactiveTraffic(tracks, DT, 100), RecordedTraffic)
 
 
-def test_replay_is_the_envs_replay(highway):
+def test_replay_rows_are_the_recorded_states_and_never_change(highway):
     scenario, replay = highway
     traffic = ReplayTraffic(scenario.obstacles, DT, replay.steps)
     rows = traffic.reset()
-    for name in ROWS:
-        assert np.array_equal(getattr(rows, name), getattr(replay, name)), name
-    assert np.array_equal(traffic.speeds(), replay_speeds(scenario, DT, replay.steps))
+    for j, o in enumerate(scenario.obstacles):  # at each recorded time within the table
+        for t, x, y, v in zip(o.times, o.x, o.y, o.speed):
+            k = round(t / DT)
+            if abs(k * DT - t) < 1e-9 and k < replay.steps:
+                assert rows.present[k, j]
+                assert abs(rows.x[k, j] - x) < 1e-9 and abs(rows.y[k, j] - y) < 1e-9
+                assert abs(traffic.speeds()[k, j] - v) < 1e-9
     assert traffic.rows_valid_until == replay.steps - 1
+    before = rows.x.copy()
     traffic.advance(0, NSTEP, FAR)
-    assert np.array_equal(traffic.reset().x, replay.x)
+    assert np.array_equal(traffic.reset().x, before)
 
 
 @pytest.mark.parametrize("path", sorted(SET.glob("*.xml")), ids=lambda p: p.stem)

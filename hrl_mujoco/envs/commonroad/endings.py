@@ -38,7 +38,7 @@ class EpisodeEndings:
                 or abs(phys.ego_height() - self._ride_height) > MAX_HEIGHT_CHANGE
                 or phys.diverged()):
             return "physics"
-        contact = phys.ego_obstacle_contact()
+        contact = phys.obstacle_contact_in_step()
         if contact is not None:
             self.collision = (contact, self.collision_geometry(contact, ego))
             return "collision"

@@ -21,12 +21,23 @@ import shapely
 from hrl_mujoco.envs.commonroad.lanes import Polyline
 from hrl_mujoco.envs.commonroad.reader import heading_error
 from hrl_mujoco.envs.commonroad.route import Route, route
-from hrl_mujoco.eval.planner_score import CollisionGeometry, EgoTrace, RouteProgress
+from hrl_mujoco.eval.planner_score import (
+    CollisionGeometry,
+    EgoTrace,
+    RouteProgress,
+    episode_score,
+)
 from hrl_mujoco.sim.physics import EgoState
 
-# An obstacle slower than this at the collision stands (CollisionGeometry.other_static): a
-# recorded vehicle's speed at a standstill is a few cm/s of position noise.
-STANDING_SPEED = 0.5  # m/s
+# CommonRoad's obstacle types that are vehicles; any other obstacle a static obstacle of the file
+# (a construction zone, a pillar, a building, ...) is an object (CollisionGeometry.other_static).
+VEHICLE_KINDS = frozenset({"car", "truck", "bus", "bicycle", "motorcycle", "priorityVehicle",
+                           "parkedVehicle", "taxi", "train"})
+# The planning score's figures an episode record carries (eval/planner_score.episode_score).
+SCORE_FIELDS = ("score", "at_fault", "collision_kind", "progress", "direction_ok", "comfort_ok",
+                "no_ego_at_fault_collisions", "drivable_area_compliance",
+                "driving_direction_compliance", "ego_is_making_progress",
+                "time_to_collision_within_bound", "speed_limit_compliance", "ego_is_comfortable")
 
 
 @dataclass(frozen=True)
@@ -102,16 +113,26 @@ class EpisodeRecord:
         obstacle id) and ``collision_geometry`` (CollisionGeometry as a dict) of the first
         contact, None without one; ``route_length_m`` (None without a goal position) and
         ``route_progress_m`` (RouteProgress); ``drivable_area_ok``: no footprint corner left
-        the drivable area (the episode did not end off_road, the first such period ending it)."""
+        the drivable area (the episode did not end off_road, the first such period ending it);
+        and the planning score's figures (SCORE_FIELDS: eval/planner_score.episode_score;
+        ``at_fault`` None without a collision)."""
+        found = None
         if self.collision is None:
             obstacle, geometry = None, None
         else:
             k, found = self.collision
             obstacle, geometry = self.scenario.obstacles[k].id, dataclasses.asdict(found)
         progress = self.route_progress()
+        drivable = self.termination != "off_road"
+        ttc = self.min_ttc if math.isfinite(self.min_ttc) else None
+        score = episode_score(self.ego_trace(), None if found is None else found, progress,
+                              drivable, ttc, goal_reached=self.termination == "goal")
+        figures = {key: score[key] for key in SCORE_FIELDS}
+        if self.collision is None:
+            figures["at_fault"] = None  # a collision's fault: none without one
         return {"collision_obstacle": obstacle, "collision_geometry": geometry,
                 "route_length_m": progress.route_length, "route_progress_m": progress.driven,
-                "drivable_area_ok": self.termination != "off_road"}
+                "drivable_area_ok": drivable, **figures}
 
     def route(self) -> Route:
         """The route from the start lanelet to the goal (route.py), built once per episode."""
@@ -140,7 +161,7 @@ class EpisodeRecord:
         return CollisionGeometry(
             ego.x, ego.y, ego.yaw, ego.speed, 2.0 * hx, 2.0 * hy, float(r.x[row, k]),
             float(r.y[row, k]), float(r.yaw[row, k]), speed, o.length, o.width,
-            bool(o.static or abs(speed) < STANDING_SPEED),
+            bool(o.static and o.kind not in VEHICLE_KINDS),
             any(bool(shapely.contains_xy(self._polygon(j), corners[:, 0], corners[:, 1]).all())
                 for j in self.scenario.network.lanelets))
 

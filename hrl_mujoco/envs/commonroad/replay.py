@@ -5,9 +5,10 @@ The env (env.py) calls, per episode, ``rows = traffic.reset()`` (the ObstacleRep
 reads), then once per control period, before the physics steps, ``traffic.advance(step_index,
 nstep, ego)`` (the rows step_index + 1 .. step_index + nstep written from the ego's state at
 step_index), and reads the obstacles' speeds along their paths from ``traffic.speeds()``.
-``ReplayTraffic`` is the recording replayed (every row known before the episode: advance does
-nothing); ``make_traffic`` gives it or, for the scenario field ``traffic = 'reactive'``,
-hrl_mujoco.sim.recorded_traffic.ReactiveTraffic (its vehicles react to the ego).
+Both kinds live in hrl_mujoco/sim/recorded_traffic.py: ``ReplayTraffic`` is the recording
+replayed (every row known before the episode: advance does nothing); ``make_traffic`` gives it
+or, for the scenario field ``traffic = 'reactive'``, ``ReactiveTraffic`` (its vehicles react to
+the ego).
 """
 
 from __future__ import annotations
@@ -18,6 +19,13 @@ import numpy as np
 
 from hrl_mujoco.base.errors import UserError
 from hrl_mujoco.envs.commonroad.reader import CommonRoadScenario
+from hrl_mujoco.sim.recorded_traffic import (
+    EgoFootprint,
+    ReactiveTraffic,
+    ReplayTraffic,
+    recorded_speeds,
+    replay_rows,
+)
 from hrl_mujoco.sim.road_network import ObstacleReplay
 
 REPLAY_MARGIN = 2.0  # s of rows past the episode's last time step
@@ -31,50 +39,12 @@ def replay_steps(sc: CommonRoadScenario, physics_dt: float, margin: float = REPL
 def make_replay(sc: CommonRoadScenario, physics_dt: float,
                 margin: float = REPLAY_MARGIN) -> ObstacleReplay:
     """Every obstacle's pose at every physics step from 0 to the time limit plus ``margin`` s."""
-    steps = replay_steps(sc, physics_dt, margin)
-    at = np.arange(steps) * physics_dt
-    n = len(sc.obstacles)
-    x, y, yaw = np.zeros((steps, n)), np.zeros((steps, n)), np.zeros((steps, n))
-    present = np.zeros((steps, n), dtype=bool)
-    from hrl_mujoco.sim.road_network import sample_trajectory
-
-    for j, o in enumerate(sc.obstacles):
-        if o.static:
-            x[:, j], y[:, j], yaw[:, j], present[:, j] = o.x[0], o.y[0], o.yaw[0], True
-            continue
-        x[:, j], y[:, j], yaw[:, j], present[:, j] = sample_trajectory(o.times, o.x, o.y, o.yaw, at)
-    return ObstacleReplay(x, y, yaw, present)
+    return replay_rows(sc.obstacles, physics_dt, replay_steps(sc, physics_dt, margin))
 
 
 def replay_speeds(sc: CommonRoadScenario, physics_dt: float, steps: int) -> np.ndarray:
     """The obstacles' recorded speeds [m/s] interpolated at every physics step."""
-    at = np.arange(steps) * physics_dt
-    out = np.zeros((steps, len(sc.obstacles)))
-    for j, o in enumerate(sc.obstacles):
-        out[:, j] = o.speed[0] if len(o.times) == 1 else np.interp(at, o.times, o.speed)
-    return out
-
-
-class ReplayTraffic:
-    """The recording replayed: the same rows every episode, known before it (so the env may
-    compute rows ahead of the physics)."""
-
-    def __init__(self, sc: CommonRoadScenario, physics_dt: float):
-        self.replay = make_replay(sc, physics_dt)
-        self._speeds = replay_speeds(sc, physics_dt, self.replay.steps)
-
-    def reset(self) -> ObstacleReplay:
-        return self.replay
-
-    def advance(self, step_index: int, nstep: int, ego) -> None:
-        """Nothing to write: every row is the recording's."""
-
-    def speeds(self) -> np.ndarray:
-        return self._speeds
-
-    @property
-    def rows_valid_until(self) -> int:
-        return self.replay.steps - 1
+    return recorded_speeds(sc.obstacles, physics_dt, steps)
 
 
 def make_traffic(kind: str, sc: CommonRoadScenario, physics_dt: float):
@@ -82,13 +52,9 @@ def make_traffic(kind: str, sc: CommonRoadScenario, physics_dt: float):
     (ReactiveTraffic(obstacles, physics_dt, steps) of hrl_mujoco.sim.recorded_traffic, a
     UserError where that module is not installed)."""
     if kind == "replay":
-        return ReplayTraffic(sc, physics_dt)
+        return ReplayTraffic(sc.obstacles, physics_dt, replay_steps(sc, physics_dt))
     if kind != "reactive":
         raise UserError(f"traffic {kind!r} is not one of replay, reactive")
-    try:
-        from hrl_mujoco.sim.recorded_traffic import ReactiveTraffic
-    except ImportError:
-        raise UserError("reactive traffic is not available") from None
     return ReactiveTraffic(sc.obstacles, physics_dt, replay_steps(sc, physics_dt))
 
 
@@ -97,6 +63,4 @@ def traffic_ego(traffic, ego, half_extents: tuple[float, float]):
     nothing of it), recorded_traffic.EgoFootprint for another traffic."""
     if isinstance(traffic, ReplayTraffic):
         return ego
-    from hrl_mujoco.sim.recorded_traffic import EgoFootprint
-
     return EgoFootprint(ego.x, ego.y, ego.yaw, ego.speed, *half_extents)
