@@ -24,7 +24,7 @@ from tqdm import tqdm
 
 from hrl_mujoco.agent.commonroad_rule import commonroad_rule
 from hrl_mujoco.envs.commonroad.env import CommonRoadEnv
-from hrl_mujoco.envs.commonroad.reader import read_scenario, scenario_files
+from hrl_mujoco.envs.commonroad.reader import ScenarioFileError, read_scenario, scenario_files
 from hrl_mujoco.envs.config import ScenarioConfig
 from hrl_mujoco.sim.network_reduced import network_physics
 from hrl_mujoco.sim.road_network import NetworkPhysics, NetworkSceneSpec
@@ -124,21 +124,31 @@ def tracking_summary(records: list[dict[str, Any]], solves: dict[str, list[float
 def bench_scenarios(scenario: str | Path | list, config: ScenarioConfig,
                     episodes: int = 1) -> dict[str, Any]:
     """Per file: the seconds to read it and to build its MuJoCo scene, and the real-time factor
-    (simulated over wall seconds, this process) of ``episodes`` rule episodes."""
-    out = []
+    (simulated over wall seconds, this process) of ``episodes`` rule episodes. A file that
+    cannot be used is listed in ``skipped`` ({file, reason}) and the rest are timed."""
+    out, skipped = [], []
     for path in scenario_files(scenario):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             t0 = time.perf_counter()
-            sc = read_scenario(path)
+            try:
+                sc = read_scenario(path)
+            except ScenarioFileError as exc:
+                skipped.append({"file": str(path), "reason": str(exc)})
+                continue
             t1 = time.perf_counter()
+            try:  # the env's build: a scene MuJoCo cannot build is a file error
+                env = CommonRoadEnv(scenario=path, config=config, strict=True)
+            except ScenarioFileError as exc:
+                skipped.append({"file": str(path), "reason": str(exc)})
+                continue
+            t2 = time.perf_counter()
             phys = network_physics(NetworkSceneSpec(sc.lanelets, sc.obstacle_geometry(),
                                                     config.vehicle.physics_dt,
                                                     config.vehicle_params.car_spec()),
                                    config.vehicle_params, config.control.control_period,
                                    config.vehicle.dynamics)
-            t2 = time.perf_counter()
-            env = CommonRoadEnv(scenario=path, config=config)
+            build = time.perf_counter() - t2
         raw = raw_step_factor(phys, env._replay_for(0), sc.start, config.control.control_period)
         sim = wall = 0.0
         records = []
@@ -153,13 +163,13 @@ def bench_scenarios(scenario: str | Path | list, config: ScenarioConfig,
         mpc = ({key: value for key, value in tracking_summary(records, solves).items()
                 if key.startswith("mpc_")} if config.control.controller == "mpc" else {})
         out.append({"scenario_id": sc.scenario_id, "obstacles": len(sc.obstacles),
-                    "read_seconds": t1 - t0, "build_seconds": t2 - t1,
+                    "read_seconds": t1 - t0, "build_seconds": build,
                     "sim_seconds": sim, "wall_seconds": wall,
                     "realtime_factor": sim / wall if wall > 0 else None,
                     "raw_step_realtime_factor": raw,
                     "raw_mj_step_realtime_factor": raw if isinstance(phys, NetworkPhysics)
                     else None, **mpc})
-    return {"dynamics": config.vehicle.dynamics, "scenarios": out}
+    return {"dynamics": config.vehicle.dynamics, "scenarios": out, "skipped": skipped}
 
 
 def raw_step_factor(phys, replay, start, control_period: float = 0.05,

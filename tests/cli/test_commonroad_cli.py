@@ -92,6 +92,15 @@ def test_a_folder_with_one_bad_file_runs_the_rest_and_names_it(tmp_path, capsys)
     assert "(1 skipped: cannot be used)" in capsys.readouterr().out
 
 
+def test_bench_on_a_folder_skips_a_bad_file_and_names_it(tmp_path, capsys):
+    folder, bad = _folder_with_a_bad_file(tmp_path)
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--scenario", str(folder), "--episodes", "1", "--json", str(out)]) == 0
+    figures = json.loads(out.read_text())
+    assert [r["scenario_id"] for r in figures["scenarios"]] == ["ZAM_Tutorial-1_1_T-1"]
+    assert [s["file"] for s in figures["skipped"]] == [str(bad)]
+
+
 def test_strict_stops_at_the_first_bad_file_with_exit_2(tmp_path, capsys):
     folder, bad = _folder_with_a_bad_file(tmp_path)
     out = tmp_path / "metrics.json"
