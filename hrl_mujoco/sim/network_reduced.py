@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 from hrl_mujoco.sim.geometry import car_geometry, scene_geometry
+from hrl_mujoco.sim.physics import EgoState
 from hrl_mujoco.sim.reduced import ReducedPhysics, footprints_overlap
 from hrl_mujoco.sim.road_network import NetworkPhysics, NetworkSceneSpec, ObstacleReplay
 from hrl_mujoco.sim.vehicle import DEFAULT, VehicleParams
@@ -135,6 +136,10 @@ class NetworkReducedPhysics(ReducedPhysics):
         """The obstacle the ego's footprint overlaps now (a reduced model's ego does not bounce
         off: an overlap begun in a step lasts to its end), else None."""
         return self.ego_obstacle_contact()
+
+    def contact_state(self) -> tuple[EgoState, int] | None:
+        """None: a reduced model's contact is judged at the present state."""
+        return None
 
     def ego_obstacle_contact(self) -> int | None:
         """The index of an obstacle whose footprint the ego's overlaps, else None."""

@@ -278,6 +278,7 @@ class NetworkPhysics:
         self._tyre_pairs = [int(m.pair(f"tyre_{w}").id) for w in WHEELS]
         self._spin_dofs = [int(m.joint(f"ego/{w}_spin").dofadr[0]) for w in WHEELS]
         self._ground_contacts, self._step_contact = len(self._spin_dofs), None
+        self._contact_state: tuple[EgoState, int] | None = None
         self._steer_qpos = [int(m.joint(f"ego/{w}_steer").qposadr[0]) for w in WHEELS[:2]]
         self.wheel_radius = float(m.geom_size[self._tyre_geoms[2], 0])
         self.ego_half_extents = tuple(float(v) for v in m.geom("ego/chassis_body").size[:2])
@@ -335,7 +336,7 @@ class NetworkPhysics:
         mujoco.mj_forward(m, d)
         # The tyres' contacts with the ground at the start (obstacle contacts come on top).
         self._ground_contacts = len(self._spin_dofs)
-        self._step_contact = None
+        self._step_contact, self._contact_state = None, None
 
     def _write_obstacles(self, k: int) -> None:
         r = self.replay
@@ -357,7 +358,7 @@ class NetworkPhysics:
         # A contact with an obstacle may begin and end between two control periods (the ego
         # bounces off): the first one seen after any physics step is kept. More contacts than
         # the tyres' alone is the cheap sign to look for one.
-        self._step_contact = None
+        self._step_contact, self._contact_state = None, None
         ground = self._ground_contacts
         if r is None or not self._mocap:
             for _ in range(nstep):
@@ -381,6 +382,8 @@ class NetworkPhysics:
             step(model, data)
             if data.ncon > ground and self._step_contact is None:
                 self._step_contact = self.ego_obstacle_contact()
+                if self._step_contact is not None:  # the state of the first touch
+                    self._contact_state = (self.ego(), self._step_index)
             if observe is not None:
                 observe()
 
@@ -416,6 +419,12 @@ class NetworkPhysics:
         if self._step_contact is not None:
             return self._step_contact
         return self.ego_obstacle_contact()
+
+    def contact_state(self) -> tuple[EgoState, int] | None:
+        """The ego and the physics step index at the first touch of the last ``step`` call's
+        contact (obstacle_contact_in_step), None where it touched nothing during the call (a
+        contact found only now is at the present state)."""
+        return self._contact_state
 
     def ego_obstacle_contact(self) -> int | None:
         """The index of an obstacle the ego touches (a MuJoCo contact), else None."""

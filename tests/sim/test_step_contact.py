@@ -21,10 +21,13 @@ def test_a_contact_during_the_substeps_is_kept_after_it_ended(monkeypatch):
 
     monkeypatch.setattr(phys, "ego_obstacle_contact", touching_once)
     phys._ground_contacts = -1  # look after every physics step
+    start = phys.step_index
     phys.step(10)
     assert phys.obstacle_contact_in_step() == 0
+    ego, step = phys.contact_state()  # the state of the first touch, not the step's end
+    assert step == start + 3 and ego.x != phys.ego().x
     phys.step(10)  # a new step call forgets the last one's contact
-    assert phys.obstacle_contact_in_step() is None
+    assert phys.obstacle_contact_in_step() is None and phys.contact_state() is None
 
 
 def test_without_contacts_nothing_is_kept():

@@ -40,7 +40,9 @@ class EpisodeEndings:
             return "physics"
         contact = phys.obstacle_contact_in_step()
         if contact is not None:
-            self.collision = (contact, self.collision_geometry(contact, ego))
+            touch = phys.contact_state()  # the first touch, where it came between checks
+            self.collision = (contact, self.collision_geometry(contact, ego) if touch is None
+                              else self.collision_geometry(contact, *touch))
             return "collision"
         corners = self._corners(ego)
         road = self.scenario.road

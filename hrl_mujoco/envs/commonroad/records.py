@@ -151,10 +151,13 @@ class EpisodeRecord:
         xy = np.array([(x, y) for _, x, y, _, _ in self.trajectory])
         return RouteProgress(r.length, r.progress(xy))
 
-    def collision_geometry(self, k: int, ego: EgoState) -> CollisionGeometry:
-        """Both vehicles now: the ego and obstacle ``k`` at the replay's current row."""
+    def collision_geometry(self, k: int, ego: EgoState, step_index: int | None = None
+                           ) -> CollisionGeometry:
+        """Both vehicles at physics step ``step_index`` (default: now): the ego as given and
+        obstacle ``k`` at that row of the replay."""
         r, o = self.physics.replay, self.scenario.obstacles[k]
-        row = min(self.physics.step_index, r.steps - 1)
+        step = self.physics.step_index if step_index is None else step_index
+        row = min(step, r.steps - 1)
         speed = float(self._replay_speeds()[row, k])
         hx, hy = self.physics.ego_half_extents
         corners = self._corners(ego)
