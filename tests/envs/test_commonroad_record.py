@@ -50,7 +50,9 @@ def test_a_collision_records_the_files_obstacle_and_both_vehicles(tmp_path):
     other = env.scenario.obstacles[index]
     assert record["collision_obstacle"] == other.id
     geometry = CollisionGeometry(**record["collision_geometry"])
-    ego = env.physics.ego()
+    # The ego at the physics step of the first touch (inside the last control period).
+    touch = env.physics.contact_state()
+    ego = env.physics.ego() if touch is None else touch[0]
     assert (geometry.ego_x, geometry.ego_y, geometry.ego_speed) == (ego.x, ego.y, ego.speed)
     assert (geometry.other_length, geometry.other_width) == (other.length, other.width)
     assert geometry.other_speed > 20.0 and not geometry.other_static
