@@ -21,8 +21,9 @@ class BenchmarkArgs:
                                      "comma-separated list", required=True)
     out: str | None = arg(None, "results folder; finished units are kept and skipped",
                           required=True)
-    method: Literal["commonroad-rule"] = arg("commonroad-rule", "the policy (without "
-                                                                "--checkpoint)")
+    method: Literal["commonroad-rule", "pdm-planner"] = arg(
+        "commonroad-rule", "the policy (without --checkpoint): the rule, or the planner of "
+                           "PDM-Closed's kind (docs/planner.md)")
     checkpoint: str | None = arg(None, "a run trained on scenario files (hrl-mujoco train "
                                        "--scenario ... --out DIR) instead of the rule")
     dynamics: str = arg("mujoco,single_track,kinematic", "comma-separated vehicle models; "
@@ -91,7 +92,9 @@ def cmd_benchmark(a: BenchmarkArgs) -> int:
     if a.vehicle != "default":
         fields["vehicle"] = a.vehicle
     config = ScenarioConfig.from_overrides(**fields)  # a bad field or value: one line, now
-    method = METHOD
+    method = a.method
+    if a.checkpoint and method != METHOD:
+        raise UserError(f"--method {method} and --checkpoint: give one of them")
     if a.checkpoint:
         from hrl_mujoco.agent.policies import load_policy
 

@@ -27,6 +27,7 @@ from hrl_mujoco.base.files import read_kept, write_json
 from hrl_mujoco.eval.benchmark_report import TRACE_FIELDS, family
 
 REPLAY = "replay"
+PLANNER_METHOD = "pdm-planner"  # hrl_mujoco/agent/commonroad_planner.py's METHOD
 TRACE_DIGITS = 4  # decimals kept of the trace: 0.1 mm, 0.1 mrad, 0.1 mm/s
 
 
@@ -187,10 +188,14 @@ _runs: dict[tuple[str, str, str], tuple[Any, Any]] = {}  # a worker's loaded che
 
 
 def _policy_and_config(spec: UnitSpec, config):
-    """The policy (None: the CommonRoad rule) and the config it runs in: a trained run's own
-    fields (control, gains) under the unit's (agent/policies.py load_policy), loaded once per
-    worker, model and traffic mode."""
+    """The policy (None: the CommonRoad rule; the planner for PLANNER_METHOD) and the config
+    it runs in: a trained run's own fields (control, gains) under the unit's
+    (agent/policies.py load_policy), loaded once per worker, model and traffic mode."""
     if spec.checkpoint is None:
+        if spec.method == PLANNER_METHOD:
+            from hrl_mujoco.agent.commonroad_planner import PdmPlanner
+
+            return PdmPlanner(), config
         return None, config
     key = (spec.checkpoint, spec.model, spec.traffic)
     if key not in _runs:

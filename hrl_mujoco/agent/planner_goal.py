@@ -1,0 +1,126 @@
+"""The goal as the PDM planner (commonroad_planner.py) scores it: per goal state, where along a
+lane its position lies, its time window in seconds from now and its velocity interval.
+
+A goal state's position becomes an arc-length interval of the lane: the stretch whose centre
+line lies in the state's area (sampled every GOAL_SAMPLE m); where the lane's centre line
+misses the area (the goal on another lane, or beyond the lane's reach), the projection of the
+area's centre, a point, with the distance from the lane there to the area as a standing miss
+(a lane beside the goal never counts as inside it). A state without a position holds anywhere. Orientation intervals are
+not scored: every proposal drives a same-direction lane, so they cannot tell proposals apart.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from hrl_mujoco.envs.commonroad.lanes import Polyline
+
+GOAL_SAMPLE = 0.5  # m, the spacing of the lane's samples tested against a goal area
+
+
+@dataclass(frozen=True)
+class GoalTarget:
+    """One goal state on one lane: the arc-length interval [m] (None: anywhere), the time
+    window [s from now], the velocity interval [m/s] (None: any) and the lane's distance [m]
+    from the goal's area where its centre line misses it (0 where it enters it)."""
+
+    s_range: tuple[float, float] | None
+    window: tuple[float, float]
+    speed: tuple[float, float] | None
+    offside: float = 0.0
+
+
+def _interval(value) -> tuple[float, float] | None:
+    if value is None:
+        return None
+    if hasattr(value, "start"):
+        return float(value.start), float(value.end)
+    return float(value), float(value)
+
+
+def goal_targets(env, lane: Polyline, now_step: int) -> list[GoalTarget]:
+    """The goal's states on ``lane`` (a LaneNetwork.lane_polyline), windows counted from the
+    file's time step ``now_step``; a state without a time interval is open until the episode's
+    last time step."""
+    sc = env.scenario
+    out = []
+    for k, state in enumerate(sc.goal.state_list):
+        steps = _interval(getattr(state, "time_step", None)) or (now_step, sc.last_time_step)
+        window = ((steps[0] - now_step) * sc.dt, (steps[1] - now_step) * sc.dt)
+        area = sc.goal_areas[k] if sc.goal_areas is not None else None
+        s_range, offside = (None, 0.0) if area is None else _lane_stretch(env, lane, k, area)
+        out.append(GoalTarget(s_range, window, _interval(getattr(state, "velocity", None)),
+                              offside))
+    return out
+
+
+def _lane_stretch(env, lane: Polyline, k: int, area
+                  ) -> tuple[tuple[float, float], float]:
+    """The arc-length interval of ``lane`` inside goal state ``k``'s area and 0, else the
+    area centre's projection and the lane's distance there from the area (cached per
+    scenario, lane and state)."""
+    cache = env.scenario.__dict__.setdefault("_planner_goal_stretch", {})
+    key = (lane.lanelet, round(lane.length, 3), k)
+    if key not in cache:
+        s = np.arange(0.0, lane.length + GOAL_SAMPLE, GOAL_SAMPLE)
+        xy = np.stack([np.interp(s, lane.s, lane.points[:, 0]),
+                       np.interp(s, lane.s, lane.points[:, 1])], axis=1)
+        inside = shapely.contains_xy(area, xy[:, 0], xy[:, 1])
+        if inside.any():
+            cache[key] = ((float(s[inside][0]), float(s[inside][-1])), 0.0)
+        else:
+            c = area.centroid
+            at = lane.project(c.x, c.y)[0]
+            cache[key] = ((at, at), float(area.distance(shapely.Point(*lane.point(at)))))
+    return cache[key]
+
+
+def window_miss(s: np.ndarray, speed: np.ndarray, times: np.ndarray, target: GoalTarget
+                ) -> float:
+    """How far [m] the forecast misses being inside the goal's stretch during its window: the
+    forecast (then its last speed held) at the window's start past the stretch's end
+    (early), or at the window's end short of its start (late), plus the lane's standing miss
+    beside the goal (``offside``); 0 when inside at some time of the window."""
+    if target.s_range is None:
+        return 0.0
+    lo, hi = target.s_range
+    t0, t1 = max(target.window[0], 0.0), max(target.window[1], 0.0)
+    at_start, at_end = _position_at(s, speed, times, t0), _position_at(s, speed, times, t1)
+    if at_start > hi:
+        return at_start - hi + target.offside
+    if at_end < lo:
+        return lo - at_end + target.offside
+    return target.offside
+
+
+def _position_at(s: np.ndarray, speed: np.ndarray, times: np.ndarray, t: float) -> float:
+    if t <= times[-1]:
+        return float(np.interp(t, times, s))
+    return float(s[-1] + speed[-1] * (t - times[-1]))
+
+
+def speed_miss(s: np.ndarray, speed: np.ndarray, target: GoalTarget, accel: float) -> float:
+    """How far [m/s] the speed on reaching the goal misses its velocity interval: at the
+    forecast's end, the speed into the interval that ``accel`` reaches over the distance left
+    to the goal's stretch (the speed at the forecast's sample inside it, when it gets there)."""
+    if target.speed is None:
+        return 0.0
+    lo, hi = target.speed
+    if target.s_range is None:
+        v, room = float(speed[-1]), 0.0
+    else:
+        inside = np.flatnonzero(s >= target.s_range[0])
+        v = float(speed[inside[0]] if len(inside) else speed[-1])
+        room = 0.0 if len(inside) else max(target.s_range[0] - float(s[-1]), 0.0)
+    reach = 2.0 * accel * room
+    fastest = math.sqrt(max(v * v + reach, 0.0))
+    slowest = math.sqrt(max(v * v - reach, 0.0))
+    if slowest > hi:
+        return slowest - hi
+    if fastest < lo:
+        return lo - fastest
+    return 0.0
