@@ -132,6 +132,7 @@ def drive(lane: Polyline, cars: LaneTraffic, times: np.ndarray, s0: float, d0: f
     s, d, v = np.zeros(n), np.zeros(n), np.zeros(n)
     s[0], d[0], v[0] = s0, d0, speed_ref
     min_ttc = math.inf
+    gap, closing = None, 0.0  # to the leader at the previous sample
     for i in range(n):
         if i:
             if times[i - 1] < committed - 1e-9:
