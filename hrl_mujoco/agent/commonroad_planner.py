@@ -53,11 +53,12 @@ WEIGHTS = {
     "comfort": 2.0,  # lateral acceleration of the forecast within nuPlan's bound
     "route": 6.0,  # 1 at the fewest lane changes still needed among the proposals
     "keep_lane": 1.0,  # 1 for lane following: a change must gain more than this to be driven
-    "goal_time": 10.0,  # inside the goal's stretch during its time window
+    "goal_time": 10.0,  # inside the goal's stretch during its time window, or as near to
+    #   it as the best proposal gets
     "goal_speed": 4.0,  # the goal's velocity interval reachable on arrival
 }
 PROGRESS_DISTANCE_M = 2.0  # below this best progress every proposal's progress counts 1
-GOAL_MISS_SCALE = 5.0  # m: a window missed by this much scores 1/2
+GOAL_MISS_SCALE = 5.0  # m: a window missed by this much more than the best proposal's: 1/2
 GOAL_SPEED_SCALE = 2.0  # m/s: a velocity interval missed by this much scores 1/2
 CRUISE_MIN = 10.0  # m/s: the cruise speed is the start speed, at least this
 
@@ -146,14 +147,20 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
     changes = [net.lane_changes_to_goal(p.lanelet) for p in scored]
     fewest = min(changes)
     now = env.time_step()
-    for p, made, left in zip(scored, progress, changes, strict=True):
+    lanes = [env.lane if p.lanelet == env.lanelet else net.lane_polyline(p.lanelet)
+             for p in scored]
+    goals = [goal_targets(env, lane, now) for lane in lanes]
+    # A goal state is met when all of its intervals hold: each proposal's misses are those of
+    # its best state (the least time miss, then the least speed miss).
+    misses = [min((window_miss(p.motion.s, p.motion.speed, times, g),
+                   speed_miss(p.motion.s, p.motion.speed, g, ACTION_ACCEL)) for g in gs)
+              for p, gs in zip(scored, goals, strict=True)]
+    least_time_miss = min(m[0] for m in misses)
+    for p, made, left, lane, gs, (time_miss, v_miss) in zip(
+            scored, progress, changes, lanes, goals, misses, strict=True):
         m = p.motion
-        lane = env.lane if p.lanelet == env.lanelet else net.lane_polyline(p.lanelet)
-        goals = goal_targets(env, lane, now)
-        time_miss = min(window_miss(m.s, m.speed, times, g) for g in goals)
-        v_miss = min(speed_miss(m.s, m.speed, g, ACTION_ACCEL) for g in goals)
         # A goal window that asks for more than the cruise speed raises the speed limit.
-        needed = max((_needed_speed(m, g) for g in goals), default=0.0)
+        needed = max((_needed_speed(m, g) for g in gs), default=0.0)
         limit = max(cruise, needed)
         terms = {
             "progress": 1.0 if best_progress < PROGRESS_DISTANCE_M
@@ -163,7 +170,7 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
             "comfort": _comfort(lane, m),
             "route": 1.0 if left <= fewest else 0.0,
             "keep_lane": 1.0 if p.option == 0 else 0.0,
-            "goal_time": 1.0 / (1.0 + time_miss / GOAL_MISS_SCALE),
+            "goal_time": 1.0 / (1.0 + (time_miss - least_time_miss) / GOAL_MISS_SCALE),
             "goal_speed": 1.0 / (1.0 + v_miss / GOAL_SPEED_SCALE),
         }
         multiplier = 1.0

@@ -17,13 +17,16 @@ from hrl_mujoco.cli.scenario_files import file_config, is_scenario_file, scenari
 from hrl_mujoco.envs.config import ScenarioConfig
 from hrl_mujoco.studies.summaries import evaluate_line, scenario_summary_line, summary_line
 
+PLANNER = "pdm-planner"  # hrl_mujoco/agent/commonroad_planner.py's METHOD
+
 
 @dataclasses.dataclass
 class EvaluateArgs(ScenarioArgs, NoiseArgs):
     """Evaluate a policy over seeded episodes and print the Table I metrics."""
 
-    method: Literal["slot-pid", "slot-direct", "slot-mpc"] = arg(
-        "slot-pid", "rule policy to evaluate (without --checkpoint)")
+    method: Literal["slot-pid", "slot-direct", "slot-mpc", "pdm-planner"] = arg(
+        "slot-pid", "rule policy to evaluate (without --checkpoint); pdm-planner: the planner "
+                    "for scenario files (docs/planner.md)")
     checkpoint: str | None = arg(None, "a trained run folder (hrl-mujoco train --out DIR)")
     policy: str | None = arg(None, "an outside policy: module:callable (observation -> action, "
                                    "or an object with predict) or sb3:PATH.zip (Stable-Baselines3)")
@@ -70,6 +73,10 @@ def _json_file(path: str | None) -> str | None:
 def _scenario_policy(a: Any) -> tuple[str, Any, ScenarioConfig]:
     """On scenario files: the CommonRoad rule (policy None), or the greedy policy of the run
     in --checkpoint (trained on scenario files), with the scenario fields it runs with."""
+    if getattr(a, "method", None) == PLANNER:
+        from hrl_mujoco.agent.commonroad_planner import PdmPlanner
+
+        return PLANNER, PdmPlanner(), file_config(a)
     if not a.checkpoint:
         return "commonroad-rule", None, file_config(a)
     from hrl_mujoco.agent.policies import load_policy
@@ -87,10 +94,12 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
     check_positive("num_envs", a.num_envs)
     check_writable(_json_file(a.json))
     if is_scenario_file(a.scenario):
-        if a.policy or a.method != "slot-pid" or a.noise_level():
-            raise UserError("--scenario FILE.xml runs the CommonRoad rule, or a run trained on "
-                            "scenario files with --checkpoint DIR: leave out --method, "
-                            "--policy and the noise flags")
+        if a.policy or a.method not in ("slot-pid", PLANNER) or a.noise_level() or (
+                a.method == PLANNER and a.checkpoint):
+            raise UserError("--scenario FILE.xml runs the CommonRoad rule, the planner with "
+                            f"--method {PLANNER}, or a run trained on scenario files with "
+                            "--checkpoint DIR: leave out --policy, the noise flags and any "
+                            "other --method")
         if a.num_envs != 1:
             raise UserError("--scenario FILE.xml plays its episodes in one env: leave out "
                             "--num-envs")
@@ -109,6 +118,9 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
     else:
         if a.solutions is not None:
             raise UserError("--solutions needs --scenario FILE.xml (CommonRoad scenario files)")
+        if a.method == PLANNER:
+            raise UserError(f"--method {PLANNER} drives CommonRoad scenario files: give "
+                            "--scenario FILE.xml")
         metrics = evaluate_policy(a.policy or a.checkpoint or a.method, a.episodes, a.seed,
                                   scenario_config(a), progress=not a.quiet, num_envs=a.num_envs)
         line = summary_line(metrics)

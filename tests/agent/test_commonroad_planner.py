@@ -1,0 +1,101 @@
+"""The PDM planner (hrl_mujoco/agent/commonroad_planner.py) on the committed scenario files."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+from commonroad.common.util import Interval
+
+from hrl_mujoco.agent.commonroad_planner import PdmPlanner, best, pdm_planner, proposals
+from hrl_mujoco.agent.planner_forecast import first_contact, forecast_times, recorded_traffic
+from hrl_mujoco.agent.planner_goal import GoalTarget, window_miss
+from hrl_mujoco.envs.commonroad.env import CommonRoadEnv
+from hrl_mujoco.envs.config import ScenarioConfig
+from hrl_mujoco.studies.commonroad_study import run_episode
+
+SCENES = Path(__file__).resolve().parents[2] / "mjcf_scenes" / "commonroad"
+TUTORIAL = SCENES / "ZAM_Tutorial-1_1_T-1.xml"
+MERGE = SCENES / "ZAM_Merge-1_1_T-1.xml"
+
+
+def _env(path: Path) -> CommonRoadEnv:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return CommonRoadEnv(scenario=path, config=ScenarioConfig.from_overrides(
+            dynamics="kinematic"))
+
+
+@pytest.mark.parametrize("path", [TUTORIAL, MERGE], ids=lambda p: p.stem)
+def test_reaches_the_goal_on_the_kinematic_model(path):
+    record = run_episode(_env(path), 0, PdmPlanner())
+    assert record["termination"] == "goal"
+
+
+def test_same_seed_same_episode():
+    first, second = _env(MERGE), _env(MERGE)
+    run_episode(first, 3, PdmPlanner())
+    run_episode(second, 3, PdmPlanner())
+    assert first.trajectory == second.trajectory
+    assert first.termination == second.termination
+
+
+def _standing_car_ahead(env: CommonRoadEnv, gap: float) -> None:
+    """The file's one recorded car moved to stand in the ego's lane, ``gap`` m ahead of the
+    ego's front bumper, for the whole replay."""
+    ego, r = env.physics.ego(), env.physics.replay
+    length = env.scenario.obstacles[0].length
+    r.x[:, 0] = ego.x + env.physics.ego_half_extents[0] + gap + 0.5 * length
+    r.y[:, 0] = ego.y
+    r.yaw[:, 0] = ego.yaw
+    r.present[:, 0] = True
+    env._near_key = None  # the neighbours' cache of the replay's row
+
+
+@pytest.mark.parametrize("gap", [60.0, 70.0, 78.0])
+def test_a_forecast_collision_is_never_chosen_when_a_free_proposal_exists(gap):
+    env = _env(TUTORIAL)
+    env.reset(seed=0)
+    _standing_car_ahead(env, gap)
+    scored = proposals(env)
+    times = forecast_times()
+    traffic = recorded_traffic(env, env.physics.ego(), times)
+    half = env.physics.ego_half_extents
+    contact = {(p.option, p.choice): first_contact(p.motion, traffic, half) is not None
+               for p in scored}
+    assert any(contact.values()), "the constructed case must make some proposal collide"
+    assert not all(contact.values())
+    option, choice, _ = best(scored)
+    assert not contact[(option, choice)]
+
+
+def test_a_goal_window_ahead_makes_it_slow_down_rather_than_arrive_early():
+    env = _env(TUTORIAL)
+    sc = env.scenario
+    # The goal: 10 m of the ego's lane 85 m ahead, reached at time steps 80-81 (8 s): at its
+    # 22 m/s the ego would be there at about 4 s.
+    sc.goal_areas = [shapely.box(100.0, -1.75, 110.0, 1.75)]
+    sc.goal.state_list[0].time_step = Interval(80, 81)
+    sc.last_time_step = 81
+    env.reset(seed=0)
+    env.physics.replay.present[:, 0] = False  # the file's car, which cuts in, left out
+    speeds = []
+    for _ in range(3):
+        speeds.append(env.physics.ego().speed)
+        assert pdm_planner(env) == (0, 2)  # follow the lane, slower
+        env.step((0, 2))
+    assert speeds[0] > speeds[-1]
+
+
+def test_window_miss_counts_early_and_late_arrivals():
+    times = np.array([0.0, 1.0, 2.0])
+    target = GoalTarget((20.0, 30.0), (5.0, 6.0), None)
+    fast = window_miss(np.array([0.0, 10.0, 20.0]), np.full(3, 10.0), times, target)
+    paced = window_miss(np.array([0.0, 5.0, 10.0]), np.full(3, 5.0), times, target)
+    slow = window_miss(np.array([0.0, 1.0, 2.0]), np.full(3, 1.0), times, target)
+    assert fast == pytest.approx(50.0 - 30.0)  # at 50 m when the window opens
+    assert paced == 0.0  # 25 m at 5 s
+    assert slow == pytest.approx(20.0 - 6.0)  # 6 m when it closes
