@@ -17,6 +17,7 @@ the ego's lanelet (``LaneNetwork.lane_changes_to_goal``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,6 +50,7 @@ OFF_ROAD_MULTIPLIER = 0.0  # a footprint corner off the road in the forecast
 WEIGHTS = {
     "progress": 5.0,  # along the lane, over the best proposal's (nuPlan's ego_progress)
     "ttc": 5.0,  # 1 when the forecast's time to collision stays at least LEAST_MIN_TTC_S
+    "stop": 5.0,  # 1 when the forecast ends with room to stop behind the leader
     "speed_limit": 4.0,  # overspeed over the cruise speed (no speed limits in the files)
     "comfort": 2.0,  # lateral acceleration of the forecast within nuPlan's bound
     "route": 6.0,  # 1 at the fewest lane changes still needed among the proposals
@@ -71,6 +73,7 @@ class Proposal:
     motion: Motion
     score: float = 0.0
     terms: dict | None = None
+    contact_time: float = math.inf  # s, the forecast's first contact with a vehicle
 
 
 class PdmPlanner:
@@ -92,8 +95,10 @@ def pdm_planner(env) -> tuple[int, int]:
 
 
 def best(scored: list[Proposal]) -> tuple[int, int, Proposal]:
-    """The highest score's proposal, the earliest in PROPOSAL_ORDER among equals."""
-    top = max(scored, key=lambda p: (p.score, -PROPOSAL_ORDER.index((p.option, p.choice))))
+    """The highest score's proposal; among equal scores (every proposal in contact, all 0)
+    the one whose contact comes latest, then the earliest in PROPOSAL_ORDER."""
+    top = max(scored, key=lambda p: (p.score, p.contact_time,
+                                     -PROPOSAL_ORDER.index((p.option, p.choice))))
     return top.option, top.choice, top
 
 
@@ -166,6 +171,7 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
             "progress": 1.0 if best_progress < PROGRESS_DISTANCE_M
             else max(made, 0.0) / best_progress,
             "ttc": 1.0 if m.min_ttc >= LEAST_MIN_TTC_S else 0.0,
+            "stop": 1.0 if m.stops_behind else 0.0,
             "speed_limit": max(0.0, 1.0 - max(float(m.speed.max()) - limit, 0.0) / MAX_OVERSPEED),
             "comfort": _comfort(lane, m),
             "route": 1.0 if left <= fewest else 0.0,
@@ -175,6 +181,7 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
         }
         multiplier = 1.0
         contact = first_contact(m, traffic, half)
+        p.contact_time = math.inf if contact is None else float(times[contact[0]])
         if contact is not None:
             multiplier *= (STRUCK_MULTIPLIER if rear_struck(m, traffic, contact, half[0])
                            else AT_FAULT_MULTIPLIER)

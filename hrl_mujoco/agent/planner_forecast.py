@@ -99,7 +99,9 @@ def in_lane_frame(traffic: Traffic, lane: Polyline, times: np.ndarray) -> LaneTr
 @dataclass
 class Motion:
     """A proposal's forecast: the ego's arc length, offset and speed along its lane at the
-    forecast's times, its world pose, and the smallest time to collision [s] to its leader."""
+    forecast's times, its world pose, the smallest time to collision [s] to its leader, and
+    whether at its end the ego can still stop behind that leader (``stops_behind``: both
+    braking at ACTION_ACCEL from their speeds then; the horizon is short for that braking)."""
 
     s: np.ndarray
     d: np.ndarray
@@ -108,6 +110,7 @@ class Motion:
     y: np.ndarray
     yaw: np.ndarray
     min_ttc: float
+    stops_behind: bool
 
 
 def idm_accel(speed: float, desired: float, gap: float | None, closing: float) -> float:
@@ -161,7 +164,8 @@ def drive(lane: Polyline, cars: LaneTraffic, times: np.ndarray, s0: float, d0: f
     ds, dd = np.diff(s), np.diff(d)
     slope = np.divide(dd, ds, out=np.zeros_like(dd), where=ds > 1e-6)
     slope = np.concatenate([slope, slope[-1:]]) if n > 1 else np.zeros(n)
-    return Motion(s, d, v, pos[:, 0], pos[:, 1], heading + np.arctan(slope), min_ttc)
+    stops = gap is None or gap + ((v[-1] - closing) ** 2 - v[-1] ** 2) / (2.0 * ACTION_ACCEL) > 0.0
+    return Motion(s, d, v, pos[:, 0], pos[:, 1], heading + np.arctan(slope), min_ttc, stops)
 
 
 def _blend_left(travelled: float, length: float) -> float:
