@@ -45,6 +45,9 @@ PROPOSAL_ORDER = ((0, 1), (0, 0), (0, 2), (1, 1), (2, 1), (1, 0), (2, 0), (1, 2)
 AT_FAULT_MULTIPLIER = 0.0  # a forecast contact the ego drives into
 STRUCK_MULTIPLIER = 0.3  # a forecast contact from behind: not the ego's fault, still an end
 OFF_ROAD_MULTIPLIER = 0.0  # a footprint corner off the road in the forecast
+# A time to collision under LEAST_MIN_TTC_S also multiplies (nuPlan only weighs it): the
+# env's actions brake at about 2 m/s^2, so a short TTC ends in contact more often than there.
+TTC_MULTIPLIER = 0.5
 # The weighted mean's terms (progress, ttc and comfort nuPlan's weights; the goal's and the
 # route's weigh more, so that reaching the goal decides where it can).
 WEIGHTS = {
@@ -185,6 +188,8 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
         if contact is not None:
             multiplier *= (STRUCK_MULTIPLIER if rear_struck(m, traffic, contact, half[0])
                            else AT_FAULT_MULTIPLIER)
+        if m.min_ttc < LEAST_MIN_TTC_S:
+            multiplier *= TTC_MULTIPLIER
         if _leaves_road(sc.road, m, half):
             multiplier *= OFF_ROAD_MULTIPLIER
         mean = sum(WEIGHTS[k] * v for k, v in terms.items()) / sum(WEIGHTS.values())

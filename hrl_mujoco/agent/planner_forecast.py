@@ -34,6 +34,11 @@ IDM_DECEL = 2.0  # m/s^2
 ACTION_ACCEL = abs(FOLLOW_CHOICES[0]) / FOLLOW_TIME  # m/s^2
 LATERAL_MARGIN = 0.3  # m: a vehicle this close beside the ego's corridor counts as its leader
 NEAR_RANGE = 150.0  # m: vehicles farther from the ego now are left out of the forecast
+# The ego's footprint grows by these in the forecast's contact test: the point model runs on
+# the speed reference, which the tracked car follows with a lag (measured on DEU_Muc-18_1: a
+# contact at 0.4 s that the bare footprint's forecast missed by under 0.5 m).
+CONTACT_MARGIN_ALONG = 0.5  # m, at front and rear
+CONTACT_MARGIN_ACROSS = 0.2  # m, at each side
 
 
 @dataclass
@@ -195,13 +200,13 @@ def _leader(cars: LaneTraffic, i: int, s: float, d: float, v: float, hx: float, 
 
 def first_contact(motion: Motion, traffic: Traffic, half_extents: tuple[float, float]
                   ) -> tuple[int, int] | None:
-    """(sample, vehicle) of the forecast's first overlap of the ego's footprint with a
-    recorded vehicle's, or None. The test is the separating-axis test on the ego's axes (a
+    """(sample, vehicle) of the forecast's first overlap of the ego's footprint (grown by the
+    CONTACT_MARGIN_ figures) with a recorded vehicle's, or None. The test is the separating-axis test on the ego's axes (a
     vehicle's box projected onto them): it never misses an overlap and may report a near miss
     of rotated boxes as one."""
     if traffic.x.shape[1] == 0:
         return None
-    hx, hy = half_extents
+    hx, hy = half_extents[0] + CONTACT_MARGIN_ALONG, half_extents[1] + CONTACT_MARGIN_ACROSS
     c, s = np.cos(motion.yaw)[:, None], np.sin(motion.yaw)[:, None]
     dx, dy = traffic.x - motion.x[:, None], traffic.y - motion.y[:, None]
     along, across = dx * c + dy * s, -dx * s + dy * c
