@@ -34,6 +34,7 @@ IDM_DECEL = 2.0  # m/s^2
 ACTION_ACCEL = abs(FOLLOW_CHOICES[0]) / FOLLOW_TIME  # m/s^2
 LATERAL_MARGIN = 0.3  # m: a vehicle this close beside the ego's corridor counts as its leader
 NEAR_RANGE = 150.0  # m: vehicles farther from the ego now are left out of the forecast
+CURVE_SAMPLES = 40  # samples of the lane past the forecast's end in curve_excess
 # The ego's footprint grows by these in the forecast's contact test: the point model runs on
 # the speed reference, which the tracked car follows with a lag (measured on DEU_Muc-18_1: a
 # contact at 0.4 s that the bare footprint's forecast missed by under 0.5 m).
@@ -85,6 +86,7 @@ class LaneTraffic:
     present: np.ndarray
     length: np.ndarray
     width: np.ndarray
+    same_direction: np.ndarray  # heading within 90 degrees of the lane's there
 
 
 def in_lane_frame(traffic: Traffic, lane: Polyline, times: np.ndarray) -> LaneTraffic:
@@ -92,13 +94,14 @@ def in_lane_frame(traffic: Traffic, lane: Polyline, times: np.ndarray) -> LaneTr
     if n == 0:
         empty = np.zeros((t_n, 0))
         return LaneTraffic(empty, empty, empty, empty.astype(bool), traffic.length,
-                           traffic.width)
+                           traffic.width, empty.astype(bool))
     xy = np.stack([traffic.x.ravel(), traffic.y.ravel()], axis=1)
     s, d = lane.project_many(xy)
     s, d = s.reshape(t_n, n), d.reshape(t_n, n)
     along = np.gradient(s, times, axis=0) if t_n > 1 else np.zeros_like(s)
     along[~traffic.present] = 0.0
-    return LaneTraffic(s, d, along, traffic.present, traffic.length, traffic.width)
+    same = np.cos(traffic.yaw - lane.headings(s.ravel()).reshape(t_n, n)) > 0.0
+    return LaneTraffic(s, d, along, traffic.present, traffic.length, traffic.width, same)
 
 
 @dataclass
@@ -185,12 +188,14 @@ def _blend_left(travelled: float, length: float) -> float:
 def _leader(cars: LaneTraffic, i: int, s: float, d: float, v: float, hx: float, hy: float
             ) -> tuple[float | None, float]:
     """(bumper gap [m], closing speed [m/s]) to the nearest vehicle ahead in the ego's
-    corridor at sample ``i`` (None, 0 without one)."""
+    corridor at sample ``i`` that drives the lane's way (None, 0 without one): an oncoming
+    vehicle that projects into the corridor in a bend is no leader (the contact test
+    judges it)."""
     if cars.s.shape[1] == 0:
         return None, 0.0
     rel = cars.s[i] - s
     beside = np.abs(cars.d[i] - d) < 0.5 * cars.width + hy + LATERAL_MARGIN
-    ahead = cars.present[i] & beside & (rel > 0.0)
+    ahead = cars.present[i] & cars.same_direction[i] & beside & (rel > 0.0)
     if not ahead.any():
         return None, 0.0
     j = np.flatnonzero(ahead)[np.argmin(rel[ahead])]
@@ -201,9 +206,8 @@ def _leader(cars: LaneTraffic, i: int, s: float, d: float, v: float, hx: float, 
 def first_contact(motion: Motion, traffic: Traffic, half_extents: tuple[float, float]
                   ) -> tuple[int, int] | None:
     """(sample, vehicle) of the forecast's first overlap of the ego's footprint (grown by the
-    CONTACT_MARGIN_ figures) with a recorded vehicle's, or None. The test is the separating-axis test on the ego's axes (a
-    vehicle's box projected onto them): it never misses an overlap and may report a near miss
-    of rotated boxes as one."""
+    CONTACT_MARGIN_ figures) with a recorded vehicle's, or None: the separating-axis test of
+    two boxes, on the ego's axes and on the vehicle's."""
     if traffic.x.shape[1] == 0:
         return None
     hx, hy = half_extents[0] + CONTACT_MARGIN_ALONG, half_extents[1] + CONTACT_MARGIN_ACROSS
@@ -213,9 +217,14 @@ def first_contact(motion: Motion, traffic: Traffic, half_extents: tuple[float, f
     rel = traffic.yaw - motion.yaw[:, None]
     cr, sr = np.abs(np.cos(rel)), np.abs(np.sin(rel))
     half_l, half_w = 0.5 * traffic.length, 0.5 * traffic.width
-    reach_along = hx + half_l * cr + half_w * sr
-    reach_across = hy + half_l * sr + half_w * cr
-    hit = traffic.present & (np.abs(along) < reach_along) & (np.abs(across) < reach_across)
+    hit = (traffic.present & (np.abs(along) < hx + half_l * cr + half_w * sr)
+           & (np.abs(across) < hy + half_l * sr + half_w * cr))
+    # The vehicle's axes: the offset between the centres in its frame against its half
+    # extents plus the ego's box projected onto them.
+    co, so = np.cos(traffic.yaw), np.sin(traffic.yaw)
+    along_o, across_o = dx * co + dy * so, -dx * so + dy * co
+    hit &= ((np.abs(along_o) < half_l + hx * cr + hy * sr)
+            & (np.abs(across_o) < half_w + hx * sr + hy * cr))
     if not hit.any():
         return None
     i, j = np.argwhere(hit)[0]
@@ -229,3 +238,20 @@ def rear_struck(motion: Motion, traffic: Traffic, contact: tuple[int, int], hx: 
     dx, dy = traffic.x[i, j] - motion.x[i], traffic.y[i, j] - motion.y[i]
     along = dx * math.cos(motion.yaw[i]) + dy * math.sin(motion.yaw[i])
     return along < -hx
+
+
+def curve_excess(lane: Polyline, motion: Motion, lateral_max: float) -> float:
+    """How far [m/s^2, >= 0] the lateral acceleration v^2 |kappa| on the lane exceeds
+    ``lateral_max``: along the forecast at its speeds, and past its end over the distance
+    that braking at ACTION_ACCEL needs, at the speeds that braking leaves (so a bend just
+    beyond the horizon counts when the ego could no longer slow down for it)."""
+    kappa = np.abs(np.interp(motion.s, lane.s, lane.kappa))
+    excess = float(np.max(motion.speed ** 2 * kappa)) - lateral_max
+    v_end, s_end = float(motion.speed[-1]), float(motion.s[-1])
+    reach = v_end ** 2 / (2.0 * ACTION_ACCEL)
+    if reach > 0.0:
+        ahead = s_end + np.linspace(0.0, reach, CURVE_SAMPLES)
+        v_sq = np.maximum(v_end ** 2 - 2.0 * ACTION_ACCEL * (ahead - s_end), 0.0)
+        kappa_ahead = np.abs(np.interp(ahead, lane.s, lane.kappa))
+        excess = max(excess, float(np.max(v_sq * kappa_ahead)) - lateral_max)
+    return max(excess, 0.0)
