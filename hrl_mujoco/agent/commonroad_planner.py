@@ -48,12 +48,12 @@ STRUCK_MULTIPLIER = 0.3  # a forecast contact from behind: not the ego's fault, 
 OFF_ROAD_MULTIPLIER = 0.0  # a footprint corner off the road in the forecast
 # A time to collision under LEAST_MIN_TTC_S also multiplies (nuPlan only weighs it): the
 # env's actions brake at about 2 m/s^2, so a short TTC ends in contact more often than there.
-TTC_MULTIPLIER = 0.5
+TTC_MULTIPLIER = 1.0
 # A bend taken faster than LATERAL_ACCEL_MAX (in the forecast, or beyond it where braking at
 # the actions' rate could no longer slow down for it) multiplies by 1 / (1 + excess /
 # CURVE_EXCESS_SCALE): the tracked car leaves tight lanes there (DEU_Muc-20_1: 5.4 m/s on a
 # 5 m radius, 6 m/s^2, off the road); graded, so that the slower of two fast proposals wins.
-LATERAL_ACCEL_MAX = 3.0  # m/s^2
+LATERAL_ACCEL_MAX = 1e9  # m/s^2
 CURVE_EXCESS_SCALE = 1.0  # m/s^2
 # The weighted mean's terms (progress, ttc and comfort nuPlan's weights; the goal's and the
 # route's weigh more, so that reaching the goal decides where it can).

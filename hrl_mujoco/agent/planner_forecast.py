@@ -38,8 +38,8 @@ CURVE_SAMPLES = 40  # samples of the lane past the forecast's end in curve_exces
 # The ego's footprint grows by these in the forecast's contact test: the point model runs on
 # the speed reference, which the tracked car follows with a lag (measured on DEU_Muc-18_1: a
 # contact at 0.4 s that the bare footprint's forecast missed by under 0.5 m).
-CONTACT_MARGIN_ALONG = 0.5  # m, at front and rear
-CONTACT_MARGIN_ACROSS = 0.2  # m, at each side
+CONTACT_MARGIN_ALONG = 0.0  # m, at front and rear
+CONTACT_MARGIN_ACROSS = 0.0  # m, at each side
 
 
 @dataclass

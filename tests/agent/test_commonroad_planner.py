@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 from pathlib import Path
 
@@ -10,8 +11,15 @@ import pytest
 import shapely
 from commonroad.common.util import Interval
 
+from hrl_mujoco.agent import planner_forecast
 from hrl_mujoco.agent.commonroad_planner import PdmPlanner, best, pdm_planner, proposals
-from hrl_mujoco.agent.planner_forecast import first_contact, forecast_times, recorded_traffic
+from hrl_mujoco.agent.planner_forecast import (
+    Motion,
+    Traffic,
+    first_contact,
+    forecast_times,
+    recorded_traffic,
+)
 from hrl_mujoco.agent.planner_goal import GoalTarget, window_miss
 from hrl_mujoco.envs.commonroad.env import CommonRoadEnv
 from hrl_mujoco.envs.config import ScenarioConfig
@@ -99,3 +107,28 @@ def test_window_miss_counts_early_and_late_arrivals():
     assert fast == pytest.approx(50.0 - 30.0)  # at 50 m when the window opens
     assert paced == 0.0  # 25 m at 5 s
     assert slow == pytest.approx(20.0 - 6.0)  # 6 m when it closes
+
+
+def _one_car(x: float, y: float, yaw: float) -> Traffic:
+    one = np.array([[1.0]])
+    return Traffic(one * x, one * y, one * yaw, np.array([[True]]), np.array([4.0]),
+                   np.array([2.0]))
+
+
+def _ego_at_origin() -> Motion:
+    zero = np.zeros(1)
+    return Motion(zero, zero, zero, zero, zero, zero, math.inf, True)
+
+
+@pytest.mark.parametrize(("x", "y", "yaw", "touches"), [
+    (3.9, 0.0, 0.0, True),  # nose to tail, 0.1 m overlap
+    (4.1, 0.0, 0.0, False),  # 0.1 m apart
+    (3.9, 1.3, math.radians(150.0), False),  # oncoming, beside: apart on its own axes only
+    (3.0, 0.5, math.radians(150.0), True),
+])
+def test_the_contact_test_separates_rotated_boxes(x, y, yaw, touches, monkeypatch):
+    # The ego: 4 m x 2 m at the origin, heading +x; the margins left out.
+    monkeypatch.setattr(planner_forecast, "CONTACT_MARGIN_ALONG", 0.0)
+    monkeypatch.setattr(planner_forecast, "CONTACT_MARGIN_ACROSS", 0.0)
+    contact = first_contact(_ego_at_origin(), _one_car(x, y, yaw), (2.0, 1.0))
+    assert (contact is not None) == touches
