@@ -53,7 +53,7 @@ TTC_MULTIPLIER = 1.0
 # the actions' rate could no longer slow down for it) multiplies by 1 / (1 + excess /
 # CURVE_EXCESS_SCALE): the tracked car leaves tight lanes there (DEU_Muc-20_1: 5.4 m/s on a
 # 5 m radius, 6 m/s^2, off the road); graded, so that the slower of two fast proposals wins.
-LATERAL_ACCEL_MAX = 1e9  # m/s^2
+LATERAL_ACCEL_MAX = 4.0  # m/s^2
 CURVE_EXCESS_SCALE = 1.0  # m/s^2
 # The weighted mean's terms (progress, ttc and comfort nuPlan's weights; the goal's and the
 # route's weigh more, so that reaching the goal decides where it can).

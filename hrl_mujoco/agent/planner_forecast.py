@@ -150,7 +150,7 @@ def drive(lane: Polyline, cars: LaneTraffic, times: np.ndarray, s0: float, d0: f
                 v[i] = ref(target)
             else:
                 a = idm_accel(v[i - 1], target, gap, closing)
-                a = min(max(a, -ACTION_ACCEL), ACTION_ACCEL)
+                a = min(max(a, -ACTION_ACCEL), ACTION_ACCEL, accel_bounds[0])
                 v[i] = min(max(v[i - 1] + a * FORECAST_DT, 0.0), MAX_SPEED)
                 ref.reset(v[i])
             s[i] = s[i - 1] + 0.5 * (v[i - 1] + v[i]) * FORECAST_DT

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import warnings
 from pathlib import Path
@@ -132,3 +133,36 @@ def test_the_contact_test_separates_rotated_boxes(x, y, yaw, touches, monkeypatc
     monkeypatch.setattr(planner_forecast, "CONTACT_MARGIN_ACROSS", 0.0)
     contact = first_contact(_ego_at_origin(), _one_car(x, y, yaw), (2.0, 1.0))
     assert (contact is not None) == touches
+
+
+def test_evaluate_and_benchmark_run_it_by_name(tmp_path, capsys):
+    from hrl_mujoco.cli import main
+
+    report = tmp_path / "eval.json"
+    assert main(["evaluate", "--scenario", str(TUTORIAL), "--dynamics", "kinematic",
+                 "--episodes", "1", "--method", "pdm-planner", "--quiet",
+                 "--json", str(report)]) == 0
+    metrics = json.loads(report.read_text())
+    assert metrics["method"] == "pdm-planner"
+    assert metrics["per_episode"][0]["termination"] == "goal"
+    out = tmp_path / "bench"
+    assert main(["benchmark", "--scenario", str(TUTORIAL), "--dynamics", "kinematic",
+                 "--method", "pdm-planner", "--workers", "1", "--quiet",
+                 "--out", str(out)]) == 0
+    record = json.loads((out / "records.jsonl").read_text().splitlines()[0])
+    assert (record["method"], record["termination"]) == ("pdm-planner", "goal")
+
+
+@pytest.mark.parametrize("argv", [
+    ["evaluate", "--method", "pdm-planner", "--episodes", "1"],  # the lane change task
+    ["benchmark", "--scenario", str(TUTORIAL), "--method", "pdm-planner", "--checkpoint",
+     "RUN", "--out", "OUT"],
+])
+def test_a_misplaced_method_is_one_line_exit_2(tmp_path, capsys, argv, monkeypatch):
+    from hrl_mujoco.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pdm-planner" in err[0], err
+    assert not (tmp_path / "OUT").exists()
