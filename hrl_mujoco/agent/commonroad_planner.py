@@ -26,7 +26,6 @@ import shapely
 from hrl_mujoco.agent.planner_forecast import (
     ACTION_ACCEL,
     Motion,
-    curve_excess,
     first_contact,
     forecast_times,
     in_lane_frame,
@@ -46,15 +45,6 @@ PROPOSAL_ORDER = ((0, 1), (0, 0), (0, 2), (1, 1), (2, 1), (1, 0), (2, 0), (1, 2)
 AT_FAULT_MULTIPLIER = 0.0  # a forecast contact the ego drives into
 STRUCK_MULTIPLIER = 0.3  # a forecast contact from behind: not the ego's fault, still an end
 OFF_ROAD_MULTIPLIER = 0.0  # a footprint corner off the road in the forecast
-# A time to collision under LEAST_MIN_TTC_S also multiplies (nuPlan only weighs it): the
-# env's actions brake at about 2 m/s^2, so a short TTC ends in contact more often than there.
-TTC_MULTIPLIER = 1.0
-# A bend taken faster than LATERAL_ACCEL_MAX (in the forecast, or beyond it where braking at
-# the actions' rate could no longer slow down for it) multiplies by 1 / (1 + excess /
-# CURVE_EXCESS_SCALE): the tracked car leaves tight lanes there (DEU_Muc-20_1: 5.4 m/s on a
-# 5 m radius, 6 m/s^2, off the road); graded, so that the slower of two fast proposals wins.
-LATERAL_ACCEL_MAX = 4.0  # m/s^2
-CURVE_EXCESS_SCALE = 1.0  # m/s^2
 # The weighted mean's terms (progress, ttc and comfort nuPlan's weights; the goal's and the
 # route's weigh more, so that reaching the goal decides where it can).
 WEIGHTS = {
@@ -195,9 +185,6 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
         if contact is not None:
             multiplier *= (STRUCK_MULTIPLIER if rear_struck(m, traffic, contact, half[0])
                            else AT_FAULT_MULTIPLIER)
-        if m.min_ttc < LEAST_MIN_TTC_S:
-            multiplier *= TTC_MULTIPLIER
-        multiplier /= 1.0 + curve_excess(lane, m, LATERAL_ACCEL_MAX) / CURVE_EXCESS_SCALE
         if _leaves_road(sc.road, m, half):
             multiplier *= OFF_ROAD_MULTIPLIER
         mean = sum(WEIGHTS[k] * v for k, v in terms.items()) / sum(WEIGHTS.values())

@@ -34,12 +34,6 @@ IDM_DECEL = 2.0  # m/s^2
 ACTION_ACCEL = abs(FOLLOW_CHOICES[0]) / FOLLOW_TIME  # m/s^2
 LATERAL_MARGIN = 0.3  # m: a vehicle this close beside the ego's corridor counts as its leader
 NEAR_RANGE = 150.0  # m: vehicles farther from the ego now are left out of the forecast
-CURVE_SAMPLES = 40  # samples of the lane past the forecast's end in curve_excess
-# The ego's footprint grows by these in the forecast's contact test: the point model runs on
-# the speed reference, which the tracked car follows with a lag (measured on DEU_Muc-18_1: a
-# contact at 0.4 s that the bare footprint's forecast missed by under 0.5 m).
-CONTACT_MARGIN_ALONG = 0.0  # m, at front and rear
-CONTACT_MARGIN_ACROSS = 0.0  # m, at each side
 
 
 @dataclass
@@ -205,12 +199,12 @@ def _leader(cars: LaneTraffic, i: int, s: float, d: float, v: float, hx: float, 
 
 def first_contact(motion: Motion, traffic: Traffic, half_extents: tuple[float, float]
                   ) -> tuple[int, int] | None:
-    """(sample, vehicle) of the forecast's first overlap of the ego's footprint (grown by the
-    CONTACT_MARGIN_ figures) with a recorded vehicle's, or None: the separating-axis test of
-    two boxes, on the ego's axes and on the vehicle's."""
+    """(sample, vehicle) of the forecast's first overlap of the ego's footprint with a
+    recorded vehicle's, or None: the separating-axis test of two boxes, on the ego's axes and
+    on the vehicle's."""
     if traffic.x.shape[1] == 0:
         return None
-    hx, hy = half_extents[0] + CONTACT_MARGIN_ALONG, half_extents[1] + CONTACT_MARGIN_ACROSS
+    hx, hy = half_extents
     c, s = np.cos(motion.yaw)[:, None], np.sin(motion.yaw)[:, None]
     dx, dy = traffic.x - motion.x[:, None], traffic.y - motion.y[:, None]
     along, across = dx * c + dy * s, -dx * s + dy * c
@@ -239,19 +233,3 @@ def rear_struck(motion: Motion, traffic: Traffic, contact: tuple[int, int], hx: 
     along = dx * math.cos(motion.yaw[i]) + dy * math.sin(motion.yaw[i])
     return along < -hx
 
-
-def curve_excess(lane: Polyline, motion: Motion, lateral_max: float) -> float:
-    """How far [m/s^2, >= 0] the lateral acceleration v^2 |kappa| on the lane exceeds
-    ``lateral_max``: along the forecast at its speeds, and past its end over the distance
-    that braking at ACTION_ACCEL needs, at the speeds that braking leaves (so a bend just
-    beyond the horizon counts when the ego could no longer slow down for it)."""
-    kappa = np.abs(np.interp(motion.s, lane.s, lane.kappa))
-    excess = float(np.max(motion.speed ** 2 * kappa)) - lateral_max
-    v_end, s_end = float(motion.speed[-1]), float(motion.s[-1])
-    reach = v_end ** 2 / (2.0 * ACTION_ACCEL)
-    if reach > 0.0:
-        ahead = s_end + np.linspace(0.0, reach, CURVE_SAMPLES)
-        v_sq = np.maximum(v_end ** 2 - 2.0 * ACTION_ACCEL * (ahead - s_end), 0.0)
-        kappa_ahead = np.abs(np.interp(ahead, lane.s, lane.kappa))
-        excess = max(excess, float(np.max(v_sq * kappa_ahead)) - lateral_max)
-    return max(excess, 0.0)

@@ -12,7 +12,6 @@ import pytest
 import shapely
 from commonroad.common.util import Interval
 
-from hrl_mujoco.agent import planner_forecast
 from hrl_mujoco.agent.commonroad_planner import PdmPlanner, best, pdm_planner, proposals
 from hrl_mujoco.agent.planner_forecast import (
     Motion,
@@ -127,10 +126,8 @@ def _ego_at_origin() -> Motion:
     (3.9, 1.3, math.radians(150.0), False),  # oncoming, beside: apart on its own axes only
     (3.0, 0.5, math.radians(150.0), True),
 ])
-def test_the_contact_test_separates_rotated_boxes(x, y, yaw, touches, monkeypatch):
-    # The ego: 4 m x 2 m at the origin, heading +x; the margins left out.
-    monkeypatch.setattr(planner_forecast, "CONTACT_MARGIN_ALONG", 0.0)
-    monkeypatch.setattr(planner_forecast, "CONTACT_MARGIN_ACROSS", 0.0)
+def test_the_contact_test_separates_rotated_boxes(x, y, yaw, touches):
+    # The ego: 4 m x 2 m at the origin, heading +x.
     contact = first_contact(_ego_at_origin(), _one_car(x, y, yaw), (2.0, 1.0))
     assert (contact is not None) == touches
 
