@@ -49,7 +49,7 @@ OFF_ROAD_MULTIPLIER = 0.0  # a footprint corner off the road in the forecast
 # route's weigh more, so that reaching the goal decides where it can).
 WEIGHTS = {
     "progress": 5.0,  # along the lane, over the best proposal's (nuPlan's ego_progress)
-    "ttc": 5.0,  # 1 when the forecast's time to collision stays at least LEAST_MIN_TTC_S
+    "ttc": 5.0,  # 1 when the forecast's time to collision stays at least TTC_BOUND_S
     "stop": 5.0,  # 1 when the forecast ends with room to stop behind the leader
     "speed_limit": 4.0,  # overspeed over the cruise speed (no speed limits in the files)
     "comfort": 2.0,  # lateral acceleration of the forecast within nuPlan's bound
@@ -59,6 +59,9 @@ WEIGHTS = {
     #   it as the best proposal gets
     "goal_speed": 4.0,  # the goal's velocity interval reachable on arrival
 }
+# Twice nuPlan's bound (LEAST_MIN_TTC_S, 0.95 s): the env's actions brake at about 2 m/s^2.
+# Measured on the 256 real files (kinematic): the same goals (123), 46 collisions instead of 51.
+TTC_BOUND_S = 2.0 * LEAST_MIN_TTC_S
 PROGRESS_DISTANCE_M = 2.0  # below this best progress every proposal's progress counts 1
 GOAL_MISS_SCALE = 5.0  # m: a window missed by this much more than the best proposal's: 1/2
 GOAL_SPEED_SCALE = 2.0  # m/s: a velocity interval missed by this much scores 1/2
@@ -170,7 +173,7 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
         terms = {
             "progress": 1.0 if best_progress < PROGRESS_DISTANCE_M
             else max(made, 0.0) / best_progress,
-            "ttc": 1.0 if m.min_ttc >= LEAST_MIN_TTC_S else 0.0,
+            "ttc": 1.0 if m.min_ttc >= TTC_BOUND_S else 0.0,
             "stop": 1.0 if m.stops_behind else 0.0,
             "speed_limit": max(0.0, 1.0 - max(float(m.speed.max()) - limit, 0.0) / MAX_OVERSPEED),
             "comfort": _comfort(lane, m),
