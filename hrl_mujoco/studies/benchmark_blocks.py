@@ -1,45 +1,46 @@
 """The scenario-set benchmark's published figures (hrl-mujoco benchmark: its summary.json per
-committed set, results/commonroad/benchmark/), in README.md and docs/benchmark.md.
+committed run, results/commonroad/benchmark/), in README.md and docs/benchmark.md.
 """
 
 from __future__ import annotations
 
 from hrl_mujoco.eval.doc_blocks import markdown_table
-from hrl_mujoco.studies.blocks import BlockSpec, Sources, made_by
+from hrl_mujoco.studies.blocks import BlockSpec, Sources, made_by, wrap
 
-SETS = ("results/commonroad/benchmark/real/summary.json",)
-ENDINGS = ("goal", "collision", "off_road", "loss_of_control", "timeout", "physics", "error")
+# The committed runs on the real set: the rule (every model and traffic mode) and pdm-planner.
+SETS = ("results/commonroad/benchmark/real/summary.json",
+        "results/commonroad/benchmark/real_pdm_planner/summary.json")
+ENDINGS = ("off_road", "loss_of_control", "timeout", "physics", "error")
 
 
-def _percent(count: int, files: int) -> str:
+def _count(count: int, files: int) -> str:
     return f"{count} ({100.0 * count / files:.1f}%)" if files else "0"
 
 
 def benchmark_set(src: Sources) -> str:
-    """Per model and traffic mode: the files, every ending (collisions with the at-fault
-    ones), and the set's mean planning score (eval/planner_score.py)."""
-    blocks = []
+    """Per run, model and traffic mode: the files, every ending (collisions with the at-fault
+    ones), and the mean closed-loop planning score (eval/planner_score.py)."""
+    rows, notes = [], []
     for name in SETS:
         summary = src.json(name)
-        rows = []
         for key, found in summary["by_model"].items():
             files, endings = found["files"], found["endings"]
             fault = found.get("at_fault_collisions")
-            collision = _percent(endings.get("collision", 0), files)
+            collision = _count(endings.get("collision", 0), files)
             if fault is not None:
                 collision += f", {fault} at fault"
             score = found.get("mean_score")
-            rows.append([key.replace("/", ", "), str(files),
-                         _percent(endings.get("goal", 0), files), collision,
-                         *[_percent(endings.get(e, 0), files) for e in ENDINGS[2:]],
+            rows.append([summary["method"], key.replace("/", ", "), str(files),
+                         _count(endings.get("goal", 0), files), collision,
+                         *[_count(endings.get(e, 0), files) for e in ENDINGS],
                          "-" if score is None else f"{score:.1f}"])
-        skipped = len(summary.get("skipped", []))
-        blocks.append(markdown_table(
-            ["model, traffic", "files", "goal", "collision", "off road", "loss of control",
-             "timeout", "physics", "error", "mean score"], rows)
-            + f"\n\n{summary['files']} files, {skipped} skipped (no planning problem or "
-              f"unreadable); method {summary['method']}. " + made_by(src, name))
-    return "\n\n".join(blocks)
+        notes.append(wrap(f"{summary['method']}: {summary['files']} files, "
+                          f"{len(summary.get('skipped', []))} skipped (no planning problem). "
+                          + made_by(src, name)))
+    return (markdown_table(["method", "model, traffic", "files", "goal", "collision",
+                            "off road", "loss of control", "timeout", "physics", "error",
+                            "mean score"], rows)
+            + "\n\n" + "\n\n".join(notes))
 
 
 BLOCKS: dict[str, BlockSpec] = {

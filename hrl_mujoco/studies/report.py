@@ -27,6 +27,7 @@ from hrl_mujoco.eval.doc_blocks import (
 )
 from hrl_mujoco.studies import (
     bench_blocks,
+    benchmark_blocks,
     commonroad_blocks,
     design_blocks,
     mpc_blocks,
@@ -46,7 +47,7 @@ DOCUMENTS = ("README.md", "docs/*.md", "results/**/*.md", "benchmarks/**/*.md")
 # The modules whose BLOCKS make the registry; a new study's block module is added here.
 BLOCK_MODULES = (table_blocks, pipeline_blocks, transfer_blocks, sweep_blocks, mpc_blocks,
                  tuning_blocks, vehicle_check_blocks, bench_blocks, commonroad_blocks,
-                 design_blocks, reproducibility_blocks)
+                 design_blocks, reproducibility_blocks, benchmark_blocks)
 
 
 def registry(modules: Iterable[ModuleType]) -> dict[str, BlockSpec]:
