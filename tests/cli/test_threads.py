@@ -7,7 +7,7 @@ from hrl_mujoco.cli.main import NETWORK_VERBS, main
 
 def test_evaluate_runs_torch_on_one_thread(tmp_path):
     assert NETWORK_VERBS == {"evaluate", "render", "sweep", "table", "transfer", "pipeline",
-                             "scenario-study"}
+                             "scenario-study", "benchmark"}
     before = torch.get_num_threads()
     try:
         torch.set_num_threads(2)

@@ -32,7 +32,7 @@ Observation (OBS_SIZE = 41 float32), documented in docs/commonroad.md:
 
 Episode end: ``goal`` (CommonRoad's goal region: position, orientation, velocity and time
 intervals, ``GoalRegion.is_reached`` at the file's time steps; a goal with only a time interval
-is reached at the first time step inside it), ``collision`` (a MuJoCo contact with an obstacle),
+is reached at the first time step inside it), ``collision`` (a MuJoCo contact with an obstacle after any physics step),
 ``off_road`` (a footprint corner outside the drivable area: the lanelets' union closed by
 reader.ROAD_CLOSING), ``loss_of_control`` (the config's sideslip bound, when set, on a car
 moving faster than SIDESLIP_MIN_SPEED), ``physics`` (a MuJoCo fault), or ``timeout`` at the
