@@ -310,6 +310,12 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--timeout", type=float, default=120.0, help="wall seconds per file")
     p.add_argument("--workers", type=int, default=1, help="files run at once")
     p.add_argument("--limit", type=int, default=None, help="only the first N files")
+    p.add_argument("--spread", type=int, default=1, metavar="K",
+                   help="run every K-th file first, then the next of every K, ...: any part "
+                        "of the run that is done is spread over the folder (the default 1: "
+                        "in name order)")
+    p.add_argument("--collect", action="store_true",
+                   help="only write records.jsonl from the records kept in --out")
     p.add_argument("--one", help=argparse.SUPPRESS)  # child: one file
     p.add_argument("--record", help=argparse.SUPPRESS)  # child: where its record goes
     a = p.parse_args(argv)
@@ -328,11 +334,17 @@ def main(argv: list[str] | None = None) -> None:
         fail(f"reactive_planner.py: {src} is neither a folder nor an .xml file")
     if not files:
         fail(f"reactive_planner.py: {src} holds no .xml files")
-    if a.timeout <= 0 or a.workers < 1:
-        fail("reactive_planner.py: --timeout must be positive and --workers at least 1")
+    if a.timeout <= 0 or a.workers < 1 or a.spread < 1:
+        fail("reactive_planner.py: --timeout must be positive, --workers and --spread at "
+             "least 1")
     files = files[:a.limit] if a.limit else files
     out = Path(a.out)
     (out / "records").mkdir(parents=True, exist_ok=True)
+    if a.collect:
+        kept = [out / "records" / f"{f.name.removesuffix('.xml')}.json" for f in files]
+        write_records(out, [json.loads(k.read_text()) for k in kept if k.exists()])
+        return
+    order = [f for start in range(a.spread) for f in files[start::a.spread]]
 
     def one(path: Path) -> dict:
         target = out / "records" / f"{path.name.removesuffix('.xml')}.json"
@@ -345,7 +357,12 @@ def main(argv: list[str] | None = None) -> None:
         return record
 
     with ThreadPoolExecutor(a.workers) as pool:
-        records = list(pool.map(one, files))
+        done = dict(zip(order, pool.map(one, order)))
+    write_records(out, [done[f] for f in files])
+
+
+def write_records(out: Path, records: list[dict]) -> None:
+    """records.jsonl (in file order) and the count of each ending on stdout."""
     with open(out / "records.jsonl", "w") as f:
         f.writelines(json.dumps(r) + "\n" for r in records)
     endings: dict[str, int] = {}
