@@ -29,7 +29,8 @@ reason and the frame it came from), or at the last time step (timeout).
 
 ``--fix`` applies the generic fixes (GENERIC_FIXES) that let the planner run on files it
 crashes on as installed; without it the planner runs as installed. Each file runs in a child
-process with a wall-time limit (``--timeout``). Output in DIR: ``records/<file>.json`` per file
+process with a CPU-time limit (``--timeout``, CPU seconds: a limit that does not follow the
+machine's load; a wall-time limit of WALL_PER_CPU times it ends a child that waits). Output in DIR: ``records/<file>.json`` per file
 (kept: a later run skips the files done) and ``records.jsonl``, all of them in file order.
 """
 
@@ -37,6 +38,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import signal
 import subprocess
 import sys
 import time
@@ -49,6 +52,9 @@ from pathlib import Path
 # hrl_mujoco/envs/commonroad/reader.py's horizon(), so both drive the same length of episode).
 DEFAULT_HORIZON_S = 20.0
 HORIZON_RULE = "the goal's latest time step, else the obstacles' last, else 20 s"
+# A child's wall-time limit, in multiples of its CPU-time limit: the CPU limit is the one that
+# holds on a loaded machine; the wall limit only ends a child that waits on something.
+WALL_PER_CPU = 10
 # The generic fixes of --fix, each applied to every file alike.
 GENERIC_FIXES = {
     "projection_domain": "a point outside the reference path's projection domain is "
@@ -272,29 +278,37 @@ def episode(path: Path, fix: bool) -> dict:
     return record
 
 
-def run_file(path: Path, out: Path, fix: bool, timeout: float) -> dict:
-    """The file's episode in a child process under the wall-time limit; its record, kept in
-    ``out``."""
+def limit_cpu(seconds: float) -> None:
+    """In the child: the kernel stops it after ``seconds`` of CPU time (SIGXCPU)."""
+    import resource
+
+    limit = math.ceil(seconds)
+    resource.setrlimit(resource.RLIMIT_CPU, (limit, limit + 1))
+
+
+def run_file(path: Path, out: Path, fix: bool, cpu_limit: float) -> dict:
+    """The file's episode in a child process under the CPU-time limit (and a wall-time limit
+    of WALL_PER_CPU times it, for a child that waits); its record, kept in ``out``."""
     args = [sys.executable, __file__, "--one", str(path), "--record", str(out)]
     if fix:
         args.append("--fix")
     start = time.perf_counter()
+    reason = None
     try:
-        done = subprocess.run(args, capture_output=True, text=True, timeout=timeout,
-                              check=False)
+        done = subprocess.run(args, capture_output=True, text=True, check=False,
+                              timeout=WALL_PER_CPU * cpu_limit,
+                              preexec_fn=lambda: limit_cpu(cpu_limit))
+        if not out.exists():
+            lines = (done.stderr or "").strip().splitlines()
+            reason = (f"no result within the {cpu_limit:g} s CPU-time limit"
+                      if done.returncode == -signal.SIGXCPU else
+                      f"exit {done.returncode}: {lines[-1] if lines else ''}")
     except subprocess.TimeoutExpired:
+        reason = f"no result within the {WALL_PER_CPU * cpu_limit:g} s wall-time limit"
+    if reason is not None:
         record = {"file": path.name, "ending": "crash", "states": [],
                   "fixes": sorted(GENERIC_FIXES) if fix else [],
-                  "crash": {"stage": "wall_time", "time_step": None,
-                            "reason": f"no result within the {timeout:g} s wall-time limit",
-                            "where": None}}
-        out.write_text(json.dumps(record) + "\n")
-    if not out.exists():
-        lines = (done.stderr or "").strip().splitlines()
-        record = {"file": path.name, "ending": "crash", "states": [],
-                  "fixes": sorted(GENERIC_FIXES) if fix else [],
-                  "crash": {"stage": "process", "time_step": None,
-                            "reason": f"exit {done.returncode}: {lines[-1] if lines else ''}",
+                  "crash": {"stage": "limit", "time_step": None, "reason": reason,
                             "where": None}}
         out.write_text(json.dumps(record) + "\n")
     record = json.loads(out.read_text())
@@ -307,7 +321,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("folder", nargs="?", help="a folder of .xml scenario files (or one file)")
     p.add_argument("--out", help="output folder (records/ and records.jsonl)")
     p.add_argument("--fix", action="store_true", help="apply GENERIC_FIXES")
-    p.add_argument("--timeout", type=float, default=120.0, help="wall seconds per file")
+    p.add_argument("--timeout", type=float, default=120.0,
+                   help="CPU seconds per file (the wall limit is WALL_PER_CPU times it)")
     p.add_argument("--workers", type=int, default=1, help="files run at once")
     p.add_argument("--limit", type=int, default=None, help="only the first N files")
     p.add_argument("--spread", type=int, default=1, metavar="K",
