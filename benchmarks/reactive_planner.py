@@ -279,7 +279,8 @@ def episode(path: Path, fix: bool) -> dict:
 
 
 def limit_cpu(seconds: float) -> None:
-    """In the child: the kernel stops it after ``seconds`` of CPU time (SIGXCPU)."""
+    """The kernel stops this process after ``seconds`` of CPU time (SIGXCPU): set in the
+    child itself, as a preexec_fn is unsafe beside the parent's threads."""
     import resource
 
     limit = math.ceil(seconds)
@@ -289,15 +290,15 @@ def limit_cpu(seconds: float) -> None:
 def run_file(path: Path, out: Path, fix: bool, cpu_limit: float) -> dict:
     """The file's episode in a child process under the CPU-time limit (and a wall-time limit
     of WALL_PER_CPU times it, for a child that waits); its record, kept in ``out``."""
-    args = [sys.executable, __file__, "--one", str(path), "--record", str(out)]
+    args = [sys.executable, __file__, "--one", str(path), "--record", str(out),
+            "--timeout", str(cpu_limit)]
     if fix:
         args.append("--fix")
     start = time.perf_counter()
     reason = None
     try:
         done = subprocess.run(args, capture_output=True, text=True, check=False,
-                              timeout=WALL_PER_CPU * cpu_limit,
-                              preexec_fn=lambda: limit_cpu(cpu_limit))
+                              timeout=WALL_PER_CPU * cpu_limit)
         if not out.exists():
             lines = (done.stderr or "").strip().splitlines()
             reason = (f"no result within the {cpu_limit:g} s CPU-time limit"
@@ -335,6 +336,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--record", help=argparse.SUPPRESS)  # child: where its record goes
     a = p.parse_args(argv)
     if a.one:
+        limit_cpu(a.timeout)
         record = episode(Path(a.one), a.fix)
         Path(a.record).write_text(json.dumps(record) + "\n")
         return
