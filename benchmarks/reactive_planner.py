@@ -256,9 +256,14 @@ def episode(path: Path, fix: bool) -> dict:
                 if not optimal:
                     x0 = ReactivePlannerState.shift_state_to_center(planner.x_0,
                                                                     vehicle.wb_rear_axle)
+                    # The planner's counts of its last sampling level: why no sample held.
                     record["no_feasible_trajectory"] = {
                         "time_step": step, "x": float(x0.position[0]),
-                        "y": float(x0.position[1]), "speed": float(x0.velocity)}
+                        "y": float(x0.position[1]), "speed": float(x0.velocity),
+                        "samples": int(planner.total_count_samples),
+                        "kinematically_infeasible": int(planner.infeasible_count_kinematics),
+                        "colliding": int(planner.infeasible_count_collision),
+                        "by_constraint": dict(planner.infeasible_reason_dict)}
                     ending = "no_feasible_trajectory"
                     break
             # plan() gives (Cartesian trajectory, longitudinal states, lateral states)

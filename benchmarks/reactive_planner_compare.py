@@ -56,6 +56,7 @@ from hrl_mujoco.eval.planner_score import (
     EgoTrace,
     RouteProgress,
     episode_score,
+    ttc_score,
 )
 
 TESTBED_CAR = (4.5, 1.8)  # m, the default car's footprint (length, width) the rule drives
@@ -233,6 +234,25 @@ def score(road: Road, trace: dict, ending: str, length: float, width: float,
             "off_road_time_s": None if off is None else float(trace["t"][off])}
 
 
+def same_episode(a: dict, b: dict, tolerance: float = 1e-3) -> bool:
+    """The same ending and states at the same time steps, each value within ``tolerance``
+    (the records round positions to 1 mm)."""
+    if a["ending"] != b["ending"] or len(a["states"]) != len(b["states"]):
+        return False
+    return all(ra[0] == rb[0] and np.allclose(ra[1:], rb[1:], rtol=0.0, atol=tolerance)
+               for ra, rb in zip(a["states"], b["states"]))
+
+
+def read_road(path: Path) -> Road | None:
+    """The file's Road, None where the testbed cannot read it (the record stands unscored)."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return Road(read_scenario(path))
+    except ScenarioFileError:
+        return None
+
+
 def planner_trace(record: dict, until_step: int | None = None) -> dict:
     """The planner's driven states as trace columns (time from the start), up to a step."""
     rows = [r for r in record["states"] if until_step is None or r[0] <= until_step]
@@ -273,7 +293,15 @@ def score_ours(road: Road, record: dict) -> dict:
     trace = {"t": [(k - k0) * dt for k in tr["time_step"]], "x": tr["x"], "y": tr["y"],
              "yaw": tr["yaw"], "speed": tr["speed"]}
     return {"file": Path(record["file"]).name, "ending": record["termination"],
+            "env_min_ttc_s": record.get("min_ttc_s"),
             **score(road, trace, record["termination"], *TESTBED_CAR)}
+
+
+def ttc_agreement(rows: list[dict]) -> dict:
+    """How often the TTC score from this script's leader rule equals the one from the env's
+    own min_ttc_s (the rule's records carry it)."""
+    same = sum(ttc_score(r["min_ttc_s"]) == ttc_score(r["env_min_ttc_s"]) for r in rows)
+    return {"files": len(rows), "same_ttc_score": same}
 
 
 def summary(rows: list[dict]) -> dict:
@@ -315,31 +343,33 @@ def main(argv: list[str] | None = None) -> None:
     ours = {Path(r["file"]).name: r for r in read_jsonl(Path(a.ours), "--ours records")
             if r.get("traffic", "replay") == "replay" and r.get("dynamics", "mujoco")
             == "mujoco"} if a.ours else {}
-    rows = {"installed": [], "fixed": [], "ours": []}
+    rows = {"installed": [], "fixed": [], "ours": [], "ours_other_files": []}
     for record in fixed:
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                road = Road(read_scenario(folder / record["file"]))
-        except ScenarioFileError:
-            road = None  # the testbed cannot read it: the planner's record stands unscored
+        road = read_road(folder / record["file"])
         rows["fixed"].append(score_planner(road, record))
         rows["installed"].append(score_planner(road, installed(record)))
         mine = ours.get(record["file"])
         if mine is not None and road is not None and mine.get("trace"):
             rows["ours"].append(score_ours(road, mine))
+    planned = {r["file"] for r in fixed}
+    for name, mine in sorted(ours.items()):
+        road = read_road(folder / name) if name not in planned and mine.get("trace") else None
+        if road is not None:
+            rows["ours_other_files"].append(score_ours(road, mine))
     check = None
     if a.installed:
         actual = {r["file"]: r for r in read_jsonl(Path(a.installed), "--installed records")}
         derived = {r["file"]: installed(r) for r in fixed}
-        same = [f for f in actual if f in derived and actual[f]["ending"] == derived[f]["ending"]
-                and actual[f]["states"] == derived[f]["states"]]
-        check = {"files": len([f for f in actual if f in derived]), "identical": len(same),
-                 "differ": sorted(f for f in actual if f in derived and f not in same)}
+        both = sorted(f for f in actual if f in derived)
+        same = [f for f in both if same_episode(actual[f], derived[f])]
+        check = {"files": len(both), "identical": len(same),
+                 "differ": [f for f in both if f not in same]}
     columns = {"reactive planner, as installed": summary(rows["installed"]),
                "reactive planner, with the fix": summary(rows["fixed"])}
     if rows["ours"]:
         columns["testbed rule (MuJoCo car), same files"] = summary(rows["ours"])
+        columns["testbed rule (MuJoCo car), every file it drove"] = summary(
+            rows["ours"] + rows["ours_other_files"])
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "scores.jsonl", "w") as f:
@@ -347,11 +377,16 @@ def main(argv: list[str] | None = None) -> None:
             f.writelines(json.dumps({"method": name, **r}, default=float) + "\n"
                          for r in group)
     (out / "table.md").write_text(table(columns))
-    (out / "summary.json").write_text(json.dumps({"columns": columns, "installed_check": check},
-                                                 indent=1) + "\n")
+    agreement = ttc_agreement(rows["ours"]) if rows["ours"] else None
+    (out / "summary.json").write_text(json.dumps(
+        {"columns": columns, "installed_check": check, "ttc_vs_env": agreement},
+        indent=1) + "\n")
     print(table(columns), end="")
     if check is not None:
         print(f"installed check: {check['identical']} of {check['files']} files identical")
+    if agreement is not None:
+        print(f"TTC score as from the env's min_ttc_s: {agreement['same_ttc_score']} of "
+              f"{agreement['files']} rule episodes")
 
 
 if __name__ == "__main__":
