@@ -61,6 +61,15 @@ GENERIC_FIXES = {
                          "infeasible: the planner's kinematic check takes None from "
                          "convert_to_cartesian_coords there (its out-of-domain branch), while "
                          "commonroad-clcs 2025 raises CurvilinearProjectionDomain*Error",
+    "standstill_log": "the standstill trajectory returned where plan() computed it and then "
+                      "raised on its own log line (an f-string formats relative_costs, None "
+                      "when no sample was kinematically feasible, with .3f)",
+}
+# The error each fix stands in for: the installed planner's crash where the fix first engages.
+FIX_STANDS_FOR = {
+    "projection_domain": "CurvilinearProjectionDomainLongitudinalError: Longitudinal coordinate "
+                         "outside of curvilinear projection domain",
+    "standstill_log": "TypeError: unsupported format string passed to NoneType.__format__",
 }
 
 
@@ -170,6 +179,22 @@ def guard_projection_domain(coordinate_system, record: dict) -> None:
     coordinate_system.convert_to_cartesian_coords = guarded
 
 
+def plan_with_standstill_fix(planner, record: dict):
+    """planner.plan() under the standstill_log fix: where it raises on the log line after
+    computing the standstill trajectory (the car at rest, no sample kinematically feasible),
+    that trajectory in plan()'s output form; counted in ``standstill_fix_engaged`` with the
+    planning step of the first (``standstill_fix_first_step``)."""
+    try:
+        return planner.plan()
+    except TypeError as exc:
+        if "NoneType.__format__" not in str(exc) or planner.x_0.velocity > 0.05:
+            raise
+        record["standstill_fix_engaged"] += 1
+        if record["standstill_fix_first_step"] is None:
+            record["standstill_fix_first_step"] = record["planning_step"]
+        return planner._create_output(planner._compute_standstill_trajectory())
+
+
 def episode(path: Path, fix: bool) -> dict:
     """One planner episode on the file: its record (see the module's docstring)."""
     import logging
@@ -188,6 +213,7 @@ def episode(path: Path, fix: bool) -> dict:
                     "states": [], "ending": None, "goal_reached": False, "collision": None,
                     "no_feasible_trajectory": None, "crash": None, "plans": 0,
                     "planning_s": 0.0, "fix_engaged": 0, "fix_first_step": None,
+                    "standstill_fix_engaged": 0, "standstill_fix_first_step": None,
                     "planning_step": None}
     stage = "read"
     step = None
@@ -250,7 +276,7 @@ def episode(path: Path, fix: bool) -> dict:
             if offset == 0:
                 planner.set_desired_velocity(current_speed=planner.x_0.velocity)
                 t_plan = time.perf_counter()
-                optimal = planner.plan()
+                optimal = plan_with_standstill_fix(planner, record) if fix else planner.plan()
                 record["plans"] += 1
                 record["planning_s"] += time.perf_counter() - t_plan
                 if not optimal:
