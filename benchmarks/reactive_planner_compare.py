@@ -6,10 +6,10 @@ with the testbed's closed-loop score, beside the testbed rule's records of the s
 
 Runs in the testbed's env (it reads each file with hrl_mujoco.envs.commonroad.reader). The
 planner's records are those of a ``--fix`` run; the planner as installed is derived from them:
-the projection_domain fix changes nothing before it first engages, and the installed planner
-raises there (CurvilinearProjectionDomainLongitudinalError, at the record's
-``fix_first_step``), so an installed episode is the fixed one cut at that step, ending in a
-crash. ``--installed RECORDS.jsonl`` (a run without ``--fix``) checks that derivation on the
+a fix changes nothing before it first engages, and the installed planner raises there (the
+error the fix stands in for, at the record's ``fix_first_step`` or
+``standstill_fix_first_step``), so an installed episode is the fixed one cut at that step,
+ending in a crash. ``--installed RECORDS.jsonl`` (a run without ``--fix``) checks that derivation on the
 files it holds.
 
 Every figure of every column comes from the same functions on the driven states at the file's
@@ -64,7 +64,10 @@ GOAL_OFF_LANE_M = 10.0  # m: a goal centre farther off the start's route line is
 ROUTE_AHEAD_M = 5000.0  # m of route polyline past the start lanelet's start
 ENDINGS = ("goal", "collision", "off_road", "loss_of_control", "timeout",
            "no_feasible_trajectory", "crash")
-DERIVED_CRASH = "CurvilinearProjectionDomainLongitudinalError (derived: the fix's first catch)"
+# The error the installed planner raises where each fix of reactive_planner.py first engages.
+FIX_ERRORS = {"projection_domain": "CurvilinearProjectionDomainLongitudinalError",
+              "standstill_log": "TypeError: unsupported format string passed to "
+                                "NoneType.__format__"}
 
 
 def fail(message: str) -> None:
@@ -262,16 +265,26 @@ def planner_trace(record: dict, until_step: int | None = None) -> dict:
             "yaw": list(cols[3]), "speed": list(cols[4])}
 
 
+def first_fix(record: dict) -> tuple[int, str] | None:
+    """(planning step, error) of the first fix that engaged, or None: the installed planner
+    raises that error there. Within one plan the projection check runs before the log line."""
+    events = [(record.get("fix_first_step"), 0, FIX_ERRORS["projection_domain"]),
+              (record.get("standstill_fix_first_step"), 1, FIX_ERRORS["standstill_log"])]
+    events = [e for e in events if e[0] is not None]
+    return (min(events)[0], min(events)[2]) if events else None
+
+
 def installed(record: dict) -> dict:
     """The installed planner's episode derived from a --fix record (the module's docstring)."""
-    if not record.get("fix_engaged"):
+    first = first_fix(record)
+    if first is None:
         return record
-    step = record["fix_first_step"]
+    step, error = first
     return {**record, "ending": "crash", "goal_reached": False, "collision": None,
             "no_feasible_trajectory": None,
             "states": [r for r in record["states"] if r[0] <= step],
-            "crash": {"stage": "loop", "time_step": step, "reason": DERIVED_CRASH,
-                      "where": "reactive_planner.py _check_kinematics"}}
+            "crash": {"stage": "loop", "time_step": step, "reason": f"{error} (derived)",
+                      "where": "reactive_planner.py plan"}}
 
 
 def score_planner(road: Road | None, record: dict) -> dict:

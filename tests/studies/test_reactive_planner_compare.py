@@ -52,6 +52,10 @@ def test_installed_episode_is_the_fixed_one_cut_where_the_fix_first_engaged():
     assert [r[0] for r in installed["states"]] == list(range(8))
     untouched = _record()
     assert compare.installed(untouched) is untouched
+    both = {**record, "standstill_fix_engaged": 1, "standstill_fix_first_step": 4}
+    derived = compare.installed(both)
+    assert derived["crash"]["time_step"] == 4 and "TypeError" in derived["crash"]["reason"]
+    assert len(derived["states"]) == 5
 
 
 def test_scores_follow_the_states():
