@@ -328,6 +328,25 @@ def summary(rows: list[dict]) -> dict:
             "mean_score": float(np.mean([r["score"] for r in rows])) if rows else None}
 
 
+def no_feasible_causes(records: list[dict]) -> dict:
+    """Where the planner found no trajectory: how many at the start, and by the planner's
+    counts at its last sampling level, how many with every sample kinematically infeasible,
+    how many with some kinematically feasible sample that collided (obstacles or the road
+    boundary), how many records without the counts."""
+    events = [r["no_feasible_trajectory"] for r in records if r.get("no_feasible_trajectory")]
+    counted = [e for e in events if "samples" in e]
+    return {"episodes": len(events),
+            "at_start": sum(e["time_step"] == r["initial_time_step"] for r in records
+                            if (e := r.get("no_feasible_trajectory"))),
+            "every_sample_kinematically_infeasible": sum(
+                e["kinematically_infeasible"] == e["samples"] for e in counted),
+            "some_feasible_all_colliding": sum(
+                e["kinematically_infeasible"] < e["samples"] for e in counted),
+            "without_counts": len(events) - len(counted),
+            "by_constraint": {k: sum(e["by_constraint"].get(k, 0) for e in counted)
+                              for k in sorted({k for e in counted for k in e["by_constraint"]})}}
+
+
 def table(columns: dict[str, dict]) -> str:
     head = ["method", "files", *ENDINGS, "at-fault collisions", "left the road (any sample)",
             "mean score"]
@@ -392,7 +411,14 @@ def main(argv: list[str] | None = None) -> None:
     (out / "table.md").write_text(table(columns))
     agreement = ttc_agreement(rows["ours"]) if rows["ours"] else None
     (out / "summary.json").write_text(json.dumps(
-        {"columns": columns, "installed_check": check, "ttc_vs_env": agreement},
+        {"columns": columns, "installed_check": check, "ttc_vs_env": agreement,
+         "no_feasible_trajectory": no_feasible_causes(fixed),
+         "goal_at_start": sum(r["ending"] == "goal" and len(r["states"]) == 1 for r in fixed),
+         "fix_engaged": {"projection_domain": sum(bool(r.get("fix_engaged")) for r in fixed),
+                         "standstill_log": sum(bool(r.get("standstill_fix_engaged"))
+                                               for r in fixed)},
+         "files_with_another_time_step": sorted(r["file"] for r in fixed
+                                                if r.get("dt") not in (None, 0.1))},
         indent=1) + "\n")
     print(table(columns), end="")
     if check is not None:
