@@ -10,9 +10,11 @@ script imports nothing of the testbed:
 
 The episode follows the package's own replanning loop (its run_planner.py): the planner's
 default configuration (ReactivePlannerConfiguration() with the vehicle of its default type,
-the BMW 320i), the first route of commonroad-route-planner as the reference path, a new plan
-every ``replanning_frequency`` (3) steps, the planned states followed in between (the
-planner's own kinematic model: its states are where the ego is). Two settings differ from the
+the BMW 320i), the shortest reference path of commonroad-route-planner and the coordinate
+system on it by the package's own helpers (utility.utils_coordinate_system; the 2024.1
+run_planner.py's calls fail on 2025.1), a new plan every ``replanning_frequency`` (3) steps,
+the planned states followed in between (the planner's own kinematic model: its states are
+where the ego is). Two settings differ from the
 defaults and change no plan: ``debug.multiproc`` off (the kinematic check forked six processes
 per plan on a machine of two cores, and the order in which they answer is not fixed) and the
 log level ERROR (the planner logs every plan at INFO).
