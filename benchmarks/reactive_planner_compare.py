@@ -397,7 +397,7 @@ def main(argv: list[str] | None = None) -> None:
         check = {"files": len(both), "identical": len(same),
                  "differ": [f for f in both if f not in same]}
     columns = {"reactive planner, as installed": summary(rows["installed"]),
-               "reactive planner, with the fix": summary(rows["fixed"])}
+               "reactive planner, with the fixes": summary(rows["fixed"])}
     if rows["ours"]:
         columns["testbed rule (MuJoCo car), same files"] = summary(rows["ours"])
         columns["testbed rule (MuJoCo car), every file it drove"] = summary(
