@@ -43,6 +43,27 @@ def benchmark_set(src: Sources) -> str:
             + "\n\n" + "\n\n".join(notes))
 
 
+SET_SPEED = ("benchmarks/results/scenario_set_speed.json",)
+
+
+def scenario_set_speed(src: Sources) -> str:
+    """docs/performance.md: a set through ``benchmark`` (wall seconds from outside) and the
+    busiest scene's real-time factors with replay and reactive traffic
+    (benchmarks/scenario_set_speed.py)."""
+    run = src.json(SET_SPEED[0])
+    one, scene = run["set"], run["scene"]
+    rows = [[f"`{one['command']}` ({one['files']} files, {one['skipped']} skipped)",
+             f"{one['wall_seconds']:.1f} s"]]
+    for traffic in ("replay", "reactive"):
+        what = (f"{scene['file']} ({scene['obstacles']} recorded vehicles), rule episodes, "
+                f"{traffic} traffic")
+        rows.append([what, f"{scene[traffic]['realtime_factor']:.0f}x real time"])
+    rows.append([f"{scene['file']}, bare mj_step",
+                 f"{scene['raw_mj_step_realtime_factor']:.0f}x real time"])
+    return markdown_table(["what", "figure"], rows) + "\n\n" + made_by(src, SET_SPEED[0])
+
+
 BLOCKS: dict[str, BlockSpec] = {
     "benchmark-set": BlockSpec(SETS, benchmark_set),
+    "scenario-set-speed": BlockSpec(SET_SPEED, scenario_set_speed),
 }

@@ -7,7 +7,7 @@ hddqn-pid-lstm seed 0 trained again on an AVX-512 machine under each torch kerne
 from __future__ import annotations
 
 from hrl_mujoco.eval.doc_blocks import markdown_table
-from hrl_mujoco.studies.blocks import BlockSpec, Sources, wrap
+from hrl_mujoco.studies.blocks import BlockSpec, Sources, made_by, wrap
 
 LIBRARY_RUNS = "results/reproducibility/libraries"
 LIBRARY_VARIANTS = ("numpy_2.3.5_scipy_1.15.3", "mujoco_3.17.0", "python_3.12")
@@ -127,7 +127,26 @@ def reproducibility_kernel_evaluations(src: Sources) -> str:
                            "figures that differ"], rows)
 
 
+KERNEL_COST = ("benchmarks/results/kernel_cost.json",)
+
+
+def kernel_cost(src: Sources) -> str:
+    """docs/performance.md: training and evaluation wall seconds with oneDNN capped at AVX2
+    (the default) and with the machine's own kernels (benchmarks/kernel_cost.py)."""
+    run = src.json(KERNEL_COST[0])
+    rows = []
+    for what, label in (("train", f"train hddqn-pid-lstm, {run['episodes']} episodes"),
+                        ("evaluate", f"evaluate it, {run['eval_episodes']} episodes")):
+        pinned = ", ".join(f"{t:.1f}" for t in run["seconds"]["pinned"][what])
+        native = ", ".join(f"{t:.1f}" for t in run["seconds"]["native"][what])
+        rows.append([label, pinned, native, f"{run['native_over_pinned'][what]:.3f}"])
+    return (markdown_table(["run", "capped at AVX2 [s]", "native [s]", "native / capped (best)"],
+                           rows)
+            + "\n\n" + made_by(src, KERNEL_COST[0]))
+
+
 BLOCKS: dict[str, BlockSpec] = {
+    "kernel-cost": BlockSpec(KERNEL_COST, kernel_cost),
     "reproducibility-kernel-evaluations": BlockSpec(KERNEL_EVALUATIONS,
                                                     reproducibility_kernel_evaluations),
     "reproducibility-tune-pid": BlockSpec(TUNE_PID_FILES, reproducibility_tune_pid),

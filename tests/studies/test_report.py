@@ -112,8 +112,8 @@ BLOCKS_BY_MODULE = {
     "commonroad_blocks": {"commonroad-speed", "commonroad-models", "commonroad-feasibility",
                           "commonroad-crime"},
     "design_blocks": {"design-wheels", "design-costs"},
-    "benchmark_blocks": {"benchmark-set"},
-    "reproducibility_blocks": {"reproducibility-libraries", "reproducibility-kernels",
+    "benchmark_blocks": {"benchmark-set", "scenario-set-speed"},
+    "reproducibility_blocks": {"kernel-cost", "reproducibility-libraries", "reproducibility-kernels",
                                "reproducibility-kernel-evaluations", "reproducibility-tune-pid"},
 }
 
@@ -123,10 +123,10 @@ def test_the_registry_is_the_block_modules_blocks():
                  for m in BLOCK_MODULES}
     assert by_module == BLOCKS_BY_MODULE
     assert set(BLOCKS) == set().union(*BLOCKS_BY_MODULE.values())
-    assert len(BLOCKS) == 48
+    assert len(BLOCKS) == 50
     # The committed documents hold one block more than the registry: docs/mpc.md and results/mpc/report.md both show
     # table-i-tracking.
-    assert block_count(ROOT) == 49
+    assert block_count(ROOT) == 51
 
 
 def test_a_block_name_two_modules_define_is_an_error():
