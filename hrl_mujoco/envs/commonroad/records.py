@@ -116,17 +116,17 @@ class EpisodeRecord:
         the drivable area (the episode did not end off_road, the first such period ending it);
         and the planning score's figures (SCORE_FIELDS: eval/planner_score.episode_score;
         ``at_fault`` None without a collision)."""
-        found = None
+        contact: CollisionGeometry | None = None
         if self.collision is None:
             obstacle, geometry = None, None
         else:
-            k, found = self.collision
-            obstacle, geometry = self.scenario.obstacles[k].id, dataclasses.asdict(found)
+            k, contact = self.collision
+            obstacle, geometry = self.scenario.obstacles[k].id, dataclasses.asdict(contact)
         progress = self.route_progress()
         drivable = self.termination != "off_road"
         ttc = self.min_ttc if math.isfinite(self.min_ttc) else None
-        score = episode_score(self.ego_trace(), None if found is None else found, progress,
-                              drivable, ttc, goal_reached=self.termination == "goal")
+        score = episode_score(self.ego_trace(), contact, progress, drivable, ttc,
+                              goal_reached=self.termination == "goal")
         figures = {key: score[key] for key in SCORE_FIELDS}
         if self.collision is None:
             figures["at_fault"] = None  # a collision's fault: none without one
