@@ -62,7 +62,7 @@ from hrl_mujoco.envs.commonroad.endings import EpisodeEndings
 from hrl_mujoco.envs.commonroad.lanes import Polyline
 from hrl_mujoco.envs.commonroad.neighbours import Neighbours
 from hrl_mujoco.envs.commonroad.observation import OBS_SIZE, Observation
-from hrl_mujoco.envs.commonroad.planning import LanePlanning, smooth_heading
+from hrl_mujoco.envs.commonroad.planning import LanePlanning, PlannedStep, smooth_heading
 from hrl_mujoco.envs.commonroad.reader import (
     CommonRoadScenario,
     ScenarioFileError,
@@ -289,9 +289,17 @@ class CommonRoadEnv(EpisodeEndings, EpisodeRecord, LanePlanning, Neighbours, Obs
             raise RuntimeError("step() after the episode ended: call reset()")
         option, choice = (int(a) for a in np.asarray(action).ravel()[:2])
         self.decision = (option, choice)
+        return self.drive(self._plan(option, choice, self.physics.ego()))
+
+    def drive(self, plan: PlannedStep):
+        """Drive one step of ``plan`` (a decision's sub-trajectory: planning.py's PlannedStep,
+        from ``step``'s action or built by a planner with ``plan_step``); gymnasium's step
+        result. With the plan's ``speed_law`` the tracker's target speed is that law's value at
+        every control period, else the plan's ``target_speed`` throughout."""
+        if self._done:
+            raise RuntimeError("drive() after the episode ended: call reset()")
         phys, cfg = self.physics, self.config
         ego = phys.ego()
-        plan = self._plan(option, choice, ego)
         mpc = self._mpc is not None
         self.tracker.set_target(FrenetPath(plan.path, plan.lane.s, plan.lane.kappa) if mpc
                                 else plan.path, plan.target_speed)
@@ -311,6 +319,8 @@ class CommonRoadEnv(EpisodeEndings, EpisodeRecord, LanePlanning, Neighbours, Obs
             else:
                 heading = plan.lane.heading(s)
             ahead = s + 0.3 * ego.speed
+            if plan.speed_law is not None:
+                self.tracker.target_speed = plan.speed_law(self, ego)
             steer, throttle, brake = self.tracker(s, d, heading_error(ego.yaw, heading),
                                                   ego.speed)
             if not mpc:

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import shapely
@@ -36,6 +38,9 @@ class PlannedStep:
     end_s: float
     time_bound: float
     target_speed: float
+    # The target speed [m/s] at each control period, called as speed_law(env, ego) (a
+    # planner's car-following law); None holds target_speed for the whole step.
+    speed_law: Callable[[Any, EgoState], float] | None = None
 
 
 
@@ -73,6 +78,21 @@ class LanePlanning:
             path = LanePath(s, d, end_s, 0.0)
             bound = seconds + STEP_SLACK
         return PlannedStep(lane, target, path, end_s, bound, speed)
+
+    def plan_step(self, lanelet: int, target_speed: float, duration: float,
+                  blend_length: float, offset: float = 0.0,
+                  speed_law: Callable[[Any, EgoState], float] | None = None) -> PlannedStep:
+        """A planner's step (CommonRoadEnv.drive): along ``lanelet``'s lane (the ego's or
+        one beside it) for ``duration`` seconds, the path blending from the ego's offset to
+        ``offset`` [m, left +] from that lane's centre over ``blend_length`` m, at
+        ``target_speed`` or, with ``speed_law``, at that law's target speed."""
+        ego = self.physics.ego()
+        lane = (self.lane if lanelet == self.lanelet
+                else self.scenario.network.lane_polyline(lanelet))
+        s, d = lane.project(ego.x, ego.y)
+        speed = min(max(target_speed, 0.0), MAX_SPEED)
+        path = LanePath(s, d, s + max(blend_length, FOLLOW_MIN), offset)
+        return PlannedStep(lane, lanelet, path, math.inf, duration, speed, speed_law)
 
     def lanelet_at(self, x: float, y: float, yaw: float, prefer: int | None = None) -> int:
         """The lanelet under (x, y) whose direction is nearest ``yaw``; ``prefer`` where it is
