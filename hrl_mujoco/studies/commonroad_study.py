@@ -45,11 +45,14 @@ def run_episode(env: CommonRoadEnv, seed: int, policy: Any = None) -> dict[str, 
         policy.reset()
     steps = 0
     while True:
-        if policy is None:
-            action = commonroad_rule(env)
-        else:  # a planner that reads the env (reads_env), or a policy of the observation
-            action = policy(env) if getattr(policy, "reads_env", False) else policy(obs)
-        obs, _, terminated, truncated, _ = env.step(action)
+        if getattr(policy, "plans", False):  # a planner that gives the env's step (PlannedStep)
+            obs, _, terminated, truncated, _ = env.drive(policy(env))
+        else:
+            if policy is None:
+                action = commonroad_rule(env)
+            else:  # a planner that reads the env (reads_env), or a policy of the observation
+                action = policy(env) if getattr(policy, "reads_env", False) else policy(obs)
+            obs, _, terminated, truncated, _ = env.step(action)
         steps += 1
         if terminated or truncated:
             break
