@@ -1,22 +1,23 @@
 """A planner of PDM-Closed's kind (Dauner et al. 2023) for CommonRoad scenario files
 (hrl_mujoco/envs/commonroad/env.py), method ``pdm-planner``.
 
-Each decision: every admissible (option, choice) of the env is a proposal; each is forecast
-HORIZON seconds on a kinematic point model along its lane against the recorded vehicles
-(planner_forecast.py) and scored with the closed-loop score's terms (eval/planner_score.py):
-multipliers for a forecast collision and for leaving the road, times a weighted mean of
-progress, time to collision, speed limit, comfort, the route's lane changes and the goal
-(arrival inside its time window and its velocity interval, planner_goal.py). The best
-proposal is driven; ties go to the earlier in PROPOSAL_ORDER. docs/planner.md has the terms.
-
-Proposals: the three lane-following choices always (target speed +2, 0, -2 m/s, the env's
-FOLLOW_CHOICES, capped to [0, MAX_SPEED]); a lane change (sharp, normal, wide) where the env
-has a same-direction lane on that side and it needs no more lane changes to the goal than
-the ego's lanelet (``LaneNetwork.lane_changes_to_goal``).
+Every REPLAN_PERIOD a handful of proposals, each a lane (the ego's, or the one beside it where
+the route allows) and a target speed (fractions of the cruise speed, and the speed the goal's
+time window asks for), is forecast HORIZON seconds on a kinematic point model along its lane
+against the recorded vehicles (planner_forecast.py), with the car-following law of
+planner_speed.py (IDM towards the target behind the leader, capped by the bends), and scored
+with the closed-loop score's terms (eval/planner_score.py): multipliers for a forecast
+collision and for leaving the road, times a weighted mean of progress, time to collision,
+speed limit, comfort, the route's lane changes and the goal (arrival inside its time window
+and its velocity interval, planner_goal.py). The best proposal is the env's next step
+(CommonRoadEnv.drive): its lane, tracked by the PID pair (or the MPC) at the law's speed.
+docs/planner.md has the terms. It keeps the paper's shape: an option (which lane) and a
+choice (which speed) per decision.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -24,23 +25,38 @@ import numpy as np
 import shapely
 
 from hrl_mujoco.agent.planner_forecast import (
-    ACTION_ACCEL,
     Motion,
     first_contact,
+    forecast,
     forecast_times,
-    in_lane_frame,
     rear_struck,
-    recorded_traffic,
 )
-from hrl_mujoco.agent.planner_forecast import drive as drive_proposal
-from hrl_mujoco.agent.planner_goal import goal_targets, speed_miss, window_miss
-from hrl_mujoco.envs.commonroad.planning import CHANGE_CHOICES, FOLLOW_CHOICES, MAX_SPEED
+from hrl_mujoco.agent.planner_goal import (
+    GoalTarget,
+    goal_targets,
+    reached_at,
+    speed_miss,
+    window_miss,
+)
+from hrl_mujoco.agent.planner_speed import IDM_ACCEL, FollowLaw
+from hrl_mujoco.agent.planner_traffic import Traffic, in_lane_frame, recorded_traffic
+from hrl_mujoco.envs.commonroad.lanes import Polyline
+from hrl_mujoco.envs.commonroad.planning import (
+    CHANGE_CHOICES,
+    FOLLOW_MIN,
+    MAX_SPEED,
+    PlannedStep,
+)
 from hrl_mujoco.eval.planner_score import COMFORT_BOUNDS, LEAST_MIN_TTC_S, MAX_OVERSPEED
 
 METHOD = "pdm-planner"
-# Ties go to the first: keep the lane at the speed, then faster, slower; then the normal lane
-# changes (left first), the sharp ones, the wide ones.
-PROPOSAL_ORDER = ((0, 1), (0, 0), (0, 2), (1, 1), (2, 1), (1, 0), (2, 0), (1, 2), (2, 2))
+REPLAN_PERIOD = 0.5  # s, how long a chosen proposal is driven before the next decision
+# The target speeds: fractions of the cruise speed (PDM-Closed's five fractions of the speed
+# limit, here with 0: stopping is a proposal), fastest first (ties go to the first).
+SPEED_FRACTIONS = (1.0, 0.75, 0.5, 0.25, 0.0)
+CHANGE_TIME, CHANGE_MIN = CHANGE_CHOICES[1]  # s, m: a lane change's length (the env's normal)
+FOLLOW_BLEND_TIME = 2.0  # s: lane following returns to the centre over this (at least FOLLOW_MIN)
+OPTIONS = ("follow", "change left", "change right")
 # Multipliers (nuPlan's: an at-fault collision or leaving the drivable area zeroes the score).
 AT_FAULT_MULTIPLIER = 0.0  # a forecast contact the ego drives into
 STRUCK_MULTIPLIER = 0.3  # a forecast contact from behind: not the ego's fault, still an end
@@ -54,26 +70,34 @@ WEIGHTS = {
     "speed_limit": 4.0,  # overspeed over the cruise speed (no speed limits in the files)
     "comfort": 2.0,  # lateral acceleration of the forecast within nuPlan's bound
     "route": 6.0,  # 1 at the fewest lane changes still needed among the proposals
-    "keep_lane": 1.0,  # 1 for lane following: a change must gain more than this to be driven
+    "keep_lane": 1.0,  # 1 for the lane of the step being driven: a change must gain more
     "goal_time": 10.0,  # inside the goal's stretch during its time window, or as near to
     #   it as the best proposal gets
     "goal_speed": 4.0,  # the goal's velocity interval reachable on arrival
 }
-# Twice nuPlan's bound (LEAST_MIN_TTC_S, 0.95 s): the env's actions brake at about 2 m/s^2.
-# Measured on the 256 real files (kinematic): the same goals (123), 46 collisions instead of 51.
-TTC_BOUND_S = 2.0 * LEAST_MIN_TTC_S
+TTC_BOUND_S = 2.0 * LEAST_MIN_TTC_S  # s, twice nuPlan's bound: a forecast is a point model
 PROGRESS_DISTANCE_M = 2.0  # below this best progress every proposal's progress counts 1
 GOAL_MISS_SCALE = 5.0  # m: a window missed by this much more than the best proposal's: 1/2
 GOAL_SPEED_SCALE = 2.0  # m/s: a velocity interval missed by this much scores 1/2
 CRUISE_MIN = 10.0  # m/s: the cruise speed is the start speed, at least this
+FLOW_RANGE = 60.0  # m: the same-direction vehicles this near set the traffic's flow speed
+# The tracker's speed-reference bounds the planner drives with, where the config leaves them
+# at their defaults (1.5 and 3 m/s^2, the lane-change task's comfort bounds): real traffic
+# accelerates and brakes harder (planner_config).
+PLANNER_CONTROL = {"max_accel": 2.5, "max_decel": 6.0}  # m/s^2
 
 
 @dataclass
 class Proposal:
-    option: int
-    choice: int
+    option: int  # 0 the ego's lane, 1 the lane to the left, 2 to the right
     lanelet: int
+    target: float  # m/s
+    offset: float  # m, the target offset from the lane's centre
+    blend: float  # m, over which the offset is reached
     motion: Motion
+    lane: Polyline
+    goals: list[GoalTarget]
+    limit: float  # m/s, the speed limit term's (the cruise speed, or what the goal asks)
     score: float = 0.0
     terms: dict | None = None
     contact_time: float = math.inf  # s, the forecast's first contact with a vehicle
@@ -81,32 +105,81 @@ class Proposal:
 
 class PdmPlanner:
     """``pdm_planner`` as a policy object for run_episode (commonroad_study.py): it reads the
-    env, not the observation (``reads_env``), and keeps no state between decisions."""
+    env and gives the env's next step (``plans``); it keeps no state between decisions."""
 
-    reads_env = True
+    plans = True
 
     def reset(self) -> None:
         pass
 
-    def __call__(self, env) -> tuple[int, int]:
+    def __call__(self, env) -> PlannedStep:
         return pdm_planner(env)
 
 
-def pdm_planner(env) -> tuple[int, int]:
-    """(option, choice) for the env's current state (a CommonRoadEnv, unwrapped or not)."""
-    return best(proposals(getattr(env, "unwrapped", env)))[:2]
+def pdm_planner(env) -> PlannedStep:
+    """The env's next step (CommonRoadEnv.drive) for its current state (a CommonRoadEnv,
+    unwrapped or not): the best proposal's lane and speed law."""
+    env = getattr(env, "unwrapped", env)
+    top = best(proposals(env))
+    ctl = env.config.control
+    law = FollowLaw(env.lane if top.option == 0 else env.scenario.network.lane_polyline(
+        top.lanelet), top.target, (ctl.max_accel, ctl.max_decel))
+    speed = env.physics.ego().speed
+    env.decision = (top.option, 0 if top.target > speed + 0.5 else
+                    2 if top.target < speed - 0.5 else 1)
+    return env.plan_step(top.lanelet, top.target, REPLAN_PERIOD, top.blend, top.offset, law)
 
 
-def best(scored: list[Proposal]) -> tuple[int, int, Proposal]:
+def best(scored: list[Proposal]) -> Proposal:
     """The highest score's proposal; among equal scores (every proposal in contact, all 0)
-    the one whose contact comes latest, then the earliest in PROPOSAL_ORDER."""
-    top = max(scored, key=lambda p: (p.score, p.contact_time,
-                                     -PROPOSAL_ORDER.index((p.option, p.choice))))
-    return top.option, top.choice, top
+    the one whose contact comes latest, then the first."""
+    order = {id(p): k for k, p in enumerate(scored)}
+    return max(scored, key=lambda p: (p.score, p.contact_time, -order[id(p)]))
+
+
+def planner_config(config):
+    """``config`` with PLANNER_CONTROL's bounds where it has the defaults."""
+    from hrl_mujoco.envs.config import ScenarioConfig
+
+    default = ScenarioConfig()
+    return config.replace(**{k: v for k, v in PLANNER_CONTROL.items()
+                             if config.get(k) == default.get(k)})
+
+
+def flow_speed(cars, s0: float) -> float:
+    """The median speed [m/s] along the lane of the vehicles driving its way within
+    FLOW_RANGE of the ego now (0 without any)."""
+    if cars.s.shape[1] == 0:
+        return 0.0
+    near = cars.present[0] & cars.same_direction[0] & (np.abs(cars.s[0] - s0) < FLOW_RANGE)
+    return float(np.median(cars.along[0, near])) if near.any() else 0.0
+
+
+def target_speeds(env, goals: list[GoalTarget], s0: float, flow: float) -> list[float]:
+    """The proposals' target speeds [m/s], fastest first: SPEED_FRACTIONS of the cruise speed
+    (the start speed, at least CRUISE_MIN, raised to the traffic's flow speed and to what the
+    goal's window asks for) and the speed that reaches the goal's stretch in the middle of its
+    window."""
+    cruise = max(env.scenario.start.speed, CRUISE_MIN, flow)
+    needed = [_needed_speed(g, s0) for g in goals]
+    limit = min(max([cruise, *needed]), MAX_SPEED)
+    speeds = {round(f * limit, 3) for f in SPEED_FRACTIONS}
+    speeds.update(round(min(v, MAX_SPEED), 3) for v in needed if v > 0.0)
+    return sorted(speeds, reverse=True)
+
+
+def _needed_speed(g: GoalTarget, s0: float) -> float:
+    """The constant speed [m/s] that reaches the start of the goal's stretch in the middle of
+    its window from ``s0`` (0 without a position, once inside or past the window)."""
+    if g.s_range is None or g.window[1] <= 0.0:
+        return 0.0
+    middle = 0.5 * (max(g.window[0], 0.0) + g.window[1])
+    return max(g.s_range[0] - s0, 0.0) / max(middle, 1e-3)
 
 
 def proposals(env) -> list[Proposal]:
-    """Every admissible proposal, forecast and scored, in PROPOSAL_ORDER."""
+    """Every proposal, forecast and scored: the ego's lane first, then left, right; the
+    target speeds fastest first."""
     ego = env.physics.ego()
     net = env.scenario.network
     here = net.lane_changes_to_goal(env.lanelet)
@@ -116,9 +189,9 @@ def proposals(env) -> list[Proposal]:
     ctl = env.config.control
     bounds = (ctl.max_accel, ctl.max_decel)
     speed_ref = float(env.tracker.speed_ref.value)
-    lanes = {}
+    now = env.time_step()
     out = []
-    for option, choice in PROPOSAL_ORDER:
+    for option in range(3):
         if option == 0:
             k, lane = env.lanelet, env.lane
         else:
@@ -126,21 +199,17 @@ def proposals(env) -> list[Proposal]:
             if k is None or k not in net.lanelets or net.lane_changes_to_goal(k) > here:
                 continue
             lane = net.lane_polyline(k)
-        if k not in lanes:
-            lanes[k] = (lane, in_lane_frame(traffic, lane, times))
-        lane, cars = lanes[k]
+        cars = in_lane_frame(traffic, lane, times)
         s0, d0 = lane.project(ego.x, ego.y)
-        if option == 0:
-            target = min(max(ego.speed + FOLLOW_CHOICES[choice], 0.0), MAX_SPEED)
-            committed, length = 1.0, 0.0
-        else:
-            seconds, least = CHANGE_CHOICES[choice]
-            target = min(max(speed_ref, 0.0), MAX_SPEED)
-            length = max(least, seconds * max(ego.speed, 1.0))
-            committed = seconds
-        motion = drive_proposal(lane, cars, times, s0, d0, speed_ref, target, committed,
-                                length, half, bounds)
-        out.append(Proposal(option, choice, k, motion))
+        goals = goal_targets(env, lane, now)
+        blend = (max(CHANGE_MIN, CHANGE_TIME * max(ego.speed, 1.0)) if option
+                 else max(FOLLOW_MIN, FOLLOW_BLEND_TIME * ego.speed))
+        speeds = target_speeds(env, goals, s0, flow_speed(cars, s0))
+        for target in speeds:
+            motion = forecast(lane, cars, times, s0, d0, speed_ref, target, 0.0, blend,
+                              half, bounds)
+            out.append(Proposal(option, k, target, 0.0, blend, motion, lane, goals,
+                                speeds[0]))
     _score(env, out, traffic, times, half)
     return out
 
@@ -149,44 +218,40 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
            half: tuple[float, float]) -> None:
     sc = env.scenario
     net = sc.network
-    cruise = max(sc.start.speed, CRUISE_MIN)
     progress = [float(p.motion.s[-1] - p.motion.s[0]) for p in scored]
     best_progress = max(progress)
     changes = [net.lane_changes_to_goal(p.lanelet) for p in scored]
     fewest = min(changes)
-    now = env.time_step()
-    lanes = [env.lane if p.lanelet == env.lanelet else net.lane_polyline(p.lanelet)
-             for p in scored]
-    goals = [goal_targets(env, lane, now) for lane in lanes]
+    # The lane of the step being driven (mid-change, the target lane): keeping it is free.
+    driving = env.plan.lanelet if getattr(env, "plan", None) is not None else env.lanelet
     # A goal state is met when all of its intervals hold: each proposal's misses are those of
     # its best state (the least time miss, then the least speed miss).
     misses = [min((window_miss(p.motion.s, p.motion.speed, times, g),
-                   speed_miss(p.motion.s, p.motion.speed, g, ACTION_ACCEL)) for g in gs)
-              for p, gs in zip(scored, goals, strict=True)]
+                   speed_miss(p.motion.s, p.motion.speed, g, IDM_ACCEL)) for g in p.goals)
+              for p in scored]
     least_time_miss = min(m[0] for m in misses)
-    for p, made, left, lane, gs, (time_miss, v_miss) in zip(
-            scored, progress, changes, lanes, goals, misses, strict=True):
+    for p, made, left, (time_miss, v_miss) in zip(scored, progress, changes, misses,
+                                                  strict=True):
         m = p.motion
-        # A goal window that asks for more than the cruise speed raises the speed limit.
-        needed = max((_needed_speed(m, g) for g in gs), default=0.0)
-        limit = max(cruise, needed)
         terms = {
             "progress": 1.0 if best_progress < PROGRESS_DISTANCE_M
             else max(made, 0.0) / best_progress,
             "ttc": 1.0 if m.min_ttc >= TTC_BOUND_S else 0.0,
             "stop": 1.0 if m.stops_behind else 0.0,
-            "speed_limit": max(0.0, 1.0 - max(float(m.speed.max()) - limit, 0.0) / MAX_OVERSPEED),
-            "comfort": _comfort(lane, m),
+            "speed_limit": max(0.0, 1.0 - max(float(m.speed.max()) - p.limit, 0.0)
+                               / MAX_OVERSPEED),
+            "comfort": _comfort(p.lane, m),
             "route": 1.0 if left <= fewest else 0.0,
-            "keep_lane": 1.0 if p.option == 0 else 0.0,
+            "keep_lane": 1.0 if p.lanelet == driving else 0.0,
             "goal_time": 1.0 / (1.0 + (time_miss - least_time_miss) / GOAL_MISS_SCALE),
             "goal_speed": 1.0 / (1.0 + v_miss / GOAL_SPEED_SCALE),
         }
         multiplier = 1.0
-        contact = first_contact(m, traffic, half)
+        m, cut = _until_goal(m, traffic, times, p.goals)
+        contact = first_contact(m, cut, half)
         p.contact_time = math.inf if contact is None else float(times[contact[0]])
         if contact is not None:
-            multiplier *= (STRUCK_MULTIPLIER if rear_struck(m, traffic, contact, half[0])
+            multiplier *= (STRUCK_MULTIPLIER if rear_struck(m, cut, contact, half[0])
                            else AT_FAULT_MULTIPLIER)
         if _leaves_road(sc.road, m, half):
             multiplier *= OFF_ROAD_MULTIPLIER
@@ -195,19 +260,27 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
         p.score = multiplier * mean
 
 
-def _needed_speed(m: Motion, g) -> float:
-    """The constant speed [m/s] that reaches the start of the goal's stretch at its window's
-    end from the forecast's start (0 without a position or once inside)."""
-    if g.s_range is None or g.window[1] <= 0.0:
-        return 0.0
-    return max(g.s_range[0] - float(m.s[0]), 0.0) / g.window[1]
-
-
 def _comfort(lane, m: Motion) -> float:
     """1 when the forecast's lateral acceleration v^2 kappa stays within nuPlan's bound."""
     kappa = np.interp(m.s, lane.s, lane.kappa)
     lateral = float(np.max(np.abs(m.speed ** 2 * kappa)))
     return 1.0 if lateral <= COMFORT_BOUNDS["lat_acceleration"][1] else 0.0
+
+
+def _until_goal(m: Motion, traffic: Traffic, times: np.ndarray, goals: list[GoalTarget]
+                ) -> tuple[Motion, Traffic]:
+    """The forecast and the traffic up to the first sample inside a goal state (all of them
+    where none is reached): the episode ends there."""
+    reached = [k for g in goals if (k := reached_at(m.s, m.speed, times, g)) is not None]
+    if not reached:
+        return m, traffic
+    n = min(reached) + 1
+    return (dataclasses.replace(m, **{f: getattr(m, f)[:n] for f in MOTION_ARRAYS}),
+            Traffic(*(getattr(traffic, f)[:n] for f in ("x", "y", "yaw", "present")),
+                    traffic.length, traffic.width))
+
+
+MOTION_ARRAYS = ("s", "d", "speed", "x", "y", "yaw")
 
 
 def _leaves_road(road, m: Motion, half: tuple[float, float]) -> bool:

@@ -124,3 +124,19 @@ def speed_miss(s: np.ndarray, speed: np.ndarray, target: GoalTarget, accel: floa
     if fastest < lo:
         return lo - fastest
     return 0.0
+
+
+def reached_at(s: np.ndarray, speed: np.ndarray, times: np.ndarray, target: GoalTarget
+               ) -> int | None:
+    """The first sample of the forecast inside the goal state (its stretch, on the lane
+    itself, within its time window and its velocity interval), or None: the episode ends
+    there, so what the forecast does after it does not count."""
+    inside = (times >= target.window[0] - 1e-9) & (times <= target.window[1] + 1e-9)
+    if target.s_range is not None:
+        if target.offside > 0.0:
+            return None
+        inside &= (s >= target.s_range[0]) & (s <= target.s_range[1])
+    if target.speed is not None:
+        inside &= (speed >= target.speed[0]) & (speed <= target.speed[1])
+    hits = np.flatnonzero(inside)
+    return int(hits[0]) if len(hits) else None

@@ -74,9 +74,9 @@ def _scenario_policy(a: Any) -> tuple[str, Any, ScenarioConfig]:
     """On scenario files: the CommonRoad rule (policy None), or the greedy policy of the run
     in --checkpoint (trained on scenario files), with the scenario fields it runs with."""
     if getattr(a, "method", None) == PLANNER:
-        from hrl_mujoco.agent.commonroad_planner import PdmPlanner
+        from hrl_mujoco.agent.commonroad_planner import PdmPlanner, planner_config
 
-        return PLANNER, PdmPlanner(), file_config(a)
+        return PLANNER, PdmPlanner(), planner_config(file_config(a))
     if not a.checkpoint:
         return "commonroad-rule", None, file_config(a)
     from hrl_mujoco.agent.policies import load_policy

@@ -193,9 +193,9 @@ def _policy_and_config(spec: UnitSpec, config):
     (agent/policies.py load_policy), loaded once per worker, model and traffic mode."""
     if spec.checkpoint is None:
         if spec.method == PLANNER_METHOD:
-            from hrl_mujoco.agent.commonroad_planner import PdmPlanner
+            from hrl_mujoco.agent.commonroad_planner import PdmPlanner, planner_config
 
-            return PdmPlanner(), config
+            return PdmPlanner(), planner_config(config)
         return None, config
     key = (spec.checkpoint, spec.model, spec.traffic)
     if key not in _runs:

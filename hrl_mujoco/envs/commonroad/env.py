@@ -279,6 +279,7 @@ class CommonRoadEnv(EpisodeEndings, EpisodeRecord, LanePlanning, Neighbours, Obs
         self._done = False
         self._last_accel = 0.0
         self.decision = (0, 1)
+        self.plan: PlannedStep | None = None  # the step being driven
         self._frames = []
         if self.render_mode == "rgb_array_list":
             self._frames.append(self._frame())
@@ -300,6 +301,7 @@ class CommonRoadEnv(EpisodeEndings, EpisodeRecord, LanePlanning, Neighbours, Obs
             raise RuntimeError("drive() after the episode ended: call reset()")
         phys, cfg = self.physics, self.config
         ego = phys.ego()
+        self.plan = plan
         mpc = self._mpc is not None
         self.tracker.set_target(FrenetPath(plan.path, plan.lane.s, plan.lane.kappa) if mpc
                                 else plan.path, plan.target_speed)
