@@ -49,7 +49,8 @@ CONDITION_FIELDS = ("tyre_friction", "ego_mass_scale", "actuator_delay", "obs_dr
 
 # Scenario fields (flat names) that only CommonRoad scenario files use: the lane-change env
 # refuses them away from their defaults rather than ignore them.
-COMMONROAD_ONLY_FIELDS = ("start_offset_max", "start_speed_spread")
+COMMONROAD_ONLY_FIELDS = ("start_offset_max", "start_speed_spread", "start_along_max",
+                          "start_heading_max", "start_time_offset_max", "reactive_idm_spread")
 
 TRAFFIC_MODELS = ("script", "idm")
 DYNAMICS = ("mujoco", "single_track", "kinematic")
@@ -263,6 +264,20 @@ class TaskConfig:
     #     car inside a 3.5 m lane's road
     start_speed_spread: float = setting(0.0, "m/s", 0.0, 5.0)  # CommonRoad files only: > 0
     #     adds a uniform draw in +-this to the start speed (never below 0)
+    start_along_max: float = setting(0.0, "m", 0.0, 5.0)  # CommonRoad files only: > 0 moves
+    #     the ego's start along its heading by a uniform draw in +-this (the start
+    #     perturbation: hrl_mujoco/envs/commonroad/start.py). Our bound: 5 m, a car length
+    start_heading_max: float = setting(0.0, "rad", 0.0, 0.2)  # CommonRoad files only: > 0
+    #     adds a uniform draw in +-this to the start heading. Our bound: 0.2 rad, at which a
+    #     car drifts 0.6 m sideways in 3 m of driving, a lane change's start
+    start_time_offset_max: int = setting(0, "steps", 0, 50, integer=True)  # CommonRoad
+    #     files only: > 0 starts the ego k file time steps later (the traffic k steps on),
+    #     k uniform in 0 .. this, at most the goal window's width (start.py
+    #     time_offset_limit). Our bound: 50 steps, 5 s at the usual 0.1 s
+    reactive_idm_spread: float = setting(0.0, "1", 0.0, 0.5)  # CommonRoad files with
+    #     traffic = 'reactive' only: > 0 draws each vehicle's IDM s0, T, a and b per episode,
+    #     each times a uniform factor in 1 +- this about docs/reactive-traffic.md's (nuPlan's)
+    #     values. Our bound: at 0.5, T 0.75-2.25 s, s0 0.5-1.5 m, a 0.5-1.5, b 1-3 m/s^2
     traffic: str = setting("replay", "", choices=("replay", "reactive"))  # CommonRoad files
     #     only: the recorded vehicles replay their trajectories, or react to the ego
 

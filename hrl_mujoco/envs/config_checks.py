@@ -155,6 +155,9 @@ def check_scenario(cfg: Any, sections: dict[str, type],
         raise ValueError("scenario field 'speed_limit' cannot change with control='direct': the "
                          "direct-control primitives are set for the paper's speeds (use "
                          "control='pid')")
+    if cfg.task.reactive_idm_spread > 0.0 and cfg.task.traffic != "reactive":
+        raise ValueError("scenario field 'reactive_idm_spread' draws the reactive vehicles' "
+                         "IDM parameters: it needs traffic = 'reactive' (or leave it at 0)")
     if traffic.spacing_min > traffic.spacing_max:
         raise ValueError("scenario field 'traffic_spacing_min' must be <= 'traffic_spacing_max'")
     if traffic.target_lane_cars > 2 and traffic.spacing_max < 4.5:

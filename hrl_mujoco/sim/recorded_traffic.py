@@ -88,13 +88,43 @@ class IDMParams:
                 raise ValueError(f"IDMParams.{name} must be a positive number, got {value}")
 
 
-def idm_acceleration(p: IDMParams, v: np.ndarray, v0: np.ndarray, gap: np.ndarray,
+@dataclass(frozen=True)
+class IDMDrivers:
+    """IDM parameters per vehicle (arrays over a ReactiveTraffic's paths, in their order): s0,
+    T, a and b each the vehicle's own, the exponent and the least desired speed shared (an
+    episode's drivers: ReactiveTraffic.set_drivers)."""
+
+    min_gap: np.ndarray  # m
+    headway_time: np.ndarray  # s
+    accel_max: np.ndarray  # m/s^2
+    decel_max: np.ndarray  # m/s^2
+    exponent: float
+    min_desired_speed: float  # m/s
+
+    @classmethod
+    def scaled(cls, base: IDMParams, factors: np.ndarray) -> IDMDrivers:
+        """``base``'s s0, T, a and b times ``factors`` (paths x 4, each > 0, in that order)."""
+        factors = np.asarray(factors, dtype=float)
+        if factors.ndim != 2 or factors.shape[1] != 4 or not (factors > 0.0).all():
+            raise ValueError("IDM driver factors must be a (paths, 4) array of positive numbers")
+        return cls(base.min_gap * factors[:, 0], base.headway_time * factors[:, 1],
+                   base.accel_max * factors[:, 2], base.decel_max * factors[:, 3],
+                   base.exponent, base.min_desired_speed)
+
+    def of(self, paths: np.ndarray) -> IDMDrivers:
+        """The drivers of ``paths`` (indices), in that order."""
+        return IDMDrivers(self.min_gap[paths], self.headway_time[paths], self.accel_max[paths],
+                          self.decel_max[paths], self.exponent, self.min_desired_speed)
+
+
+def idm_acceleration(p: IDMParams | IDMDrivers, v: np.ndarray, v0: np.ndarray, gap: np.ndarray,
                      v_lead: np.ndarray) -> np.ndarray:
-    """IDM's acceleration [m/s^2] at speed ``v`` towards desired speed ``v0`` behind a leader
+    """IDM's acceleration [m/s^2] (``p``: one driver's parameters, or each vehicle's) at
+    speed ``v`` towards desired speed ``v0`` behind a leader
     ``gap`` m ahead (bumper to bumper; inf for none) at ``v_lead`` [m/s], clipped to
     [-decel_max, accel_max] as nuPlan does. The desired gap's dynamic part is floored at 0
     (Treiber's form): a leader pulling away never makes the vehicle brake."""
-    dynamic = v * p.headway_time + v * (v - v_lead) / (2.0 * math.sqrt(p.accel_max * p.decel_max))
+    dynamic = v * p.headway_time + v * (v - v_lead) / (2.0 * np.sqrt(p.accel_max * p.decel_max))
     desired_gap = p.min_gap + np.maximum(dynamic, 0.0)
     # nuPlan's clamp: a gap under s0 counts as s0 (no division by zero, full braking).
     gap = np.maximum(gap, p.min_gap)
@@ -275,11 +305,13 @@ class ReactiveTraffic:
     """The recording, except where the ego holds a vehicle back: then that vehicle (and any
     vehicle it holds back in turn) drives its recorded path with IDM until it is back on its
     recorded schedule. Rows are written ``advance`` by ``advance``; ``reset`` restores the
-    recording for a new episode."""
+    recording for a new episode (and ``idm`` for every driver; ``set_drivers`` gives each
+    vehicle its own for the episode)."""
 
     def __init__(self, obstacles: Sequence[RecordedTrack], physics_dt: float, steps: int,
                  idm: IDMParams = IDMParams()):
         self.idm = idm
+        self._drivers: IDMDrivers | None = None  # the episode's, where drawn (set_drivers)
         self._dt = physics_dt
         self._steps = steps
         self._base = replay_rows(obstacles, physics_dt, steps)
@@ -334,7 +366,21 @@ class ReactiveTraffic:
         self._held[:] = False
         self._object_unrecorded[:-1] = False
         self._valid = 0
+        self._drivers = None
         return self._rows
+
+    @property
+    def path_count(self) -> int:
+        """The vehicles that may leave their recording (each with a path to drive)."""
+        return len(self._mov)
+
+    def set_drivers(self, drivers: IDMDrivers | None) -> None:
+        """This episode's IDM parameters per vehicle (over ``path_count`` paths), after
+        ``reset`` (which returns to ``idm`` for every vehicle); None: ``idm`` for all."""
+        if drivers is not None and drivers.min_gap.shape != (self.path_count,):
+            raise ValueError(f"IDM drivers for {drivers.min_gap.shape} paths; this traffic "
+                             f"has {self.path_count}")
+        self._drivers = drivers
 
     def speeds(self) -> np.ndarray:
         return self._speeds
@@ -440,6 +486,8 @@ class ReactiveTraffic:
         """IDM over rows k+1 .. end for the vehicles of ``paths`` that leave, or are off,
         their recording; the others keep the recording's rows."""
         p, dt, mov = self.idm, self._dt, self._mov
+        if self._drivers is not None:
+            p = self._drivers.of(paths)
         s_all, v_all = self._progress_now(k)
         s, v = s_all[paths], v_all[paths]
         gap, v_lead, unrecorded = self._leaders(k, paths, s, ego)

@@ -72,6 +72,7 @@ from hrl_mujoco.envs.commonroad.reader import (
 )
 from hrl_mujoco.envs.commonroad.records import DrivenState, EpisodeRecord, TrackingFigures
 from hrl_mujoco.envs.commonroad.replay import ReplayTraffic, make_traffic, traffic_ego
+from hrl_mujoco.envs.commonroad.start import place_ego
 from hrl_mujoco.envs.commonroad.traffic import LaneTraffic
 from hrl_mujoco.envs.config import ScenarioConfig
 from hrl_mujoco.envs.control import MPCControl, gains_file, gains_path
@@ -83,7 +84,6 @@ from hrl_mujoco.sim.road_network import NetworkPhysics, NetworkSceneSpec, Obstac
 
 __all__ = ["OBS_SIZE", "CommonRoadEnv", "DrivenState", "smooth_heading"]
 
-START_DRAWS = 20  # tries of a perturbed start before the file's own start is taken
 # The MPC's steering bias estimate (CommonRoadEnv._estimate_steer_bias).
 STEER_BIAS_TIME, STEER_BIAS_SPEED, STEER_BIAS_MAX = 0.5, 2.0, 0.1  # s, m/s, rad
 # The MPC's steering band about the path's own steering (FrenetPath.lateral_accel_max):
@@ -214,27 +214,10 @@ class CommonRoadEnv(EpisodeEndings, EpisodeRecord, LanePlanning, Neighbours, Obs
 
     def _place_ego(self, phys: NetworkPhysics | NetworkReducedPhysics,
                    sc: CommonRoadScenario) -> float:
-        """The ego at the planning problem's initial state, moved by the task's start
-        perturbation where it is on (``start_offset_max``, ``start_speed_spread``): sideways
-        across its heading and in speed by uniform draws of the episode's seed, drawn again
-        (up to START_DRAWS times) while the car would stand off the road or touch a recorded
-        vehicle, and the file's own start if no draw fits. Its start speed [m/s]."""
-        st, task = sc.start, self.config.task
-        replay = self.traffic.reset()
-        offset_max, spread = task.start_offset_max, task.start_speed_spread
-        if offset_max > 0.0 or spread > 0.0:
-            nx, ny = -math.sin(st.yaw), math.cos(st.yaw)  # left of the heading
-            for _ in range(START_DRAWS):
-                d = float(self.np_random.uniform(-offset_max, offset_max))
-                speed = max(st.speed + float(self.np_random.uniform(-spread, spread)), 0.0)
-                x, y = st.x + d * nx, st.y + d * ny
-                phys.reset(x, y, st.yaw, speed, st.yaw_rate, replay)
-                corners = self._corners(phys.ego())
-                if (shapely.contains_xy(sc.road, corners[:, 0], corners[:, 1]).all()
-                        and phys.ego_obstacle_contact() is None):
-                    return speed
-        phys.reset(st.x, st.y, st.yaw, st.speed, st.yaw_rate, replay)
-        return st.speed
+        """The ego at the planning problem's initial state, moved by the task's seeded start
+        perturbation where it is on (start.py's place_ego, which also delays the start and
+        draws the reactive drivers where the task says so). Its start speed [m/s]."""
+        return place_ego(self, phys, sc).speed
 
     # --- gymnasium API ----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
