@@ -8,7 +8,8 @@ observation (``OBS_SIZE`` values), scaled by ``OBS_SCALE``. The warm-start episo
 CommonRoad rule (hrl_mujoco/agent/commonroad_rule.py); ``--demo-margin`` /
 ``--pretrain-updates`` learn from them as DQfD does, as for the lane-change methods. Checkpoints, ``--resume`` and
 progress.csv are the lane-change training's; config.json and the checkpoint also hold
-``scenario_files`` and ``scenario_ids``, and a resume must name the same files.
+``scenario_files`` and ``scenario_ids`` (and ``split``, the split's record, for ``train
+--split PART``), and a resume must name the same files.
 
 Methods: the waypoint methods over PID tracking (hddqn-pid-lstm, hddqn-pid, ddqn-pid).
 hddqn drives direct-control primitives and hddqn-mpc-lstm an MPC, which the scenario-file env
@@ -79,8 +80,12 @@ class ScenarioTrainer(Trainer):
     """``Trainer`` in ``ScenarioTaskEnv`` on ``files`` (a file, a folder or a list)."""
 
     def __init__(self, a: TrainConfig, files: str | Path | list, scenario: ScenarioConfig |
-                 None = None, noise_std: float = 0.0):
+                 None = None, noise_std: float = 0.0, split: dict[str, Any] | None = None):
+        """``split``: the record of the split ``files`` are a part of
+        (hrl_mujoco/envs/commonroad/split.py Split.record), kept in config.json and the
+        checkpoint."""
         config = scenario or ScenarioConfig()
+        self.split = split
         if a.method in METHODS:
             check_scenario_training(a, config.replace(**METHODS[a.method].env_overrides),
                                     noise_std)
@@ -105,8 +110,11 @@ class ScenarioTrainer(Trainer):
         return CommonRoadRulePolicy(self.env)
 
     def _recorded_extra(self) -> dict[str, Any]:
-        return {"scenario_files": [str(p) for p in self.env.files],
-                "scenario_ids": [sc.scenario_id for sc in self.env.scenarios]}
+        extra = {"scenario_files": [str(p) for p in self.env.files],
+                 "scenario_ids": [sc.scenario_id for sc in self.env.scenarios]}
+        if self.split is not None:
+            extra["split"] = self.split
+        return extra
 
     def _prepare_out(self) -> dict[str, Any] | None:
         ckpt = super()._prepare_out()
@@ -120,7 +128,8 @@ class ScenarioTrainer(Trainer):
 
 
 def train_scenarios(a: TrainConfig, files: str | Path | list,
-                    scenario: ScenarioConfig | None = None, noise_std: float = 0.0
-                    ) -> dict[str, Any]:
-    """Algorithm 1 on scenario files (``train`` for them); returns the summary."""
-    return ScenarioTrainer(a, files, scenario, noise_std).run()
+                    scenario: ScenarioConfig | None = None, noise_std: float = 0.0,
+                    split: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Algorithm 1 on scenario files (``train`` for them; ``split``: the record of the split
+    they are a part of); returns the summary."""
+    return ScenarioTrainer(a, files, scenario, noise_std, split).run()

@@ -14,6 +14,7 @@ from hrl_mujoco.base.provenance import provenance
 from hrl_mujoco.cli.arguments import NoiseArgs, ScenarioArgs
 from hrl_mujoco.cli.common import check_positive, print_json, scenario_config
 from hrl_mujoco.cli.scenario_files import file_config, is_scenario_file, scenario_paths
+from hrl_mujoco.cli.scenario_split import SplitArgs, split_scenario
 from hrl_mujoco.envs.config import ScenarioConfig
 from hrl_mujoco.studies.summaries import evaluate_line, scenario_summary_line, summary_line
 
@@ -21,7 +22,7 @@ PLANNER = "pdm-planner"  # hrl_mujoco/agent/commonroad_planner.py's METHOD
 
 
 @dataclasses.dataclass
-class EvaluateArgs(ScenarioArgs, NoiseArgs):
+class EvaluateArgs(ScenarioArgs, NoiseArgs, SplitArgs):
     """Evaluate a policy over seeded episodes and print the Table I metrics."""
 
     method: Literal["slot-pid", "slot-direct", "slot-mpc", "pdm-planner"] = arg(
@@ -93,6 +94,7 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
     check_positive("episodes", a.episodes)
     check_positive("num_envs", a.num_envs)
     check_writable(_json_file(a.json))
+    paths, split = split_scenario(a)  # UserError for --split without a folder
     if is_scenario_file(a.scenario):
         if a.policy or a.method not in ("slot-pid", PLANNER) or a.noise_level() or (
                 a.method == PLANNER and a.checkpoint):
@@ -111,9 +113,11 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
                 raise UserError(f"--solutions {folder}: not a folder")
             check_writable(folder / "solution.xml" if folder.is_dir() else folder)
         label, policy, config = _scenario_policy(a)
-        metrics = evaluate_scenarios(scenario_paths(a.scenario), a.episodes, a.seed,
+        metrics = evaluate_scenarios(paths, a.episodes, a.seed,
                                      config, progress=not a.quiet, policy=policy,
                                      label=label, solutions=a.solutions, strict=a.strict)
+        if split is not None:
+            metrics["split"] = split
         line = scenario_summary_line(metrics)
     else:
         if a.solutions is not None:

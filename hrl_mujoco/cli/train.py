@@ -1,15 +1,22 @@
 """``hrl-mujoco train``: train a (hierarchical) Double DQN agent on the lane change or on
-CommonRoad scenario files, and checkpoint it (its arguments: TrainArgs, in
-hrl_mujoco/cli/arguments.py beside the scenario flags it shares)."""
+CommonRoad scenario files, and checkpoint it (its arguments: arguments.py's TrainArgs, in
+hrl_mujoco/cli/arguments.py beside the scenario flags it shares, and the split's flags)."""
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 
 from hrl_mujoco.base.errors import UserError
-from hrl_mujoco.cli.arguments import TrainArgs
+from hrl_mujoco.cli import arguments
 from hrl_mujoco.cli.common import print_json
-from hrl_mujoco.cli.scenario_files import file_config, is_scenario_file, scenario_paths
+from hrl_mujoco.cli.scenario_files import file_config, is_scenario_file
+from hrl_mujoco.cli.scenario_split import SplitArgs, split_scenario
+
+
+@dataclasses.dataclass
+class TrainArgs(SplitArgs, arguments.TrainArgs):
+    """Train a (hierarchical) Double DQN agent (Algorithm 1) and checkpoint it."""
 
 
 def cmd_train(a: TrainArgs) -> int:
@@ -18,6 +25,7 @@ def cmd_train(a: TrainArgs) -> int:
     if a.noise_std is not None and not a.noise_std >= 0.0:
         raise UserError(f"--noise-std must be >= 0, got {a.noise_std!r}")
     files = is_scenario_file(a.scenario)
+    paths, split = split_scenario(a)  # UserError for --split without a folder
     config = file_config(a) if files else a.scenario_config()
     if not a.quiet:
         from hrl_mujoco.studies.pipeline import training_note
@@ -31,8 +39,8 @@ def cmd_train(a: TrainArgs) -> int:
         if files:
             from hrl_mujoco.agent.scenario_training import train_scenarios
 
-            summary = train_scenarios(a.train_config(), scenario_paths(a.scenario), config,
-                                      a.noise_level())
+            summary = train_scenarios(a.train_config(), paths, config, a.noise_level(),
+                                      split=split)
         else:
             from hrl_mujoco.envs.scenarios import parse_set
 
