@@ -285,8 +285,8 @@ def _fits(env: Any, phys: Any, sc: CommonRoadScenario, start: Start,
           shape: shapely.Geometry | None) -> bool:
     """Whether the ego placed in ``phys`` at ``start`` stands on the road, touches no
     vehicle and lies inside the file's position shape (where one is given)."""
-    corners = env._corners(phys.ego())
-    if shape is not None and not shapely.covers_xy(shape, start.x, start.y):
+    if shape is not None and not shapely.covers(shape, shapely.Point(start.x, start.y)):
         return False
+    corners = env._corners(phys.ego())
     return bool(shapely.contains_xy(sc.road, corners[:, 0], corners[:, 1]).all()
                 and phys.ego_obstacle_contact() is None)
