@@ -1,6 +1,7 @@
 """``hrl-mujoco train``: train a (hierarchical) Double DQN agent on the lane change or on
-CommonRoad scenario files, and checkpoint it (its arguments: arguments.py's TrainArgs, in
-hrl_mujoco/cli/arguments.py beside the scenario flags it shares, and the split's flags)."""
+CommonRoad scenario files, and checkpoint it (its arguments: TrainArgs, hrl_mujoco/cli/
+arguments.py's beside the scenario flags it shares, with the split's flags of
+hrl_mujoco/cli/scenario_split.py)."""
 
 from __future__ import annotations
 
@@ -8,14 +9,14 @@ import dataclasses
 import sys
 
 from hrl_mujoco.base.errors import UserError
-from hrl_mujoco.cli import arguments
+from hrl_mujoco.cli.arguments import TrainArgs as BaseTrainArgs
 from hrl_mujoco.cli.common import print_json
 from hrl_mujoco.cli.scenario_files import file_config, is_scenario_file
 from hrl_mujoco.cli.scenario_split import SplitArgs, split_scenario
 
 
 @dataclasses.dataclass
-class TrainArgs(SplitArgs, arguments.TrainArgs):
+class TrainArgs(SplitArgs, BaseTrainArgs):
     """Train a (hierarchical) Double DQN agent (Algorithm 1) and checkpoint it."""
 
 
