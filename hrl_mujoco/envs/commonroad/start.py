@@ -165,13 +165,18 @@ def time_offset_limit(sc: CommonRoadScenario, most: int) -> int:
 def delayed(sc: CommonRoadScenario, steps: int) -> CommonRoadScenario:
     """``sc`` with its planning problem ``steps`` file time steps later: the start's time
     step that much on and the recorded obstacles' times (from the start) that much earlier;
-    the road, the network, the goal and the episode's last time step are ``sc``'s own."""
+    the road, the network, the goal and the episode's last time step are ``sc``'s own, and so
+    are the caches the env's parts have kept on it so far (the lanes' polygons, the goal's
+    stretches of lane: geometry, the same at any time)."""
     shift = steps * sc.dt
     obstacles = [o if o.static else dataclasses.replace(o, times=o.times - shift)
                  for o in sc.obstacles]
-    return dataclasses.replace(sc, start=dataclasses.replace(sc.start,
-                                                             time_step=sc.start.time_step + steps),
-                               obstacles=obstacles)
+    out = dataclasses.replace(sc, start=dataclasses.replace(sc.start,
+                                                            time_step=sc.start.time_step + steps),
+                              obstacles=obstacles)
+    fields = {f.name for f in dataclasses.fields(sc)}
+    out.__dict__.update({k: v for k, v in sc.__dict__.items() if k not in fields})
+    return out
 
 
 def _bounds(half: float, room: tuple[float, float] | None) -> tuple[float, float]:
