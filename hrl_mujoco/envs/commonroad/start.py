@@ -27,9 +27,8 @@ shape is drawn again (all but the time offset), up to START_DRAWS tries; then th
 the file's own start, without a time offset.
 
 The order of the draws (one seed gives one episode): the time offset (when on and the file's
-limit is above 0); then per try
-the across offset and the speed (both when either is on), the along offset (when on), the
-heading (when on); then the drivers (when on). With only ``start_offset_max`` and
+limit is above 0); then per try the across offset and the speed (both when either is on), the
+along offset (when on), the heading (when on); then the drivers (when on). With only ``start_offset_max`` and
 ``start_speed_spread`` on, the draws are the ones those two fields always made.
 """
 
