@@ -328,7 +328,8 @@ class CommonRoadEnv(EpisodeEndings, EpisodeRecord, LanePlanning, Neighbours, Obs
                 break
             s, d = plan.lane.project(ego.x, ego.y)
             self._tracking.add(d, d - plan.path.y_at(s), follow)
-            if s >= plan.end_s or phys.time - t_start >= plan.time_bound:
+            if (s >= plan.end_s or phys.time - t_start >= plan.time_bound
+                    or phys.time >= self.scenario.time_limit - 1e-9):  # the horizon ends a step
                 break
         if termination is None and phys.time >= self.scenario.time_limit - 1e-9:
             termination = "timeout"
