@@ -40,6 +40,7 @@ from hrl_mujoco.agent.planner_goal import (
 )
 from hrl_mujoco.agent.planner_speed import IDM_ACCEL, FollowLaw
 from hrl_mujoco.agent.planner_traffic import Traffic, in_lane_frame, recorded_traffic
+from hrl_mujoco.controllers.tracking import LanePath
 from hrl_mujoco.envs.commonroad.lanes import Polyline
 from hrl_mujoco.envs.commonroad.planning import (
     CHANGE_CHOICES,
@@ -80,6 +81,10 @@ PROGRESS_DISTANCE_M = 2.0  # below this best progress every proposal's progress 
 GOAL_MISS_SCALE = 5.0  # m: a window missed by this much more than the best proposal's: 1/2
 GOAL_SPEED_SCALE = 2.0  # m/s: a velocity interval missed by this much scores 1/2
 CRUISE_MIN = 10.0  # m/s: the cruise speed is the start speed, at least this
+# The forecast's footprint grown by this (along, across) [m] in the contact test: the tracked
+# car is not the forecast's point model (the PID pair's lateral error peaks at a few dm in a
+# lane change, and its heading then turns the corners out).
+CONTACT_MARGIN = (0.5, 0.3)
 FLOW_RANGE = 60.0  # m: the same-direction vehicles this near set the traffic's flow speed
 # The tracker's speed-reference bounds the planner drives with, where the config leaves them
 # at their defaults (1.5 and 3 m/s^2, the lane-change task's comfort bounds): real traffic
@@ -92,8 +97,7 @@ class Proposal:
     option: int  # 0 the ego's lane, 1 the lane to the left, 2 to the right
     lanelet: int
     target: float  # m/s
-    offset: float  # m, the target offset from the lane's centre
-    blend: float  # m, over which the offset is reached
+    path: LanePath  # the offset from the lane's centre line along it
     motion: Motion
     lane: Polyline
     goals: list[GoalTarget]
@@ -127,7 +131,7 @@ def pdm_planner(env) -> PlannedStep:
     speed = env.physics.ego().speed
     env.decision = (top.option, 0 if top.target > speed + 0.5 else
                     2 if top.target < speed - 0.5 else 1)
-    return env.plan_step(top.lanelet, top.target, REPLAN_PERIOD, top.blend, top.offset, law)
+    return env.plan_step(top.lanelet, top.target, REPLAN_PERIOD, top.path, law)
 
 
 def best(scored: list[Proposal]) -> Proposal:
@@ -202,16 +206,28 @@ def proposals(env) -> list[Proposal]:
         cars = in_lane_frame(traffic, lane, times)
         s0, d0 = lane.project(ego.x, ego.y)
         goals = goal_targets(env, lane, now)
-        blend = (max(CHANGE_MIN, CHANGE_TIME * max(ego.speed, 1.0)) if option
-                 else max(FOLLOW_MIN, FOLLOW_BLEND_TIME * ego.speed))
+        path = _path(env, option, k, s0, d0)
         speeds = target_speeds(env, goals, s0, flow_speed(cars, s0))
         for target in speeds:
-            motion = forecast(lane, cars, times, s0, d0, speed_ref, target, 0.0, blend,
-                              half, bounds)
-            out.append(Proposal(option, k, target, 0.0, blend, motion, lane, goals,
-                                speeds[0]))
+            motion = forecast(lane, cars, times, s0, d0, speed_ref, target, path, half, bounds)
+            out.append(Proposal(option, k, target, path, motion, lane, goals, speeds[0]))
     _score(env, out, traffic, times, half)
     return out
+
+
+def _path(env, option: int, lanelet: int, s0: float, d0: float) -> LanePath:
+    """The path of a proposal on ``lanelet``'s lane: the one being driven where it goes on
+    (a lane change or a return to the centre keeps its shape through the decisions), else a
+    new one from the ego's offset to the centre line, over a lane change's length or, in
+    lane following, FOLLOW_BLEND_TIME at the ego's speed."""
+    plan = getattr(env, "plan", None)
+    if (plan is not None and plan.lanelet == lanelet and plan.path.x_end > s0
+            and plan.path.x_start <= s0 and plan.lane.lanelet == lanelet):
+        return plan.path
+    speed = env.physics.ego().speed
+    blend = (max(CHANGE_MIN, CHANGE_TIME * max(speed, 1.0)) if option
+             else max(FOLLOW_MIN, FOLLOW_BLEND_TIME * speed))
+    return LanePath(s0, d0, s0 + blend, 0.0)
 
 
 def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
@@ -248,7 +264,7 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
         }
         multiplier = 1.0
         m, cut = _until_goal(m, traffic, times, p.goals)
-        contact = first_contact(m, cut, half)
+        contact = first_contact(m, cut, (half[0] + CONTACT_MARGIN[0], half[1] + CONTACT_MARGIN[1]))
         p.contact_time = math.inf if contact is None else float(times[contact[0]])
         if contact is not None:
             multiplier *= (STRUCK_MULTIPLIER if rear_struck(m, cut, contact, half[0])

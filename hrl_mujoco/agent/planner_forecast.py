@@ -4,8 +4,8 @@ on a kinematic point model along its lane, against the recorded vehicles (planne
 The ego's speed follows the planner's car-following law (planner_speed.py: IDM towards the
 proposal's target speed behind the forecast leader, capped by the lane's bends, within the
 tracker's acceleration bounds), the same law the env's tracker is given once the proposal is
-chosen. Its offset from the lane's centre line blends from where it is to the proposal's
-offset over the proposal's blend length with the quintic the tracked path uses (LanePath).
+chosen. Its offset from the lane's centre line is the proposal's path (the LanePath the
+tracker is given).
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ import numpy as np
 
 from hrl_mujoco.agent.planner_speed import IDM_DECEL, follow_accel
 from hrl_mujoco.agent.planner_traffic import LaneTraffic, Traffic, leader
-from hrl_mujoco.controllers.tracking import smoothstep5
+from hrl_mujoco.controllers.tracking import LanePath
 from hrl_mujoco.envs.commonroad.lanes import Polyline
-from hrl_mujoco.envs.commonroad.planning import FOLLOW_MIN, MAX_SPEED
+from hrl_mujoco.envs.commonroad.planning import MAX_SPEED
 
 HORIZON = 4.0  # s, the forecast's length (PDM-Closed's)
 FORECAST_DT = 0.2  # s, its step
@@ -47,13 +47,12 @@ class Motion:
 
 
 def forecast(lane: Polyline, cars: LaneTraffic, times: np.ndarray, s0: float, d0: float,
-             speed: float, target: float, offset: float, blend_length: float,
+             speed: float, target: float, path: LanePath,
              half_extents: tuple[float, float], accel_bounds: tuple[float, float]) -> Motion:
     """The ego's forecast on ``lane`` from (s0, d0) with the speed reference at ``speed``,
-    by the car-following law towards ``target`` [m/s], its offset blended to ``offset`` over
-    ``blend_length`` m (at least FOLLOW_MIN, as the env's plan_step)."""
+    by the car-following law towards ``target`` [m/s], its offset on ``path`` (the lane's
+    frame) after the first sample."""
     hx, hy = half_extents
-    span = max(blend_length, FOLLOW_MIN)
     n = len(times)
     s, d, v = np.zeros(n), np.zeros(n), np.zeros(n)
     s[0], d[0], v[0] = s0, d0, speed
@@ -65,7 +64,7 @@ def forecast(lane: Polyline, cars: LaneTraffic, times: np.ndarray, s0: float, d0
             a = follow_accel(lane, v[i - 1], target, s[i - 1], gap, lead_speed, accel_bounds)
             v[i] = min(max(v[i - 1] + a * dt, 0.0), MAX_SPEED)
             s[i] = s[i - 1] + 0.5 * (v[i - 1] + v[i]) * dt
-            d[i] = d0 + (offset - d0) * smoothstep5((s[i] - s0) / span)
+            d[i] = path.y_at(s[i])
             gap, lead_speed = leader(cars, i, s[i], d[i], hx, hy)
         closing = v[i] - lead_speed
         if gap is not None and closing > 1e-6:

@@ -21,9 +21,9 @@ class BenchmarkArgs:
                                      "comma-separated list", required=True)
     out: str | None = arg(None, "results folder; finished units are kept and skipped",
                           required=True)
-    method: Literal["commonroad-rule", "pdm-planner"] = arg(
-        "commonroad-rule", "the policy (without --checkpoint): the rule, or the planner of "
-                           "PDM-Closed's kind (docs/planner.md)")
+    method: str | None = arg(
+        None, "the policy (without --checkpoint): pdm-planner, the planner of PDM-Closed's "
+              "kind (docs/planner.md; the default), or commonroad-rule")
     checkpoint: str | None = arg(None, "a run trained on scenario files (hrl-mujoco train "
                                        "--scenario ... --out DIR) instead of the rule")
     dynamics: str = arg("mujoco,single_track,kinematic", "comma-separated vehicle models; "
@@ -68,6 +68,7 @@ def cmd_benchmark(a: BenchmarkArgs) -> int:
         check_folder,
         run_benchmark,
     )
+    from hrl_mujoco.studies.benchmark_unit import PLANNER_METHOD
 
     out = Path(a.out)  # type: ignore[arg-type]
     if out.exists() and not out.is_dir():
@@ -92,9 +93,11 @@ def cmd_benchmark(a: BenchmarkArgs) -> int:
     if a.vehicle != "default":
         fields["vehicle"] = a.vehicle
     config = ScenarioConfig.from_overrides(**fields)  # a bad field or value: one line, now
-    method = a.method
-    if a.checkpoint and method != METHOD:
-        raise UserError(f"--method {method} and --checkpoint: give one of them")
+    if a.method not in (None, PLANNER_METHOD, METHOD):
+        raise UserError(f"--method {a.method}: give {PLANNER_METHOD} (the default) or {METHOD}")
+    method = a.method or PLANNER_METHOD
+    if a.checkpoint and a.method:
+        raise UserError(f"--method {a.method} and --checkpoint: give one of them")
     if a.checkpoint:
         from hrl_mujoco.agent.policies import load_policy
 

@@ -18,16 +18,20 @@ from hrl_mujoco.cli.scenario_split import SplitArgs, split_scenario
 from hrl_mujoco.envs.config import ScenarioConfig
 from hrl_mujoco.studies.summaries import evaluate_line, scenario_summary_line, summary_line
 
-PLANNER = "pdm-planner"  # hrl_mujoco/agent/commonroad_planner.py's METHOD
+PLANNER = "pdm-planner"  # hrl_mujoco/agent/commonroad_planner.py's METHOD, the files' default
+RULE = "commonroad-rule"  # hrl_mujoco/agent/commonroad_rule.py, by name
+LANE_CHANGE_METHODS = ("slot-pid", "slot-direct", "slot-mpc")  # the first is the default
+FILE_METHODS = (PLANNER, RULE)
+METHOD_HELP = ("rule policy (without --checkpoint): on the lane change slot-pid (default), "
+               "slot-direct or slot-mpc; on --scenario files pdm-planner (default, "
+               "docs/planner.md) or commonroad-rule")
 
 
 @dataclasses.dataclass
 class EvaluateArgs(ScenarioArgs, NoiseArgs, SplitArgs):
     """Evaluate a policy over seeded episodes and print the Table I metrics."""
 
-    method: Literal["slot-pid", "slot-direct", "slot-mpc", "pdm-planner"] = arg(
-        "slot-pid", "rule policy to evaluate (without --checkpoint); pdm-planner: the planner "
-                    "for scenario files (docs/planner.md)")
+    method: str | None = arg(None, METHOD_HELP)
     checkpoint: str | None = arg(None, "a trained run folder (hrl-mujoco train --out DIR)")
     policy: str | None = arg(None, "an outside policy: module:callable (observation -> action, "
                                    "or an object with predict) or sb3:PATH.zip (Stable-Baselines3)")
@@ -49,8 +53,7 @@ class RenderArgs(ScenarioArgs, NoiseArgs):
     """Render rollout videos headless (MP4) with an episode plot (PNG) beside each."""
 
     out: str | None = arg(None, "output video, FILE.mp4", required=True)
-    method: Literal["slot-pid", "slot-direct", "slot-mpc"] = arg(
-        "slot-pid", "rule policy to render (without --checkpoint)")
+    method: str | None = arg(None, METHOD_HELP)
     checkpoint: str | None = arg(None, "a trained run folder (hrl-mujoco train --out DIR)")
     policy: str | None = arg(None, "an outside policy: module:callable (observation -> action, "
                                    "or an object with predict) or sb3:PATH.zip (Stable-Baselines3)")
@@ -71,15 +74,29 @@ def _json_file(path: str | None) -> str | None:
     return None if path in (None, "-") else path
 
 
+def method_of(a: Any) -> str:
+    """The --method asked for, or its default for the task (scenario files or the lane
+    change); an unknown one or one of the other task's: UserError."""
+    files = is_scenario_file(a.scenario)
+    allowed = FILE_METHODS if files else LANE_CHANGE_METHODS
+    if a.method is None:
+        return allowed[0]
+    if a.method not in allowed:
+        where = "--scenario files" if files else "the lane change (no --scenario FILE.xml)"
+        raise UserError(f"--method {a.method}: on {where} give one of {', '.join(allowed)}")
+    return a.method
+
+
 def _scenario_policy(a: Any) -> tuple[str, Any, ScenarioConfig]:
-    """On scenario files: the CommonRoad rule (policy None), or the greedy policy of the run
-    in --checkpoint (trained on scenario files), with the scenario fields it runs with."""
-    if getattr(a, "method", None) == PLANNER:
+    """On scenario files: the planner (the default), the CommonRoad rule (policy None), or the
+    greedy policy of the run in --checkpoint (trained on scenario files), with the scenario
+    fields it runs with."""
+    if not a.checkpoint and method_of(a) == PLANNER:
         from hrl_mujoco.agent.commonroad_planner import PdmPlanner, planner_config
 
         return PLANNER, PdmPlanner(), planner_config(file_config(a))
     if not a.checkpoint:
-        return "commonroad-rule", None, file_config(a)
+        return RULE, None, file_config(a)
     from hrl_mujoco.agent.policies import load_policy
     from hrl_mujoco.agent.scenario_training import check_checkpoint_observation
 
@@ -96,12 +113,12 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
     check_writable(_json_file(a.json))
     paths, split = split_scenario(a)  # UserError for --split without a folder
     if is_scenario_file(a.scenario):
-        if a.policy or a.method not in ("slot-pid", PLANNER) or a.noise_level() or (
-                a.method == PLANNER and a.checkpoint):
-            raise UserError("--scenario FILE.xml runs the CommonRoad rule, the planner with "
-                            f"--method {PLANNER}, or a run trained on scenario files with "
-                            "--checkpoint DIR: leave out --policy, the noise flags and any "
-                            "other --method")
+        method_of(a)
+        if a.policy or a.noise_level() or (a.method and a.checkpoint):
+            raise UserError("--scenario FILE.xml runs the planner (--method pdm-planner, the "
+                            "default), the CommonRoad rule (--method commonroad-rule) or a run "
+                            "trained on scenario files (--checkpoint DIR): give one of them "
+                            "and leave out --policy and the noise flags")
         if a.num_envs != 1:
             raise UserError("--scenario FILE.xml plays its episodes in one env: leave out "
                             "--num-envs")
@@ -122,10 +139,8 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
     else:
         if a.solutions is not None:
             raise UserError("--solutions needs --scenario FILE.xml (CommonRoad scenario files)")
-        if a.method == PLANNER:
-            raise UserError(f"--method {PLANNER} drives CommonRoad scenario files: give "
-                            "--scenario FILE.xml")
-        metrics = evaluate_policy(a.policy or a.checkpoint or a.method, a.episodes, a.seed,
+        method = method_of(a)
+        metrics = evaluate_policy(a.policy or a.checkpoint or method, a.episodes, a.seed,
                                   scenario_config(a), progress=not a.quiet, num_envs=a.num_envs)
         line = summary_line(metrics)
     metrics["provenance"] = provenance()
@@ -148,10 +163,12 @@ def cmd_render(a: RenderArgs) -> int:
     check_positive("episodes", a.episodes)
     check_writable(_json_file(a.json))
     if is_scenario_file(a.scenario):
-        if a.policy or a.compare or a.method != "slot-pid":
-            raise UserError("--scenario FILE.xml renders the CommonRoad rule, or a run "
-                            "trained on scenario files with --checkpoint DIR: leave out "
-                            "--method, --policy and --compare")
+        method_of(a)
+        if a.policy or a.compare or (a.method and a.checkpoint):
+            raise UserError("--scenario FILE.xml renders the planner (--method pdm-planner, "
+                            "the default), the CommonRoad rule (--method commonroad-rule) or a "
+                            "run trained on scenario files (--checkpoint DIR): give one of "
+                            "them and leave out --policy and --compare")
         from hrl_mujoco.studies.commonroad_study import render_scenarios
 
         _, policy, config = _scenario_policy(a)
@@ -160,7 +177,7 @@ def cmd_render(a: RenderArgs) -> int:
                                      seed=a.seed, episodes=a.episodes, policy=policy))
         return 0
     specs = ([s.strip() for s in a.compare.split(",")] if a.compare
-             else [a.policy or a.checkpoint or a.method])
+             else [a.policy or a.checkpoint or method_of(a)])
     if any(not s for s in specs):
         raise UserError(f"--compare has an empty entry: '{a.compare}'")
     summary = render_video(out, specs, scenario_config(a), camera=a.camera, width=a.width,

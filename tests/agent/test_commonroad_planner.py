@@ -13,14 +13,10 @@ import shapely
 from commonroad.common.util import Interval
 
 from hrl_mujoco.agent.commonroad_planner import PdmPlanner, best, pdm_planner, proposals
-from hrl_mujoco.agent.planner_forecast import (
-    Motion,
-    Traffic,
-    first_contact,
-    forecast_times,
-    recorded_traffic,
-)
+from hrl_mujoco.agent.planner_forecast import Motion, first_contact
 from hrl_mujoco.agent.planner_goal import GoalTarget, window_miss
+from hrl_mujoco.agent.planner_speed import allowed_speed
+from hrl_mujoco.agent.planner_traffic import Traffic
 from hrl_mujoco.envs.commonroad.env import CommonRoadEnv
 from hrl_mujoco.envs.config import ScenarioConfig
 from hrl_mujoco.studies.commonroad_study import run_episode
@@ -63,21 +59,25 @@ def _standing_car_ahead(env: CommonRoadEnv, gap: float) -> None:
     env._near_key = None  # the neighbours' cache of the replay's row
 
 
-@pytest.mark.parametrize("gap", [60.0, 70.0, 78.0])
-def test_a_forecast_collision_is_never_chosen_when_a_free_proposal_exists(gap):
+def test_a_standing_car_ahead_is_passed_or_stopped_for():
     env = _env(TUTORIAL)
     env.reset(seed=0)
-    _standing_car_ahead(env, gap)
+    _standing_car_ahead(env, 60.0)  # at 22 m/s: IDM's comfortable braking needs about 60 m
+    for _ in range(30):
+        _, _, terminated, truncated, _ = env.drive(pdm_planner(env))
+        if terminated or truncated:
+            break
+    assert env.termination in (None, "timeout", "goal")
+    assert env.termination == "goal" or env.physics.ego().speed < 0.5
+
+
+def test_when_every_proposal_collides_the_latest_contact_is_chosen():
+    env = _env(TUTORIAL)
+    env.reset(seed=0)
+    _standing_car_ahead(env, 8.0)  # 22 m/s: no braking within 6 m/s^2 stops in 8 m
     scored = proposals(env)
-    times = forecast_times()
-    traffic = recorded_traffic(env, env.physics.ego(), times)
-    half = env.physics.ego_half_extents
-    contact = {(p.option, p.choice): first_contact(p.motion, traffic, half) is not None
-               for p in scored}
-    assert any(contact.values()), "the constructed case must make some proposal collide"
-    assert not all(contact.values())
-    option, choice, _ = best(scored)
-    assert not contact[(option, choice)]
+    assert all(p.contact_time < math.inf and p.score == 0.0 for p in scored)
+    assert best(scored).contact_time == max(p.contact_time for p in scored)
 
 
 def test_a_goal_window_ahead_makes_it_slow_down_rather_than_arrive_early():
@@ -91,11 +91,30 @@ def test_a_goal_window_ahead_makes_it_slow_down_rather_than_arrive_early():
     env.reset(seed=0)
     env.physics.replay.present[:, 0] = False  # the file's car, which cuts in, left out
     speeds = []
-    for _ in range(3):
+    for _ in range(6):
         speeds.append(env.physics.ego().speed)
-        assert pdm_planner(env) == (0, 2)  # follow the lane, slower
-        env.step((0, 2))
-    assert speeds[0] > speeds[-1]
+        plan = pdm_planner(env)
+        assert plan.lanelet == env.lanelet  # it follows the lane
+        env.drive(plan)
+    assert speeds[0] - speeds[-1] > 2.0
+
+
+def test_it_slows_for_a_bend_before_it():
+    env = _env(TUTORIAL)
+    env.reset(seed=0)
+    lane = env.lane
+    # A circle of radius 20 m after 100 m of straight: at most sqrt(2.5 * 20) ~ 7.1 m/s in
+    # it; 40 m before it, braking at 2 m/s^2 allows sqrt(7.1^2 + 2 * 2 * 40) ~ 14.5 m/s.
+    from hrl_mujoco.envs.commonroad.lanes import Polyline
+
+    angle = np.linspace(0.0, np.pi, 60)
+    straight = np.stack([np.linspace(-100.0, 0.0, 50), np.zeros(50)], axis=1)
+    bend = np.stack([20.0 * np.sin(angle[1:]), 20.0 - 20.0 * np.cos(angle[1:])], axis=1)
+    lane = Polyline(np.concatenate([straight, bend]))
+    assert allowed_speed(lane, 100.0 + 10.0) == pytest.approx(math.sqrt(2.5 * 20.0), rel=0.05)
+    assert allowed_speed(lane, 60.0) == pytest.approx(14.5, rel=0.05)
+    assert allowed_speed(lane, 0.0) == pytest.approx(math.sqrt(2.5 * 20.0 + 2.0 * 2.0 * 100.0),
+                                                     rel=0.05)
 
 
 def test_window_miss_counts_early_and_late_arrivals():

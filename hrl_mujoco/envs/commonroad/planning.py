@@ -79,19 +79,14 @@ class LanePlanning:
             bound = seconds + STEP_SLACK
         return PlannedStep(lane, target, path, end_s, bound, speed)
 
-    def plan_step(self, lanelet: int, target_speed: float, duration: float,
-                  blend_length: float, offset: float = 0.0,
+    def plan_step(self, lanelet: int, target_speed: float, duration: float, path: LanePath,
                   speed_law: Callable[[Any, EgoState], float] | None = None) -> PlannedStep:
-        """A planner's step (CommonRoadEnv.drive): along ``lanelet``'s lane (the ego's or
-        one beside it) for ``duration`` seconds, the path blending from the ego's offset to
-        ``offset`` [m, left +] from that lane's centre over ``blend_length`` m, at
+        """A planner's step (CommonRoadEnv.drive): ``path`` in the frame of ``lanelet``'s lane
+        (the ego's or one beside it: LaneNetwork.lane_polyline) for ``duration`` seconds, at
         ``target_speed`` or, with ``speed_law``, at that law's target speed."""
-        ego = self.physics.ego()
         lane = (self.lane if lanelet == self.lanelet
                 else self.scenario.network.lane_polyline(lanelet))
-        s, d = lane.project(ego.x, ego.y)
         speed = min(max(target_speed, 0.0), MAX_SPEED)
-        path = LanePath(s, d, s + max(blend_length, FOLLOW_MIN), offset)
         return PlannedStep(lane, lanelet, path, math.inf, duration, speed, speed_law)
 
     def lanelet_at(self, x: float, y: float, yaw: float, prefer: int | None = None) -> int:
