@@ -53,8 +53,9 @@ from hrl_mujoco.eval.planner_score import COMFORT_BOUNDS, LEAST_MIN_TTC_S, MAX_O
 METHOD = "pdm-planner"
 REPLAN_PERIOD = 0.5  # s, how long a chosen proposal is driven before the next decision
 # The target speeds: fractions of the cruise speed (PDM-Closed's five fractions of the speed
-# limit, here with 0: stopping is a proposal), fastest first (ties go to the first).
-SPEED_FRACTIONS = (1.0, 0.75, 0.5, 0.25, 0.0)
+# limit; here also 0, stopping, and 1.25: IDM approaches its target slowly, and a goal
+# window or a follower may ask for more), fastest first (ties go to the first).
+SPEED_FRACTIONS = (1.25, 1.0, 0.75, 0.5, 0.25, 0.0)
 CHANGE_TIME, CHANGE_MIN = CHANGE_CHOICES[1]  # s, m: a lane change's length (the env's normal)
 FOLLOW_BLEND_TIME = 2.0  # s: lane following returns to the centre over this (at least FOLLOW_MIN)
 OPTIONS = ("follow", "change left", "change right")

@@ -19,7 +19,8 @@ from hrl_mujoco.envs.commonroad.lanes import Polyline
 
 # IDM: desired time gap, jam distance, free-road acceleration and comfortable deceleration
 # (the braking it plans with; the env's max_decel bounds what it may ask for).
-TIME_GAP = 1.0  # s
+TIME_GAP = 0.7  # s: measured on the 258 real files, MuJoCo: 1.0 s reached the goal on 22
+#   fewer (replay), 20 fewer (reactive), with the same at-fault collisions (9, 11)
 JAM_GAP = 2.0  # m
 IDM_ACCEL = 2.0  # m/s^2
 IDM_DECEL = 2.0  # m/s^2
