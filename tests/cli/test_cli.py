@@ -35,7 +35,7 @@ def test_evaluate_writes_the_metrics_json_and_prints_one_line(tmp_path, capsys):
     (["evaluate", "--episodes", "x"], "--episodes"),
     (["evaluate", "--episodes", "0"], "--episodes must be > 0"),
     (["evaluate", "--num-envs", "0"], "--num-envs must be > 0"),
-    (["evaluate", "--method", "magic"], "invalid choice: 'magic'"),
+    (["evaluate", "--method", "magic"], "--method magic: on the lane change"),
     (["evaluate", "--gains", "/no/such/gains.json"], "gains file not found"),
     (["evaluate", "--json", "/no/such/dir/m.json"], "does not exist"),
     (["evaluate", "--checkpoint", "/no/such/run"], "checkpoint not found"),
