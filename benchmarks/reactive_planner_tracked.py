@@ -4,7 +4,7 @@ replayed traffic: how far a trajectory planned on a kinematic model holds on con
 
     .venv/bin/python benchmarks/reactive_planner_tracked.py PLANNER/records.jsonl \\
         --scenarios REAL_SET --out DIR [--dynamics mujoco,single_track,kinematic] \\
-        [--vehicle bmw_320i] [--workers 2] [--seed 0]
+        [--vehicle bmw_320i] [--set FIELD=VALUE ...] [--workers 2] [--seed 0]
 
 Each file's planner states are a TrajectoryFollower's trajectory
 (hrl_mujoco/agent/trajectory_follower.py) in the env (one episode, the seed given); the
@@ -16,7 +16,8 @@ the planner drove no state past the start, and files of another time step than t
 
 Writes into DIR: ``units/<model>/<file>.json`` (one record per file and model, kept: a
 second run reads them), ``records.jsonl`` (every record, files named relative to the set),
-``table.md`` and ``summary.json`` (``summarise``).
+``table.md`` and ``summary.json`` (``summarise``), ``settings.json`` (a later run into DIR
+with other settings is refused).
 """
 
 from __future__ import annotations
@@ -38,6 +39,8 @@ TRACKED_ENDINGS = ("goal", "collision", "off_road", "loss_of_control", "physics"
 PLANNER_ENDINGS = ("goal", "collision", "timeout", "no_feasible_trajectory", "crash")
 # The planner's endings the env has too: a tracked episode can end the same way.
 ENV_LIKE = ("goal", "collision", "timeout")
+NEAR_CLEARANCE = 0.1  # m: a planned pass nearer than this to the vehicle hit is a near one
+WIDE_LATERAL = 0.3  # m: a lateral error larger than this to the planned path is a wide one
 END_SLACK = 1e-6  # s: an ending at the trajectory's last time counts as within it
 DIGITS = 4
 
@@ -82,7 +85,7 @@ def planned_clearance(env: Any, trajectory: Any, obstacle: int, box: tuple[float
                       ) -> float:
     """The least distance [m] between the planner's car (``box``: length, width, centred on
     its states) and obstacle ``obstacle`` of the env's replay over the trajectory's states, each
-    at the time of its state (0 where they touch)."""
+    at the time of its state while the obstacle exists (0 where they touch; inf if never)."""
     import shapely
 
     def rectangle(x: float, y: float, yaw: float, length: float, width: float):
@@ -95,6 +98,8 @@ def planned_clearance(env: Any, trajectory: Any, obstacle: int, box: tuple[float
     least = math.inf
     for t, x, y, yaw in zip(trajectory.time, trajectory.x, trajectory.y, trajectory.yaw):
         row = min(round(t / per_step), replay.steps - 1)
+        if not replay.present[row, obstacle]:
+            continue
         other = rectangle(float(replay.x[row, obstacle]), float(replay.y[row, obstacle]),
                           float(replay.yaw[row, obstacle]), o.length, o.width)
         least = min(least, rectangle(x, y, yaw, *box).distance(other))
@@ -109,7 +114,7 @@ def rounded(value: Any) -> Any:
     return value
 
 
-def track_unit(planner: dict, scenario: str, model: str, vehicle: str, seed: int,
+def track_unit(planner: dict, scenario: str, model: str, fields: dict[str, Any], seed: int,
                done: str) -> dict[str, Any]:
     """One file on one model: the tracked episode's record (kept in ``done``)."""
     from hrl_mujoco.agent.trajectory_follower import (
@@ -125,7 +130,8 @@ def track_unit(planner: dict, scenario: str, model: str, vehicle: str, seed: int
     kept = read_kept(Path(done), "tracked record") if Path(done).exists() else None
     if kept is not None:
         return kept
-    out: dict[str, Any] = {"file": planner["file"], "dynamics": model, "vehicle": vehicle,
+    out: dict[str, Any] = {"file": planner["file"], "dynamics": model,
+                           "vehicle": fields.get("vehicle", "default"),
                            "traffic": "replay", "seed": seed,
                            "planner_ending": planner["ending"],
                            "planner_states": len(planner["states"])}
@@ -133,7 +139,7 @@ def track_unit(planner: dict, scenario: str, model: str, vehicle: str, seed: int
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # elements not modelled: the env names them
             env = CommonRoadEnv(scenario=scenario, config=ScenarioConfig.from_overrides(
-                dynamics=model, vehicle=vehicle))
+                **fields, dynamics=model))
         sc = env.scenario
         trajectory = Trajectory.from_states(planner["states"], sc.dt, sc.start.time_step)
         record = run_episode(env, seed, TrajectoryFollower(trajectory))
@@ -182,8 +188,27 @@ def model_row(records: list[dict]) -> dict[str, Any]:
             "mean_score": float(np.mean(scores)) if scores else None}
 
 
+def parted_measures(parted: list[dict], ramps: tuple[float, float]) -> dict[str, int]:
+    """Counts over the files whose endings part: collisions where the plan itself came within
+    NEAR_CLEARANCE of the vehicle hit, episodes whose plan brakes or accelerates harder than
+    the speed reference's ramps (``ramps``: max_accel, max_decel), and whose largest lateral
+    error exceeds WIDE_LATERAL."""
+    max_accel, max_decel = ramps
+    collisions = [r for r in parted if r["termination"] == "collision"]
+    return {"collisions": len(collisions),
+            "collisions_planned_within_clearance": sum(
+                1 for r in collisions if (r.get("planned_clearance_m") or 0.0) < NEAR_CLEARANCE),
+            "plan_decel_above_ramp": sum(1 for r in parted
+                                         if (r.get("plan_max_decel") or 0.0) > max_decel),
+            "plan_accel_above_ramp": sum(1 for r in parted
+                                         if (r.get("plan_max_accel") or 0.0) > max_accel),
+            "lateral_error_above": sum(1 for r in parted
+                                       if (r.get("max_lateral_m") or 0.0) > WIDE_LATERAL)}
+
+
 def summarise(records: list[dict], planner: dict[str, dict], scores: dict[str, float],
-              models: tuple[str, ...], left: dict[str, list[str]]) -> dict[str, Any]:
+              models: tuple[str, ...], left: dict[str, list[str]],
+              ramps: tuple[float, float]) -> dict[str, Any]:
     """Per model: the endings and mean score; against the planner's own episode: on how many
     files the ending is the same (of those whose planner ending the env has: goal, collision,
     timeout), the files where they part with their deviation figures, and where the planner
@@ -210,6 +235,7 @@ def summarise(records: list[dict], planner: dict[str, dict], scores: dict[str, f
                                         for r in comparable)),
             "max_lateral_m_median": float(np.median(lat)) if lat else None,
             "max_lateral_m_p90": float(np.percentile(lat, 90)) if lat else None,
+            "parted_measures": parted_measures(parted, ramps),
             "parted": [{k: r.get(k) for k in (
                 "file", "planner_ending", "termination", "at_fault", "collision_kind",
                 "time_s", "trajectory_end_s", "max_lateral_m", "max_lateral_step",
@@ -262,6 +288,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dynamics", default=",".join(MODELS))
     ap.add_argument("--vehicle", default="bmw_320i",
                     help="the testbed's vehicle (default: CommonRoad's BMW 320i, the planner's)")
+    ap.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                    help="a scenario field of every episode, e.g. max_decel=8")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args(argv)
@@ -284,19 +312,35 @@ def main(argv: list[str] | None = None) -> int:
              f"(the first: {missing[0]})")
 
     from hrl_mujoco.base.files import json_safe, write_json, write_text
+    from hrl_mujoco.envs.config import ScenarioConfig
+    from hrl_mujoco.envs.scenarios import parse_set
     from hrl_mujoco.studies.runner import Unit, run_units
 
+    try:
+        fields = {**parse_set(a.set), "vehicle": a.vehicle}
+        if "dynamics" in fields:
+            fail("--set dynamics=...: use --dynamics")
+        control = ScenarioConfig.from_overrides(**fields).control  # a bad field: one line, now
+    except ValueError as exc:
+        fail(str(exc))
+
+    settings = {"fields": fields, "seed": a.seed}
+    kept = a.out / "settings.json"
+    if kept.is_file() and json.loads(kept.read_text()) != json.loads(json.dumps(settings)):
+        fail(f"--out {a.out} holds a run with other settings (settings.json): use another --out")
+    write_json(kept, settings)
     units = []
     for model in models:
         for r in chosen:
             done = a.out / "units" / model / f"{Path(r['file']).stem}.json"
             units.append(Unit(f"{r['file']} {model}", (r, str(a.scenarios / r["file"]), model,
-                                                        a.vehicle, a.seed, str(done)), done))
+                                                        fields, a.seed, str(done)), done))
     records = run_units(units, track_unit, "local", a.workers, desc="tracked")
     write_text(a.out / "records.jsonl", "".join(
         json.dumps(json_safe(r), allow_nan=False) + "\n" for r in records))
-    summary = summarise(records, {r["file"]: r for r in planner}, scores, models, left)
-    summary.update(vehicle=a.vehicle, seed=a.seed, traffic="replay")
+    summary = summarise(records, {r["file"]: r for r in planner}, scores, models, left,
+                        (control.max_accel, control.max_decel))
+    summary.update(fields=fields, seed=a.seed, traffic="replay")
     write_json(a.out / "summary.json", summary)
     write_text(a.out / "table.md", table_markdown(summary))
     print((a.out / "table.md").read_text(), end="")
