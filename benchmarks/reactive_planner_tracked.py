@@ -206,6 +206,24 @@ def parted_measures(parted: list[dict], ramps: tuple[float, float]) -> dict[str,
                                        if (r.get("max_lateral_m") or 0.0) > WIDE_LATERAL)}
 
 
+def spread(values: list[float]) -> dict[str, float | None]:
+    """Median, 90th percentile and largest of ``values`` (None each without any)."""
+    if not values:
+        return {"median": None, "p90": None, "max": None}
+    return {"median": float(np.median(values)), "p90": float(np.percentile(values, 90)),
+            "max": float(np.max(values))}
+
+
+def deviations(rows: list[dict]) -> dict[str, dict[str, float | None]]:
+    """Over the tracked episodes: the spread of each one's largest lateral error [m], largest
+    along-path error [m] and largest speed error [m/s] (magnitudes)."""
+    def of(key: str) -> list[float]:
+        return [abs(r[key]) for r in rows if r.get(key) is not None]
+
+    return {"max_lateral_m": spread(of("max_lateral_m")), "max_along_m": spread(of("max_along_m")),
+            "max_speed_error": spread(of("max_speed_error"))}
+
+
 def summarise(records: list[dict], planner: dict[str, dict], scores: dict[str, float],
               models: tuple[str, ...], left: dict[str, list[str]],
               ramps: tuple[float, float]) -> dict[str, Any]:
@@ -228,6 +246,7 @@ def summarise(records: list[dict], planner: dict[str, dict], scores: dict[str, f
         parted = [r for r in comparable if r["termination"] != r["planner_ending"]]
         cut = [r for r in rows if r["planner_ending"] not in ENV_LIKE and "error" not in r]
         lat = [r["max_lateral_m"] for r in comparable if r.get("max_lateral_m") is not None]
+        ending = {r["file"]: r["termination"] for r in rows if "error" not in r}
         out["models"][model] = {
             **model_row(rows),
             "comparable": len(comparable), "same_ending": len(same),
@@ -236,6 +255,10 @@ def summarise(records: list[dict], planner: dict[str, dict], scores: dict[str, f
             "max_lateral_m_median": float(np.median(lat)) if lat else None,
             "max_lateral_m_p90": float(np.percentile(lat, 90)) if lat else None,
             "parted_measures": parted_measures(parted, ramps),
+            "deviations": deviations([r for r in rows if "error" not in r]),
+            "same_ending_as": {other: sum(1 for r in records if r["dynamics"] == other
+                                          and ending.get(r["file"]) == r.get("termination"))
+                               for other in models if other != model},
             "parted": [{k: r.get(k) for k in (
                 "file", "planner_ending", "termination", "at_fault", "collision_kind",
                 "time_s", "trajectory_end_s", "max_lateral_m", "max_lateral_step",
@@ -246,7 +269,10 @@ def summarise(records: list[dict], planner: dict[str, dict], scores: dict[str, f
                 "ended_within_trajectory": dict(Counter(
                     r["termination"] for r in cut if r["ended_within_trajectory"])),
                 "ended_after_trajectory": dict(Counter(
-                    r["termination"] for r in cut if not r["ended_within_trajectory"]))}}
+                    r["termination"] for r in cut if not r["ended_within_trajectory"])),
+                "collisions_after_trajectory_at_fault": sum(
+                    1 for r in cut if not r["ended_within_trajectory"]
+                    and r["termination"] == "collision" and r.get("at_fault"))}}
     return out
 
 

@@ -139,12 +139,14 @@ class TrajectoryFollower:
         return self.target_speed(env.physics.time, s)
 
     def __call__(self, env: Any) -> PlannedStep:
-        ego = env.physics.ego()
+        ego, now = env.physics.ego(), env.physics.time
         s, d = self.lane.project(ego.x, ego.y)
         blend = max(FOLLOW_MIN, BLEND_TIME * ego.speed)
+        # The env judges its timeout at a step's end: a step ends at the episode's horizon,
+        # so the car does not drive on past it.
+        duration = min(self.duration, max(env.scenario.time_limit - now, 0.0))
         return PlannedStep(self.lane, env.lanelet, LanePath(s, d, s + blend, 0.0), math.inf,
-                           self.duration, self.target_speed(env.physics.time, s),
-                           self.speed_law)
+                           duration, self.target_speed(now, s), self.speed_law)
 
 
 def tracking_errors(trajectory: Trajectory, driven: Sequence[Any], dt: float,

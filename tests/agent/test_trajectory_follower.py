@@ -130,3 +130,12 @@ def test_bad_trajectories_are_refused():
         Trajectory.from_states([], 0.1)
     with pytest.raises(ValueError, match="must increase"):
         Trajectory.from_states([[1, 0, 0, 0, 1], [1, 1, 0, 0, 1]], 0.1)
+
+
+def test_a_step_ends_at_the_episode_horizon():
+    env = _env(TUTORIAL)
+    env.reset(seed=0)
+    follower = TrajectoryFollower(_straight(env, 4.0, env.scenario.start.speed))
+    assert follower(env).time_bound == 0.5
+    env.physics.step(round((env.scenario.time_limit - 0.2) / env.config.vehicle.physics_dt))
+    assert follower(env).time_bound == pytest.approx(0.2, abs=1e-6)
