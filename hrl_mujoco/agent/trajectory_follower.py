@@ -8,6 +8,7 @@ the trajectory's speed a little ahead (the speed reference's lag) plus a feedbac
 along-path position error against the trajectory's schedule, so the car is where the
 trajectory was when it was there. Past the trajectory's last state the car holds that state:
 the scheduled position stays the last one and the scheduled speed is 0 (it brakes to rest).
+A step never runs past the episode's horizon (the env judges its timeout at a step's end).
 
 ``tracking_errors`` measures a driven episode against the trajectory at the shared time steps.
 """
