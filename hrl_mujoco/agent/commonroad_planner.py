@@ -90,7 +90,9 @@ FLOW_RANGE = 60.0  # m: the same-direction vehicles this near set the traffic's 
 # The tracker's speed-reference bounds the planner drives with, where the config leaves them
 # at their defaults (1.5 and 3 m/s^2, the lane-change task's comfort bounds): real traffic
 # accelerates and brakes harder (planner_config).
-PLANNER_CONTROL = {"max_accel": 2.5, "max_decel": 6.0}  # m/s^2
+# The MPC's hard limits stay 0.5 m/s^2 above them, as its defaults are above the defaults.
+PLANNER_CONTROL = {"max_accel": 2.5, "max_decel": 6.0,
+                   "mpc_accel_max": 3.0, "mpc_decel_max": 6.5}  # m/s^2
 
 
 @dataclass
