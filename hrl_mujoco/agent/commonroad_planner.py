@@ -196,6 +196,7 @@ def proposals(env) -> list[Proposal]:
     ctl = env.config.control
     bounds = (ctl.max_accel, ctl.max_decel)
     speed_ref = float(env.tracker.speed_ref.value)
+    accel = float(env.tracker.speed_ref.accel)
     now = env.time_step()
     out = []
     for option in range(3):
@@ -212,7 +213,8 @@ def proposals(env) -> list[Proposal]:
         path = _path(env, option, k, s0, d0)
         speeds = target_speeds(env, goals, s0, flow_speed(cars, s0))
         for target in speeds:
-            motion = forecast(lane, cars, times, s0, d0, speed_ref, target, path, half, bounds)
+            motion = forecast(lane, cars, times, s0, d0, speed_ref, target, path, half, bounds,
+                              accel, ctl.max_jerk)
             out.append(Proposal(option, k, target, path, motion, lane, goals, speeds[0]))
     _score(env, out, traffic, times, half)
     return out

@@ -48,10 +48,12 @@ class Motion:
 
 def forecast(lane: Polyline, cars: LaneTraffic, times: np.ndarray, s0: float, d0: float,
              speed: float, target: float, path: LanePath,
-             half_extents: tuple[float, float], accel_bounds: tuple[float, float]) -> Motion:
-    """The ego's forecast on ``lane`` from (s0, d0) with the speed reference at ``speed``,
-    by the car-following law towards ``target`` [m/s], its offset on ``path`` (the lane's
-    frame) after the first sample."""
+             half_extents: tuple[float, float], accel_bounds: tuple[float, float],
+             accel: float = 0.0, max_jerk: float = math.inf) -> Motion:
+    """The ego's forecast on ``lane`` from (s0, d0) with the speed reference at ``speed`` and
+    ``accel``, by the car-following law towards ``target`` [m/s], its acceleration changing
+    by at most ``max_jerk`` [m/s^3] (the speed reference's jerk limit), its offset on ``path``
+    (the lane's frame) after the first sample."""
     hx, hy = half_extents
     n = len(times)
     s, d, v = np.zeros(n), np.zeros(n), np.zeros(n)
@@ -61,7 +63,9 @@ def forecast(lane: Polyline, cars: LaneTraffic, times: np.ndarray, s0: float, d0
     for i in range(n):
         if i:
             dt = times[i] - times[i - 1]
-            a = follow_accel(lane, v[i - 1], target, s[i - 1], gap, lead_speed, accel_bounds)
+            wanted = follow_accel(lane, v[i - 1], target, s[i - 1], gap, lead_speed,
+                                  accel_bounds)
+            a = accel = min(max(wanted, accel - max_jerk * dt), accel + max_jerk * dt)
             v[i] = min(max(v[i - 1] + a * dt, 0.0), MAX_SPEED)
             s[i] = s[i - 1] + 0.5 * (v[i - 1] + v[i]) * dt
             d[i] = path.y_at(s[i])
