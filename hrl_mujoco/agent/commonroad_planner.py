@@ -247,8 +247,10 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
     driving = env.plan.lanelet if getattr(env, "plan", None) is not None else env.lanelet
     # A goal state is met when all of its intervals hold: each proposal's misses are those of
     # its best state (the least time miss, then the least speed miss).
-    misses = [min((window_miss(p.motion.s, p.motion.speed, times, g),
-                   speed_miss(p.motion.s, p.motion.speed, g, IDM_ACCEL)) for g in p.goals)
+    # A goal without states constrains nothing (misses 0).
+    misses = [min(((window_miss(p.motion.s, p.motion.speed, times, g),
+                    speed_miss(p.motion.s, p.motion.speed, g, IDM_ACCEL)) for g in p.goals),
+                  default=(0.0, 0.0))
               for p in scored]
     least_time_miss = min(m[0] for m in misses)
     for p, made, left, (time_miss, v_miss) in zip(scored, progress, changes, misses,
