@@ -47,10 +47,10 @@ def set_run(folder: str, workers: int, method: str | None) -> dict:
     with tempfile.TemporaryDirectory(prefix="scenario_set_speed_") as tmp:
         out = Path(tmp) / "run"
         command = [sys.executable, "-m", "hrl_mujoco.cli", "benchmark", "--scenario", folder,
-                   "--dynamics", "mujoco", "--traffic", "replay", "--workers", str(workers),
-                   "--out", str(out)]
+                   "--dynamics", "mujoco", "--traffic", "replay", "--workers", str(workers)]
         if method:
             command += ["--method", method]
+        command += ["--out", str(out)]  # last: the recorded command leaves it out
         start = time.perf_counter()
         subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         wall = time.perf_counter() - start

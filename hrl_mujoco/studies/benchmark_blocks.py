@@ -91,7 +91,8 @@ def planner_headline(src: Sources) -> str:
                              + made_by(src, SETS[0])))
 
 
-SET_SPEED = ("benchmarks/results/scenario_set_speed.json",)
+SET_SPEED = ("benchmarks/results/scenario_set_speed.json",
+             "benchmarks/results/scenario_set_speed_planner.json")
 
 
 def scenario_set_speed(src: Sources) -> str:
@@ -99,16 +100,20 @@ def scenario_set_speed(src: Sources) -> str:
     busiest scene's real-time factors with replay and reactive traffic
     (benchmarks/scenario_set_speed.py)."""
     run = src.json(SET_SPEED[0])
-    one, scene = run["set"], run["scene"]
-    rows = [[f"`{one['command']}` ({one['files']} files, {one['skipped']} skipped)",
-             f"{one['wall_seconds']:.1f} s"]]
+    scene = run["scene"]
+    rows = []
+    for name in SET_SPEED:
+        one = src.json(name)["set"]
+        rows.append([f"`{one['command']}` ({one['files']} files, {one['skipped']} skipped)",
+                     f"{one['wall_seconds']:.1f} s"])
     for traffic in ("replay", "reactive"):
         what = (f"{scene['file']} ({scene['obstacles']} recorded vehicles), rule episodes, "
                 f"{traffic} traffic")
         rows.append([what, f"{scene[traffic]['realtime_factor']:.0f}x real time"])
     rows.append([f"{scene['file']}, bare mj_step",
                  f"{scene['raw_mj_step_realtime_factor']:.0f}x real time"])
-    return markdown_table(["what", "figure"], rows) + "\n\n" + made_by(src, SET_SPEED[0])
+    return (markdown_table(["what", "figure"], rows) + "\n\n"
+            + "\n\n".join(made_by(src, name) for name in SET_SPEED))
 
 
 BLOCKS: dict[str, BlockSpec] = {

@@ -1,0 +1,60 @@
+"""The training runs' goal rate against episodes (a rolling mean over 100 episodes), one line per
+seed, beside the rule's and the planner's goal rate on the train part (MuJoCo, replay).
+
+    python results/commonroad/learning/plot_curves.py results/commonroad/learning
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from hrl_mujoco.envs.commonroad.split import scenario_name
+
+WINDOW = 100  # episodes
+BASELINES = {"pdm-planner": "results/commonroad/benchmark/real_pdm_planner/records.csv",
+             "commonroad-rule": "results/commonroad/benchmark/real/records.csv"}
+
+
+def _train_rate(path: str, train: set[str]) -> float:
+    with open(path) as f:
+        rows = [r for r in csv.DictReader(f) if r["dynamics"] == "mujoco"
+                and r["traffic"] == "replay" and scenario_name(Path(r["file"]).name) in train]
+    return 100.0 * sum(r["termination"] == "goal" for r in rows) / len(rows)
+
+
+def main(folder: str) -> int:
+    out = Path(folder)
+    fig, ax = plt.subplots(figsize=(9.5, 4.0), dpi=120)
+    train: set[str] = set()
+    for seed_dir in sorted(out.glob("seed_*")):
+        with (seed_dir / "progress.csv").open() as f:
+            goal = np.array([r["termination"] == "goal" for r in csv.DictReader(f)], float)
+        rolling = np.convolve(goal, np.ones(WINDOW) / WINDOW, mode="valid") * 100.0
+        ax.plot(np.arange(WINDOW, len(goal) + 1), rolling, label=f"agent, {seed_dir.name}")
+        config = json.loads((seed_dir / "config.json").read_text())
+        train = {scenario_name(n) for n in config["split"]["files"]["train"]}
+    for label, path in BASELINES.items():
+        ax.axhline(_train_rate(path, train), ls="--", color="k" if label == "pdm-planner"
+                   else "grey", label=f"{label}, each train file once")
+    ax.set_xlabel("training episode")
+    ax.set_ylabel(f"goal rate over the last {WINDOW} episodes [%]")
+    ax.set_title("hddqn-pid-lstm on the train part (MuJoCo, replay traffic)")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "learning_curves.png")
+    print(f"wrote {out / 'learning_curves.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1]))

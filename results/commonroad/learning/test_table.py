@@ -1,0 +1,104 @@
+"""The agents trained on the set's train part, judged on its test part beside the planner and the
+rule on the same files (README.md in this folder has the commands).
+
+    python results/commonroad/learning/test_table.py AGENT_RUN_DIR... \
+        --planner results/commonroad/benchmark/real_pdm_planner/records.csv \
+        --rule results/commonroad/benchmark/real/records.csv --out results/commonroad/learning
+
+Each AGENT_RUN_DIR is a ``hrl-mujoco benchmark --checkpoint RUN`` output on the test files (its
+records.csv, one training seed). Per method, model and traffic mode: files, goal, at-fault
+collisions and the mean score; for the agents the mean over seeds with a 95% bootstrap
+interval over the seeds (10000 resamples, numpy's default_rng(0)).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from hrl_mujoco.envs.commonroad.split import scenario_name
+
+RESAMPLES = 10000
+
+
+def _rows(path: Path) -> list[dict]:
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+def _figures(rows: list[dict]) -> dict:
+    n = len(rows)
+    return {"files": n,
+            "goal": sum(r["termination"] == "goal" for r in rows),
+            "at_fault": sum(r["at_fault"] == "True" for r in rows),
+            "mean_score": float(np.mean([float(r["score"]) for r in rows])) if n else None}
+
+
+def _interval(values: list[float]) -> tuple[float, float]:
+    rng = np.random.default_rng(0)
+    data = np.asarray(values, dtype=float)
+    means = rng.choice(data, (RESAMPLES, len(data))).mean(axis=1)
+    return float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("agents", nargs="+", help="benchmark output folders, one per seed")
+    parser.add_argument("--planner", required=True)
+    parser.add_argument("--rule", required=True)
+    parser.add_argument("--out", required=True)
+    a = parser.parse_args()
+    seeds = [_rows(Path(d) / "records.csv") for d in a.agents]
+    test = {scenario_name(Path(r["file"]).name) for r in seeds[0]}
+    groups: dict[str, dict] = {}
+    for label, path in (("pdm-planner", a.planner), ("commonroad-rule", a.rule)):
+        by = defaultdict(list)
+        for r in _rows(Path(path)):
+            if scenario_name(Path(r["file"]).name) in test:
+                by[f"{r['dynamics']}/{r['traffic']}"].append(r)
+        groups[label] = {k: _figures(v) for k, v in sorted(by.items())}
+    agent: dict[str, dict] = {}
+    per_seed = defaultdict(list)
+    for rows in seeds:
+        by = defaultdict(list)
+        for r in rows:
+            by[f"{r['dynamics']}/{r['traffic']}"].append(r)
+        for k, v in by.items():
+            per_seed[k].append(_figures(v))
+    for k, figures in sorted(per_seed.items()):
+        entry = {"seeds": len(figures), "files": figures[0]["files"], "per_seed": figures}
+        for name in ("goal", "at_fault", "mean_score"):
+            values = [f[name] for f in figures]
+            entry[name] = float(np.mean(values))
+            entry[f"{name}_interval"] = _interval(values)
+        agent[k] = entry
+    groups[seeds[0][0]["method"].split(" (")[0]] = agent  # the label less "(training seed S)"
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(
+        {"test_files": sorted(test), "methods": groups}, indent=2) + "\n")
+    lines = ["| method | model, traffic | files | goal | at-fault collisions | mean score |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    for label, by in groups.items():
+        for k, f in by.items():
+            if "seeds" in f:
+                lo, hi = f["goal_interval"]
+                slo, shi = f["mean_score_interval"]
+                lines.append(f"| {label} ({f['seeds']} seeds) | {k.replace('/', ', ')} | "
+                             f"{f['files']} | {f['goal']:.1f} [{lo:.1f}, {hi:.1f}] | "
+                             f"{f['at_fault']:.1f} | {f['mean_score']:.1f} [{slo:.1f}, {shi:.1f}] |")
+            else:
+                lines.append(f"| {label} | {k.replace('/', ', ')} | {f['files']} | {f['goal']} | "
+                             f"{f['at_fault']} | {f['mean_score']:.1f} |")
+    (out / "table.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
