@@ -182,3 +182,23 @@ def test_a_misplaced_method_is_one_line_exit_2(tmp_path, capsys, argv, monkeypat
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "pdm-planner" in err[0], err
     assert not (tmp_path / "OUT").exists()
+
+
+@pytest.mark.parametrize(("extra", "method"), [([], "pdm-planner"),
+                                               (["--method", "commonroad-rule"], "commonroad-rule")])
+def test_the_planner_is_the_default_on_scenario_files(tmp_path, extra, method):
+    from hrl_mujoco.cli import main
+
+    report = tmp_path / "eval.json"
+    assert main(["evaluate", "--scenario", str(TUTORIAL), "--dynamics", "kinematic",
+                 "--episodes", "1", "--quiet", "--json", str(report), *extra]) == 0
+    assert json.loads(report.read_text())["method"] == method
+
+
+def test_a_lane_change_method_on_scenario_files_is_one_line_exit_2(tmp_path, capsys):
+    from hrl_mujoco.cli import main
+
+    assert main(["evaluate", "--scenario", str(TUTORIAL), "--method", "slot-pid",
+                 "--episodes", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pdm-planner, commonroad-rule" in err[0], err
