@@ -56,7 +56,7 @@ def main() -> int:
     out = Path(a.out)
     (out / "transfer_matrix.json").write_text(json.dumps(matrix, indent=2) + "\n")
     trained = [m for m in MODELS if m in matrix]
-    fig, axes = plt.subplots(1, 2, figsize=(10.0, 3.8), dpi=120)
+    fig, axes = plt.subplots(1, 2, figsize=(12.0, 3.8), dpi=120)
     for ax, key, title in ((axes[0], "score", "mean score"), (axes[1], "goal", "goals")):
         grid = np.array([[matrix[t][e][key] for e in MODELS] for t in trained])
         image = ax.imshow(grid, cmap="viridis")
@@ -64,10 +64,12 @@ def main() -> int:
             for j in range(len(MODELS)):
                 ax.text(j, i, f"{grid[i, j]:.1f}", ha="center", va="center", color="w")
         ax.set_xticks(range(len(MODELS)), MODELS)
-        ax.set_yticks(range(len(trained)),
-                      [f"{t} ({matrix[t]['mujoco']['seeds']:.0f} seeds)" for t in trained])
+        seeds = [int(matrix[t]["mujoco"]["seeds"]) for t in trained]
+        ax.set_yticks(range(len(trained)), [f"{t} ({n} seed{'s' if n > 1 else ''})"
+                                            for t, n in zip(trained, seeds, strict=True)])
         ax.set_xlabel("evaluated on")
-        ax.set_ylabel("trained on")
+        if ax is axes[0]:
+            ax.set_ylabel("trained on")
         files = int(matrix[trained[0]]["mujoco"]["files"])
         ax.set_title(f"{title}, {files} test files, replay")
         fig.colorbar(image, ax=ax, fraction=0.046)
