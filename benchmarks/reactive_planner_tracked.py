@@ -25,13 +25,15 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 import warnings
 from collections import Counter
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+# The scripts of this folder run as `python benchmarks/NAME.py`: this one's folder is on the path.
+from reactive_planner_compare import fail, read_jsonl
 
 PLANNER_DT = 0.1  # s, the planner's time step (its states are 0.1 s apart whatever the file's)
 MODELS = ("mujoco", "single_track", "kinematic")
@@ -43,22 +45,6 @@ NEAR_CLEARANCE = 0.1  # m: a planned pass nearer than this to the vehicle hit is
 WIDE_LATERAL = 0.3  # m: a lateral error larger than this to the planned path is a wide one
 END_SLACK = 1e-6  # s: an ending at the trajectory's last time counts as within it
 DIGITS = 4
-
-
-def fail(message: str) -> None:
-    """A user's mistake: one line on stderr, exit status 2."""
-    print(message, file=sys.stderr)
-    raise SystemExit(2)
-
-
-def read_jsonl(path: Path, what: str) -> list[dict]:
-    if not path.is_file():
-        fail(f"{what} {path}: no such file")
-    try:
-        return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-    except json.JSONDecodeError as exc:
-        fail(f"{what} {path}: not JSON lines ({exc})")
-    return []
 
 
 def plan_figures(states: list[list[float]]) -> dict[str, float | None]:
