@@ -54,6 +54,9 @@ BOUNDARIES = {"default": ("obb_rectangles", {}),
 SEED = 0  # evaluate's first episode
 
 
+RULE, PLANNER = "commonroad-rule", "pdm-planner"  # the methods of --method
+
+
 def fail(message: str) -> None:
     """A user's mistake: one line on stderr, exit status 2."""
     print(message, file=sys.stderr)
@@ -63,8 +66,9 @@ def fail(message: str) -> None:
 # ---------------------------------------------------------------- stage 1: drive (testbed)
 
 
-def drive(files: list[Path], samples_path: Path) -> dict[str, Any]:
-    """One rule episode per file; its record and samples as one JSON line per file. A file
+def drive(files: list[Path], samples_path: Path, method: str) -> dict[str, Any]:
+    """One episode per file of ``method`` (the rule, or the planner with the config it drives
+    with, as evaluate plays them); its record and samples as one JSON line per file. A file
     the env refuses gets its one-line reason instead."""
     from hrl_mujoco.base.provenance import provenance
     from hrl_mujoco.envs.commonroad.env import CommonRoadEnv
@@ -73,6 +77,11 @@ def drive(files: list[Path], samples_path: Path) -> dict[str, Any]:
     from hrl_mujoco.studies.commonroad_study import run_episode
 
     config = ScenarioConfig.from_overrides(**scenario_fields("paper"))  # evaluate's defaults
+    policy = None  # the rule
+    if method == PLANNER:
+        from hrl_mujoco.agent.commonroad_planner import PdmPlanner, planner_config
+
+        policy, config = PdmPlanner(), planner_config(config)
     start = time.perf_counter()
     with samples_path.open("w") as out:
         for i, path in enumerate(files):
@@ -81,7 +90,7 @@ def drive(files: list[Path], samples_path: Path) -> dict[str, Any]:
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     env = CommonRoadEnv(scenario=str(path), config=config)
-                    record = run_episode(env, SEED)
+                    record = run_episode(env, SEED, policy)
             except Exception as exc:  # noqa: BLE001  (a file the env refuses, whatever the kind)
                 message = f"{type(exc).__name__}: {exc}".splitlines()[0]
                 row["error"] = message.replace(str(path), path.name)  # no machine's path
@@ -306,6 +315,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--dc-python", help="the drivability checker venv's python (stage 2)")
     p.add_argument("--out", help="the records as JSON")
     p.add_argument("--samples", help="the samples file (default: a temporary one)")
+    p.add_argument("--method", choices=(RULE, PLANNER), default=RULE,
+                   help="whose episodes are driven (default: the rule)")
     p.add_argument("--check", metavar="SAMPLES",
                    help="stage 2 alone, on a samples file (run by the venv's python)")
     a = p.parse_args(argv)
@@ -317,7 +328,7 @@ def main(argv: list[str] | None = None) -> int:
         p.error("give --dc-python (the drivability checker's venv) and --out")
     files = scenario_paths(a.scenarios)
     samples = Path(a.samples or tempfile.mkstemp(suffix=".jsonl", prefix="offroad_")[1])
-    made = drive(files, samples)
+    made = drive(files, samples, a.method)
     checked = Path(tempfile.mkstemp(suffix=".json", prefix="offroad_check_")[1])
     subprocess.run([a.dc_python, __file__, "--check", str(samples), "--out", str(checked)],
                    check=True)
