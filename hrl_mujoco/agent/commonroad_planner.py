@@ -184,9 +184,11 @@ def _needed_speed(g: GoalTarget, s0: float) -> float:
     return max(g.s_range[0] - s0, 0.0) / max(middle, 1e-3)
 
 
-def proposals(env) -> list[Proposal]:
+def proposals(env, speeds_for=None) -> list[Proposal]:
     """Every proposal, forecast and scored: the ego's lane first, then left, right; the
-    target speeds fastest first."""
+    target speeds fastest first. ``speeds_for(env, goals, s0, flow)`` gives a lane's target
+    speeds (default ``target_speeds``)."""
+    speeds_for = speeds_for or target_speeds
     ego = env.physics.ego()
     net = env.scenario.network
     here = net.lane_changes_to_goal(env.lanelet)
@@ -211,7 +213,7 @@ def proposals(env) -> list[Proposal]:
         s0, d0 = lane.project(ego.x, ego.y)
         goals = goal_targets(env, lane, now)
         path = _path(env, option, k, s0, d0)
-        speeds = target_speeds(env, goals, s0, flow_speed(cars, s0))
+        speeds = speeds_for(env, goals, s0, flow_speed(cars, s0))
         for target in speeds:
             motion = forecast(lane, cars, times, s0, d0, speed_ref, target, path, half, bounds,
                               accel, ctl.max_jerk)

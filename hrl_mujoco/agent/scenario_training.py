@@ -106,8 +106,8 @@ class ScenarioTrainer(Trainer):
 
         return obs_scale()
 
-    def _warm_policy(self) -> Any:
-        return CommonRoadRulePolicy(self.env)
+    def _warm_policy(self, env: Any) -> Any:
+        return CommonRoadRulePolicy(env)
 
     def _recorded_extra(self) -> dict[str, Any]:
         extra = {"scenario_files": [str(p) for p in self.env.files],

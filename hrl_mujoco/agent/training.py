@@ -150,7 +150,7 @@ class Trainer:
                       if self.dqn.demo_margin > 0.0 else None)
         self.pretrain_updates = int(method_default(a, "pretrain_updates"))
         self.pretrained = 0  # pre-training updates done
-        self.warm_policy = self._warm_policy()
+        self.warm_policy = self._warm_policy(self.env)
         self.epsilon, self.env_steps, self.update_credit, self.start = a.epsilon_start, 0, 0.0, 0
         self.recent: deque[tuple[bool, bool, float]] = deque(maxlen=WINDOW)  # success, coll., ret.
         if ckpt is not None:
@@ -173,10 +173,11 @@ class Trainer:
 
         return obs_scale(self.env.config)
 
-    def _warm_policy(self) -> Any:
+    def _warm_policy(self, env: Any) -> Any:
+        """The warm-start episodes' policy in ``env`` (the run's env, or a copy of it)."""
         from hrl_mujoco.agent.policies import rule_policy
 
-        return rule_policy(self.spec.rule, self.env.config)
+        return rule_policy(self.spec.rule, env.config)
 
     def _recorded_extra(self) -> dict[str, Any]:
         """Entries config.json and the checkpoint hold beside the common ones."""
