@@ -167,12 +167,18 @@ def target_speeds(env, goals: list[GoalTarget], s0: float, flow: float) -> list[
     (the start speed, at least CRUISE_MIN, raised to the traffic's flow speed and to what the
     goal's window asks for) and the speed that reaches the goal's stretch in the middle of its
     window."""
-    cruise = max(env.scenario.start.speed, CRUISE_MIN, flow)
-    needed = [_needed_speed(g, s0) for g in goals]
-    limit = min(max([cruise, *needed]), MAX_SPEED)
+    limit = speed_limit(env, goals, s0, flow)
     speeds = {round(f * limit, 3) for f in SPEED_FRACTIONS}
-    speeds.update(round(min(v, MAX_SPEED), 3) for v in needed if v > 0.0)
+    speeds.update(round(min(_needed_speed(g, s0), MAX_SPEED), 3) for g in goals
+                  if _needed_speed(g, s0) > 0.0)
     return sorted(speeds, reverse=True)
+
+
+def speed_limit(env, goals: list[GoalTarget], s0: float, flow: float) -> float:
+    """The cruise speed [m/s]: the start speed, at least CRUISE_MIN, raised to the traffic's
+    flow speed and to what the goal's window asks for (at most MAX_SPEED)."""
+    cruise = max(env.scenario.start.speed, CRUISE_MIN, flow)
+    return min(max([cruise, *(_needed_speed(g, s0) for g in goals)]), MAX_SPEED)
 
 
 def _needed_speed(g: GoalTarget, s0: float) -> float:

@@ -310,7 +310,12 @@ def load_policy(spec: str, config: ScenarioConfig | None = None, scenario_files:
     if scenario_files and not trained_on_files:
         raise UserError(f"{spec} was trained in the lane-change env, not on scenario files")
     own = {k: v for k, v in policy.env_overrides.items() if k != "noise_std"}
-    return policy_label(policy), policy, policy_scenario(own, config)
+    label = policy_label(policy)
+    if policy.meta.get("args", {}).get("actions") == "proposals":
+        from hrl_mujoco.agent.proposal_actions import ProposalPolicy
+
+        policy = ProposalPolicy(policy)  # its actions are the planner's proposals
+    return label, policy, policy_scenario(own, config)
 
 
 def policy_label(policy: Any) -> str:

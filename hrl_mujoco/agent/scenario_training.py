@@ -77,7 +77,11 @@ def check_scenario_training(a: TrainConfig, config: ScenarioConfig, noise_std: f
 
 
 class ScenarioTrainer(Trainer):
-    """``Trainer`` in ``ScenarioTaskEnv`` on ``files`` (a file, a folder or a list)."""
+    """``Trainer`` in ``ScenarioTaskEnv`` on ``files`` (a file, a folder or a list); with
+    ``actions`` 'proposals' in ``ProposalTaskEnv`` (agent/proposal_actions.py), with the
+    planner's bounds on the tracker and the planner's demonstrations as the warm start."""
+
+    ACTIONS = ("waypoints", "proposals")
 
     def __init__(self, a: TrainConfig, files: str | Path | list, scenario: ScenarioConfig |
                  None = None, noise_std: float = 0.0, split: dict[str, Any] | None = None):
@@ -85,6 +89,10 @@ class ScenarioTrainer(Trainer):
         (hrl_mujoco/envs/commonroad/split.py Split.record), kept in config.json and the
         checkpoint."""
         config = scenario or ScenarioConfig()
+        if a.actions == "proposals":  # the planner's tracker bounds, as its law plans with
+            from hrl_mujoco.agent.commonroad_planner import planner_config
+
+            config = planner_config(config)
         self.split = split
         if a.method in METHODS:
             check_scenario_training(a, config.replace(**METHODS[a.method].env_overrides),
@@ -95,11 +103,13 @@ class ScenarioTrainer(Trainer):
     def _make_env(self, config: ScenarioConfig) -> Any:
         import warnings
 
+        from hrl_mujoco.agent.proposal_actions import ProposalTaskEnv
         from hrl_mujoco.envs.commonroad.task import ScenarioTaskEnv
 
+        env_class = ProposalTaskEnv if self.args.actions == "proposals" else ScenarioTaskEnv
         with warnings.catch_warnings():  # the ignored elements: evaluate and bench list them
             warnings.simplefilter("ignore")
-            return ScenarioTaskEnv(scenario=self.files, config=config)
+            return env_class(scenario=self.files, config=config)
 
     def _obs_scale(self) -> np.ndarray:
         from hrl_mujoco.envs.commonroad.task import obs_scale
@@ -107,6 +117,10 @@ class ScenarioTrainer(Trainer):
         return obs_scale()
 
     def _warm_policy(self, env: Any) -> Any:
+        if self.args.actions == "proposals":
+            from hrl_mujoco.agent.proposal_actions import PlannerDemoPolicy
+
+            return PlannerDemoPolicy(env)
         return CommonRoadRulePolicy(env)
 
     def _recorded_extra(self) -> dict[str, Any]:

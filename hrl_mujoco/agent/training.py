@@ -108,6 +108,8 @@ class Trainer:
     """Algorithm 1, one episode at a time. Construction checks everything the user gave and
     writes nothing until it all holds; ``run()`` trains and returns a summary."""
 
+    ACTIONS = ("waypoints",)  # the --actions this env has
+
     def __init__(self, a: TrainConfig, scenario: ScenarioConfig | None = None,
                  noise_std: float = 0.0, user_fields: Collection[str] = ()):
         from hrl_mujoco.base.triton_guard import load_triton_isolated
@@ -121,6 +123,9 @@ class Trainer:
         from hrl_mujoco.agent.replay import EpisodicReplayBuffer
 
         check_config(a)
+        if a.actions not in self.ACTIONS:
+            raise UserError(f"--actions {a.actions} is for scenario files (--scenario): "
+                            f"leave it out here")
         self.args, self.spec = a, METHODS[a.method]
         given = scenario or ScenarioConfig()
         config = given.replace(**method_fields(self.spec, given, user_fields),

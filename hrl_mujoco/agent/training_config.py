@@ -48,6 +48,11 @@ class TrainConfig:
         "hddqn-pid-lstm", "method to train")
     randomize: list[str] | None = arg(None, "NAME=LOW:HIGH (repeatable): a condition drawn "
                                             "uniformly per episode, e.g. tyre_friction=0.4:1.0")
+    actions: Literal["waypoints", "proposals"] = arg(
+        "waypoints", "the agent's actions: the env's waypoints (on scenario files 1 s steps at a "
+                     "held speed), or, on scenario files only, the planner's proposals (a lane "
+                     "and a speed level under its car-following law, 0.5 s steps; the warm "
+                     "start is the planner choosing among them): agent/proposal_actions.py")
     episodes: int = arg(2000, "training episodes, the warm-start episodes included (paper: 2000)")
     seed: int = arg(0, "seed of the weights, exploration, replay draws and episodes (>= 0)")
     out: str | None = arg(None, "run folder: config.json, progress.csv, checkpoint.pt",

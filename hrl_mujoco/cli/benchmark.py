@@ -68,7 +68,7 @@ def cmd_benchmark(a: BenchmarkArgs) -> int:
         check_folder,
         run_benchmark,
     )
-    from hrl_mujoco.studies.benchmark_unit import PLANNER_METHOD
+    from hrl_mujoco.studies.benchmark_unit import LEVELS_METHOD, PLANNER_METHOD
 
     out = Path(a.out)  # type: ignore[arg-type]
     if out.exists() and not out.is_dir():
@@ -93,8 +93,9 @@ def cmd_benchmark(a: BenchmarkArgs) -> int:
     if a.vehicle != "default":
         fields["vehicle"] = a.vehicle
     config = ScenarioConfig.from_overrides(**fields)  # a bad field or value: one line, now
-    if a.method not in (None, PLANNER_METHOD, METHOD):
-        raise UserError(f"--method {a.method}: give {PLANNER_METHOD} (the default) or {METHOD}")
+    if a.method not in (None, PLANNER_METHOD, LEVELS_METHOD, METHOD):
+        raise UserError(f"--method {a.method}: give {PLANNER_METHOD} (the default), "
+                        f"{LEVELS_METHOD} or {METHOD}")
     method = a.method or PLANNER_METHOD
     if a.checkpoint and a.method:
         raise UserError(f"--method {a.method} and --checkpoint: give one of them")

@@ -28,6 +28,7 @@ from hrl_mujoco.eval.benchmark_report import TRACE_FIELDS, family
 
 REPLAY = "replay"
 PLANNER_METHOD = "pdm-planner"  # hrl_mujoco/agent/commonroad_planner.py's METHOD
+LEVELS_METHOD = "pdm-planner-levels"  # agent/proposal_actions.py's METHOD
 TRACE_DIGITS = 4  # decimals kept of the trace: 0.1 mm, 0.1 mrad, 0.1 mm/s
 
 
@@ -192,10 +193,12 @@ def _policy_and_config(spec: UnitSpec, config):
     it runs in: a trained run's own fields (control, gains) under the unit's
     (agent/policies.py load_policy), loaded once per worker, model and traffic mode."""
     if spec.checkpoint is None:
-        if spec.method == PLANNER_METHOD:
+        if spec.method in (PLANNER_METHOD, LEVELS_METHOD):
             from hrl_mujoco.agent.commonroad_planner import PdmPlanner, planner_config
+            from hrl_mujoco.agent.proposal_actions import LevelsPlanner
 
-            return PdmPlanner(), planner_config(config)
+            planner = PdmPlanner() if spec.method == PLANNER_METHOD else LevelsPlanner()
+            return planner, planner_config(config)
         return None, config
     key = (spec.checkpoint, spec.model, spec.traffic)
     if key not in _runs:

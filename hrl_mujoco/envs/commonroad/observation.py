@@ -21,6 +21,10 @@ class Observation:
     """The env's observation (a part of CommonRoadEnv: it reads the env's ``scenario``,
     ``lane``, ``lanelet`` and its neighbours and lanes)."""
 
+    def observation(self) -> np.ndarray:
+        """The observation of the env's state now (the one its last reset or step gave)."""
+        return self._observe(self.physics.ego())
+
     def _observe(self, ego: EgoState) -> np.ndarray:
         sc, net = self.scenario, self.scenario.network
         lane = self.lane
