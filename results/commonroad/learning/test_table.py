@@ -1,14 +1,18 @@
 """The agents trained on the set's train part, judged on its test part beside the planner and the
 rule on the same files (README.md in this folder has the commands).
 
-    python results/commonroad/learning/test_table.py AGENT_RUN_DIR... \
+    python results/commonroad/learning/test_table.py --agent LABEL=DIR,DIR,DIR ... \
         --planner results/commonroad/benchmark/real_pdm_planner/records.csv \
         --rule results/commonroad/benchmark/real/records.csv --out results/commonroad/learning
 
-Each AGENT_RUN_DIR is a ``hrl-mujoco benchmark --checkpoint RUN`` output on the test files (its
-records.csv, one training seed). Per method, model and traffic mode: files, goal, at-fault
-collisions and the mean score; for the agents the mean over seeds with a 95% bootstrap
-interval over the seeds (10000 resamples, numpy's default_rng(0)).
+Each DIR of an ``--agent`` (repeatable: one per trained agent) is a ``hrl-mujoco benchmark
+--checkpoint RUN`` output on the test files (its records.csv, one training seed). Per method,
+model and traffic mode: files, goal, at-fault collisions and the mean score; for the agents
+the mean over seeds with a 95% bootstrap interval over the seeds (10000 resamples, numpy's
+default_rng(0)). ``comparison.md``: each agent's mean score against the planner's, by both of
+Table I's tests (eval/statistics.py's judge: the bootstrap interval of the difference and
+Welch's t-test on the seeds' means; the planner is deterministic on these files, so its value
+stands for every seed).
 """
 
 from __future__ import annotations
@@ -22,8 +26,10 @@ from pathlib import Path
 import numpy as np
 
 from hrl_mujoco.envs.commonroad.split import scenario_name
+from hrl_mujoco.eval.statistics import format_interval, judge
 
 RESAMPLES = 10000
+TARGET_GAP = 5.0  # points: the agent's mean score within this of the planner's (the target)
 
 
 def _rows(path: Path) -> list[dict]:
@@ -46,23 +52,8 @@ def _interval(values: list[float]) -> tuple[float, float]:
     return float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("agents", nargs="+", help="benchmark output folders, one per seed")
-    parser.add_argument("--planner", required=True)
-    parser.add_argument("--rule", required=True)
-    parser.add_argument("--out", required=True)
-    a = parser.parse_args()
-    seeds = [_rows(Path(d) / "records.csv") for d in a.agents]
-    test = {scenario_name(Path(r["file"]).name) for r in seeds[0]}
-    groups: dict[str, dict] = {}
-    for label, path in (("pdm-planner", a.planner), ("commonroad-rule", a.rule)):
-        by = defaultdict(list)
-        for r in _rows(Path(path)):
-            if scenario_name(Path(r["file"]).name) in test:
-                by[f"{r['dynamics']}/{r['traffic']}"].append(r)
-        groups[label] = {k: _figures(v) for k, v in sorted(by.items())}
-    agent: dict[str, dict] = {}
+def _agent_figures(seeds: list[list[dict]]) -> dict[str, dict]:
+    """Per model and traffic mode: the seeds' figures, their means and intervals."""
     per_seed = defaultdict(list)
     for rows in seeds:
         by = defaultdict(list)
@@ -70,6 +61,7 @@ def main() -> int:
             by[f"{r['dynamics']}/{r['traffic']}"].append(r)
         for k, v in by.items():
             per_seed[k].append(_figures(v))
+    agent = {}
     for k, figures in sorted(per_seed.items()):
         entry = {"seeds": len(figures), "files": figures[0]["files"], "per_seed": figures}
         for name in ("goal", "at_fault", "mean_score"):
@@ -77,11 +69,65 @@ def main() -> int:
             entry[name] = float(np.mean(values))
             entry[f"{name}_interval"] = _interval(values)
         agent[k] = entry
-    groups[seeds[0][0]["method"].split(" (")[0]] = agent  # the label less "(training seed S)"
+    return agent
+
+
+def _comparison(groups: dict[str, dict], agents: list[str]) -> dict[str, dict]:
+    """Each agent's mean score against the planner's, per model and traffic mode."""
+    out: dict[str, dict] = {}
+    for label in agents:
+        for k, entry in groups[label].items():
+            planner = groups["pdm-planner"].get(k)
+            if planner is None:
+                continue
+            mine = [f["mean_score"] for f in entry["per_seed"]]
+            theirs = [planner["mean_score"]] * len(mine)
+            j = judge(mine, theirs)
+            near = judge([m + TARGET_GAP for m in mine], theirs)
+            out.setdefault(label, {})[k] = {"difference": list(j.difference),
+                                            "welch_p": j.welch_p, "verdict": j.verdict,
+                                            "within_target_gap": near.verdict}
+    return out
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--agent", action="append", required=True,
+                        help="LABEL=DIR,DIR,...: an agent's benchmark output folders, one per "
+                             "training seed (repeatable)")
+    parser.add_argument("--planner", required=True)
+    parser.add_argument("--rule", required=True)
+    parser.add_argument("--out", required=True)
+    a = parser.parse_args()
+    agents = {}
+    for spec in a.agent:
+        label, _, dirs = spec.partition("=")
+        agents[label] = [_rows(Path(d) / "records.csv") for d in dirs.split(",")]
+    test = {scenario_name(Path(r["file"]).name) for r in next(iter(agents.values()))[0]}
+    groups: dict[str, dict] = {}
+    for label, path in (("pdm-planner", a.planner), ("commonroad-rule", a.rule)):
+        by = defaultdict(list)
+        for r in _rows(Path(path)):
+            if scenario_name(Path(r["file"]).name) in test:
+                by[f"{r['dynamics']}/{r['traffic']}"].append(r)
+        groups[label] = {k: _figures(v) for k, v in sorted(by.items())}
+    for label, seeds in agents.items():
+        groups[label] = _agent_figures(seeds)
+    comparison = _comparison(groups, list(agents))
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps(
-        {"test_files": sorted(test), "methods": groups}, indent=2) + "\n")
+        {"test_files": sorted(test), "methods": groups, "against_planner": comparison},
+        indent=2) + "\n")
+    rows = [("| agent | model, traffic | agent - planner, mean score [95% interval] | "
+            "Welch's p | the agent scores higher | within 5 points or above |"),
+            "| --- | --- | --- | --- | --- | --- |"]
+    for label, by in comparison.items():
+        for k, c in by.items():
+            rows.append(f"| {label} | {k.replace('/', ', ')} | "
+                        f"{format_interval(tuple(c['difference']), 1)} | {c['welch_p']:.3g} | "
+                        f"{c['verdict']} | {c['within_target_gap']} |")
+    (out / "comparison.md").write_text("\n".join(rows) + "\n")
     lines = ["| method | model, traffic | files | goal | at-fault collisions | mean score |",
              "| --- | --- | --- | --- | --- | --- |"]
     for label, by in groups.items():
