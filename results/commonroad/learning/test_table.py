@@ -20,11 +20,13 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import sys
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
+from hrl_mujoco.base.provenance import begin, provenance
 from hrl_mujoco.envs.commonroad.split import scenario_name
 from hrl_mujoco.eval.statistics import format_interval, judge
 
@@ -99,6 +101,7 @@ def main() -> int:
     parser.add_argument("--rule", required=True)
     parser.add_argument("--out", required=True)
     a = parser.parse_args()
+    begin(" ".join(["python", *sys.argv]))
     agents = {}
     for spec in a.agent:
         label, _, dirs = spec.partition("=")
@@ -117,7 +120,8 @@ def main() -> int:
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps(
-        {"test_files": sorted(test), "methods": groups, "against_planner": comparison},
+        {"test_files": sorted(test), "methods": groups, "against_planner": comparison,
+         "provenance": provenance()},
         indent=2) + "\n")
     rows = [("| agent | model, traffic | agent - planner, mean score [95% interval] | "
             "Welch's p | the agent scores higher | within 5 points or above |"),
