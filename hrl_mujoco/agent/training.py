@@ -74,34 +74,52 @@ def _recorded_versions(config_path: Path) -> dict[str, str]:
 
 
 class ExplorationPolicy:
-    """How a training episode acts: the slot rule in the warm start (where the method has
-    one), else epsilon-greedy at both levels; epsilon decays per step if scheduled so."""
+    """How a training episode acts: the warm-start policy in the warm start (where the method
+    has one), else epsilon-greedy at both levels with ``agent`` and the draws of ``rng``;
+    epsilon decays per step if scheduled so. ``env_config``: the env's config (a
+    direct-control primitive's length)."""
 
-    def __init__(self, trainer: Trainer, warm: bool):
-        self.trainer, self.warm = trainer, warm
-        self.history = trainer.new_history()
-        self.epsilon = trainer.epsilon
+    def __init__(self, a: TrainConfig, env_config: ScenarioConfig, agent: Any, warm_policy: Any,
+                 rng: np.random.Generator, epsilon: float, history: Any, warm: bool):
+        self.args, self.agent, self.warm_policy, self.rng = a, agent, warm_policy, rng
+        self.warm, self.history, self.epsilon = warm, history, epsilon
         # A direct-control primitive is held for direct_hold_time; a waypoint step's length
         # is only known afterwards, so it counts as the nominal exploration_seconds.
-        cfg, a = trainer.env.config, trainer.args
+        cfg = env_config
         nominal = cfg.control.direct_hold_time if cfg.control.mode == "direct" else a.exploration_seconds
         self._exponent = nominal / a.exploration_seconds
 
     def reset(self) -> None:
         self.history.clear()
-        self.trainer.warm_policy.reset()  # a rule may keep state (the direct rule's estimate)
+        self.warm_policy.reset()  # a rule may keep state (the direct rule's estimate)
 
     def __call__(self, obs: np.ndarray) -> tuple[int, int]:
-        t, a = self.trainer, self.trainer.args
+        a = self.args
         history = self.history.observe(obs)
         if self.warm:
-            return t.warm_policy(obs)
+            return self.warm_policy(obs)
         explore = (self.epsilon if self._exponent == 1.0
                    else 1.0 - (1.0 - self.epsilon) ** self._exponent)
-        action = t.agent.act(history, explore, t.rng)
+        action = self.agent.act(history, explore, self.rng)
         if a.epsilon_schedule == "step":
             self.epsilon = max(a.epsilon_min, self.epsilon * a.epsilon_decay)
         return action
+
+
+def collect_episode(env: Any, policy: Any, seed: int) -> tuple[list[np.ndarray], Any]:
+    """One training episode of ``policy`` in ``env`` (env seed ``seed``): its transitions as
+    the replay's columns (obs, next obs, option, choice, option reward, planner reward,
+    terminated, step duration) and its record (hrl_mujoco/envs/rollout.py's Episode)."""
+    from hrl_mujoco.envs.rollout import rollout
+
+    steps: list[tuple[np.ndarray, np.ndarray, int, int, float, float, float, float]] = []
+
+    def record(obs, action, next_obs, reward, terminated, truncated, info) -> None:
+        steps.append((obs, next_obs, action[0], action[1], info["reward_option"],
+                      info["reward_planner"], float(terminated), info["step_duration"]))
+
+    result = next(rollout(env, policy, [seed], on_step=record))
+    return [np.array(column) for column in zip(*steps)], result
 
 
 class Trainer:
@@ -157,7 +175,7 @@ class Trainer:
             self._restore(ckpt)
         self.update_seconds = 0.0  # wall time in gradient updates
 
-    def new_history(self):
+    def new_history(self) -> Any:
         from hrl_mujoco.agent.history import History
 
         return History(self.history_length)
@@ -348,8 +366,6 @@ class Trainer:
 
     def _train_episode(self, episode: int, bar: Any) -> None:
         """One episode (Algorithm 1, lines 6-18), then store and train (line 19)."""
-        from hrl_mujoco.envs.rollout import rollout
-
         a = self.args
         warm = episode < a.warmup_episodes
         if episode == a.warmup_episodes:
@@ -358,22 +374,13 @@ class Trainer:
         seed = episode_seed(a.seed, episode)
         if self.randomized:
             self.env.set_conditions(**episode_conditions(self.randomized, a.seed, episode))
-        policy = ExplorationPolicy(self, warm)
-        steps: list[tuple[np.ndarray, np.ndarray, int, int, float, float, float, float]] = []
-
-        def record(obs, action, next_obs, reward, terminated, truncated, info) -> None:
-            steps.append((obs, next_obs, action[0], action[1], info["reward_option"],
-                          info["reward_planner"], float(terminated), info["step_duration"]))
-
+        policy = ExplorationPolicy(a, self.env.config, self.agent, self.warm_policy, self.rng,
+                                   self.epsilon, self.new_history(), warm)
         self.rollout_rng = self.rng.bit_generator.state  # a stop before the block undoes to here
-        result = next(rollout(self.env, policy, [seed], on_step=record))
+        columns, result = collect_episode(self.env, policy, seed)
         with held():  # a stop signal waits until replay, networks, counters and log agree
-            columns = [np.array(column) for column in zip(*steps)]
-            self.buffer.add_episode(*columns)
-            if warm and self.demos is not None:
-                self.demos.add_episode(*columns)
-            self.env_steps += len(steps)
-            losses = [] if warm else self._learn(len(steps))
+            self._store(columns, warm)
+            losses = [] if warm else self._learn(len(columns[0]))
             eps = policy.epsilon
             if not warm and a.epsilon_schedule == "episode":
                 eps = max(a.epsilon_min, eps * a.epsilon_decay)
@@ -383,6 +390,13 @@ class Trainer:
             self.done, self.rollout_rng = episode + 1, None
             if (episode + 1) % a.checkpoint_every == 0 or episode + 1 == a.episodes:
                 self.save(episode + 1)
+
+    def _store(self, columns: list[np.ndarray], warm: bool) -> None:
+        """An episode's transitions into the replay (and the warm-start replay)."""
+        self.buffer.add_episode(*columns)
+        if warm and self.demos is not None:
+            self.demos.add_episode(*columns)
+        self.env_steps += len(columns[0])
 
     def _learn(self, n_steps: int) -> list[dict[str, float]]:
         """``updates_per_step`` updates per collected step (fractions carry over)."""

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from collections.abc import Collection
 from typing import Any, Literal
 
@@ -37,6 +38,7 @@ from hrl_mujoco.base.fields import arg
 from hrl_mujoco.envs.config import CONDITION_FIELDS, ScenarioConfig, flat_name
 
 TRAIN_SEED_BIT = 1 << 31  # set in every training-episode env seed (see episode_seed)
+EXPLORATION_KEY = 0xE5B1  # the third word of a worker episode's exploration seed
 
 
 @dataclasses.dataclass
@@ -83,6 +85,12 @@ class TrainConfig:
     reward_scale: float = arg(100.0, "rewards are divided by this for learning (Q in its units)")
     max_grad_norm: float = arg(10.0, "clip each update's gradient norm to this (0: no clip)")
     threads: int = arg(1, "torch CPU threads (fixed, for reproducible numbers)")
+    num_envs: int = arg(1, "episodes played at once, each in a worker process with its own env "
+                           "(rounds of N acting with the networks of the round's start; 1: one "
+                           "episode at a time, in this process)")
+    validate_every: int = arg(0, "with --scenario FOLDER --split train: every K episodes the "
+                                 "greedy policy drives each file of the split's validation part "
+                                 "once, a row of validation.csv (0: off)")
     # --- learning from the warm-start episodes (DQfD, Hester et al. 2018) ------------------
     demo_margin: float | None = arg(None, "margin in Q's units (reward / reward_scale) by which "
                                           "the rule's action must lead the others on the "
@@ -109,6 +117,21 @@ def episode_seed(seed: int, episode: int) -> int:
     """
     word = np.random.SeedSequence([seed, episode]).generate_state(1, np.uint32)[0]
     return int(word) | TRAIN_SEED_BIT
+
+
+def exploration_rng(seed: int, episode: int) -> np.random.Generator:
+    """The exploration draws of training episode ``episode`` when episodes are played in
+    worker processes (``num_envs`` > 1): from (seed, episode) alone, never from which worker
+    plays it or when."""
+    return np.random.default_rng(np.random.SeedSequence([seed, episode, EXPLORATION_KEY]))
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its affinity where the platform tells it)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on every platform
+        return os.cpu_count() or 1
 
 
 def parse_randomize(items: list[str] | None) -> dict[str, tuple[float, float]]:
@@ -184,6 +207,9 @@ def check_config(a: TrainConfig) -> None:
     need(finite("reward_scale") and a.reward_scale > 0.0, "reward_scale", "> 0")
     need(finite("max_grad_norm") and a.max_grad_norm >= 0.0, "max_grad_norm", ">= 0")
     need(a.threads >= 1, "threads", ">= 1")
+    cores = available_cores()
+    need(1 <= a.num_envs <= cores, "num_envs", f"in 1..{cores} (this machine's cores)")
+    need(a.validate_every >= 0, "validate_every", ">= 0")
     if a.demo_margin is not None:
         need(finite("demo_margin") and a.demo_margin >= 0.0, "demo_margin", ">= 0")
     need(a.demo_batch > 0, "demo_batch", "> 0")
