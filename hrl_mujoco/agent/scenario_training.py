@@ -80,26 +80,31 @@ class ScenarioTrainer(Trainer):
     """``Trainer`` in ``ScenarioTaskEnv`` on ``files`` (a file, a folder or a list)."""
 
     def __init__(self, a: TrainConfig, files: str | Path | list, scenario: ScenarioConfig |
-                 None = None, noise_std: float = 0.0, split: dict[str, Any] | None = None):
+                 None = None, noise_std: float = 0.0, split: dict[str, Any] | None = None,
+                 validation_files: list[str] | None = None):
         """``split``: the record of the split ``files`` are a part of
         (hrl_mujoco/envs/commonroad/split.py Split.record), kept in config.json and the
-        checkpoint."""
+        checkpoint; ``validation_files``: the files ``--validate-every`` drives (the split's
+        validation part)."""
         config = scenario or ScenarioConfig()
         self.split = split
+        self.validation_files = list(validation_files or [])
         if a.method in METHODS:
             check_scenario_training(a, config.replace(**METHODS[a.method].env_overrides),
                                     noise_std)
         self.files = files
         super().__init__(a, config, noise_std)
 
-    def _make_env(self, config: ScenarioConfig) -> Any:
+    def _make_env(self, config: ScenarioConfig, files: list | None = None) -> Any:
+        """The env on the run's files (or on ``files``: a validation file)."""
         import warnings
 
         from hrl_mujoco.envs.commonroad.task import ScenarioTaskEnv
 
         with warnings.catch_warnings():  # the ignored elements: evaluate and bench list them
             warnings.simplefilter("ignore")
-            return ScenarioTaskEnv(scenario=self.files, config=config)
+            return ScenarioTaskEnv(scenario=self.files if files is None else files,
+                                   config=config)
 
     def _obs_scale(self) -> np.ndarray:
         from hrl_mujoco.envs.commonroad.task import obs_scale
@@ -129,7 +134,9 @@ class ScenarioTrainer(Trainer):
 
 def train_scenarios(a: TrainConfig, files: str | Path | list,
                     scenario: ScenarioConfig | None = None, noise_std: float = 0.0,
-                    split: dict[str, Any] | None = None) -> dict[str, Any]:
+                    split: dict[str, Any] | None = None,
+                    validation_files: list[str] | None = None) -> dict[str, Any]:
     """Algorithm 1 on scenario files (``train`` for them; ``split``: the record of the split
-    they are a part of); returns the summary."""
-    return ScenarioTrainer(a, files, scenario, noise_std, split).run()
+    they are a part of; ``validation_files``: what ``--validate-every`` drives); returns the
+    summary."""
+    return ScenarioTrainer(a, files, scenario, noise_std, split, validation_files).run()

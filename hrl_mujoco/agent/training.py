@@ -38,7 +38,9 @@ from typing import Any
 
 import numpy as np
 
+from hrl_mujoco.agent.exploration import ExplorationPolicy, collect_episode
 from hrl_mujoco.agent.methods import METHODS
+from hrl_mujoco.agent.parallel_rollouts import EnvRecipe, EpisodeJob, policy_state, training_rounds
 from hrl_mujoco.agent.run_log import CSV_NAME, RunLog
 from hrl_mujoco.agent.training_config import (
     RESUME_FREE,
@@ -73,58 +75,12 @@ def _recorded_versions(config_path: Path) -> dict[str, str]:
     return {str(k): str(v) for k, v in versions.items()} if isinstance(versions, dict) else {}
 
 
-class ExplorationPolicy:
-    """How a training episode acts: the warm-start policy in the warm start (where the method
-    has one), else epsilon-greedy at both levels with ``agent`` and the draws of ``rng``;
-    epsilon decays per step if scheduled so. ``env_config``: the env's config (a
-    direct-control primitive's length)."""
-
-    def __init__(self, a: TrainConfig, env_config: ScenarioConfig, agent: Any, warm_policy: Any,
-                 rng: np.random.Generator, epsilon: float, history: Any, warm: bool):
-        self.args, self.agent, self.warm_policy, self.rng = a, agent, warm_policy, rng
-        self.warm, self.history, self.epsilon = warm, history, epsilon
-        # A direct-control primitive is held for direct_hold_time; a waypoint step's length
-        # is only known afterwards, so it counts as the nominal exploration_seconds.
-        cfg = env_config
-        nominal = cfg.control.direct_hold_time if cfg.control.mode == "direct" else a.exploration_seconds
-        self._exponent = nominal / a.exploration_seconds
-
-    def reset(self) -> None:
-        self.history.clear()
-        self.warm_policy.reset()  # a rule may keep state (the direct rule's estimate)
-
-    def __call__(self, obs: np.ndarray) -> tuple[int, int]:
-        a = self.args
-        history = self.history.observe(obs)
-        if self.warm:
-            return self.warm_policy(obs)
-        explore = (self.epsilon if self._exponent == 1.0
-                   else 1.0 - (1.0 - self.epsilon) ** self._exponent)
-        action = self.agent.act(history, explore, self.rng)
-        if a.epsilon_schedule == "step":
-            self.epsilon = max(a.epsilon_min, self.epsilon * a.epsilon_decay)
-        return action
-
-
-def collect_episode(env: Any, policy: Any, seed: int) -> tuple[list[np.ndarray], Any]:
-    """One training episode of ``policy`` in ``env`` (env seed ``seed``): its transitions as
-    the replay's columns (obs, next obs, option, choice, option reward, planner reward,
-    terminated, step duration) and its record (hrl_mujoco/envs/rollout.py's Episode)."""
-    from hrl_mujoco.envs.rollout import rollout
-
-    steps: list[tuple[np.ndarray, np.ndarray, int, int, float, float, float, float]] = []
-
-    def record(obs, action, next_obs, reward, terminated, truncated, info) -> None:
-        steps.append((obs, next_obs, action[0], action[1], info["reward_option"],
-                      info["reward_planner"], float(terminated), info["step_duration"]))
-
-    result = next(rollout(env, policy, [seed], on_step=record))
-    return [np.array(column) for column in zip(*steps)], result
-
-
 class Trainer:
-    """Algorithm 1, one episode at a time. Construction checks everything the user gave and
-    writes nothing until it all holds; ``run()`` trains and returns a summary."""
+    """Algorithm 1, one episode at a time (or in rounds of ``num_envs`` played by worker
+    processes). Construction checks everything the user gave and writes nothing until it all
+    holds; ``run()`` trains and returns a summary."""
+
+    validation_files: tuple[str, ...] | list[str] = ()  # the files --validate-every drives
 
     def __init__(self, a: TrainConfig, scenario: ScenarioConfig | None = None,
                  noise_std: float = 0.0, user_fields: Collection[str] = ()):
@@ -145,10 +101,13 @@ class Trainer:
                                noise_std=noise_std)
         # What a greedy policy of this run needs to rebuild its env (the checkpoint keeps it).
         self.env_overrides: dict[str, Any] = {**config.overrides(), "noise_std": noise_std}
+        # What _make_env may read, as it is now: a worker rebuilds the env from it.
+        self.env_recipe = EnvRecipe(type(self), dict(vars(self)), config)
         self.env = self._make_env(config)  # loads the gains file
         self.randomized = parse_randomize(a.randomize)
         self.scenario = config.to_dict()
         self.history_length = self.env.config.observation.obs_history
+        self.validator = self._validator()
         ckpt = self._prepare_out()
 
         # --- seeding, once, here ---------------------------------------------------------------
@@ -171,6 +130,7 @@ class Trainer:
         self.warm_policy = self._warm_policy(self.env)
         self.epsilon, self.env_steps, self.update_credit, self.start = a.epsilon_start, 0, 0.0, 0
         self.recent: deque[tuple[bool, bool, float]] = deque(maxlen=WINDOW)  # success, coll., ret.
+        self.validated_at = self.saved_at = 0  # episodes done at the last validation, save
         if ckpt is not None:
             self._restore(ckpt)
         self.update_seconds = 0.0  # wall time in gradient updates
@@ -200,6 +160,27 @@ class Trainer:
     def _recorded_extra(self) -> dict[str, Any]:
         """Entries config.json and the checkpoint hold beside the common ones."""
         return {}
+
+    def _validation_extra(self) -> dict[str, Any]:
+        """The validation files config.json and the checkpoint hold (none without)."""
+        v = self.validator
+        return {} if v is None else {"validation_files": v.files,
+                                     "validation_ids": v.scenario_ids,
+                                     "validation_skipped": v.skipped}
+
+    def _validator(self) -> Any:
+        """The validation files' envs (hrl_mujoco/agent/validation.py), or None when the run
+        does not validate; UserError for --validate-every without validation files."""
+        if not self.args.validate_every:
+            return None
+        if not self.validation_files:
+            raise UserError("--validate-every needs --scenario FOLDER --split train (it drives "
+                            "the split's validation part); leave it out or give both")
+        from hrl_mujoco.agent.validation import Validator, validation_config
+
+        config = validation_config(self.env.config)
+        return Validator(lambda files: self._make_env(config, files=files),
+                         list(self.validation_files))
 
     # --- set-up -------------------------------------------------------------------------------
     def _prepare_out(self) -> dict[str, Any] | None:
@@ -266,9 +247,14 @@ class Trainer:
                                         if self.start > self.args.warmup_episodes else 0))
             torch.set_rng_state(ckpt["rng"]["torch"])
             self.rng.bit_generator.state = ckpt["rng"]["numpy"]
+            self.validated_at, self.saved_at = int(p.get("validated_at", 0)), self.start
         except (KeyError, TypeError, ValueError, RuntimeError) as exc:
             raise UserError(f"{self.out / FILENAME} cannot be resumed: "
                             f"{str(exc).strip().splitlines()[0][:160]}") from None
+        mine = self._validation_extra().get("validation_ids")
+        if ckpt.get("validation_ids") != mine:
+            raise UserError(f"{self.out} was validated on {ckpt.get('validation_ids')}, not "
+                            f"{mine}; it cannot be resumed with these validation files")
 
     def save(self, episodes_done: int) -> None:
         import torch
@@ -288,9 +274,11 @@ class Trainer:
                       "update_credit": self.update_credit, "pretrain_updates_done": self.pretrained,
                       "recent_success": [r[0] for r in recent],
                       "recent_collision": [r[1] for r in recent],
-                      "recent_return": [r[2] for r in recent]},
+                      "recent_return": [r[2] for r in recent], "validated_at": self.validated_at},
             rng={"torch": torch.get_rng_state(), "numpy": self.rng.bit_generator.state})
-        save_checkpoint(self.out / FILENAME, {**payload, **self._recorded_extra()})
+        save_checkpoint(self.out / FILENAME, {**payload, **self._recorded_extra(),
+                                              **self._validation_extra()})
+        self.saved_at = episodes_done
 
     # --- the loop -----------------------------------------------------------------------------
     def run(self) -> dict[str, Any]:
@@ -306,22 +294,39 @@ class Trainer:
             "env_overrides": self.env_overrides, "scenario": self.scenario,
             "history": self.history_length, "versions": library_versions(),
             "gains_file": self.env.gains_file, "provenance": provenance(resumed=self.start > 0),
-            **self._recorded_extra()})
+            **self._recorded_extra(), **self._validation_extra()})
         self.log = RunLog(self.out, self._columns(), self.start,
                           track=dataclasses.asdict(a) if a.track else None)
-        bar = tqdm(range(self.start, a.episodes), initial=self.start, total=a.episodes,
-                   desc=a.method, unit="ep", disable=a.quiet, dynamic_ncols=True)
+        if self.validator is not None:
+            from hrl_mujoco.agent.validation import ValidationLog
+
+            self.validation_log = ValidationLog(self.out, self.validated_at)
+        bar = tqdm(initial=self.start, total=a.episodes, desc=a.method, unit="ep",
+                   disable=a.quiet, dynamic_ncols=True)
         self.wall0 = time.perf_counter()
         # Episodes done, and the RNG state at the start of a rollout under way (else None).
         self.done, self.rollout_rng = self.start, None
+        self.workers = None
         with stop_signals():
             try:
-                for episode in bar:
-                    self._train_episode(episode, bar)
+                self._validate_if_due()  # one a stop interrupted
+                if a.num_envs == 1:
+                    for episode in range(self.start, a.episodes):
+                        self._train_episode(episode, bar)
+                        bar.update()
+                        self._validate_if_due()
+                else:
+                    self.workers = self._start_workers()
+                    for episodes in training_rounds(self.start, a.episodes, a.num_envs,
+                                                    a.warmup_episodes):
+                        self._train_round(episodes, bar)
+                        bar.update(len(episodes))
+                        self._validate_if_due()
             except KeyboardInterrupt as stop:
-                # Mid-rollout, the replay, networks and counters are as the last episode left
-                # them: undo the draws the unfinished episode made. A second signal now is
-                # kept and dropped: the save completes.
+                # Mid-rollout, the replay, networks and counters are as the last episode (or
+                # round) left them: undo the draws the unfinished episode made (a round's
+                # rollouts draw none here). A second signal now is kept and dropped: the save
+                # completes.
                 if self.rollout_rng is not None:
                     self.rng.bit_generator.state = self.rollout_rng
                 with held(raise_at_end=False):
@@ -334,7 +339,11 @@ class Trainer:
             finally:
                 bar.close()
                 self.log.close()
+                if self.workers is not None:
+                    self.workers.close()
                 self.env.close()
+                if self.validator is not None:
+                    self.validator.close_envs()
         from hrl_mujoco.base.files import relative_paths, write_json
 
         summary = {"out": str(self.out), "method": a.method, "episodes": a.episodes,
@@ -390,6 +399,88 @@ class Trainer:
             self.done, self.rollout_rng = episode + 1, None
             if (episode + 1) % a.checkpoint_every == 0 or episode + 1 == a.episodes:
                 self.save(episode + 1)
+
+    def _train_round(self, episodes: range, bar: Any) -> None:
+        """A round of episodes played at once by the workers, each acting with the networks
+        as they are now and its own exploration draws; then, in episode order, stored,
+        trained on (the round's steps' updates, after all of them) and logged. A stop
+        signal during the rollouts drops the round."""
+        a = self.args
+        warm = episodes.start < a.warmup_episodes
+        if episodes.start == a.warmup_episodes:
+            self.recent.clear()  # the running figures measure the learner, not the slot rule
+            self._pretrain()
+        jobs, eps = [], self.epsilon
+        for episode in episodes:  # the epsilons one episode at a time would have
+            conditions = (episode_conditions(self.randomized, a.seed, episode)
+                          if self.randomized else {})
+            jobs.append(EpisodeJob(episode, episode_seed(a.seed, episode), warm, eps,
+                                   conditions))
+            if not warm and a.epsilon_schedule == "episode":
+                eps = max(a.epsilon_min, eps * a.epsilon_decay)
+        played = self.workers.play(policy_state(self.agent), jobs)
+        with held():  # a stop signal waits until replay, networks, counters and log agree
+            for columns, _, _ in played:
+                self._store(columns, warm)
+            n_steps = sum(len(columns[0]) for columns, _, _ in played)
+            losses = [] if warm else self._learn(n_steps)
+            for job, (_, result, eps_after) in zip(jobs, played):
+                if not warm:  # the epsilon after the episode, as one at a time
+                    self.epsilon = (max(a.epsilon_min, job.epsilon * a.epsilon_decay)
+                                    if a.epsilon_schedule == "episode" else eps_after)
+                self.recent.append((result.success, result.collision, result.total_reward))
+                self._log(job.episode, job.seed, warm, result, losses, bar)
+            if not warm and a.epsilon_schedule == "step":  # every step of the round decays
+                self.epsilon = max(a.epsilon_min, jobs[0].epsilon * a.epsilon_decay ** n_steps)
+            self.done = episodes.stop
+            if (self.done // a.checkpoint_every > episodes.start // a.checkpoint_every
+                    or self.done == a.episodes):
+                self.save(self.done)
+
+    def _start_workers(self) -> Any:
+        """The rollout workers (hrl_mujoco/agent/parallel_rollouts.py) for this run."""
+        from hrl_mujoco.agent.parallel_rollouts import RolloutWorkers, WorkerSpec
+        from hrl_mujoco.agent.validation import validation_config
+
+        a = self.args
+        spec = WorkerSpec(
+            recipe=self.env_recipe, args=a, history=self.history_length,
+            hierarchical=self.spec.hierarchical, obs_scale=self.obs_scale, dqn=self.dqn,
+            n_options=self.n_options, policy_meta=self._policy_meta(),
+            validation_config=(None if self.validator is None
+                               else validation_config(self.env.config)))
+        if self.validator is not None:
+            self.validator.close_envs()  # the workers drive the validation files
+        return RolloutWorkers(a.num_envs, spec)
+
+    def _policy_meta(self) -> dict[str, Any]:
+        """What the greedy policy of these networks knows of the run (agent/greedy.py)."""
+        return {"method": self.args.method, "noise_std": self.env_overrides["noise_std"],
+                "env_overrides": self.env_overrides, "history": self.history_length,
+                "obs_size": len(self.obs_scale)}
+
+    def _validate_if_due(self) -> None:
+        """A validation row when the episodes done have passed a multiple of
+        --validate-every since the last one (hrl_mujoco/agent/validation.py). A stop signal
+        during it drops it; the resumed run validates first."""
+        k = self.args.validate_every
+        if self.validator is None or self.done // k <= self.validated_at // k:
+            return
+        from hrl_mujoco.agent.validation import greedy_policy, validation_row
+
+        if self.workers is not None:
+            records = self.workers.validate(policy_state(self.agent), self.validator.files)
+        else:
+            records = self.validator.drive(greedy_policy(self.agent, self._policy_meta()))
+        with held():
+            row = validation_row(self.done, records)
+            self.validation_log.row(row)
+            self.log.scalars(self.done, {
+                "validation/mean_score": row["mean_score"],
+                "validation/goal_rate": 100.0 * row["goals"] / row["files"]})
+            self.validated_at = self.done
+            if self.saved_at == self.done:  # the checkpoint of this episode: with the row
+                self.save(self.done)
 
     def _store(self, columns: list[np.ndarray], warm: bool) -> None:
         """An episode's transitions into the replay (and the warm-start replay)."""

@@ -20,6 +20,17 @@ class TrainArgs(SplitArgs, BaseTrainArgs):
     """Train a (hierarchical) Double DQN agent (Algorithm 1) and checkpoint it."""
 
 
+def validation_files(a: TrainArgs) -> list[str]:
+    """The files ``--validate-every`` drives: the validation part of the split whose train
+    part ``--split train`` trains on ([] without --validate-every); UserError otherwise."""
+    if not a.validate_every:
+        return []
+    if a.split != "train":
+        raise UserError("--validate-every needs --scenario FOLDER --split train (it drives the "
+                        "split's validation part); leave it out or give both")
+    return split_scenario(dataclasses.replace(a, split="validation"))[0]
+
+
 def cmd_train(a: TrainArgs) -> int:
     from hrl_mujoco.agent.training import train
 
@@ -41,7 +52,7 @@ def cmd_train(a: TrainArgs) -> int:
             from hrl_mujoco.agent.scenario_training import train_scenarios
 
             summary = train_scenarios(a.train_config(), paths, config, a.noise_level(),
-                                      split=split)
+                                      split=split, validation_files=validation_files(a))
         else:
             from hrl_mujoco.envs.scenarios import parse_set
 
