@@ -38,6 +38,7 @@ def cmd_train(a: TrainArgs) -> int:
         raise UserError(f"--noise-std must be >= 0, got {a.noise_std!r}")
     files = is_scenario_file(a.scenario)
     paths, split = split_scenario(a)  # UserError for --split without a folder
+    validated = validation_files(a)
     config = file_config(a) if files else a.scenario_config()
     if not a.quiet:
         from hrl_mujoco.studies.pipeline import training_note
@@ -52,7 +53,7 @@ def cmd_train(a: TrainArgs) -> int:
             from hrl_mujoco.agent.scenario_training import train_scenarios
 
             summary = train_scenarios(a.train_config(), paths, config, a.noise_level(),
-                                      split=split, validation_files=validation_files(a))
+                                      split=split, validation_files=validated)
         else:
             from hrl_mujoco.envs.scenarios import parse_set
 
