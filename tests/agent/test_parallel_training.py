@@ -121,3 +121,16 @@ def test_stop_mid_round_saves_the_last_whole_round_and_resumes_exactly(runs, tmp
     assert (part / CSV_NAME).read_bytes() == (runs / "n2" / CSV_NAME).read_bytes()
     a, b = tensors(runs / "n2"), tensors(part)
     assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_lane_change_trains_with_workers_too(tmp_path):
+    """The lane change's env and drawn conditions in the workers: its warm start as one
+    episode at a time."""
+    from hrl_mujoco.agent.training import train
+
+    config = {**SMALL, "method": "hddqn-pid", "episodes": 4, "warmup_episodes": 2,
+              "randomize": ["tyre_friction=0.6:1.0"]}
+    train(TrainConfig(out=str(tmp_path / "n1"), **config))
+    train(TrainConfig(out=str(tmp_path / "n2"), num_envs=2, **config))
+    one, two = rows(tmp_path / "n1"), rows(tmp_path / "n2")
+    assert one[:3] == two[:3] and len(two) == 5

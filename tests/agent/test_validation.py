@@ -161,3 +161,30 @@ def test_stop_during_a_validation_resumes_to_the_same_log(runs, tmp_path, monkey
     validated = runs / "validated"
     for name in (VALIDATION_CSV, CSV_NAME):
         assert (part / name).read_bytes() == (validated / name).read_bytes()
+
+
+def test_plot_curves_adds_the_validation_panel(runs, tmp_path, monkeypatch):
+    """results/commonroad/learning/plot_curves.py on a committed run's log, with and without
+    a validation.csv (this file's run's) beside it."""
+    import importlib.util
+    import shutil
+    import struct
+
+    root = Path(__file__).resolve().parents[2]
+    learning = root / "results" / "commonroad" / "learning"
+    spec = importlib.util.spec_from_file_location("plot_curves", learning / "plot_curves.py")
+    plot_curves = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(plot_curves)
+    monkeypatch.chdir(root)  # the baselines' records are named from the repository's root
+
+    def width(folder: Path) -> int:
+        assert plot_curves.main(str(folder)) == 0
+        return struct.unpack(">I", (folder / "learning_curves.png").read_bytes()[16:20])[0]
+
+    folder = tmp_path / "learning"
+    (folder / "seed_0").mkdir(parents=True)
+    for name in ("progress.csv", "config.json"):
+        shutil.copy(learning / "seed_0" / name, folder / "seed_0" / name)
+    alone = width(folder)
+    shutil.copy(runs / "validated" / VALIDATION_CSV, folder / "seed_0" / VALIDATION_CSV)
+    assert width(folder) > alone  # a second panel: the mean score
