@@ -16,9 +16,18 @@ run between whole steps of its state: within a rollout at once (its episode is p
 resume), within the store-and-train block at its end (the episode counts as done), within the
 DQfD pre-training after the update under way (the resumed run does the rest); then it saves.
 
+``num_envs`` > 1 plays the episodes in rounds in worker processes
+(hrl_mujoco/agent/parallel_rollouts.py): every episode of a round acts with the networks of the
+round's start and its own exploration generator (``exploration_rng``); then the round is
+stored, trained on and logged in episode order. A stop during a round's rollouts drops the
+round. ``validate_every`` > 0 drives the greedy policy on validation files whenever the
+episodes done pass a multiple of it (hrl_mujoco/agent/validation.py); a stop during it drops
+it, and the resumed run validates first.
+
 Run folder (--out): config.json (arguments + scenario), progress.csv (one row per episode),
 checkpoint.pt (every --checkpoint-every episodes, at the end, and on Ctrl-C or SIGTERM), tb/
-(TensorBoard scalars charts/* and losses/*, when tensorboard is installed).
+(TensorBoard scalars charts/*, losses/* and validation/*, when tensorboard is installed),
+validation.csv (with validate_every).
 
 torch and the env are imported inside the functions: the command line imports ``TrainConfig``
 from here without paying for torch's import.
