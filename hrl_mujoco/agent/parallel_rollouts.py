@@ -8,8 +8,9 @@ process sends every worker the online networks' weights and one episode; the wor
 and sends back its transitions and record. The main process keeps the replay, the updates and
 the log. A worker's episode depends on its job alone (env seed, epsilon, warm start, the
 exploration draws of ``exploration_rng(seed, episode)``), never on which worker plays it or
-when. Workers ignore SIGINT (Ctrl-C reaches the whole process group; the main process decides)
-and end when the main process closes their pipe or terminates them.
+when. Workers ignore SIGINT and SIGTERM (Ctrl-C, or a scheduler's kill, may reach the whole
+process group; the main process stops, saves and ends them): they end when asked, when the
+main process's end closes their pipe, or killed by it midway through a round.
 
 Validation (hrl_mujoco/agent/validation.py) spreads its files over the same workers: file j of
 the validation part goes to worker j mod N, which builds that file's env once, the first time.
@@ -27,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from hrl_mujoco.agent.training_config import TrainConfig, exploration_rng
+from hrl_mujoco.base.interrupts import STOP_SIGNALS
 from hrl_mujoco.envs.config import ScenarioConfig
 
 
@@ -102,7 +104,8 @@ class EpisodeJob:
 
 def _serve(conn: Any, spec: WorkerSpec) -> None:
     """A worker process: builds its env and networks, then answers until ``close``."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for stop in STOP_SIGNALS:  # the main process stops, saves and ends the workers
+        signal.signal(stop, signal.SIG_IGN)
     try:
         worker = _Worker(spec)
     except BaseException:  # noqa: BLE001  (any failure: the main process raises it)
@@ -120,11 +123,13 @@ def _serve(conn: Any, spec: WorkerSpec) -> None:
         try:
             state, work = payload
             load_policy_arrays(worker.agent, state)
-            out = worker.play(work) if command == "play" else worker.validate(work)
+            answer = ("ok", worker.play(work) if command == "play" else worker.validate(work))
         except Exception:  # noqa: BLE001
-            conn.send(("error", traceback.format_exc()))
-            continue
-        conn.send(("ok", out))
+            answer = ("error", traceback.format_exc())
+        try:
+            conn.send(answer)
+        except (BrokenPipeError, OSError):  # the main process went away meanwhile
+            break
     worker.close()
     conn.close()
 
@@ -243,7 +248,7 @@ class RolloutWorkers:
         return [records[j] for j in range(len(files))]
 
     def close(self) -> None:
-        """Idle workers are asked to end; busy ones (a round stopped midway) terminated."""
+        """Idle workers are asked to end; busy ones (a round stopped midway) killed."""
         for i, (conn, proc) in enumerate(zip(self.conns, self.procs)):
             if i not in self.busy and proc.is_alive():
                 try:
@@ -253,7 +258,7 @@ class RolloutWorkers:
         for i, (conn, proc) in enumerate(zip(self.conns, self.procs)):
             proc.join(timeout=10.0 if i not in self.busy else 0.0)
             if proc.is_alive():
-                proc.terminate()
+                proc.kill()
                 proc.join()
             conn.close()
         self.conns, self.procs, self.busy = [], [], set()

@@ -134,3 +134,36 @@ def test_lane_change_trains_with_workers_too(tmp_path):
     train(TrainConfig(out=str(tmp_path / "n2"), num_envs=2, **config))
     one, two = rows(tmp_path / "n1"), rows(tmp_path / "n2")
     assert one[:3] == two[:3] and len(two) == 5
+
+
+@pytest.mark.slow
+def test_ctrl_c_to_the_process_group_saves_a_whole_round_and_resumes_exactly(runs, tmp_path):
+    """A real SIGINT to the command and its workers (as Ctrl-C in a terminal sends it)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    flags = [f"--{k.replace('_', '-')}" if v is True else f"--{k.replace('_', '-')}={v}"
+             for k, v in SMALL.items()]
+    command = [sys.executable, "-m", "hrl_mujoco.cli", "train", "--scenario", ",".join(FILES),
+               *flags, "--num-envs", "2", "--out", str(out)]
+    proc = subprocess.Popen(command, start_new_session=True, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120.0
+    while time.monotonic() < deadline and proc.poll() is None:
+        if (out / CSV_NAME).exists() and len(rows(out)) > 1 + SMALL["warmup_episodes"]:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    if proc.returncode == 0:
+        pytest.skip("the run ended before the signal")
+    assert proc.returncode == 130, err
+    saved = torch.load(out / FILENAME, weights_only=True)["episode"]
+    assert saved in {r.stop for r in training_rounds(0, SMALL["episodes"], 2,
+                                                     SMALL["warmup_episodes"])}
+    assert len(rows(out)) == 1 + saved
+    subprocess.run([*command, "--resume"], check=True, capture_output=True)
+    assert (out / CSV_NAME).read_bytes() == (runs / "n2" / CSV_NAME).read_bytes()
