@@ -318,6 +318,8 @@ class Trainer:
         self.workers = None
         with stop_signals():
             try:
+                if a.num_envs > 1:
+                    self.workers = self._start_workers()
                 self._validate_if_due()  # one a stop interrupted
                 if a.num_envs == 1:
                     for episode in range(self.start, a.episodes):
@@ -325,7 +327,6 @@ class Trainer:
                         bar.update()
                         self._validate_if_due()
                 else:
-                    self.workers = self._start_workers()
                     for episodes in training_rounds(self.start, a.episodes, a.num_envs,
                                                     a.warmup_episodes):
                         self._train_round(episodes, bar)
