@@ -64,8 +64,8 @@ def scenario_train_bench(src: Sources) -> str:
             ["setup: reading and building the files' scenes", f"{run['setup_seconds']:.0f} s"],
             ["episodes (physics, tracker, traffic, policy, warm start's planner)",
              f"{run['env_seconds']:.0f} s"],
-            ["gradient updates after the episodes", f"{run['update_seconds']:.0f} s "
-                                                    f"({run['updates']} updates)"],
+            ["gradient updates after the episodes", (f"{run['update_seconds']:.0f} s "
+                                                    f"({run['updates']} updates)")],
             ["DQfD pre-training", f"{run['pretrain_seconds']:.0f} s"],
             ["peak RSS", f"{run['peak_rss_mib']:.0f} MiB"]]
     return markdown_table(["what", "figure"], rows) + "\n\n" + made_by(src, TRAIN_BENCH)
