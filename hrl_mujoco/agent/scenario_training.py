@@ -11,9 +11,9 @@ progress.csv are the lane-change training's; config.json and the checkpoint also
 ``scenario_files`` and ``scenario_ids`` (and ``split``, the split's record, for ``train
 --split PART``), and a resume must name the same files.
 
-Methods: the waypoint methods over PID tracking (hddqn-pid-lstm, hddqn-pid, ddqn-pid).
-hddqn drives direct-control primitives and hddqn-mpc-lstm an MPC, which the scenario-file env
-does not have; both are refused.
+Methods: the waypoint methods over PID tracking (hddqn-pid-lstm, hddqn-pid, ddqn-pid), and
+hddqn-mpc-lstm, the same waypoints tracked by the env's MPC. hddqn drives direct-control
+primitives, which the scenario-file env does not have; it is refused.
 """
 
 from __future__ import annotations
@@ -29,11 +29,11 @@ from hrl_mujoco.agent.training import TrainConfig, Trainer
 from hrl_mujoco.base.errors import UserError
 from hrl_mujoco.envs.config import ScenarioConfig
 
-SCENARIO_METHODS = ("hddqn-pid-lstm", "hddqn-pid", "ddqn-pid")
+PID_METHODS = ("hddqn-pid-lstm", "hddqn-pid", "ddqn-pid")
+MPC_METHOD = "hddqn-mpc-lstm"  # the same waypoints, tracked by the MPC
+SCENARIO_METHODS = (*PID_METHODS, MPC_METHOD)
 REFUSED = {"hddqn": "it drives direct-control primitives, which the scenario-file env does "
-                    "not have (its actions are PID-tracked waypoints)",
-           "hddqn-mpc-lstm": "it tracks with the MPC, and the scenario-file env tracks with "
-                             "the PID pair only"}
+                    "not have (its actions are tracked waypoints)"}
 
 
 class CommonRoadRulePolicy:
@@ -71,9 +71,10 @@ def check_scenario_training(a: TrainConfig, config: ScenarioConfig, noise_std: f
     if noise_std:
         raise UserError("observation noise is not available with scenario files: leave out "
                         "--noise and --noise-std")
-    if config.control.controller != "pid" or config.control.mode != "pid":
-        raise UserError("scenario files are driven by PID-tracked waypoints: leave out "
-                        "--controller and control")
+    mpc = a.method == MPC_METHOD
+    if config.control.controller != ("mpc" if mpc else "pid") or config.control.mode != "pid":
+        raise UserError("scenario files are driven by PID-tracked waypoints (MPC-tracked with "
+                        f"--method {MPC_METHOD}): leave out --controller and control")
 
 
 class ScenarioTrainer(Trainer):

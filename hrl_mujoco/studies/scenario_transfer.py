@@ -21,8 +21,9 @@ from typing import Any
 
 from hrl_mujoco.agent.methods import METHODS
 from hrl_mujoco.agent.scenario_training import (
+    MPC_METHOD,
+    PID_METHODS,
     REFUSED,
-    SCENARIO_METHODS,
     check_scenario_training,
 )
 from hrl_mujoco.base.errors import UserError
@@ -32,7 +33,7 @@ from hrl_mujoco.studies.cells import kept_or_computed, train_or_resume
 from hrl_mujoco.studies.transfer import TransferUnit, out_folder, run_planned
 
 RULE = "commonroad-rule"  # the rule of scenario files, evaluated, not trained
-FILE_METHODS = (RULE, *SCENARIO_METHODS)
+FILE_METHODS = (RULE, *PID_METHODS)  # the transfer study compares the PID-tracked methods
 DEFAULT_METHODS = f"{RULE},hddqn-pid-lstm"
 
 
@@ -122,7 +123,11 @@ def check_methods(methods: list[str]) -> None:
     for m in methods:
         if m in REFUSED:
             raise UserError(f"--methods {m} cannot train on scenario files: {REFUSED[m]}; use "
-                            f"{RULE} or one of {', '.join(SCENARIO_METHODS)}")
+                            f"{RULE} or one of {', '.join(PID_METHODS)}")
+        if m == MPC_METHOD:
+            raise UserError(f"--methods {m} cannot train in the transfer study, which compares "
+                            f"the PID-tracked methods (train --scenario trains it); use {RULE} "
+                            f"or one of {', '.join(PID_METHODS)}")
         if m not in FILE_METHODS:
             raise UserError(f"--methods: unknown name '{m}' on scenario files (known: "
                             f"{', '.join(FILE_METHODS)})")

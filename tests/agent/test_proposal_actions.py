@@ -89,3 +89,18 @@ def test_proposal_actions_are_refused_in_the_lane_change_env(tmp_path, capsys):
     assert code == 2
     assert "--actions proposals is for scenario files" in capsys.readouterr().err
     assert not (tmp_path / "lc").exists()
+
+
+def test_the_mpc_tracked_agent_trains_on_files_and_runs_with_its_mpc(tmp_path):
+    out = tmp_path / "mpc"
+    a = TrainConfig(out=str(out), method="hddqn-mpc-lstm", actions="proposals", episodes=2,
+                    warmup_episodes=1, lstm_size=8, hidden="8", batch_size=4, buffer_size=200,
+                    quiet=True)
+    train_scenarios(a, [TUTORIAL])
+    assert json.loads((out / "config.json").read_text())["env_overrides"]["controller"] == "mpc"
+    _, policy, run_config = load_policy(str(out), ScenarioConfig(), scenario_files=True)
+    assert run_config.control.controller == "mpc"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env = CommonRoadEnv(scenario=TUTORIAL, config=run_config)
+    assert run_episode(env, 0, policy)["controller"] == "mpc"

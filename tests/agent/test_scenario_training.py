@@ -108,7 +108,7 @@ def test_task_env_reward_is_the_sum_of_its_terms():
 
 @pytest.mark.parametrize("extra, fragment", [
     (["--method", "hddqn"], "direct-control primitives"),
-    (["--method", "hddqn-mpc-lstm"], "MPC"),
+    (["--method", "hddqn-pid", "--controller", "mpc"], "MPC-tracked with --method hddqn-mpc-lstm"),
     (["--randomize", "tyre_friction=0.5:1"], "--randomize is not available"),
     (["--noise"], "observation noise is not available"),
 ])
