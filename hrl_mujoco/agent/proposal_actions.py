@@ -44,6 +44,8 @@ METHOD = "pdm-planner-levels"  # the planner among these proposals alone (Levels
 ACTIONS = ("waypoints", "proposals")  # the env's own actions, or these
 SPEED_LEVELS = (1.25, 0.75, 0.0)  # x the cruise speed: go, ease, stop (the planner's
 #   fastest fraction, a middle one, and its stop)
+LANES = ("own lane", "left lane", "right lane")  # the options, as a rendered frame names them
+CHOICES = ("go", "ease", "stop")  # the choices (SPEED_LEVELS)
 NOW = np.zeros(1)  # s: the traffic's flow speed is read from the vehicles now
 
 
@@ -78,7 +80,8 @@ def proposal_step(env, option: int, choice: int) -> PlannedStep:
     ctl = env.config.control
     law = FollowLaw(lane, target, (ctl.max_accel, ctl.max_decel))
     env.decision = (option, int(choice))
-    return env.plan_step(k, target, REPLAN_PERIOD, _path(env, option, k, s0, d0), law)
+    return env.plan_step(k, target, REPLAN_PERIOD, _path(env, option, k, s0, d0), law,
+                         f"{LANES[option]} / {CHOICES[int(choice)]} ({target:.1f} m/s)")
 
 
 def planner_action(env) -> tuple[int, int]:

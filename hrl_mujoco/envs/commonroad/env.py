@@ -367,12 +367,13 @@ class CommonRoadEnv(EpisodeEndings, EpisodeRecord, LanePlanning, Neighbours, Obs
         option, choice = self.decision
         names = ("follow", "change left", "change right")
         choices = ("faster", "keep", "slower") if option == 0 else ("sharp", "normal", "wide")
+        label = (self.plan.label if self.plan is not None and self.plan.label
+                 else f"{names[option]} / {choices[choice]}")
         return FrameView(data=self.physics.data, time=self.physics.time, ego=self.physics.ego(),
                          subtrajectory=None, predicted_path=self._predicted_world(),
                          stage_period=self._mpc.mpc.dt if self._mpc else 0.1,
                          collision=self.termination == "collision", lane_invasion=False,
-                         decision=f"{self.scenario.scenario_id}: {names[option]} / "
-                                  f"{choices[choice]}")
+                         decision=f"{self.scenario.scenario_id}: {label}")
 
     def _estimate_steer_bias(self, ego: EgoState) -> None:
         """The MPC's steering bias (FrenetPath.steer_bias): the front-wheel angle (the

@@ -22,13 +22,16 @@ from collections import Counter
 from pathlib import Path
 
 from hrl_mujoco.agent.policies import load_policy
-from hrl_mujoco.agent.proposal_actions import ProposalPolicy, planner_action, proposal_step
+from hrl_mujoco.agent.proposal_actions import (
+    CHOICES,
+    LANES,
+    ProposalPolicy,
+    planner_action,
+    proposal_step,
+)
 from hrl_mujoco.base.provenance import begin, provenance
 from hrl_mujoco.envs.commonroad.env import CommonRoadEnv
 from hrl_mujoco.envs.config import ScenarioConfig
-
-OPTIONS = ("own lane", "left", "right")
-CHOICES = ("go", "ease", "stop")
 
 
 def drive_file(file: str, policy: ProposalPolicy, config: ScenarioConfig) -> dict:
@@ -53,7 +56,7 @@ def drive_file(file: str, policy: ProposalPolicy, config: ScenarioConfig) -> dic
 
 
 def name(action: tuple[int, int]) -> str:
-    return f"{OPTIONS[action[0]]}, {CHOICES[action[1]]}"
+    return f"{LANES[action[0]]}, {CHOICES[action[1]]}"
 
 
 def main() -> int:
