@@ -30,7 +30,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any, get_type_hints
+
+from train_bench import parse_set  # benchmarks/train_bench.py: --set NAME=VALUE fields
 
 from hrl_mujoco.agent.run_log import read_progress
 from hrl_mujoco.agent.scenario_training import ScenarioTrainer
@@ -39,19 +40,6 @@ from hrl_mujoco.base.provenance import begin, provenance
 from hrl_mujoco.envs.commonroad.split import split_folder
 
 TARGET_SECONDS = 2 * 3600.0
-
-
-def parse_set(items: list[str]) -> dict[str, Any]:
-    hints = get_type_hints(TrainConfig)
-    out: dict[str, Any] = {}
-    for item in items:
-        name, _, text = item.partition("=")
-        if name not in hints:
-            raise SystemExit(f"--set: unknown TrainConfig field {name!r}")
-        kind = hints[name]
-        out[name] = (text.lower() in ("1", "true", "yes")) if kind is bool else \
-            int(text) if kind is int else float(text) if kind is float else text
-    return out
 
 
 def _timed(trainer: ScenarioTrainer, name: str) -> list[float]:
