@@ -255,6 +255,7 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
                   default=(0.0, 0.0))
               for p in scored]
     least_time_miss = min(m[0] for m in misses)
+    checks = goal_check_times(env, times)
     for p, made, left, (time_miss, v_miss) in zip(scored, progress, changes, misses,
                                                   strict=True):
         m = p.motion
@@ -272,7 +273,7 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
             "goal_speed": 1.0 / (1.0 + v_miss / GOAL_SPEED_SCALE),
         }
         multiplier = 1.0
-        m, cut = _until_goal(m, traffic, times, p.goals)
+        m, cut = _until_goal(m, traffic, times, p.goals, checks)
         contact = first_contact(m, cut, (half[0] + CONTACT_MARGIN[0], half[1] + CONTACT_MARGIN[1]))
         p.contact_time = math.inf if contact is None else float(times[contact[0]])
         if contact is not None:
@@ -292,11 +293,21 @@ def _comfort(lane, m: Motion) -> float:
     return 1.0 if lateral <= COMFORT_BOUNDS["lat_acceleration"][1] else 0.0
 
 
-def _until_goal(m: Motion, traffic: Traffic, times: np.ndarray, goals: list[GoalTarget]
-                ) -> tuple[Motion, Traffic]:
-    """The forecast and the traffic up to the first sample inside a goal state (all of them
-    where none is reached): the episode ends there."""
-    reached = [k for g in goals if (k := reached_at(m.s, m.speed, times, g)) is not None]
+def goal_check_times(env, times: np.ndarray) -> np.ndarray:
+    """The times [s from now] within the forecast at which the env tests the goal: the file's
+    time steps (endings.py)."""
+    dt, now = env.scenario.dt, env.physics.time
+    first = math.ceil(now / dt - 1e-6) * dt - now
+    return np.arange(first, times[-1] + 1e-9, dt)
+
+
+def _until_goal(m: Motion, traffic: Traffic, times: np.ndarray, goals: list[GoalTarget],
+                checks: np.ndarray) -> tuple[Motion, Traffic]:
+    """The forecast and the traffic up to the first sample at or after which it is inside a
+    goal state at one of the env's goal tests ``checks`` (all of them where none is
+    reached): the episode ends there."""
+    reached = [k for g in goals if (k := reached_at(m.s, m.speed, times, g, checks))
+               is not None]
     if not reached:
         return m, traffic
     n = min(reached) + 1

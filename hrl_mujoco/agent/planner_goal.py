@@ -126,17 +126,25 @@ def speed_miss(s: np.ndarray, speed: np.ndarray, target: GoalTarget, accel: floa
     return 0.0
 
 
-def reached_at(s: np.ndarray, speed: np.ndarray, times: np.ndarray, target: GoalTarget
-               ) -> int | None:
-    """The first sample of the forecast inside the goal state (its stretch, on the lane
-    itself, within its time window and its velocity interval), or None: the episode ends
-    there, so what the forecast does after it does not count."""
-    inside = (times >= target.window[0] - 1e-9) & (times <= target.window[1] + 1e-9)
+def reached_at(s: np.ndarray, speed: np.ndarray, times: np.ndarray, target: GoalTarget,
+               check_times: np.ndarray | None = None) -> int | None:
+    """The first sample of the forecast at or after which it is inside the goal state (its
+    stretch, on the lane itself, within its time window and its velocity interval), or None:
+    the episode ends there, so what the forecast does after it does not count. The goal is
+    tested at ``check_times`` [s from now] (the env tests it at the file's time steps; the
+    forecast's position and speed interpolated there), default the forecast's own samples: a
+    stretch shorter than a sample's travel is then passed over."""
+    at = times if check_times is None else check_times[check_times <= times[-1] + 1e-9]
+    s_at = s if check_times is None else np.interp(at, times, s)
+    v_at = speed if check_times is None else np.interp(at, times, speed)
+    inside = (at >= target.window[0] - 1e-9) & (at <= target.window[1] + 1e-9)
     if target.s_range is not None:
         if target.offside > 0.0:
             return None
-        inside &= (s >= target.s_range[0]) & (s <= target.s_range[1])
+        inside &= (s_at >= target.s_range[0]) & (s_at <= target.s_range[1])
     if target.speed is not None:
-        inside &= (speed >= target.speed[0]) & (speed <= target.speed[1])
+        inside &= (v_at >= target.speed[0]) & (v_at <= target.speed[1])
     hits = np.flatnonzero(inside)
-    return int(hits[0]) if len(hits) else None
+    if not len(hits):
+        return None
+    return min(int(np.searchsorted(times, at[hits[0]] - 1e-9)), len(times) - 1)
