@@ -202,3 +202,17 @@ def test_a_lane_change_method_on_scenario_files_is_one_line_exit_2(tmp_path, cap
                  "--episodes", "1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "pdm-planner, commonroad-rule" in err[0], err
+
+
+def test_a_goal_stretch_shorter_than_a_forecast_sample_is_met_at_the_goal_tests():
+    from hrl_mujoco.agent.planner_goal import reached_at
+
+    times = np.arange(21) * 0.2
+    s = 18.0 * times  # 3.6 m per sample: the samples at 36.0 and 39.6 m straddle the stretch
+    speed = np.full_like(times, 18.0)
+    goal = GoalTarget((37.0, 38.5), (0.0, 4.0), (17.0, 19.0))
+    assert reached_at(s, speed, times, goal) is None
+    checks = np.arange(41) * 0.1  # the file's time steps: 37.8 m at 2.1 s
+    assert reached_at(s, speed, times, goal, checks) == 11  # the first sample at or after it
+    assert reached_at(s, speed, times, GoalTarget((37.0, 38.5), (0.0, 2.0), None), checks) is None
+
