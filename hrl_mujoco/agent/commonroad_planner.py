@@ -33,6 +33,7 @@ from hrl_mujoco.agent.planner_forecast import (
 )
 from hrl_mujoco.agent.planner_goal import (
     GoalTarget,
+    arrives_late,
     goal_targets,
     reached_at,
     speed_miss,
@@ -108,6 +109,7 @@ class Proposal:
     score: float = 0.0
     terms: dict | None = None
     contact_time: float = math.inf  # s, the forecast's first contact with a vehicle
+    free_accel: float = IDM_ACCEL  # m/s^2, its speed law's free-road acceleration
 
 
 class PdmPlanner:
@@ -130,7 +132,7 @@ def pdm_planner(env) -> PlannedStep:
     top = best(proposals(env))
     ctl = env.config.control
     law = FollowLaw(env.lane if top.option == 0 else env.scenario.network.lane_polyline(
-        top.lanelet), top.target, (ctl.max_accel, ctl.max_decel))
+        top.lanelet), top.target, (ctl.max_accel, ctl.max_decel), top.free_accel)
     speed = env.physics.ego().speed
     env.decision = (top.option, 0 if top.target > speed + 0.5 else
                     2 if top.target < speed - 0.5 else 1)
@@ -218,6 +220,15 @@ def proposals(env, speeds_for=None) -> list[Proposal]:
             motion = forecast(lane, cars, times, s0, d0, speed_ref, target, path, half, bounds,
                               accel, ctl.max_jerk)
             out.append(Proposal(option, k, target, path, motion, lane, goals, speeds[0]))
+        fastest = out[-len(speeds)].motion
+        if bounds[0] > IDM_ACCEL and any(arrives_late(fastest.s, fastest.speed, times, g)
+                                         for g in goals):
+            # Late for the goal's window: the fastest target again, accelerating as hard as
+            # the tracker's bound allows.
+            motion = forecast(lane, cars, times, s0, d0, speed_ref, speeds[0], path, half,
+                              bounds, accel, ctl.max_jerk, free_accel=bounds[0])
+            out.append(Proposal(option, k, speeds[0], path, motion, lane, goals, speeds[0],
+                                free_accel=bounds[0]))
     _score(env, out, traffic, times, half)
     return out
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hrl_mujoco.agent.planner_speed import IDM_DECEL, follow_accel
+from hrl_mujoco.agent.planner_speed import IDM_ACCEL, IDM_DECEL, follow_accel
 from hrl_mujoco.agent.planner_traffic import LaneTraffic, Traffic, leader
 from hrl_mujoco.controllers.tracking import LanePath
 from hrl_mujoco.envs.commonroad.lanes import Polyline
@@ -49,11 +49,13 @@ class Motion:
 def forecast(lane: Polyline, cars: LaneTraffic, times: np.ndarray, s0: float, d0: float,
              speed: float, target: float, path: LanePath,
              half_extents: tuple[float, float], accel_bounds: tuple[float, float],
-             accel: float = 0.0, max_jerk: float = math.inf) -> Motion:
+             accel: float = 0.0, max_jerk: float = math.inf,
+             free_accel: float = IDM_ACCEL) -> Motion:
     """The ego's forecast on ``lane`` from (s0, d0) with the speed reference at ``speed`` and
     ``accel``, by the car-following law towards ``target`` [m/s], its acceleration changing
-    by at most ``max_jerk`` [m/s^3] (the speed reference's jerk limit), its offset on ``path``
-    (the lane's frame) after the first sample."""
+    by at most ``max_jerk`` [m/s^3] (the speed reference's jerk limit), IDM's free-road
+    acceleration ``free_accel``, its offset on ``path`` (the lane's frame) after the first
+    sample."""
     hx, hy = half_extents
     n = len(times)
     s, d, v = np.zeros(n), np.zeros(n), np.zeros(n)
@@ -64,7 +66,7 @@ def forecast(lane: Polyline, cars: LaneTraffic, times: np.ndarray, s0: float, d0
         if i:
             dt = times[i] - times[i - 1]
             wanted = follow_accel(lane, v[i - 1], target, s[i - 1], gap, lead_speed,
-                                  accel_bounds)
+                                  accel_bounds, free_accel)
             a = accel = min(max(wanted, accel - max_jerk * dt), accel + max_jerk * dt)
             v[i] = min(max(v[i - 1] + a * dt, 0.0), MAX_SPEED)
             s[i] = s[i - 1] + 0.5 * (v[i - 1] + v[i]) * dt

@@ -97,6 +97,16 @@ def window_miss(s: np.ndarray, speed: np.ndarray, times: np.ndarray, target: Goa
     return target.offside
 
 
+def arrives_late(s: np.ndarray, speed: np.ndarray, times: np.ndarray, target: GoalTarget
+                 ) -> bool:
+    """Whether the forecast (then its last speed held) is still short of the goal's stretch
+    when its time window ends (on the lane itself; a goal without a position or a window
+    ahead is never late)."""
+    if target.s_range is None or target.offside > 0.0 or target.window[1] <= 0.0:
+        return False
+    return _position_at(s, speed, times, target.window[1]) < target.s_range[0]
+
+
 def _position_at(s: np.ndarray, speed: np.ndarray, times: np.ndarray, t: float) -> float:
     if t <= times[-1]:
         return float(np.interp(t, times, s))

@@ -34,14 +34,16 @@ CURVE_SAMPLE = 1.0  # m, the spacing of the allowed-speed profile
 LAW_TIMES = np.array([0.0, 0.2])  # s: the leader's speed from its rows now and this far on
 
 
-def idm_accel(speed: float, desired: float, gap: float | None, closing: float) -> float:
+def idm_accel(speed: float, desired: float, gap: float | None, closing: float,
+              accel: float = IDM_ACCEL) -> float:
     """IDM's acceleration [m/s^2] at ``speed`` towards ``desired`` behind a leader ``gap`` m
-    ahead (bumper to bumper; None: a free road) closing at ``closing`` m/s."""
-    free = IDM_ACCEL * (1.0 - (speed / max(desired, 0.1)) ** 4)
+    ahead (bumper to bumper; None: a free road) closing at ``closing`` m/s, with free-road
+    acceleration ``accel``."""
+    free = accel * (1.0 - (speed / max(desired, 0.1)) ** 4)
     if gap is None:
         return free
-    s_star = JAM_GAP + speed * TIME_GAP + speed * closing / (2.0 * math.sqrt(IDM_ACCEL * IDM_DECEL))
-    return free - IDM_ACCEL * (max(s_star, 0.0) / max(gap, 0.1)) ** 2
+    s_star = JAM_GAP + speed * TIME_GAP + speed * closing / (2.0 * math.sqrt(accel * IDM_DECEL))
+    return free - accel * (max(s_star, 0.0) / max(gap, 0.1)) ** 2
 
 
 def allowed_speeds(lane: Polyline) -> tuple[np.ndarray, np.ndarray]:
@@ -67,11 +69,12 @@ def allowed_speed(lane: Polyline, s: float) -> float:
 
 
 def follow_accel(lane: Polyline, speed: float, target: float, s: float, gap: float | None,
-                 lead_speed: float, accel_bounds: tuple[float, float]) -> float:
-    """The law's acceleration [m/s^2]: IDM towards the target speed capped by the bend
-    ahead, within the tracker's (max_accel, max_decel)."""
+                 lead_speed: float, accel_bounds: tuple[float, float],
+                 free_accel: float = IDM_ACCEL) -> float:
+    """The law's acceleration [m/s^2]: IDM (free-road acceleration ``free_accel``) towards
+    the target speed capped by the bend ahead, within the tracker's (max_accel, max_decel)."""
     desired = min(target, allowed_speed(lane, s))
-    a = idm_accel(speed, desired, gap, speed - lead_speed)
+    a = idm_accel(speed, desired, gap, speed - lead_speed, free_accel)
     return min(max(a, -accel_bounds[1]), accel_bounds[0])
 
 
@@ -84,6 +87,7 @@ class FollowLaw:
     lane: Polyline
     target: float  # m/s
     accel_bounds: tuple[float, float]  # the tracker's (max_accel, max_decel)
+    free_accel: float = IDM_ACCEL  # m/s^2, IDM's free-road acceleration
 
     def __post_init__(self):
         self.lane = copy.copy(self.lane)  # its own projection hint beside the env's
@@ -94,5 +98,6 @@ class FollowLaw:
         cars = in_lane_frame(recorded_traffic(env, ego, LAW_TIMES), self.lane, LAW_TIMES)
         hx, hy = env.physics.ego_half_extents
         gap, lead_speed = leader(cars, 0, s, d, hx, hy)
-        a = follow_accel(self.lane, ref, self.target, s, gap, lead_speed, self.accel_bounds)
+        a = follow_accel(self.lane, ref, self.target, s, gap, lead_speed, self.accel_bounds,
+                         self.free_accel)
         return max(ref + a * SpeedReference.SETTLE_TIME, 0.0)
