@@ -216,3 +216,22 @@ def test_a_goal_stretch_shorter_than_a_forecast_sample_is_met_at_the_goal_tests(
     assert reached_at(s, speed, times, goal, checks) == 11  # the first sample at or after it
     assert reached_at(s, speed, times, GoalTarget((37.0, 38.5), (0.0, 2.0), None), checks) is None
 
+
+
+def test_a_forecast_short_of_the_goal_when_its_window_ends_is_late():
+    from hrl_mujoco.agent.planner_goal import arrives_late
+
+    times = np.arange(21) * 0.2
+    s = 10.0 * times  # 40 m at 4 s, then 10 m/s held
+    speed = np.full_like(times, 10.0)
+    assert arrives_late(s, speed, times, GoalTarget((60.0, 70.0), (0.0, 5.0), None))
+    assert not arrives_late(s, speed, times, GoalTarget((60.0, 70.0), (0.0, 6.0), None))
+    assert not arrives_late(s, speed, times, GoalTarget(None, (0.0, 1.0), None))
+    assert not arrives_late(s, speed, times, GoalTarget((60.0, 60.0), (0.0, 5.0), None, 3.0))
+
+
+def test_a_harder_free_acceleration_reaches_the_target_sooner():
+    from hrl_mujoco.agent.planner_speed import IDM_ACCEL, idm_accel
+
+    assert idm_accel(5.0, 20.0, None, 0.0, 2.5) > idm_accel(5.0, 20.0, None, 0.0) > 0.0
+    assert idm_accel(5.0, 20.0, None, 0.0) == idm_accel(5.0, 20.0, None, 0.0, IDM_ACCEL)
