@@ -33,6 +33,7 @@ from hrl_mujoco.agent.planner_forecast import (
 )
 from hrl_mujoco.agent.planner_goal import (
     GoalTarget,
+    arrives_late,
     goal_targets,
     reached_at,
     speed_miss,
@@ -108,6 +109,7 @@ class Proposal:
     score: float = 0.0
     terms: dict | None = None
     contact_time: float = math.inf  # s, the forecast's first contact with a vehicle
+    free_accel: float = IDM_ACCEL  # m/s^2, its speed law's free-road acceleration
 
 
 class PdmPlanner:
@@ -130,7 +132,7 @@ def pdm_planner(env) -> PlannedStep:
     top = best(proposals(env))
     ctl = env.config.control
     law = FollowLaw(env.lane if top.option == 0 else env.scenario.network.lane_polyline(
-        top.lanelet), top.target, (ctl.max_accel, ctl.max_decel))
+        top.lanelet), top.target, (ctl.max_accel, ctl.max_decel), top.free_accel)
     speed = env.physics.ego().speed
     env.decision = (top.option, 0 if top.target > speed + 0.5 else
                     2 if top.target < speed - 0.5 else 1)
@@ -224,6 +226,15 @@ def proposals(env, speeds_for=None) -> list[Proposal]:
             motion = forecast(lane, cars, times, s0, d0, speed_ref, target, path, half, bounds,
                               accel, ctl.max_jerk)
             out.append(Proposal(option, k, target, path, motion, lane, goals, speeds[0]))
+        fastest = out[-len(speeds)].motion
+        if bounds[0] > IDM_ACCEL and any(arrives_late(fastest.s, fastest.speed, times, g)
+                                         for g in goals):
+            # Late for the goal's window: the fastest target again, accelerating as hard as
+            # the tracker's bound allows.
+            motion = forecast(lane, cars, times, s0, d0, speed_ref, speeds[0], path, half,
+                              bounds, accel, ctl.max_jerk, free_accel=bounds[0])
+            out.append(Proposal(option, k, speeds[0], path, motion, lane, goals, speeds[0],
+                                free_accel=bounds[0]))
     _score(env, out, traffic, times, half)
     return out
 
@@ -261,6 +272,7 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
                   default=(0.0, 0.0))
               for p in scored]
     least_time_miss = min(m[0] for m in misses)
+    checks = goal_check_times(env, times)
     for p, made, left, (time_miss, v_miss) in zip(scored, progress, changes, misses,
                                                   strict=True):
         m = p.motion
@@ -278,7 +290,7 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
             "goal_speed": 1.0 / (1.0 + v_miss / GOAL_SPEED_SCALE),
         }
         multiplier = 1.0
-        m, cut = _until_goal(m, traffic, times, p.goals)
+        m, cut = _until_goal(m, traffic, times, p.goals, checks)
         contact = first_contact(m, cut, (half[0] + CONTACT_MARGIN[0], half[1] + CONTACT_MARGIN[1]))
         p.contact_time = math.inf if contact is None else float(times[contact[0]])
         if contact is not None:
@@ -298,11 +310,21 @@ def _comfort(lane, m: Motion) -> float:
     return 1.0 if lateral <= COMFORT_BOUNDS["lat_acceleration"][1] else 0.0
 
 
-def _until_goal(m: Motion, traffic: Traffic, times: np.ndarray, goals: list[GoalTarget]
-                ) -> tuple[Motion, Traffic]:
-    """The forecast and the traffic up to the first sample inside a goal state (all of them
-    where none is reached): the episode ends there."""
-    reached = [k for g in goals if (k := reached_at(m.s, m.speed, times, g)) is not None]
+def goal_check_times(env, times: np.ndarray) -> np.ndarray:
+    """The times [s from now] within the forecast at which the env tests the goal: the file's
+    time steps (endings.py)."""
+    dt, now = env.scenario.dt, env.physics.time
+    first = math.ceil(now / dt - 1e-6) * dt - now
+    return np.arange(first, times[-1] + 1e-9, dt)
+
+
+def _until_goal(m: Motion, traffic: Traffic, times: np.ndarray, goals: list[GoalTarget],
+                checks: np.ndarray) -> tuple[Motion, Traffic]:
+    """The forecast and the traffic up to the first sample at or after which it is inside a
+    goal state at one of the env's goal tests ``checks`` (all of them where none is
+    reached): the episode ends there."""
+    reached = [k for g in goals if (k := reached_at(m.s, m.speed, times, g, checks))
+               is not None]
     if not reached:
         return m, traffic
     n = min(reached) + 1
