@@ -192,10 +192,11 @@ def _needed_speed(g: GoalTarget, s0: float) -> float:
     return max(g.s_range[0] - s0, 0.0) / max(middle, 1e-3)
 
 
-def proposals(env, speeds_for=None) -> list[Proposal]:
+def proposals(env, speeds_for=None, hurry: bool = True) -> list[Proposal]:
     """Every proposal, forecast and scored: the ego's lane first, then left, right; the
     target speeds fastest first. ``speeds_for(env, goals, s0, flow)`` gives a lane's target
-    speeds (default ``target_speeds``)."""
+    speeds (default ``target_speeds``); ``hurry`` adds, to a lane late for the goal's window,
+    its fastest target at the tracker's acceleration bound."""
     speeds_for = speeds_for or target_speeds
     ego = env.physics.ego()
     net = env.scenario.network
@@ -227,7 +228,7 @@ def proposals(env, speeds_for=None) -> list[Proposal]:
                               accel, ctl.max_jerk)
             out.append(Proposal(option, k, target, path, motion, lane, goals, speeds[0]))
         fastest = out[-len(speeds)].motion
-        if bounds[0] > IDM_ACCEL and any(arrives_late(fastest.s, fastest.speed, times, g)
+        if hurry and bounds[0] > IDM_ACCEL and any(arrives_late(fastest.s, fastest.speed, times, g)
                                          for g in goals):
             # Late for the goal's window: the fastest target again, accelerating as hard as
             # the tracker's bound allows.

@@ -86,10 +86,11 @@ def proposal_step(env, option: int, choice: int) -> PlannedStep:
 
 def planner_action(env) -> tuple[int, int]:
     """The planner's choice among the nine proposals: every lane it allows (the route's),
-    each at the three levels' speeds, forecast and scored as the planner does; the best as
-    (option, choice)."""
+    each at the three levels' speeds under the law's own free-road acceleration (not the
+    planner's hurried proposal, which no action drives), forecast and scored as the planner
+    does; the best as (option, choice)."""
     env = getattr(env, "unwrapped", env)
-    scored = proposals(env, speeds_for=level_speeds)
+    scored = proposals(env, speeds_for=level_speeds, hurry=False)
     top = best(scored)
     same_lane = [p for p in scored if p.option == top.option]
     return top.option, same_lane.index(top)
