@@ -25,8 +25,9 @@ import resource
 import sys
 import tempfile
 import time
+import types
 from pathlib import Path
-from typing import Any, get_type_hints
+from typing import Any, get_args, get_type_hints
 
 from hrl_mujoco.agent.greedy import load_checkpoint_policy
 from hrl_mujoco.agent.run_log import read_progress
@@ -55,6 +56,9 @@ def parse_set(items: list[str]) -> dict[str, Any]:
         if name not in hints:
             raise SystemExit(f"--set: unknown TrainConfig field {name!r}")
         kind = hints[name]
+        # An optional field (int | None, ...) reads as its type.
+        if isinstance(kind, types.UnionType):
+            kind = next(k for k in get_args(kind) if k is not type(None))
         out[name] = (text.lower() in ("1", "true", "yes")) if kind is bool else \
             int(text) if kind is int else float(text) if kind is float else text
     return out

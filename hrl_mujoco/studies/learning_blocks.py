@@ -5,6 +5,8 @@ benchmark's file, benchmarks/scenario_train_bench.py), in README.md and docs/per
 
 from __future__ import annotations
 
+import math
+
 from hrl_mujoco.eval.doc_blocks import markdown_table
 from hrl_mujoco.eval.statistics import format_interval
 from hrl_mujoco.studies.blocks import BlockSpec, Sources, made_by, wrap
@@ -32,7 +34,8 @@ def learning_headline(src: Sources) -> str:
             if entry is None:
                 continue
             if "seeds" in entry:
-                rows.append([f"{label} ({entry['seeds']} seeds)", f"MuJoCo, {traffic}",
+                seeds = f"{entry['seeds']} seed{'s' if entry['seeds'] > 1 else ''}"
+                rows.append([f"{label} ({seeds})", f"MuJoCo, {traffic}",
                              str(entry["files"]), _with_interval(entry, "goal"),
                              f"{entry['at_fault']:.1f}", _with_interval(entry, "mean_score")])
             else:
@@ -43,6 +46,8 @@ def learning_headline(src: Sources) -> str:
     for label, by in summary["against_planner"].items():
         for key, c in by.items():
             mean, lo, hi = c["difference"]
+            if not (math.isfinite(lo) and math.isfinite(hi)):
+                continue  # a single seed: no interval, no test
             verdicts.append(f"{label} on {key.replace('/', ', ')}: {mean:+.1f} "
                             f"[{lo:+.1f}, {hi:+.1f}] points against the planner (Welch's p "
                             f"{c['welch_p']:.3g}); within 5 points or above: "

@@ -83,6 +83,8 @@ def _comparison(groups: dict[str, dict], agents: list[str]) -> dict[str, dict]:
             if planner is None:
                 continue
             mine = [f["mean_score"] for f in entry["per_seed"]]
+            if len(mine) < 2:
+                continue  # one training seed: no interval over seeds, no test
             theirs = [planner["mean_score"]] * len(mine)
             j = judge(mine, theirs)
             near = judge([m + TARGET_GAP for m in mine], theirs)
@@ -137,11 +139,11 @@ def main() -> int:
     for label, by in groups.items():
         for k, f in by.items():
             if "seeds" in f:
-                lo, hi = f["goal_interval"]
-                slo, shi = f["mean_score_interval"]
-                lines.append(f"| {label} ({f['seeds']} seeds) | {k.replace('/', ', ')} | "
-                             f"{f['files']} | {f['goal']:.1f} [{lo:.1f}, {hi:.1f}] | "
-                             f"{f['at_fault']:.1f} | {f['mean_score']:.1f} [{slo:.1f}, {shi:.1f}] |")
+                goal = format_interval((f["goal"], *f["goal_interval"]), 1)
+                score = format_interval((f["mean_score"], *f["mean_score_interval"]), 1)
+                seeds = f"{f['seeds']} seed{'s' if f['seeds'] > 1 else ''}"
+                lines.append(f"| {label} ({seeds}) | {k.replace('/', ', ')} | {f['files']} | "
+                             f"{goal} | {f['at_fault']:.1f} | {score} |")
             else:
                 lines.append(f"| {label} | {k.replace('/', ', ')} | {f['files']} | {f['goal']} | "
                              f"{f['at_fault']} | {f['mean_score']:.1f} |")
