@@ -30,6 +30,7 @@ from hrl_mujoco.studies import (
     benchmark_blocks,
     commonroad_blocks,
     design_blocks,
+    learning_blocks,
     mpc_blocks,
     pipeline_blocks,
     reproducibility_blocks,
@@ -47,7 +48,7 @@ DOCUMENTS = ("README.md", "docs/*.md", "results/**/*.md", "benchmarks/**/*.md")
 # The modules whose BLOCKS make the registry; a new study's block module is added here.
 BLOCK_MODULES = (table_blocks, pipeline_blocks, transfer_blocks, sweep_blocks, mpc_blocks,
                  tuning_blocks, vehicle_check_blocks, bench_blocks, commonroad_blocks,
-                 design_blocks, reproducibility_blocks, benchmark_blocks)
+                 design_blocks, reproducibility_blocks, benchmark_blocks, learning_blocks)
 
 
 def registry(modules: Iterable[ModuleType]) -> dict[str, BlockSpec]:

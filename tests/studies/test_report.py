@@ -113,6 +113,7 @@ BLOCKS_BY_MODULE = {
                           "commonroad-crime"},
     "design_blocks": {"design-wheels", "design-costs"},
     "benchmark_blocks": {"benchmark-set", "benchmark-bsd", "planner-headline", "scenario-set-speed"},
+    "learning_blocks": {"learning-headline", "scenario-train-bench"},
     "reproducibility_blocks": {"kernel-cost", "reproducibility-libraries", "reproducibility-kernels",
                                "reproducibility-kernel-evaluations", "reproducibility-tune-pid"},
 }
@@ -123,10 +124,10 @@ def test_the_registry_is_the_block_modules_blocks():
                  for m in BLOCK_MODULES}
     assert by_module == BLOCKS_BY_MODULE
     assert set(BLOCKS) == set().union(*BLOCKS_BY_MODULE.values())
-    assert len(BLOCKS) == 52
+    assert len(BLOCKS) == 54
     # The committed documents hold one block more than the registry: docs/mpc.md and results/mpc/report.md both show
     # table-i-tracking.
-    assert block_count(ROOT) == 53
+    assert block_count(ROOT) == 55
 
 
 def test_a_block_name_two_modules_define_is_an_error():
