@@ -29,6 +29,7 @@ from pathlib import Path
 import shapely
 
 from hrl_mujoco.agent.commonroad_planner import PLANNER_CONTROL
+from hrl_mujoco.agent.planner_goal import interval
 from hrl_mujoco.agent.planner_speed import IDM_ACCEL
 from hrl_mujoco.envs.commonroad.planning import MAX_SPEED
 from hrl_mujoco.envs.commonroad.reader import read_scenario
@@ -64,18 +65,10 @@ def least_time(length: float, v0: float, accel: float, brake: float, v_max: floa
     return up + cruise + down
 
 
-def _interval(value) -> tuple[float, float] | None:
-    if value is None:
-        return None
-    if hasattr(value, "start"):
-        return float(value.start), float(value.end)
-    return float(value), float(value)
-
-
 def window_end(sc) -> float:
     """The end of the goal's (first state's) time window [s from the start]; a state without
     one is open to the episode's last step."""
-    steps = _interval(getattr(sc.goal.state_list[0], "time_step", None))
+    steps = interval(getattr(sc.goal.state_list[0], "time_step", None))
     return ((steps[1] if steps else sc.last_time_step) - sc.start.time_step) * sc.dt
 
 
@@ -93,7 +86,7 @@ def reachability(row: dict, sc, accel: float) -> tuple[float, str]:
     with ``accel``."""
     state = sc.goal.state_list[0]
     length, v0 = route_length(row, sc), float(row["start_speed"])
-    speed = _interval(getattr(state, "velocity", None))
+    speed = interval(getattr(state, "velocity", None))
     t = least_time(length, v0, accel, BRAKE, MAX_SPEED, speed[1] if speed else math.inf)
     fastest = min(math.sqrt(v0 * v0 + 2.0 * accel * length), MAX_SPEED)
     if speed and fastest < speed[0]:

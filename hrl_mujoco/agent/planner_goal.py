@@ -34,7 +34,8 @@ class GoalTarget:
     offside: float = 0.0
 
 
-def _interval(value) -> tuple[float, float] | None:
+def interval(value) -> tuple[float, float] | None:
+    """A CommonRoad value (an Interval, a number, or None) as (low, high), or None."""
     if value is None:
         return None
     if hasattr(value, "start"):
@@ -49,11 +50,11 @@ def goal_targets(env, lane: Polyline, now_step: int) -> list[GoalTarget]:
     sc = env.scenario
     out = []
     for k, state in enumerate(sc.goal.state_list):
-        steps = _interval(getattr(state, "time_step", None)) or (now_step, sc.last_time_step)
+        steps = interval(getattr(state, "time_step", None)) or (now_step, sc.last_time_step)
         window = ((steps[0] - now_step) * sc.dt, (steps[1] - now_step) * sc.dt)
         area = sc.goal_areas[k] if sc.goal_areas is not None else None
         s_range, offside = (None, 0.0) if area is None else _lane_stretch(env, lane, k, area)
-        out.append(GoalTarget(s_range, window, _interval(getattr(state, "velocity", None)),
+        out.append(GoalTarget(s_range, window, interval(getattr(state, "velocity", None)),
                               offside))
     return out
 
