@@ -8,9 +8,9 @@ rule on the same files (README.md in this folder has the commands).
 Each DIR of an ``--agent`` (repeatable: one per trained agent) is a ``hrl-mujoco benchmark
 --checkpoint RUN`` output on the test files (its records.csv, one training seed). Per method,
 model and traffic mode: files, goal, at-fault collisions and the mean score; for the agents
-the mean over seeds with a 95% bootstrap interval over the seeds (10000 resamples, numpy's
-default_rng(0)). ``comparison.md``: each agent's mean score against the planner's, by both of
-Table I's tests (eval/statistics.py's judge: the bootstrap interval of the difference and
+the mean over seeds with a 95% bootstrap interval over the seeds (eval/statistics.py's
+bootstrap_ci, as Table I's). ``comparison.md``: each agent's mean score against the
+planner's, by both of Table I's tests (eval/statistics.py's judge: the bootstrap interval of the difference and
 Welch's t-test on the seeds' means; the planner is deterministic on these files, so its value
 stands for every seed).
 """
@@ -28,9 +28,8 @@ import numpy as np
 
 from hrl_mujoco.base.provenance import begin, provenance
 from hrl_mujoco.envs.commonroad.split import scenario_name
-from hrl_mujoco.eval.statistics import format_interval, judge
+from hrl_mujoco.eval.statistics import bootstrap_ci, format_interval, judge
 
-RESAMPLES = 10000
 TARGET_GAP = 5.0  # points: the agent's mean score within this of the planner's (the target)
 
 
@@ -45,13 +44,6 @@ def _figures(rows: list[dict]) -> dict:
             "goal": sum(r["termination"] == "goal" for r in rows),
             "at_fault": sum(r["at_fault"] == "True" for r in rows),
             "mean_score": float(np.mean([float(r["score"]) for r in rows])) if n else None}
-
-
-def _interval(values: list[float]) -> tuple[float, float]:
-    rng = np.random.default_rng(0)
-    data = np.asarray(values, dtype=float)
-    means = rng.choice(data, (RESAMPLES, len(data))).mean(axis=1)
-    return float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
 
 
 def _agent_figures(seeds: list[list[dict]]) -> dict[str, dict]:
@@ -69,7 +61,7 @@ def _agent_figures(seeds: list[list[dict]]) -> dict[str, dict]:
         for name in ("goal", "at_fault", "mean_score"):
             values = [f[name] for f in figures]
             entry[name] = float(np.mean(values))
-            entry[f"{name}_interval"] = _interval(values)
+            entry[f"{name}_interval"] = list(bootstrap_ci(values)[1:])
         agent[k] = entry
     return agent
 
