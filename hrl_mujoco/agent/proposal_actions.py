@@ -56,23 +56,13 @@ def level_speeds(env, goals, s0: float, flow: float) -> list[float]:
     return [level * limit for level in SPEED_LEVELS]
 
 
-def _lane_of(env, option: int) -> tuple[int, int, Any]:
-    """(option, lanelet, lane polyline) of an option: the lane beside the ego's where it is
-    there, else the ego's own (option 0)."""
-    if option in (1, 2):
-        k = env.adjacent("left" if option == 1 else "right")
-        if k is not None and k in env.scenario.network.lanelets:
-            return option, k, env.scenario.network.lane_polyline(k)
-    return 0, env.lanelet, env.lane
-
-
 def proposal_step(env, option: int, choice: int) -> PlannedStep:
     """The env's next step (CommonRoadEnv.drive) for the action (option, choice): the lane's
     path (the one being driven where it goes on, as the planner keeps it) at the choice's
     target speed under the planner's speed law, for REPLAN_PERIOD."""
     env = getattr(env, "unwrapped", env)
     ego = env.physics.ego()
-    option, k, lane = _lane_of(env, int(option))
+    option, k, lane = env.option_lane(int(option))
     s0, d0 = lane.project(ego.x, ego.y)
     goals = goal_targets(env, lane, env.time_step())
     cars = in_lane_frame(recorded_traffic(env, ego, NOW), lane, NOW)

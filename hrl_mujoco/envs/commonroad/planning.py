@@ -54,16 +54,17 @@ class LanePlanning:
         ll = self.scenario.network.lanelets[self.lanelet]
         return ll.left_same if side == "left" else ll.right_same
 
-    def _plan(self, option: int, choice: int, ego: EgoState) -> PlannedStep:
-        net = self.scenario.network
-        target = self.lanelet
+    def option_lane(self, option: int) -> tuple[int, int, Polyline]:
+        """(option, lanelet, its lane polyline) of an option: 1 and 2 the lane to the left and
+        right where it is there, else (and for 0) the ego's own lane as option 0."""
         if option in (1, 2):
             side = self.adjacent("left" if option == 1 else "right")
-            if side is not None and side in net.lanelets:
-                target = side
-            else:
-                option = 0
-        lane = self.lane if target == self.lanelet else net.lane_polyline(target)
+            if side is not None and side in self.scenario.network.lanelets:
+                return option, side, self.scenario.network.lane_polyline(side)
+        return 0, self.lanelet, self.lane
+
+    def _plan(self, option: int, choice: int, ego: EgoState) -> PlannedStep:
+        option, target, lane = self.option_lane(option)
         s, d = lane.project(ego.x, ego.y)
         if option == 0:
             speed = min(max(ego.speed + FOLLOW_CHOICES[choice], 0.0), MAX_SPEED)
