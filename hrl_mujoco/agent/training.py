@@ -27,7 +27,9 @@ it, and the resumed run validates first.
 Run folder (--out): config.json (arguments + scenario), progress.csv (one row per episode),
 checkpoint.pt (every --checkpoint-every episodes, at the end, and on Ctrl-C or SIGTERM), tb/
 (TensorBoard scalars charts/*, losses/* and validation/*, when tensorboard is installed),
-validation.csv (with validate_every).
+validation.csv and best.pt (with validate_every: the checkpoint of the validation with the
+highest mean score so far, the earliest of equals; ``evaluate --checkpoint RUN/best.pt`` drives
+it, ``--resume`` continues from checkpoint.pt).
 
 torch and the env are imported inside the functions: the command line imports ``TrainConfig``
 from here without paying for torch's import.
@@ -37,6 +39,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import sys
 import time
@@ -72,6 +75,7 @@ from hrl_mujoco.envs.config import ScenarioConfig, fields_before, flat_record
 WINDOW = 100  # episodes in the running success / collision / return figures
 CONFIG_NAME = "config.json"
 SUMMARY_NAME = "summary.json"  # what run() returned, written when the training is complete
+BEST_FILENAME = "best.pt"  # the checkpoint of the best validation (with validate_every)
 
 
 def _recorded_versions(config_path: Path) -> dict[str, str]:
@@ -145,6 +149,7 @@ class Trainer:
         self.epsilon, self.env_steps, self.update_credit, self.start = a.epsilon_start, 0, 0.0, 0
         self.recent: deque[tuple[bool, bool, float]] = deque(maxlen=WINDOW)  # success, coll., ret.
         self.validated_at = self.saved_at = 0  # episodes done at the last validation, save
+        self.best_validation: dict[str, Any] | None = None  # its episode and mean score
         if ckpt is not None:
             self._restore(ckpt)
         self.update_seconds = 0.0  # wall time in gradient updates
@@ -262,6 +267,7 @@ class Trainer:
             torch.set_rng_state(ckpt["rng"]["torch"])
             self.rng.bit_generator.state = ckpt["rng"]["numpy"]
             self.validated_at, self.saved_at = int(p.get("validated_at", 0)), self.start
+            self.best_validation = p.get("best_validation")
         except (KeyError, TypeError, ValueError, RuntimeError) as exc:
             raise UserError(f"{self.out / FILENAME} cannot be resumed: "
                             f"{str(exc).strip().splitlines()[0][:160]}") from None
@@ -270,7 +276,8 @@ class Trainer:
             raise UserError(f"{self.out} was validated on {ckpt.get('validation_ids')}, not "
                             f"{mine}; it cannot be resumed with these validation files")
 
-    def save(self, episodes_done: int) -> None:
+    def save(self, episodes_done: int, filename: str | None = None) -> None:
+        """The run's checkpoint (or ``filename`` in the run folder: best.pt)."""
         import torch
 
         from hrl_mujoco.agent.checkpoint import FILENAME, save_checkpoint, training_checkpoint
@@ -288,11 +295,13 @@ class Trainer:
                       "update_credit": self.update_credit, "pretrain_updates_done": self.pretrained,
                       "recent_success": [r[0] for r in recent],
                       "recent_collision": [r[1] for r in recent],
-                      "recent_return": [r[2] for r in recent], "validated_at": self.validated_at},
+                      "recent_return": [r[2] for r in recent], "validated_at": self.validated_at,
+                      "best_validation": self.best_validation},
             rng={"torch": torch.get_rng_state(), "numpy": self.rng.bit_generator.state})
-        save_checkpoint(self.out / FILENAME, {**payload, **self._recorded_extra(),
-                                              **self._validation_extra()})
-        self.saved_at = episodes_done
+        save_checkpoint(self.out / (filename or FILENAME), {
+            **payload, **self._recorded_extra(), **self._validation_extra()})
+        if filename is None:
+            self.saved_at = episodes_done
 
     # --- the loop -----------------------------------------------------------------------------
     def run(self) -> dict[str, Any]:
@@ -368,6 +377,8 @@ class Trainer:
                    "running_success_rate": 100.0 * sum(r[0] for r in self.recent)
                    / max(len(self.recent), 1),
                    "checkpoint": str(self.out / FILENAME),
+                   **({} if self.best_validation is None else {"best_validation": {
+                       **self.best_validation, "checkpoint": str(self.out / BEST_FILENAME)}}),
                    "provenance": provenance(resumed=self.start > 0)}
         # Kept beside the checkpoint: a study stopped after the training and before its
         # evaluation reads it back instead of losing the training's record.
@@ -494,8 +505,16 @@ class Trainer:
                 "validation/mean_score": row["mean_score"],
                 "validation/goal_rate": 100.0 * row["goals"] / row["files"]})
             self.validated_at = self.done
+            if self._is_best(row["mean_score"]):
+                self.best_validation = {"episode": self.done, "mean_score": row["mean_score"]}
+                self.save(self.done, BEST_FILENAME)
             if self.saved_at == self.done:  # the checkpoint of this episode: with the row
                 self.save(self.done)
+
+    def _is_best(self, mean_score: float) -> bool:
+        """Whether a validation's mean score beats every earlier one (a first one counts)."""
+        best = self.best_validation
+        return not math.isnan(mean_score) and (best is None or mean_score > best["mean_score"])
 
     def _store(self, columns: list[np.ndarray], warm: bool) -> None:
         """An episode's transitions into the replay (and the warm-start replay)."""

@@ -188,3 +188,37 @@ def test_plot_curves_adds_the_validation_panel(runs, tmp_path, monkeypatch):
     alone = width(folder)
     shutil.copy(runs / "validated" / VALIDATION_CSV, folder / "seed_0" / VALIDATION_CSV)
     assert width(folder) > alone  # a second panel: the mean score
+
+
+def test_best_checkpoint_is_the_best_validations(runs):
+    """best.pt holds the networks of the row with the highest mean score (the earliest of
+    equals); summary.json names it; evaluate --checkpoint best.pt drives those networks."""
+    import json
+
+    import torch
+
+    validated = runs / "validated"
+    rows = [ln.split(",") for ln in (validated / VALIDATION_CSV).read_text().splitlines()[1:]]
+    scores = [float(r[-1]) for r in rows]
+    best_row = rows[scores.index(max(scores))]
+    best = torch.load(validated / "best.pt", weights_only=True)
+    assert best["episode"] == int(best_row[0])
+    assert best["progress"]["best_validation"] == {"episode": int(best_row[0]),
+                                                   "mean_score": max(scores)}
+    final = torch.load(validated / FILENAME, weights_only=True)
+    assert final["progress"]["best_validation"] == best["progress"]["best_validation"]
+    summary = json.loads((validated / "summary.json").read_text())
+    assert summary["best_validation"]["episode"] == int(best_row[0])
+    assert summary["best_validation"]["checkpoint"] == "best.pt"
+    assert not (runs / "plain" / "best.pt").exists()
+
+
+@pytest.mark.filterwarnings("ignore:scenario file")
+def test_best_checkpoint_drives_its_validation_score(tmp_path):
+    """A best.pt from an earlier validation than the last scores what its row says."""
+    out = tmp_path / "run"
+    assert train(out, "--validate-every", "2") == 0
+    import json
+
+    best = json.loads((out / "summary.json").read_text())["best_validation"]
+    assert best["mean_score"] == pytest.approx(evaluated_mean_score(out / "best.pt"), abs=1e-9)
