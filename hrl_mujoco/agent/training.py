@@ -219,12 +219,14 @@ class Trainer:
             ckpt = load_checkpoint(out if out.is_dir() else out / FILENAME, method=a.method,
                                    obs_size=self.env.obs_size)
             mine, theirs = dataclasses.asdict(a), ckpt["args"]
-            differ = [k for k in mine if k not in RESUME_FREE and theirs.get(k, mine[k]) != mine[k]]
+            # A setting the checkpoint lacks was added since, and ran at its default then.
+            theirs = {**{f.name: f.default for f in dataclasses.fields(TrainConfig)}, **theirs}
+            differ = [k for k in mine if k not in RESUME_FREE and theirs[k] != mine[k]]
             if differ:
                 shown = ", ".join(f"--{k.replace('_', '-')} {theirs[k]!r} (got {mine[k]!r})"
                                   for k in differ)
                 raise UserError(f"{out} was trained with different settings: {shown}")
-            # A field the checkpoint lacks was added since, and ran at its default then.
+            # Likewise a scenario field.
             defaults, mine = ScenarioConfig().to_flat(), self.env.config.to_flat()
             # sections, or flat names in older runs; a default changed since: its value then
             theirs = {**fields_before(ckpt["scenario"]), **flat_record(ckpt["scenario"])}

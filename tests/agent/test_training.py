@@ -426,6 +426,22 @@ def test_resume_refuses_another_method_or_settings_and_touches_nothing(trained):
     assert snapshot(trained) == before
 
 
+def test_a_setting_the_checkpoint_lacks_is_compared_at_its_default(trained, tmp_path):
+    """A checkpoint from before a setting existed ran at the setting's default: resuming it
+    with the default continues, with another value is refused."""
+    import shutil
+
+    out = tmp_path / "r"
+    shutil.copytree(trained, out)
+    ckpt = torch.load(out / FILENAME, weights_only=True)
+    del ckpt["args"]["demo_batch"]
+    torch.save(ckpt, out / FILENAME)
+    default = TrainConfig().demo_batch
+    with pytest.raises(UserError, match=f"--demo-batch {default!r} \\(got {default + 1}\\)"):
+        train(small(out, resume=True, episodes=SMALL["episodes"] + 1, demo_batch=default + 1))
+    train(small(out, resume=True, episodes=SMALL["episodes"] + 1))
+
+
 def test_resume_from_a_truncated_checkpoint_touches_nothing(trained, tmp_path):
     out = tmp_path / "r"
     out.mkdir()
