@@ -149,6 +149,20 @@ class HierarchicalDDQN:
             choice = int(self.levels["planner"].online(h, g).argmax(1))
         return option, choice
 
+    @torch.no_grad()
+    def ranked(self, history: np.ndarray) -> list[tuple[int, int]]:
+        """Every (option, choice), the greedy one first: the options by their value, and
+        within each option its choices by theirs."""
+        h = torch.from_numpy(history).unsqueeze(0)
+        options = self.levels["options"].online(h)[0].argsort(descending=True, stable=True)
+        ranked = []
+        for option in options.tolist():
+            g = _one_hot(torch.tensor([option]), self.n_options)
+            choices = self.levels["planner"].online(h, g)[0].argsort(descending=True,
+                                                                     stable=True)
+            ranked += [(int(option), int(c)) for c in choices.tolist()]
+        return ranked
+
     def update(self, batch: ReplaySamples, n_demo: int = 0) -> dict[str, float]:
         """One gradient step per level on ``batch``; its last ``n_demo`` rows are
         demonstrations, which also get the margin loss."""
@@ -240,6 +254,11 @@ class FlatDDQN(HierarchicalDDQN):
         else:
             action = int(self.levels["flat"].online(torch.from_numpy(history)[None]).argmax(1))
         return divmod(action, N_CHOICES)
+
+    @torch.no_grad()
+    def ranked(self, history: np.ndarray) -> list[tuple[int, int]]:
+        q = self.levels["flat"].online(torch.from_numpy(history)[None])[0]
+        return [divmod(int(a), N_CHOICES) for a in q.argsort(descending=True, stable=True)]
 
     def update(self, batch: ReplaySamples, n_demo: int = 0) -> dict[str, float]:
         cfg, flat = self.cfg, self.levels["flat"]

@@ -35,11 +35,18 @@ class CheckpointPolicy:
         self.history.clear()
 
     def __call__(self, obs: np.ndarray) -> tuple[int, int]:
+        return self.agent.act(self._observe(obs), 0.0, self._rng)
+
+    def ranked(self, obs: np.ndarray) -> list[tuple[int, int]]:
+        """Instead of a call: every action, the greedy one first (agent/safety_layer.py)."""
+        return self.agent.ranked(self._observe(obs))
+
+    def _observe(self, obs: np.ndarray) -> np.ndarray:
         if len(obs) != self.obs_size:
             raise UserError(f"the {self.method} policy expects observations of size "
                             f"{self.obs_size}, the environment gives {len(obs)} (run it in the "
                             f"scenario it was trained in: observe_pose)")
-        return self.agent.act(self.history.observe(obs), 0.0, self._rng)
+        return self.history.observe(obs)
 
 
 def load_checkpoint_policy(path: str | os.PathLike, method: str | None = None,

@@ -278,8 +278,8 @@ def load_external_policy(spec: str) -> ExternalPolicy:
     return ExternalPolicy(act, spec)
 
 
-def load_policy(spec: str, config: ScenarioConfig | None = None, scenario_files: bool = False
-                ) -> tuple[str, Any, ScenarioConfig]:
+def load_policy(spec: str, config: ScenarioConfig | None = None, scenario_files: bool = False,
+                safety_layer: bool = False) -> tuple[str, Any, ScenarioConfig]:
     """A rule method's name, a trained run folder or an outside policy -> (label, policy, the
     scenario it runs in).
 
@@ -288,15 +288,21 @@ def load_policy(spec: str, config: ScenarioConfig | None = None, scenario_files:
     defaults) on top. A rule is made for that scenario (its distances, vehicle). A bad or
     missing checkpoint is a UserError, and so is a run trained on CommonRoad scenario files
     where ``scenario_files`` is False, or one trained in the lane-change env where it is True.
+    ``safety_layer``: a run trained with ``--actions proposals`` drives through the planner's
+    safety check (agent/safety_layer.py); any other policy is a UserError.
     """
     from hrl_mujoco.agent.methods import METHODS, RULE_METHODS
 
     config = config or ScenarioConfig()
+    external = spec.startswith("sb3:") or (":" in spec and not Path(spec).exists())
+    if safety_layer and (spec in RULE_METHODS or external):
+        raise UserError(f"--safety-layer is for a run trained with --actions proposals, not "
+                        f"{spec}: leave it out or give such a run with --checkpoint")
     if spec in RULE_METHODS:
         method = METHODS[spec]
         run = policy_scenario(method.env_overrides, config)
         return spec, rule_policy(method.rule, run), run
-    if spec.startswith("sb3:") or (":" in spec and not Path(spec).exists()):
+    if external:
         return spec, load_external_policy(spec), config
     from hrl_mujoco.agent.greedy import load_checkpoint_policy
 
@@ -313,8 +319,13 @@ def load_policy(spec: str, config: ScenarioConfig | None = None, scenario_files:
     label = policy_label(policy)
     if policy.meta.get("args", {}).get("actions") == "proposals":
         from hrl_mujoco.agent.proposal_actions import ProposalPolicy
+        from hrl_mujoco.agent.safety_layer import LABEL
 
-        policy = ProposalPolicy(policy)  # its actions are the planner's proposals
+        policy = ProposalPolicy(policy, safety_layer)  # its actions are the planner's proposals
+        label += f" + {LABEL}" if safety_layer else ""
+    elif safety_layer:
+        raise UserError(f"--safety-layer is for a run trained with --actions proposals; {spec} "
+                        f"was trained with the env's own actions: leave it out")
     return label, policy, policy_scenario(own, config)
 
 

@@ -116,12 +116,13 @@ class LevelsPlanner:
 class ProposalPolicy:
     """A policy of the observation whose actions are proposals (a run trained with
     ``--actions proposals``), as a planner for run_episode (commonroad_study.py): it reads the
-    env's observation and gives the env's next step (``plans``)."""
+    env's observation and gives the env's next step (``plans``); with ``safety_layer``, the
+    first of its ranked actions the planner's forecast finds safe (agent/safety_layer.py)."""
 
     plans = True
 
-    def __init__(self, policy: Any):
-        self.policy = policy
+    def __init__(self, policy: Any, safety_layer: bool = False):
+        self.policy, self.safety_layer = policy, safety_layer
         for name in ("meta", "method", "noise_std", "env_overrides", "obs_size"):
             if hasattr(policy, name):
                 setattr(self, name, getattr(policy, name))
@@ -131,7 +132,11 @@ class ProposalPolicy:
 
     def __call__(self, env) -> PlannedStep:
         env = getattr(env, "unwrapped", env)
-        return proposal_step(env, *self.policy(env.observation()))
+        if not self.safety_layer:
+            return proposal_step(env, *self.policy(env.observation()))
+        from hrl_mujoco.agent.safety_layer import safe_action
+
+        return proposal_step(env, *safe_action(env, self.policy.ranked(env.observation())))
 
 
 class ProposalTaskEnv(ScenarioTaskEnv):

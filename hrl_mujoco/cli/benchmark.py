@@ -26,6 +26,9 @@ class BenchmarkArgs:
               "kind (docs/planner.md; the default), or commonroad-rule")
     checkpoint: str | None = arg(None, "a run trained on scenario files (hrl-mujoco train "
                                        "--scenario ... --out DIR) instead of the rule")
+    safety_layer: bool = arg(False, "with --checkpoint of a run trained with --actions "
+                                    "proposals: drive the first of its ranked actions the "
+                                    "planner's forecast finds safe (agent/safety_layer.py)")
     dynamics: str = arg("mujoco,single_track,kinematic", "comma-separated vehicle models; "
                                                         "the first is the fidelity list's "
                                                         "reference")
@@ -99,13 +102,17 @@ def cmd_benchmark(a: BenchmarkArgs) -> int:
     method = a.method or PLANNER_METHOD
     if a.checkpoint and a.method:
         raise UserError(f"--method {a.method} and --checkpoint: give one of them")
+    if a.safety_layer and not a.checkpoint:
+        raise UserError("--safety-layer needs --checkpoint RUN (a run trained with --actions "
+                        "proposals): give one or leave it out")
     if a.checkpoint:
         from hrl_mujoco.agent.policies import load_policy
 
-        method = load_policy(a.checkpoint, config, scenario_files=True)[0]  # a bad run: one line
+        method = load_policy(a.checkpoint, config, scenario_files=True,  # a bad run: one line
+                             safety_layer=a.safety_layer)[0]
     settings = BenchmarkSettings(models, traffic, fields, a.seed,
                                  str(Path(a.checkpoint).resolve()) if a.checkpoint else None,
-                                 method)
+                                 method, a.safety_layer)
     check_folder(out, settings)
     if a.strict:
         check_files(files)

@@ -33,6 +33,9 @@ class EvaluateArgs(ScenarioArgs, NoiseArgs, SplitArgs):
 
     method: str | None = arg(None, METHOD_HELP)
     checkpoint: str | None = arg(None, "a trained run folder (hrl-mujoco train --out DIR)")
+    safety_layer: bool = arg(False, "with --scenario and --checkpoint of a run trained with "
+                                    "--actions proposals: drive the first of its ranked actions "
+                                    "the planner's forecast finds safe (agent/safety_layer.py)")
     policy: str | None = arg(None, "an outside policy: module:callable (observation -> action, "
                                    "or an object with predict) or sb3:PATH.zip (Stable-Baselines3)")
     episodes: int = arg(200, "number of evaluation episodes")
@@ -100,7 +103,8 @@ def _scenario_policy(a: Any) -> tuple[str, Any, ScenarioConfig]:
     from hrl_mujoco.agent.policies import load_policy
     from hrl_mujoco.agent.scenario_training import check_checkpoint_observation
 
-    label, policy, config = load_policy(a.checkpoint, file_config(a), scenario_files=True)
+    label, policy, config = load_policy(a.checkpoint, file_config(a), scenario_files=True,
+                                        safety_layer=a.safety_layer)
     check_checkpoint_observation(a.checkpoint, policy.obs_size)
     return label, policy, config
 
@@ -112,6 +116,9 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
     check_positive("num_envs", a.num_envs)
     check_writable(_json_file(a.json))
     paths, split = split_scenario(a)  # UserError for --split without a folder
+    if a.safety_layer and not (a.checkpoint and is_scenario_file(a.scenario)):
+        raise UserError("--safety-layer needs --scenario and --checkpoint RUN (a run trained "
+                        "with --actions proposals): give both or leave it out")
     if is_scenario_file(a.scenario):
         method_of(a)
         if a.policy or a.noise_level() or (a.method and a.checkpoint):

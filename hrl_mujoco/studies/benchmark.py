@@ -68,11 +68,12 @@ class BenchmarkSettings:
     seed: int = 0  # every file's episode seed
     checkpoint: str | None = None  # a run trained on scenario files; None: the rule
     method: str = METHOD  # the method's label
+    safety_layer: bool = False  # the checkpoint's actions through agent/safety_layer.py
 
     def kept(self) -> dict[str, Any]:
         """What every unit of a folder must share (settings.json)."""
         return {"method": self.method, "checkpoint": self.checkpoint, "seed": self.seed,
-                "fields": self.fields}
+                "fields": self.fields, **({"safety_layer": True} if self.safety_layer else {})}
 
 
 def unit_names(files: list[str]) -> list[str]:
@@ -96,7 +97,7 @@ def plan_units(files: list[str], out: Path, settings: BenchmarkSettings) -> list
                 spec = UnitSpec(file, model, traffic, fields, settings.seed,
                                 out / "units" / group / f"{name}.json",
                                 out / "solutions" / group / f"{name}.xml", out,
-                                settings.checkpoint, settings.method)
+                                settings.checkpoint, settings.method, settings.safety_layer)
                 units.append(Unit(f"{name} {group}", (spec,), spec.done))
     return units
 

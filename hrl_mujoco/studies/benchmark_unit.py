@@ -46,6 +46,7 @@ class UnitSpec:
     root: Path  # the benchmark's folder (paths in the record are relative to it)
     checkpoint: str | None = None  # a run trained on scenario files; None: the rule
     method: str = "commonroad-rule"
+    safety_layer: bool = False  # the checkpoint's actions through agent/safety_layer.py
 
 
 def run_unit(spec: UnitSpec) -> dict[str, Any]:
@@ -185,7 +186,7 @@ def _feasibility(env) -> dict[str, bool] | None:
     return None if modules is None else {m: feasible(env, m, modules) for m in ("KS", "ST")}
 
 
-_runs: dict[tuple[str, str, str], tuple[Any, Any]] = {}  # a worker's loaded checkpoints
+_runs: dict[tuple[str, str, str, bool], tuple[Any, Any]] = {}  # a worker's loaded checkpoints
 
 
 def _policy_and_config(spec: UnitSpec, config):
@@ -200,13 +201,14 @@ def _policy_and_config(spec: UnitSpec, config):
             planner = PdmPlanner() if spec.method == PLANNER_METHOD else LevelsPlanner()
             return planner, planner_config(config)
         return None, config
-    key = (spec.checkpoint, spec.model, spec.traffic)
+    key = (spec.checkpoint, spec.model, spec.traffic, spec.safety_layer)
     if key not in _runs:
         import torch
 
         from hrl_mujoco.agent.policies import load_policy
 
         torch.set_num_threads(1)  # a worker per core
-        _, policy, run_config = load_policy(spec.checkpoint, config, scenario_files=True)
+        _, policy, run_config = load_policy(spec.checkpoint, config, scenario_files=True,
+                                            safety_layer=spec.safety_layer)
         _runs[key] = (policy, run_config)
     return _runs[key]
