@@ -129,10 +129,16 @@ def pdm_planner(env) -> PlannedStep:
     """The env's next step (CommonRoadEnv.drive) for its current state (a CommonRoadEnv,
     unwrapped or not): the best proposal's lane and speed law."""
     env = getattr(env, "unwrapped", env)
-    top = best(proposals(env))
+    return step_for(env, best(proposals(env)))
+
+
+def step_for(env, top: Proposal) -> PlannedStep:
+    """The env's next step driving proposal ``top`` (its lane, path and speed law), with the
+    env's decision (option, speed change) set for the record."""
     ctl = env.config.control
-    law = FollowLaw(env.lane if top.option == 0 else env.scenario.network.lane_polyline(
-        top.lanelet), top.target, (ctl.max_accel, ctl.max_decel), top.free_accel)
+    law = FollowLaw(env.lane if top.lanelet == env.lanelet else
+                    env.scenario.network.lane_polyline(top.lanelet), top.target,
+                    (ctl.max_accel, ctl.max_decel), top.free_accel)
     speed = env.physics.ego().speed
     env.decision = (top.option, 0 if top.target > speed + 0.5 else
                     2 if top.target < speed - 0.5 else 1)
@@ -200,7 +206,8 @@ def proposals(env, speeds_for=None, hurry: bool = True) -> list[Proposal]:
     speeds_for = speeds_for or target_speeds
     ego = env.physics.ego()
     net = env.scenario.network
-    here = net.lane_changes_to_goal(env.lanelet)
+    own, own_lane = own_lanelet(env, ego)
+    here = net.lane_changes_to_goal(own)
     times = forecast_times()
     traffic = recorded_traffic(env, ego, times)
     half = env.physics.ego_half_extents
@@ -212,9 +219,10 @@ def proposals(env, speeds_for=None, hurry: bool = True) -> list[Proposal]:
     out = []
     for option in range(3):
         if option == 0:
-            k, lane = env.lanelet, env.lane
+            k, lane = own, own_lane
         else:
-            k = env.adjacent("left" if option == 1 else "right")
+            ll = net.lanelets[own]
+            k = ll.left_same if option == 1 else ll.right_same
             if k is None or k not in net.lanelets or net.lane_changes_to_goal(k) > here:
                 continue
             lane = net.lane_polyline(k)
@@ -238,6 +246,25 @@ def proposals(env, speeds_for=None, hurry: bool = True) -> list[Proposal]:
                                 free_accel=bounds[0]))
     _score(env, out, traffic, times, half)
     return out
+
+
+def own_lanelet(env, ego) -> tuple[int, Polyline]:
+    """The lanelet (and its lane) the proposals follow: the env's, or where the ego is on a
+    fork's branches (it lies in a sibling lanelet, a successor of a predecessor of the env's,
+    with its heading within the env's own tolerance: ``lanelet_at``'s ``prefer``) and a
+    sibling leads to the goal with fewer lane changes, that sibling: the env's lanelet is the
+    branch nearest the ego's heading, which at a fork need not be the route's."""
+    net = env.scenario.network
+    here = net.lane_changes_to_goal(env.lanelet)
+    siblings = {s for p in net.lanelets[env.lanelet].predecessors if p in net.lanelets
+                for s in net.lanelets[p].successors if s in net.lanelets}
+    better = sorted((net.lane_changes_to_goal(s), s) for s in siblings
+                    if net.lane_changes_to_goal(s) < here)
+    for _, k in better:
+        if env.lanelet_at(ego.x, ego.y, ego.yaw, prefer=k) == k:
+            return k, (env.plan.lane if getattr(env, "plan", None) is not None
+                       and env.plan.lanelet == k else net.lane_polyline(k))
+    return env.lanelet, env.lane
 
 
 def _path(env, option: int, lanelet: int, s0: float, d0: float) -> LanePath:
