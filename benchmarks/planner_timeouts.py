@@ -55,12 +55,12 @@ CAUSES = {
     "orientation": "in the goal area within its window, heading outside its orientation interval",
     "early": "in the goal area only before its window",
     "between steps": "in the goal area only between the file's time steps",
+    "lane lost": f"the lane's projection put the ego over {LOST_LANE:.0f} m off its centre line",
     "off route": "on a lanelet with no way to the goal (a fork's other branch)",
     "wrong lane": "on a lane that still needs lane changes to the goal",
-    "lane lost": f"the lane's projection put the ego over {LOST_LANE:.0f} m off its centre line",
-    "bend off road": "every faster proposal leaves the road before the goal (a bend)",
-    "road end": "every faster proposal leaves the road past the goal (the road's end)",
-    "contact": "every faster proposal meets a vehicle in the forecast",
+    "bend off road": "every faster proposal (or all) leaves the road before the goal (a bend)",
+    "road end": "every faster proposal (or all) leaves the road past the goal (the road's end)",
+    "contact": "every faster proposal (or all) meets a vehicle in the forecast",
     "leader": "behind a leader",
     "slow": "free road, driven too slow for the window",
 }
@@ -136,16 +136,26 @@ def _off_road_at(road, p, half: tuple[float, float]) -> float | None:
     return float(m.s[np.argmax(off)]) if off.any() else None
 
 
-def _loss(env, chosen, other) -> str | None:
-    """Why ``other`` lost to ``chosen`` where a multiplier did it: 'contact', 'bend off road'
-    (leaving the road before its lane's goal stretch) or 'road end' (past it)."""
-    if other.terms["multiplier"] >= chosen.terms["multiplier"]:
-        return None
-    if math.isfinite(other.contact_time):
+def _reason(env, p) -> str:
+    """What cut proposal ``p``'s score by a multiplier: 'contact', 'bend off road' (leaving
+    the road before its lane's goal stretch) or 'road end' (past it)."""
+    if math.isfinite(p.contact_time):
         return "contact"
-    at = _off_road_at(env.scenario.road, other, env.physics.ego_half_extents)
-    ends = [g.s_range[1] for g in other.goals if g.s_range is not None]
+    at = _off_road_at(env.scenario.road, p, env.physics.ego_half_extents)
+    ends = [g.s_range[1] for g in p.goals if g.s_range is not None]
     return "road end" if at is not None and ends and at > min(ends) else "bend off road"
+
+
+def _held_back(env, top, faster) -> str | None:
+    """The multiplier that holds the decision back: the one most of the faster proposals
+    have where every one of them is cut (at least as much as the chosen), else the chosen
+    proposal's own; None where neither is cut."""
+    if faster and all(p.terms["multiplier"] < 1.0
+                      and p.terms["multiplier"] <= top.terms["multiplier"] for p in faster):
+        return Counter(_reason(env, p) for p in faster).most_common(1)[0][0]
+    if top.terms["multiplier"] < 1.0:
+        return _reason(env, top)
+    return None
 
 
 def _lost_on(chosen, other) -> str:
@@ -174,7 +184,7 @@ def _decision(env, scored, top, cruise_of) -> dict:
     return {"t": env.physics.time, "speed": ego.speed, "lanelet": env.lanelet,
             "gap": gap, "lead_speed": lead_speed, "chosen": _label(top, cruise),
             "offset": abs(float(top.motion.d[0])),
-            "losses": [_loss(env, top, p) for p in faster],
+            "held back": _held_back(env, top, faster),
             "goal_time": top.terms["goal_time"],
             "faster": None if rival is None else
             f"{_label(rival, cruise)}: {_lost_on(top, rival)}",
@@ -218,8 +228,10 @@ def diagnose(job: tuple[str, str, str, dict]) -> dict:
                                         PLANNER_CONTROL["max_decel"], MAX_SPEED,
                                         v_goal[1] if v_goal else math.inf)
     last = decisions[-LAST_DECISIONS:]
-    near = [d for d in last if d["gap"] is not None
-            and d["gap"] < JAM_GAP + FOLLOWING_GAP_S * max(d["speed"], 1.0)]
+    following = [d["gap"] is not None and d["gap"] < JAM_GAP + FOLLOWING_GAP_S
+                 * max(d["speed"], 1.0) for d in decisions]
+    near = [d for d, f in zip(decisions[-LAST_DECISIONS:], following[-LAST_DECISIONS:],
+                              strict=True) if f]
     if checks["in window"] and not checks["speed ok"]:
         cause = "velocity"
     elif checks["speed ok"] and not checks["heading ok"]:
@@ -228,12 +240,12 @@ def diagnose(job: tuple[str, str, str, dict]) -> dict:
         cause = "early"
     elif not checks["in area"] and _between_steps(env):
         cause = "between steps"
+    elif any(d["offset"] > LOST_LANE for d in decisions):
+        cause = "lane lost"
     elif off_route_at is not None:
         cause = "off route"
     elif changes > 0:
         cause = "wrong lane"
-    elif any(d["offset"] > LOST_LANE for d in decisions):
-        cause = "lane lost"
     elif (lost := _lost_to_multipliers(last)) is not None:
         cause = lost
     elif len(near) > FOLLOWING_SHARE * len(last):
@@ -246,6 +258,9 @@ def diagnose(job: tuple[str, str, str, dict]) -> dict:
             "lanelet": env.lanelet, "changes": changes, "route_left": left,
             "area_gap": area_gap, "speed": ego.speed, "v_goal": v_goal,
             "gap": end["gap"], "lead_speed": end["lead_speed"], "near": len(near),
+            "following": sum(following) / len(following),
+            "mean_speed": progress.driven / max(env.physics.time, 1e-9),
+            "needed_speed": length / max(window_end(sc), 1e-9),
             "last": len(last), "chosen": Counter(d["chosen"] for d in last).most_common(1)[0][0],
             "faster": next((d["faster"] for d in reversed(last) if d["faster"]), None),
             "other lane": next((d["other lane"] for d in reversed(last) if d["other lane"]),
@@ -254,12 +269,9 @@ def diagnose(job: tuple[str, str, str, dict]) -> dict:
 
 
 def _lost_to_multipliers(last: list[dict]) -> str | None:
-    """The multiplier reason ('contact', 'bend off road', 'road end') for which every faster
-    proposal lost in most of the last decisions (faster ones existing), or None."""
-    reasons = []
-    for d in last:
-        if d["losses"] and all(r is not None for r in d["losses"]):
-            reasons.append(Counter(d["losses"]).most_common(1)[0][0])
+    """The multiplier ('contact', 'bend off road', 'road end') that held back most of the
+    last decisions (``_held_back``), or None."""
+    reasons = [d["held back"] for d in last if d["held back"] is not None]
     if len(reasons) <= FOLLOWING_SHARE * len(last):
         return None
     return Counter(reasons).most_common(1)[0][0]
@@ -282,14 +294,17 @@ def line(d: dict) -> str:
         f"{d['ending']} (recorded: {d['recorded']})")
     return (f"| {d['file']} | {d['slack']:.1f} | {ending} at {d['time']:.1f} s | "
             f"{d['lanelet']}, {lane}{off} | {_fmt(d['route_left'])} | "
-            f"{_fmt(d['area_gap'])} | {d['speed']:.1f} ({v}) | {lead} | {d['chosen']} | "
+            f"{_fmt(d['area_gap'])} | {d['speed']:.1f} ({v}) | {d['mean_speed']:.1f} "
+            f"({d['needed_speed']:.1f}) | {100 * d['following']:.0f}% | {lead} | {d['chosen']} | "
             f"{d['faster'] or '-'} | {d['other lane'] or '-'} | {d['cause']} |")
 
 
 HEADER = ("| file | slack [s] | ending | lanelet at the end | route left [m] | to the area [m] "
-          "| speed (goal's) [m/s] | leader at the end | chosen in the last 3 s (x cruise) "
-          "| best faster one: lost on | best other lane: lost on | cause |\n"
-          "| --- | ---: | --- | --- | ---: | ---: | --- | --- | --- | --- | --- | --- |")
+          "| speed (goal's) [m/s] | mean speed (needed) [m/s] | following | leader at the end "
+          "| chosen in the last 3 s (x cruise) | best faster one: lost on "
+          "| best other lane: lost on | cause |\n"
+          "| --- | ---: | --- | --- | ---: | ---: | --- | --- | ---: | --- | --- | --- | --- "
+          "| --- |")
 
 
 def main() -> int:
@@ -315,7 +330,10 @@ def main() -> int:
            "negative: no planner within these bounds reaches it. A proposal is its lane, its "
            "target speed [m/s] and its multiple of the cruise speed; 'at the bound': IDM's "
            "free acceleration at the tracker's bound. A lost term: its weight times the score "
-           "difference.\n"), "Cause classes, judged in this order:\n"]
+           "difference. Mean speed: the route driven over the episode's time; needed: the "
+           "route to the goal area over the window's end. Following: the decisions' share "
+           f"with a leader within {FOLLOWING_GAP_S:.0f} s at the ego's speed plus "
+           f"{JAM_GAP:.0f} m.\n"), "Cause classes, judged in this order:\n"]
     out += [f"- {k}: {v}" for k, v in CAUSES.items()]
     for traffic, title in (("replay", "replay traffic"),
                            ("reactive", "reactive traffic, files that time out only there")):
