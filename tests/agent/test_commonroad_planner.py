@@ -235,3 +235,24 @@ def test_a_harder_free_acceleration_reaches_the_target_sooner():
 
     assert idm_accel(5.0, 20.0, None, 0.0, 2.5) > idm_accel(5.0, 20.0, None, 0.0) > 0.0
     assert idm_accel(5.0, 20.0, None, 0.0) == idm_accel(5.0, 20.0, None, 0.0, IDM_ACCEL)
+
+
+REAL = Path(__file__).resolve().parents[2] / "results" / "commonroad" / "benchmark" / "set" / "real"
+
+
+def test_at_a_fork_the_proposals_follow_the_branch_to_the_goal():
+    from hrl_mujoco.agent.commonroad_planner import own_lanelet
+
+    # DEU_Ffb-2_1: lanelet 50195 forks into 50209 (to the goal) and 50211 (no way to it);
+    # half a second on, the ego lies on both branches.
+    env = _env(REAL / "DEU_Ffb-2_1_T-1.xml.gz")
+    env.reset(seed=0)
+    env.drive(pdm_planner(env))
+    ego, net = env.physics.ego(), env.scenario.network
+    env.lanelet, env.lane = 50211, net.lane_polyline(50211)  # the branch off the route
+    assert math.isinf(net.lane_changes_to_goal(50211))
+    k, lane = own_lanelet(env, ego)
+    assert (k, lane.lanelet) == (50209, 50209)
+    assert {p.lanelet for p in proposals(env) if p.option == 0} == {50209}
+    env.lanelet, env.lane = 50209, net.lane_polyline(50209)  # on the route: kept
+    assert own_lanelet(env, ego)[0] == 50209
