@@ -20,6 +20,13 @@ import shapely
 from hrl_mujoco.envs.commonroad.lanes import Polyline
 
 GOAL_SAMPLE = 0.5  # m, the spacing of the lane's samples tested against a goal area
+# A forecast is late (arrives_late: the planner adds its lane's fastest target at the
+# tracker's acceleration bound) unless it is inside the goal's stretch this long before the
+# window ends (where the window is that long): the car lags its forecast, and a decision
+# late by less than a replanning period cannot be made up at the next one.
+ARRIVAL_MARGIN = 0.5  # s: one REPLAN_PERIOD; measured on the real part, MuJoCo: 2 more goals
+#   with replay, 3 with reactive traffic, the same at-fault collisions (as the window_miss
+#   margin too: 2 and 2 more goals, 1 more at-fault collision each, not kept)
 
 
 @dataclass(frozen=True)
@@ -105,7 +112,8 @@ def arrives_late(s: np.ndarray, speed: np.ndarray, times: np.ndarray, target: Go
     ahead is never late)."""
     if target.s_range is None or target.offside > 0.0 or target.window[1] <= 0.0:
         return False
-    return _position_at(s, speed, times, target.window[1]) < target.s_range[0]
+    latest = max(target.window[1] - ARRIVAL_MARGIN, target.window[0], 0.0)
+    return _position_at(s, speed, times, latest) < target.s_range[0]
 
 
 def _position_at(s: np.ndarray, speed: np.ndarray, times: np.ndarray, t: float) -> float:

@@ -219,13 +219,18 @@ def test_a_goal_stretch_shorter_than_a_forecast_sample_is_met_at_the_goal_tests(
 
 
 def test_a_forecast_short_of_the_goal_when_its_window_ends_is_late():
-    from hrl_mujoco.agent.planner_goal import arrives_late
+    from hrl_mujoco.agent.planner_goal import ARRIVAL_MARGIN, arrives_late
 
     times = np.arange(21) * 0.2
     s = 10.0 * times  # 40 m at 4 s, then 10 m/s held
     speed = np.full_like(times, 10.0)
     assert arrives_late(s, speed, times, GoalTarget((60.0, 70.0), (0.0, 5.0), None))
-    assert not arrives_late(s, speed, times, GoalTarget((60.0, 70.0), (0.0, 6.0), None))
+    # At 60 m only as the window ends: late by the margin; half a second earlier: in time.
+    assert arrives_late(s, speed, times, GoalTarget((60.0, 70.0), (0.0, 6.0), None))
+    assert not arrives_late(s, speed, times, GoalTarget((60.0, 70.0),
+                                                        (0.0, 6.0 + ARRIVAL_MARGIN), None))
+    # A window shorter than the margin: inside it by its start.
+    assert not arrives_late(s, speed, times, GoalTarget((60.0, 70.0), (6.0, 6.2), None))
     assert not arrives_late(s, speed, times, GoalTarget(None, (0.0, 1.0), None))
     assert not arrives_late(s, speed, times, GoalTarget((60.0, 60.0), (0.0, 5.0), None, 3.0))
 
