@@ -1,8 +1,8 @@
 """A planner of PDM-Closed's kind (Dauner et al. 2023) for CommonRoad scenario files
 (hrl_mujoco/envs/commonroad/env.py), method ``pdm-planner``.
 
-Every REPLAN_PERIOD a handful of proposals, each a lane (the ego's, or the one beside it where
-the route allows) and a target speed (fractions of the cruise speed, and the speed the goal's
+Every REPLAN_PERIOD a handful of proposals, each a lane (the ego's, at a fork the branch to
+the goal, or the one beside it where the route allows) and a target speed (fractions of the cruise speed, and the speed the goal's
 time window asks for), is forecast HORIZON seconds on a kinematic point model along its lane
 against the recorded vehicles (planner_forecast.py), with the car-following law of
 planner_speed.py (IDM towards the target behind the leader, capped by the bends), and scored

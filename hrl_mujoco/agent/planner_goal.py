@@ -23,10 +23,11 @@ GOAL_SAMPLE = 0.5  # m, the spacing of the lane's samples tested against a goal 
 # A forecast is late (arrives_late: the planner adds its lane's fastest target at the
 # tracker's acceleration bound) unless it is inside the goal's stretch this long before the
 # window ends (where the window is that long): the car lags its forecast, and a decision
-# late by less than a replanning period cannot be made up at the next one.
-ARRIVAL_MARGIN = 0.5  # s: one REPLAN_PERIOD; measured on the real part, MuJoCo: 2 more goals
-#   with replay, 3 with reactive traffic, the same at-fault collisions (as the window_miss
-#   margin too: 2 and 2 more goals, 1 more at-fault collision each, not kept)
+# late by less than a replanning period cannot be made up at the next one. Measured on the
+# real part, MuJoCo, against none: 0.5 s (one REPLAN_PERIOD) 2 more goals with replay and 3
+# with reactive traffic, 1.0 s 2 more again with replay, the same at-fault collisions
+# (docs/planner.md, "Changes measured").
+ARRIVAL_MARGIN = 1.0  # s
 
 
 @dataclass(frozen=True)
