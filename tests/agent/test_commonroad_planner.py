@@ -261,3 +261,21 @@ def test_at_a_fork_the_proposals_follow_the_branch_to_the_goal():
     assert {p.lanelet for p in proposals(env) if p.option == 0} == {50209}
     env.lanelet, env.lane = 50209, net.lane_polyline(50209)  # on the route: kept
     assert own_lanelet(env, ego)[0] == 50209
+
+
+def test_a_vehicle_held_behind_its_recording_is_forecast_from_where_it_is():
+    from types import SimpleNamespace
+
+    from hrl_mujoco.agent.planner_traffic import _on_schedule
+
+    # Recorded: 10 m/s along x from x = 0 at 0 s; at 3 s it is at 20 m, 10 m behind.
+    times = np.arange(0.0, 8.01, 0.1)
+    track = SimpleNamespace(times=times, x=10.0 * times, y=np.zeros_like(times),
+                            yaw=np.zeros_like(times))
+    x, y, _, present = _on_schedule(track, 20.0, 0.0, 3.0, np.array([0.0, 1.0, 2.0]))
+    np.testing.assert_allclose(x, [20.0, 30.0, 40.0], atol=1e-6)  # its recording, 1 s late
+    np.testing.assert_allclose(y, 0.0)
+    assert present.all()
+    # On schedule: its recording as it is.
+    x, _, _, _ = _on_schedule(track, 30.0, 0.0, 3.0, np.array([0.0, 1.0]))
+    np.testing.assert_allclose(x, [30.0, 40.0], atol=1e-6)
