@@ -22,8 +22,9 @@ LATERAL_MARGIN = 0.3  # m: a vehicle this close beside the ego's corridor counts
 NEAR_RANGE = 150.0  # m: vehicles farther from the ego now are left out of the forecast
 # A vehicle whose next row lies farther than this from its row now is off its recorded
 # schedule (reactive traffic held it back; a recorded vehicle moves a few cm per physics step).
-SCHEDULE_JUMP = 0.5  # m (measured on the real part, MuJoCo, reactive traffic: 1 more goal, 1 fewer at-fault
-#   collision, 4 fewer off-road endings, mean score 74.62 -> 76.51; replay unchanged)
+# Forecasting those from where they are, measured on the real part, MuJoCo, reactive traffic:
+# 1 more goal, 1 fewer at-fault collision, 4 fewer off-road endings (replay unchanged).
+SCHEDULE_JUMP = 0.5  # m
 
 
 @dataclass
