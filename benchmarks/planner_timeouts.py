@@ -56,7 +56,7 @@ CAUSES = {
     "early": "in the goal area only before its window",
     "between steps": "in the goal area only between the file's time steps",
     "lane lost": f"the lane's projection put the ego over {LOST_LANE:.0f} m off its centre line",
-    "off route": "on a lanelet with no way to the goal (a fork's other branch)",
+    "off route": "the planner followed a lanelet with no way to the goal (a fork's other branch)",
     "wrong lane": "on a lane that still needs lane changes to the goal",
     "bend off road": "every faster proposal (or all) leaves the road before the goal (a bend)",
     "road end": "every faster proposal (or all) leaves the road past the goal (the road's end)",
@@ -209,8 +209,8 @@ def diagnose(job: tuple[str, str, str, dict]) -> dict:
         scored = proposals(env)
         top = best(scored)
         decisions.append(_decision(env, scored, top, lambda p: p.limit))
-        if off_route_at is None and not math.isfinite(net.lane_changes_to_goal(env.lanelet)):
-            off_route_at = (env.physics.time, env.lanelet)
+        if off_route_at is None and not math.isfinite(net.lane_changes_to_goal(top.lanelet)):
+            off_route_at = (env.physics.time, top.lanelet)  # the lane the planner follows
         _, _, terminated, truncated, _ = env.drive(step_for(env, top))
         if terminated or truncated:
             break
