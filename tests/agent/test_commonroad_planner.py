@@ -219,13 +219,18 @@ def test_a_goal_stretch_shorter_than_a_forecast_sample_is_met_at_the_goal_tests(
 
 
 def test_a_forecast_short_of_the_goal_when_its_window_ends_is_late():
-    from hrl_mujoco.agent.planner_goal import arrives_late
+    from hrl_mujoco.agent.planner_goal import ARRIVAL_MARGIN, arrives_late
 
     times = np.arange(21) * 0.2
     s = 10.0 * times  # 40 m at 4 s, then 10 m/s held
     speed = np.full_like(times, 10.0)
     assert arrives_late(s, speed, times, GoalTarget((60.0, 70.0), (0.0, 5.0), None))
-    assert not arrives_late(s, speed, times, GoalTarget((60.0, 70.0), (0.0, 6.0), None))
+    # At 60 m only as the window ends: late by the margin; half a second earlier: in time.
+    assert arrives_late(s, speed, times, GoalTarget((60.0, 70.0), (0.0, 6.0), None))
+    assert not arrives_late(s, speed, times, GoalTarget((60.0, 70.0),
+                                                        (0.0, 6.0 + ARRIVAL_MARGIN), None))
+    # A window shorter than the margin: inside it by its start.
+    assert not arrives_late(s, speed, times, GoalTarget((60.0, 70.0), (6.0, 6.2), None))
     assert not arrives_late(s, speed, times, GoalTarget(None, (0.0, 1.0), None))
     assert not arrives_late(s, speed, times, GoalTarget((60.0, 60.0), (0.0, 5.0), None, 3.0))
 
@@ -235,3 +240,42 @@ def test_a_harder_free_acceleration_reaches_the_target_sooner():
 
     assert idm_accel(5.0, 20.0, None, 0.0, 2.5) > idm_accel(5.0, 20.0, None, 0.0) > 0.0
     assert idm_accel(5.0, 20.0, None, 0.0) == idm_accel(5.0, 20.0, None, 0.0, IDM_ACCEL)
+
+
+REAL = Path(__file__).resolve().parents[2] / "results" / "commonroad" / "benchmark" / "set" / "real"
+
+
+def test_at_a_fork_the_proposals_follow_the_branch_to_the_goal():
+    from hrl_mujoco.agent.commonroad_planner import own_lanelet
+
+    # DEU_Ffb-2_1: lanelet 50195 forks into 50209 (to the goal) and 50211 (no way to it);
+    # half a second on, the ego lies on both branches.
+    env = _env(REAL / "DEU_Ffb-2_1_T-1.xml.gz")
+    env.reset(seed=0)
+    env.drive(pdm_planner(env))
+    ego, net = env.physics.ego(), env.scenario.network
+    env.lanelet, env.lane = 50211, net.lane_polyline(50211)  # the branch off the route
+    assert math.isinf(net.lane_changes_to_goal(50211))
+    k, lane = own_lanelet(env, ego)
+    assert (k, lane.lanelet) == (50209, 50209)
+    assert {p.lanelet for p in proposals(env) if p.option == 0} == {50209}
+    env.lanelet, env.lane = 50209, net.lane_polyline(50209)  # on the route: kept
+    assert own_lanelet(env, ego)[0] == 50209
+
+
+def test_a_vehicle_held_behind_its_recording_is_forecast_from_where_it_is():
+    from types import SimpleNamespace
+
+    from hrl_mujoco.agent.planner_traffic import _on_schedule
+
+    # Recorded: 10 m/s along x from x = 0 at 0 s; at 3 s it is at 20 m, 10 m behind.
+    times = np.arange(0.0, 8.01, 0.1)
+    track = SimpleNamespace(times=times, x=10.0 * times, y=np.zeros_like(times),
+                            yaw=np.zeros_like(times))
+    x, y, _, present = _on_schedule(track, 20.0, 0.0, 3.0, np.array([0.0, 1.0, 2.0]))
+    np.testing.assert_allclose(x, [20.0, 30.0, 40.0], atol=1e-6)  # its recording, 1 s late
+    np.testing.assert_allclose(y, 0.0)
+    assert present.all()
+    # On schedule: its recording as it is.
+    x, _, _, _ = _on_schedule(track, 30.0, 0.0, 3.0, np.array([0.0, 1.0]))
+    np.testing.assert_allclose(x, [30.0, 40.0], atol=1e-6)
