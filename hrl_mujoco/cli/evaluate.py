@@ -58,6 +58,9 @@ class RenderArgs(ScenarioArgs, NoiseArgs):
     out: str | None = arg(None, "output video, FILE.mp4", required=True)
     method: str | None = arg(None, METHOD_HELP)
     checkpoint: str | None = arg(None, "a trained run folder (hrl-mujoco train --out DIR)")
+    safety_layer: bool = arg(False, "with --scenario and --checkpoint of a run trained with "
+                                    "--actions proposals: drive the first of its ranked actions "
+                                    "the planner's forecast finds safe (agent/safety_layer.py)")
     policy: str | None = arg(None, "an outside policy: module:callable (observation -> action, "
                                    "or an object with predict) or sb3:PATH.zip (Stable-Baselines3)")
     camera: Literal["chase", "top"] = arg("chase", "camera: chase (behind the ego) or top")
@@ -90,6 +93,12 @@ def method_of(a: Any) -> str:
     return a.method
 
 
+def _check_safety_layer(a: Any) -> None:
+    if a.safety_layer and not (a.checkpoint and is_scenario_file(a.scenario)):
+        raise UserError("--safety-layer needs --scenario and --checkpoint RUN (a run trained "
+                        "with --actions proposals): give both or leave it out")
+
+
 def _scenario_policy(a: Any) -> tuple[str, Any, ScenarioConfig]:
     """On scenario files: the planner (the default), the CommonRoad rule (policy None), or the
     greedy policy of the run in --checkpoint (trained on scenario files), with the scenario
@@ -116,9 +125,7 @@ def cmd_evaluate(a: EvaluateArgs) -> int:
     check_positive("num_envs", a.num_envs)
     check_writable(_json_file(a.json))
     paths, split = split_scenario(a)  # UserError for --split without a folder
-    if a.safety_layer and not (a.checkpoint and is_scenario_file(a.scenario)):
-        raise UserError("--safety-layer needs --scenario and --checkpoint RUN (a run trained "
-                        "with --actions proposals): give both or leave it out")
+    _check_safety_layer(a)
     if is_scenario_file(a.scenario):
         method_of(a)
         if a.policy or a.noise_level() or (a.method and a.checkpoint):
@@ -169,6 +176,7 @@ def cmd_render(a: RenderArgs) -> int:
     check_writable(out)
     check_positive("episodes", a.episodes)
     check_writable(_json_file(a.json))
+    _check_safety_layer(a)
     if is_scenario_file(a.scenario):
         method_of(a)
         if a.policy or a.compare or (a.method and a.checkpoint):
@@ -179,9 +187,14 @@ def cmd_render(a: RenderArgs) -> int:
         from hrl_mujoco.studies.commonroad_study import render_scenarios
 
         _, policy, config = _scenario_policy(a)
-        print_json(render_scenarios(out, scenario_paths(a.scenario), config,
-                                     camera=a.camera, width=a.width, height=a.height,
-                                     seed=a.seed, episodes=a.episodes, policy=policy))
+        summary = render_scenarios(out, scenario_paths(a.scenario), config, camera=a.camera,
+                                   width=a.width, height=a.height, seed=a.seed,
+                                   episodes=a.episodes, policy=policy)
+        if a.json not in (None, "-"):  # else the summary is the output, on stdout
+            write_json(a.json, summary)
+            print(f"wrote {summary['video']} ({summary['frames']} frames) and {a.json}")
+            return 0
+        print_json(summary)
         return 0
     specs = ([s.strip() for s in a.compare.split(",")] if a.compare
              else [a.policy or a.checkpoint or method_of(a)])

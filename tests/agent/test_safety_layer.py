@@ -98,10 +98,27 @@ def test_a_run_with_the_envs_own_actions_is_refused(tmp_path):
         load_policy("sb3:policy.zip", ScenarioConfig(), scenario_files=True, safety_layer=True)
 
 
-@pytest.mark.parametrize("verb", [["benchmark", "--out", "OUT"], ["evaluate"]])
+@pytest.mark.parametrize("verb", [["benchmark", "--out", "OUT"], ["evaluate"],
+                                  ["render", "--out", "OUT.mp4"]])
 def test_the_flag_without_a_checkpoint_is_one_line(verb, tmp_path, capsys):
     args = [a.replace("OUT", str(tmp_path / "b")) for a in verb]
     code = main([*args, "--scenario", TUTORIAL, "--safety-layer", "--quiet"])
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and "--safety-layer needs" in err
-    assert not (tmp_path / "b").exists()
+    assert not (tmp_path / "b").exists() and not (tmp_path / "b.mp4").exists()
+
+
+def test_render_drives_a_run_through_the_layer(tmp_path):
+    """render --scenario --checkpoint RUN --safety-layer: the episode evaluate records."""
+    import json
+
+    run = tmp_path / "run"
+    train_scenarios(TrainConfig(out=str(run), actions="proposals", episodes=2,
+                                warmup_episodes=1, demo_margin=0.8, pretrain_updates=2,
+                                demo_batch=2, **SMALL), [TUTORIAL])
+    video, record = tmp_path / "v.mp4", tmp_path / "v.json"
+    assert main(["render", "--scenario", TUTORIAL, "--checkpoint", str(run), "--safety-layer",
+                 "--width", "64", "--height", "48", "--quiet", "--out", str(video),
+                 "--json", str(record)]) == 0
+    episode = json.loads(record.read_text())["episodes"][0]
+    assert video.exists() and episode["termination"] == "goal"
