@@ -319,9 +319,10 @@ def load_policy(spec: str, config: ScenarioConfig | None = None, scenario_files:
     label = policy_label(policy)
     if policy.meta.get("args", {}).get("actions") == "proposals":
         from hrl_mujoco.agent.proposal_actions import ProposalPolicy
-        from hrl_mujoco.agent.safety_layer import LABEL
+        from hrl_mujoco.agent.safety_layer import LABEL, SafeProposalPolicy
 
-        policy = ProposalPolicy(policy, safety_layer)  # its actions are the planner's proposals
+        # its actions are the planner's proposals
+        policy = (SafeProposalPolicy if safety_layer else ProposalPolicy)(policy)
         label += f" + {LABEL}" if safety_layer else ""
     elif safety_layer:
         raise UserError(f"--safety-layer is for a run trained with --actions proposals; {spec} "

@@ -116,13 +116,13 @@ class LevelsPlanner:
 class ProposalPolicy:
     """A policy of the observation whose actions are proposals (a run trained with
     ``--actions proposals``), as a planner for run_episode (commonroad_study.py): it reads the
-    env's observation and gives the env's next step (``plans``); with ``safety_layer``, the
-    first of its ranked actions the planner's forecast finds safe (agent/safety_layer.py)."""
+    env's observation and gives the env's next step (``plans``). agent/safety_layer.py's
+    ``SafeProposalPolicy`` changes ``action``."""
 
     plans = True
 
-    def __init__(self, policy: Any, safety_layer: bool = False):
-        self.policy, self.safety_layer = policy, safety_layer
+    def __init__(self, policy: Any):
+        self.policy = policy
         for name in ("meta", "method", "noise_std", "env_overrides", "obs_size"):
             if hasattr(policy, name):
                 setattr(self, name, getattr(policy, name))
@@ -132,11 +132,11 @@ class ProposalPolicy:
 
     def __call__(self, env) -> PlannedStep:
         env = getattr(env, "unwrapped", env)
-        if not self.safety_layer:
-            return proposal_step(env, *self.policy(env.observation()))
-        from hrl_mujoco.agent.safety_layer import safe_action
+        return proposal_step(env, *self.action(env))
 
-        return proposal_step(env, *safe_action(env, self.policy.ranked(env.observation())))
+    def action(self, env) -> tuple[int, int]:
+        """The (option, choice) to drive now: the policy's, of the env's observation."""
+        return self.policy(env.observation())
 
 
 class ProposalTaskEnv(ScenarioTaskEnv):

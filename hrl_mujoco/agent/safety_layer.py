@@ -22,14 +22,22 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from hrl_mujoco.agent.commonroad_planner import proposals
+from hrl_mujoco.agent.proposal_actions import ProposalPolicy, level_speeds
+
 LABEL = "safety layer"
+
+
+class SafeProposalPolicy(ProposalPolicy):
+    """A proposal-action policy (``ProposalPolicy``) through the layer: ``safe_action`` of
+    the policy's ranked actions."""
+
+    def action(self, env) -> tuple[int, int]:
+        return safe_action(env, self.policy.ranked(env.observation()))
 
 
 def safe_actions(env) -> set[tuple[int, int]]:
     """The (option, choice) pairs whose proposal the planner's forecast finds safe now."""
-    from hrl_mujoco.agent.commonroad_planner import proposals
-    from hrl_mujoco.agent.proposal_actions import level_speeds
-
     scored = proposals(env, speeds_for=level_speeds, hurry=False)
     safe = set()
     for p in scored:
