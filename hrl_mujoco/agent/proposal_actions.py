@@ -82,8 +82,18 @@ def planner_action(env) -> tuple[int, int]:
     env = getattr(env, "unwrapped", env)
     scored = proposals(env, speeds_for=level_speeds, hurry=False)
     top = best(scored)
-    same_lane = [p for p in scored if p.option == top.option]
-    return top.option, same_lane.index(top)
+    return next(a for p, a in zip(scored, level_actions(scored)) if p is top)
+
+
+def level_actions(scored: list) -> list[tuple[int, int]]:
+    """The action (option, choice) of each of ``proposals(env, speeds_for=level_speeds)``'s
+    proposals: its lane and its place among that lane's speeds."""
+    seen: dict[int, int] = {}
+    actions = []
+    for p in scored:
+        actions.append((p.option, seen.get(p.option, 0)))
+        seen[p.option] = seen.get(p.option, 0) + 1
+    return actions
 
 
 class PlannerDemoPolicy:

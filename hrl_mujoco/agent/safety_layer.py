@@ -23,7 +23,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from hrl_mujoco.agent.commonroad_planner import proposals
-from hrl_mujoco.agent.proposal_actions import ProposalPolicy, level_speeds
+from hrl_mujoco.agent.proposal_actions import ProposalPolicy, level_actions, level_speeds
 
 LABEL = "safety layer"
 
@@ -39,12 +39,8 @@ class SafeProposalPolicy(ProposalPolicy):
 def safe_actions(env) -> set[tuple[int, int]]:
     """The (option, choice) pairs whose proposal the planner's forecast finds safe now."""
     scored = proposals(env, speeds_for=level_speeds, hurry=False)
-    safe = set()
-    for p in scored:
-        level = [q for q in scored if q.option == p.option].index(p)
-        if p.terms is not None and p.terms["multiplier"] > 0.0:
-            safe.add((p.option, level))
-    return safe
+    return {a for p, a in zip(scored, level_actions(scored))
+            if p.terms is not None and p.terms["multiplier"] > 0.0}
 
 
 def safe_action(env, ranked: Sequence[tuple[int, int]]) -> tuple[int, int]:
@@ -54,4 +50,5 @@ def safe_action(env, ranked: Sequence[tuple[int, int]]) -> tuple[int, int]:
     for option, choice in ranked:
         if (env.option_lane(int(option))[0], int(choice)) in safe:
             return int(option), int(choice)
-    return tuple(int(v) for v in ranked[0])  # type: ignore[return-value]
+    option, choice = ranked[0]
+    return int(option), int(choice)
