@@ -166,6 +166,19 @@ def test_polyline_projection_and_curvature_on_a_circle():
     assert s == pytest.approx(-5.0, abs=0.1) and d == pytest.approx(-10.0, abs=0.1)
 
 
+def test_a_lines_first_projection_finds_its_nearest_point_where_it_curves_back():
+    # A loop of radius 20 m that ends 20 degrees short of its start: a point by its end lies
+    # within a few segments of the start too, and a fresh line has no last answer to search
+    # around.
+    from hrl_mujoco.envs.commonroad.lanes import Polyline
+
+    theta = np.radians(np.arange(0.0, 341.0, 5.0))
+    points = np.stack([20.0 * np.cos(theta), 20.0 * np.sin(theta)], axis=1)
+    a = math.radians(335.0)
+    s, d = Polyline(points).project(19.0 * math.cos(a), 19.0 * math.sin(a))
+    assert s == pytest.approx(20.0 * a, abs=0.1) and d == pytest.approx(1.0, abs=0.05)
+
+
 def test_elements_not_modelled_are_listed_once_when_the_env_is_made():
     with pytest.warns(UserWarning) as caught:
         CommonRoadEnv(scenario=SET / "FRA_Anglet-1_1_T-1.xml")

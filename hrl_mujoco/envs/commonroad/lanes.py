@@ -40,7 +40,7 @@ class Polyline:
         self._lens = self.seg_len.tolist()
         self._s = self.s.tolist()
         self._heading = self.heading_seg.tolist()
-        self._hint = 0
+        self._hint: int | None = None  # the last projection's segment (None: search them all)
         self.lanelet: int | None = None  # the lanelet whose lane_polyline this is (default reach)
 
     @property
@@ -50,13 +50,17 @@ class Polyline:
     def project(self, x: float, y: float) -> tuple[float, float]:
         """(s [m] along the line, signed offset d [m], left +) of the nearest point; beyond the
         ends the end segments extend straight. Searches a few segments around the last answer
-        first (plain floats, cheap in the control loop), all of them when the nearest lies at
-        that window's edge."""
+        first (plain floats, cheap in the control loop), all of them on the line's first
+        projection (a line that curves back has a nearer point far from its start) and when
+        the nearest lies at that window's edge."""
         n = len(self.seg_len)
-        lo_i, hi_i = max(self._hint - 2, 0), min(self._hint + 6, n)
-        i = self._nearest(x, y, lo_i, hi_i)
-        if (i == lo_i and i > 0) or (i == hi_i - 1 and i < n - 1):
+        if self._hint is None:
             i = self._nearest(x, y, 0, n)
+        else:
+            lo_i, hi_i = max(self._hint - 2, 0), min(self._hint + 6, n)
+            i = self._nearest(x, y, lo_i, hi_i)
+            if (i == lo_i and i > 0) or (i == hi_i - 1 and i < n - 1):
+                i = self._nearest(x, y, 0, n)
         self._hint = i
         px, py = self._pts[i]
         dx, dy = self._dirs[i]
