@@ -97,6 +97,12 @@ class LanePath:
 
 
 SNAP_SPEED = 0.005  # m/s; closer than this the reference takes the target exactly
+def jerk_limited(wanted: float, accel: float, jerk_step: float, brake_step: float) -> float:
+    """The acceleration one step on, towards ``wanted``: changed by at most ``jerk_step``, or
+    by at most ``brake_step`` into harder braking."""
+    if wanted > accel:
+        return min(wanted, accel + jerk_step)
+    return max(wanted, accel - brake_step)
 
 
 class SpeedReference:
@@ -104,16 +110,20 @@ class SpeedReference:
 
     The reference's acceleration heads for (target - v) / settle_time, clipped to
     [-max_decel, max_accel], and changes by at most max_jerk per second: an S-curve, so a new
-    target speed never asks the car for a step in acceleration.
+    target speed never asks the car for a step in acceleration. While ``emergency`` is set
+    (a planner's emergency stop), braking builds up at ``emergency_jerk`` instead (at least
+    max_jerk; None: max_jerk).
     """
 
     SETTLE_TIME = 0.7  # s, time constant of the final approach to the target speed
 
     def __init__(self, max_accel: float, max_decel: float, dt: float,
-                 max_jerk: float = math.inf):
+                 max_jerk: float = math.inf, emergency_jerk: float | None = None):
         self.max_accel = max_accel
         self.max_decel = max_decel
         self.jerk_step = max_jerk * dt
+        self.emergency_step = max(max_jerk, emergency_jerk or 0.0) * dt
+        self.emergency = False
         self.dt = dt
         self.value = 0.0
         self.accel = 0.0
@@ -126,7 +136,8 @@ class SpeedReference:
         error = target - self.value
         wanted = min(max(error / self.SETTLE_TIME, -self.max_decel), self.max_accel)
         a = self.accel
-        a = min(wanted, a + self.jerk_step) if wanted > a else max(wanted, a - self.jerk_step)
+        a = jerk_limited(wanted, a, self.jerk_step,
+                         self.emergency_step if self.emergency else self.jerk_step)
         v = self.value + a * self.dt
         if (target - v) * error <= 0.0 or abs(target - v) < SNAP_SPEED:  # reached: settle on it
             v, a = target, 0.0
@@ -142,14 +153,43 @@ HOLD_SPEED = 0.2  # m/s
 PREVIEW_TIME = 0.3  # s; the path heading is read this far ahead, for the steering lag
 
 
+
+class SideslipEstimate:
+    """The car's sideslip [rad, left +], the angle of its centre of gravity's velocity to its
+    heading, low-passed. A heading loop that holds a bend's heading lets the centre of gravity
+    drift to the bend's inside (its velocity points inside the heading by this angle) until the
+    cross-track term asks for the angle back: about b k times the look-ahead distance at low
+    speed (b the rear axle's distance, k the curvature; 0.4-0.7 m in junction turns). The lane
+    heading less this estimate holds the velocity, not the heading, along the line. Low-passed
+    because the sideslip answers the steering within a control period: unfiltered, it would
+    close a loop of gain K_p b / L without a lag."""
+
+    TIME_CONSTANT = 0.1  # s: two control periods; K_p b / L x dt / T stays below 0.6
+    MIN_SPEED = 0.5  # m/s: below it the angle of a crawl's velocity is noise; taken as 0
+
+    def __init__(self, dt: float):
+        self.blend = min(1.0, dt / self.TIME_CONSTANT)
+        self.value = 0.0
+
+    def reset(self) -> None:
+        self.value = 0.0
+
+    def __call__(self, speed: float, lateral_speed: float) -> float:
+        measured = math.atan2(lateral_speed, speed) if speed > self.MIN_SPEED else 0.0
+        self.value += self.blend * (measured - self.value)
+        return self.value
+
+
+
 class WaypointTracker:
     """Longitudinal PID (speed -> pedal) and lateral PID (heading to look-ahead point -> steer)."""
 
     def __init__(self, gains: ControllerGains, dt: float, max_accel: float, max_decel: float,
-                 lookahead_time: float, lookahead_min: float, max_jerk: float = math.inf):
+                 lookahead_time: float, lookahead_min: float, max_jerk: float = math.inf,
+                 emergency_jerk: float | None = None):
         self.speed_pid = PID(gains.longitudinal, dt)
         self.heading_pid = PID(gains.lateral, dt)
-        self.speed_ref = SpeedReference(max_accel, max_decel, dt, max_jerk)
+        self.speed_ref = SpeedReference(max_accel, max_decel, dt, max_jerk, emergency_jerk)
         self.lookahead_time = lookahead_time
         self.lookahead_min = lookahead_min
         self.path = LanePath(0.0, 0.0, 0.0, 0.0)

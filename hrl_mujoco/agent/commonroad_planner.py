@@ -92,8 +92,12 @@ FLOW_RANGE = 60.0  # m: the same-direction vehicles this near set the traffic's 
 # at their defaults (1.5 and 3 m/s^2, the lane-change task's comfort bounds): real traffic
 # accelerates and brakes harder (planner_config).
 # The MPC's hard limits stay 0.5 m/s^2 above them, as its defaults are above the defaults.
-PLANNER_CONTROL = {"max_accel": 2.5, "max_decel": 6.0,
-                   "mpc_accel_max": 3.0, "mpc_decel_max": 6.5}  # m/s^2
+# An emergency stop's braking builds up at 20 m/s^3 (6 m/s^2 in 0.3 s, an emergency brake's;
+# a choice) instead of the comfort jerk limit's 2.5, which takes 2.4 s to reach 6 m/s^2:
+# from 17 m/s, 9 m behind a car at 10 m/s (DEU_Gar-1_1_T-1), that is too late.
+PLANNER_CONTROL = {"max_accel": 2.5, "max_decel": 6.0,  # m/s^2
+                   "mpc_accel_max": 3.0, "mpc_decel_max": 6.5,  # m/s^2
+                   "emergency_jerk": 20.0}  # m/s^3
 
 
 @dataclass
@@ -110,6 +114,7 @@ class Proposal:
     terms: dict | None = None
     contact_time: float = math.inf  # s, the forecast's first contact with a vehicle
     free_accel: float = IDM_ACCEL  # m/s^2, its speed law's free-road acceleration
+    emergency: bool = False  # the emergency stop: braking at the config's emergency_jerk
 
 
 class PdmPlanner:
@@ -142,7 +147,8 @@ def step_for(env, top: Proposal) -> PlannedStep:
     speed = env.physics.ego().speed
     env.decision = (top.option, 0 if top.target > speed + 0.5 else
                     2 if top.target < speed - 0.5 else 1)
-    return env.plan_step(top.lanelet, top.target, REPLAN_PERIOD, top.path, law)
+    return env.plan_step(top.lanelet, top.target, REPLAN_PERIOD, top.path, law,
+                         emergency=top.emergency)
 
 
 def best(scored: list[Proposal]) -> Proposal:
@@ -198,11 +204,13 @@ def _needed_speed(g: GoalTarget, s0: float) -> float:
     return max(g.s_range[0] - s0, 0.0) / max(middle, 1e-3)
 
 
-def proposals(env, speeds_for=None, hurry: bool = True) -> list[Proposal]:
+def proposals(env, speeds_for=None, hurry: bool = True, emergency: bool = True
+              ) -> list[Proposal]:
     """Every proposal, forecast and scored: the ego's lane first, then left, right; the
     target speeds fastest first. ``speeds_for(env, goals, s0, flow)`` gives a lane's target
     speeds (default ``target_speeds``); ``hurry`` adds, to a lane late for the goal's window,
-    its fastest target at the tracker's acceleration bound."""
+    its fastest target at the tracker's acceleration bound; ``emergency``, where every
+    proposal drives into a vehicle, an emergency stop (``_emergency_stop``)."""
     speeds_for = speeds_for or target_speeds
     ego = env.physics.ego()
     net = env.scenario.network
@@ -245,7 +253,27 @@ def proposals(env, speeds_for=None, hurry: bool = True) -> list[Proposal]:
             out.append(Proposal(option, k, speeds[0], path, motion, lane, goals, speeds[0],
                                 free_accel=bounds[0]))
     _score(env, out, traffic, times, half)
+    if (emergency and ctl.emergency_jerk > ctl.max_jerk
+            and all(p.score == 0.0 and p.contact_time < math.inf for p in out)):
+        out.append(_emergency_stop(env, ego, own, own_lane, traffic, times, out[0].limit))
+        _score(env, out, traffic, times, half)  # the others' scores stay as they were
     return out
+
+
+def _emergency_stop(env, ego, own: int, own_lane: Polyline, traffic, times: np.ndarray,
+                    limit: float) -> Proposal:
+    """A stop in the ego's lane whose braking builds up at the config's emergency jerk limit,
+    not at the comfort one: where every proposal is forecast to drive into a vehicle, the
+    comfort limit's slow build-up of braking can be what makes the contact."""
+    ctl = env.config.control
+    s0, d0 = own_lane.project(ego.x, ego.y)
+    path = _path(env, 0, own, s0, d0)
+    motion = forecast(own_lane, in_lane_frame(traffic, own_lane, times), times, s0, d0,
+                      float(env.tracker.speed_ref.value), 0.0, path, env.physics.ego_half_extents,
+                      (ctl.max_accel, ctl.max_decel), float(env.tracker.speed_ref.accel),
+                      ctl.max_jerk, emergency_jerk=ctl.emergency_jerk)
+    return Proposal(0, own, 0.0, path, motion, own_lane, goal_targets(env, own_lane,
+                    env.time_step()), limit, emergency=True)
 
 
 def own_lanelet(env, ego) -> tuple[int, Polyline]:

@@ -17,7 +17,7 @@ import numpy as np
 
 from hrl_mujoco.agent.planner_speed import IDM_ACCEL, IDM_DECEL, follow_accel
 from hrl_mujoco.agent.planner_traffic import LaneTraffic, Traffic, leader
-from hrl_mujoco.controllers.tracking import LanePath
+from hrl_mujoco.controllers.tracking import LanePath, jerk_limited
 from hrl_mujoco.envs.commonroad.lanes import Polyline
 from hrl_mujoco.envs.commonroad.planning import MAX_SPEED
 
@@ -50,10 +50,11 @@ def forecast(lane: Polyline, cars: LaneTraffic, times: np.ndarray, s0: float, d0
              speed: float, target: float, path: LanePath,
              half_extents: tuple[float, float], accel_bounds: tuple[float, float],
              accel: float = 0.0, max_jerk: float = math.inf,
-             free_accel: float = IDM_ACCEL) -> Motion:
+             free_accel: float = IDM_ACCEL, emergency_jerk: float | None = None) -> Motion:
     """The ego's forecast on ``lane`` from (s0, d0) with the speed reference at ``speed`` and
     ``accel``, by the car-following law towards ``target`` [m/s], its acceleration changing
-    by at most ``max_jerk`` [m/s^3] (the speed reference's jerk limit), IDM's free-road
+    by at most ``max_jerk`` [m/s^3] (the speed reference's jerk limit; into harder braking
+    ``emergency_jerk`` where given: an emergency stop's), IDM's free-road
     acceleration ``free_accel``, its offset on ``path`` (the lane's frame) after the first
     sample."""
     hx, hy = half_extents
@@ -67,7 +68,8 @@ def forecast(lane: Polyline, cars: LaneTraffic, times: np.ndarray, s0: float, d0
             dt = times[i] - times[i - 1]
             wanted = follow_accel(lane, v[i - 1], target, s[i - 1], gap, lead_speed,
                                   accel_bounds, free_accel)
-            a = accel = min(max(wanted, accel - max_jerk * dt), accel + max_jerk * dt)
+            a = accel = jerk_limited(wanted, accel, max_jerk * dt,
+                                     max(max_jerk, emergency_jerk or 0.0) * dt)
             v[i] = min(max(v[i - 1] + a * dt, 0.0), MAX_SPEED)
             s[i] = s[i - 1] + 0.5 * (v[i - 1] + v[i]) * dt
             d[i] = path.y_at(s[i])

@@ -80,7 +80,7 @@ def planner_action(env) -> tuple[int, int]:
     planner's hurried proposal, which no action drives), forecast and scored as the planner
     does; the best as (option, choice)."""
     env = getattr(env, "unwrapped", env)
-    scored = proposals(env, speeds_for=level_speeds, hurry=False)
+    scored = proposals(env, speeds_for=level_speeds, hurry=False, emergency=False)
     top = best(scored)
     return next(a for p, a in zip(scored, level_actions(scored)) if p is top)
 

@@ -148,6 +148,9 @@ class ControlConfig:
     #     down (below the 4.9 m/s^2 comfort bound)
     max_jerk: float = setting(2.5, "m/s^3", 0.0, 100.0, low_open=True)  # jerk limit of the
     #     speed reference (comfort bound: 4.13); ours
+    emergency_jerk: float = setting(2.5, "m/s^3", 0.0, 100.0, low_open=True)  # the speed
+    #     reference's jerk limit into braking on a planner's emergency stop (PlannedStep's
+    #     ``emergency``), at least max_jerk
     lookahead_time: float = setting(0.8, "s", 0.0, 5.0)  # look-ahead point distance per m/s
     #     of speed (lateral tracking)
     lookahead_min: float = setting(4.0, "m", 0.5, 50.0)  # shortest look-ahead distance

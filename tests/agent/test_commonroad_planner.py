@@ -279,3 +279,29 @@ def test_a_vehicle_held_behind_its_recording_is_forecast_from_where_it_is():
     # On schedule: its recording as it is.
     x, _, _, _ = _on_schedule(track, 30.0, 0.0, 3.0, np.array([0.0, 1.0]))
     np.testing.assert_allclose(x, [30.0, 40.0], atol=1e-6)
+
+
+def test_where_every_proposal_meets_a_vehicle_an_emergency_stop_brakes_in_time():
+    from hrl_mujoco.agent.commonroad_planner import planner_config
+
+    # DEU_Gar-1_1: the ego starts at 17 m/s 9 m behind a car at 10 m/s. Braking that builds
+    # up at the comfort jerk limit (2.5 m/s^3) meets it in every proposal; an emergency
+    # stop's (20 m/s^3) does not.
+    def env_with(**fields):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return CommonRoadEnv(scenario=REAL / "DEU_Gar-1_1_T-1.xml.gz", config=planner_config(
+                ScenarioConfig.from_overrides(dynamics="kinematic", **fields)))
+
+    env = env_with()
+    env.reset(seed=0)
+    scored = proposals(env)
+    assert all(p.contact_time < math.inf and not p.emergency for p in scored[:-1])
+    assert scored[-1].emergency and scored[-1].target == 0.0
+    assert best(scored) is scored[-1] and math.isinf(scored[-1].contact_time)
+    assert run_episode(env, 0, PdmPlanner())["termination"] != "collision"
+    # An emergency jerk limit no higher than the comfort one: no emergency stop, the contact.
+    env = env_with(emergency_jerk=2.0)
+    env.reset(seed=0)
+    assert not any(p.emergency for p in proposals(env))
+    assert run_episode(env, 0, PdmPlanner())["termination"] == "collision"

@@ -9,7 +9,12 @@ import pytest
 from hrl_mujoco.base.files import json_safe, write_json
 from hrl_mujoco.controllers.gains import GainsError, gains_to_dict, load_gains
 from hrl_mujoco.controllers.pid import PID, PIDGains
-from hrl_mujoco.controllers.tracking import LanePath, SpeedReference, smoothstep5
+from hrl_mujoco.controllers.tracking import (
+    LanePath,
+    SideslipEstimate,
+    SpeedReference,
+    smoothstep5,
+)
 
 
 def test_proportional_and_integral_terms():
@@ -157,3 +162,32 @@ def test_tracker_follows_the_lane_change_path_heading_ahead():
     expected_ref = math.atan(path.slope_at(x + 0.3 * 4.0))
     assert steer == pytest.approx(gains.lateral.kp * (expected_ref - yaw), rel=1e-6)
     assert steer < 0.0  # past the middle the path straightens out: steer back right
+
+
+
+def test_sideslip_estimate_settles_on_the_velocitys_angle_and_ignores_a_crawl():
+    estimate = SideslipEstimate(0.05)
+    for _ in range(20):  # ten time constants
+        value = estimate(5.0, 0.5)
+    assert value == pytest.approx(math.atan2(0.5, 5.0), rel=1e-6)
+    estimate.reset()
+    assert estimate(0.3, 0.3) == 0.0
+
+
+def test_an_emergency_stop_builds_up_its_braking_at_the_emergency_jerk():
+    dt = 0.05
+    refs = [SpeedReference(2.5, 6.0, dt, max_jerk=2.5, emergency_jerk=20.0) for _ in range(2)]
+    refs[1].emergency = True
+    for ref in refs:
+        ref.reset(17.0)
+    for _ in range(6):  # 0.3 s towards a stop
+        for ref in refs:
+            ref(0.0)
+    assert refs[0].accel == pytest.approx(-6 * 2.5 * dt)  # the comfort jerk limit
+    assert refs[1].accel == pytest.approx(-6.0)
+    for _ in range(4):  # towards a higher target: the release keeps the comfort limit
+        refs[1](17.0)
+    assert refs[1].accel == pytest.approx(-6.0 + 4 * 2.5 * dt)
+    # The emergency limit is at least the comfort one.
+    assert SpeedReference(2.5, 6.0, dt, max_jerk=5.0, emergency_jerk=2.0).emergency_step \
+        == pytest.approx(5.0 * dt)

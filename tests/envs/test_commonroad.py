@@ -14,6 +14,7 @@ import pytest
 import hrl_mujoco  # noqa: F401  (registers the envs)
 from hrl_mujoco.agent.commonroad_rule import commonroad_rule
 from hrl_mujoco.envs.commonroad.env import OBS_SIZE, CommonRoadEnv
+from hrl_mujoco.envs.config import ScenarioConfig
 
 SET = Path(__file__).resolve().parents[2] / "mjcf_scenes" / "commonroad"
 HIGHWAY = SET / "USA_US101-3_3_T-1.xml"
@@ -208,3 +209,37 @@ def test_rgb_array_list_gives_a_frame_per_control_period(backend):
     assert frames[0].shape == (120, 160, 3) and frames[0].dtype == np.uint8
     assert frames[-1].std() > 5.0  # a drawn scene, not a blank frame
     env.close()
+
+
+@pytest.mark.parametrize("sideslip", [True, False], ids=["sideslip", "heading"])
+def test_the_tracked_car_holds_a_junction_turns_line(monkeypatch, sideslip):
+    # DEU_Muc-14_1's junction turns (radius 5-10 m) with the planner: the offset from the
+    # planned path at the control periods in bends (|curvature| > 0.03 1/m) against the
+    # curvature. Held to the lane's heading, the centre of gravity drifts to the inside
+    # (b k x the 4 m look-ahead at low speed); held to the heading less the sideslip, it
+    # stays on the line.
+    from hrl_mujoco.agent.commonroad_planner import PdmPlanner, planner_config
+    from hrl_mujoco.controllers.tracking import SideslipEstimate, WaypointTracker
+    from hrl_mujoco.studies.commonroad_study import run_episode
+
+    real = Path(__file__).resolve().parents[2] / "results" / "commonroad" / "benchmark" / "set"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env = CommonRoadEnv(scenario=real / "real" / "DEU_Muc-14_1_T-1.xml.gz",
+                            config=planner_config(ScenarioConfig.from_overrides(
+                                dynamics="kinematic")))
+    if not sideslip:
+        monkeypatch.setattr(SideslipEstimate, "__call__", lambda self, speed, lateral: 0.0)
+    rows = []
+    track = WaypointTracker.__call__
+
+    def recorded(tracker, s, d, heading_err, speed):
+        rows.append((env.plan.lane.curvature(s), d - env.plan.path.y_at(s)))
+        return track(tracker, s, d, heading_err, speed)
+
+    monkeypatch.setattr(WaypointTracker, "__call__", recorded)
+    run_episode(env, 0, PdmPlanner())
+    k, error = np.array([r for r in rows if abs(r[0]) > 0.03]).T
+    cut = float(np.sum(error * k) / np.sum(k * k))  # m^2: the offset per unit curvature
+    assert len(k) > 40
+    assert (abs(cut) < 0.8) if sideslip else (cut > 1.5)  # measured: 0.46 and 2.01

@@ -57,7 +57,7 @@ import shapely
 from hrl_mujoco.controllers.curved_path import FrenetPath
 from hrl_mujoco.controllers.gains import load_gains
 from hrl_mujoco.controllers.mpc import MPCTracker
-from hrl_mujoco.controllers.tracking import WaypointTracker
+from hrl_mujoco.controllers.tracking import SideslipEstimate, WaypointTracker
 from hrl_mujoco.envs.commonroad.endings import EpisodeEndings
 from hrl_mujoco.envs.commonroad.lanes import Polyline
 from hrl_mujoco.envs.commonroad.neighbours import Neighbours
@@ -235,8 +235,9 @@ class CommonRoadEnv(EpisodeEndings, EpisodeRecord, LanePlanning, Neighbours, Obs
         self.tracker: WaypointTracker | MPCTracker = self._mpc or WaypointTracker(
             self.gains, cfg.control.control_period, cfg.control.max_accel,
             cfg.control.max_decel, cfg.control.lookahead_time, cfg.control.lookahead_min,
-            cfg.control.max_jerk)
+            cfg.control.max_jerk, cfg.control.emergency_jerk)
         self.tracker.reset(start_speed)
+        self._sideslip = SideslipEstimate(cfg.control.control_period)
         self._tracking = TrackingFigures()
         self._step_lane: Polyline | None = None
         self._steer_bias = 0.0
@@ -288,6 +289,7 @@ class CommonRoadEnv(EpisodeEndings, EpisodeRecord, LanePlanning, Neighbours, Obs
         mpc = self._mpc is not None
         self.tracker.set_target(FrenetPath(plan.path, plan.lane.s, plan.lane.kappa) if mpc
                                 else plan.path, plan.target_speed)
+        self.tracker.speed_ref.emergency = plan.emergency
         if mpc:
             self.tracker.path.steer_bias = self._steer_bias
             self.tracker.path.lateral_accel_max = MPC_LATERAL_ACCEL
@@ -301,8 +303,8 @@ class CommonRoadEnv(EpisodeEndings, EpisodeRecord, LanePlanning, Neighbours, Obs
             if mpc:
                 heading = smooth_heading(plan.lane, s)
                 self._estimate_steer_bias(ego)
-            else:
-                heading = plan.lane.heading(s)
+            else:  # the heading whose velocity runs along the line (SideslipEstimate)
+                heading = plan.lane.heading(s) - self._sideslip(ego.speed, ego.lateral_speed)
             ahead = s + 0.3 * ego.speed
             if plan.speed_law is not None:
                 self.tracker.target_speed = plan.speed_law(self, ego)

@@ -42,6 +42,9 @@ class PlannedStep:
     # planner's car-following law); None holds target_speed for the whole step.
     speed_law: Callable[[Any, EgoState], float] | None = None
     label: str | None = None  # the decision as a rendered frame names it (None: the action's)
+    # An emergency stop: the speed reference brakes at the config's emergency_jerk, not at
+    # its comfort jerk limit.
+    emergency: bool = False
 
 
 
@@ -83,15 +86,16 @@ class LanePlanning:
 
     def plan_step(self, lanelet: int, target_speed: float, duration: float, path: LanePath,
                   speed_law: Callable[[Any, EgoState], float] | None = None,
-                  label: str | None = None) -> PlannedStep:
+                  label: str | None = None, emergency: bool = False) -> PlannedStep:
         """A planner's step (CommonRoadEnv.drive): ``path`` in the frame of ``lanelet``'s lane
         (the ego's or one beside it: LaneNetwork.lane_polyline) for ``duration`` seconds, at
         ``target_speed`` or, with ``speed_law``, at that law's target speed; ``label`` names
-        the decision in rendered frames."""
+        the decision in rendered frames; ``emergency``: an emergency stop's braking."""
         lane = (self.lane if lanelet == self.lanelet
                 else self.scenario.network.lane_polyline(lanelet))
         speed = min(max(target_speed, 0.0), MAX_SPEED)
-        return PlannedStep(lane, lanelet, path, math.inf, duration, speed, speed_law, label)
+        return PlannedStep(lane, lanelet, path, math.inf, duration, speed, speed_law, label,
+                           emergency)
 
     def lanelet_at(self, x: float, y: float, yaw: float, prefer: int | None = None) -> int:
         """The lanelet under (x, y) whose direction is nearest ``yaw``; ``prefer`` where it is
