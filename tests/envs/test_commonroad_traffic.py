@@ -93,7 +93,7 @@ def test_lane_polyline_copies_equal_a_fresh_build():
         for name in ("points", "s", "kappa", "heading_seg"):
             assert np.array_equal(getattr(a, name), getattr(b, name))
         a.project(*a.point(0.5 * a.length))
-        assert net.lane_polyline(k)._hint == 0  # a copy's search start is its own
+        assert net.lane_polyline(k)._hint is None  # a copy starts its own search
     line = Polyline(np.array([[0.0, 0.0], [10.0, 0.0]]))
     assert line.lanelet is None and math.isclose(line.project(5.0, 1.0)[1], 1.0)
 
