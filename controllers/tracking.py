@@ -97,6 +97,8 @@ class LanePath:
 
 
 SNAP_SPEED = 0.005  # m/s; closer than this the reference takes the target exactly
+
+
 def jerk_limited(wanted: float, accel: float, jerk_step: float, brake_step: float) -> float:
     """The acceleration one step on, towards ``wanted``: changed by at most ``jerk_step``, or
     by at most ``brake_step`` into harder braking."""
@@ -153,7 +155,6 @@ HOLD_SPEED = 0.2  # m/s
 PREVIEW_TIME = 0.3  # s; the path heading is read this far ahead, for the steering lag
 
 
-
 class SideslipEstimate:
     """The car's sideslip [rad, left +], the angle of its centre of gravity's velocity to its
     heading, low-passed. A heading loop that holds a bend's heading lets the centre of gravity
@@ -171,14 +172,10 @@ class SideslipEstimate:
         self.blend = min(1.0, dt / self.TIME_CONSTANT)
         self.value = 0.0
 
-    def reset(self) -> None:
-        self.value = 0.0
-
     def __call__(self, speed: float, lateral_speed: float) -> float:
         measured = math.atan2(lateral_speed, speed) if speed > self.MIN_SPEED else 0.0
         self.value += self.blend * (measured - self.value)
         return self.value
-
 
 
 class WaypointTracker:

@@ -210,7 +210,7 @@ def proposals(env, speeds_for=None, hurry: bool = True, emergency: bool = True
     target speeds fastest first. ``speeds_for(env, goals, s0, flow)`` gives a lane's target
     speeds (default ``target_speeds``); ``hurry`` adds, to a lane late for the goal's window,
     its fastest target at the tracker's acceleration bound; ``emergency``, where every
-    proposal drives into a vehicle, an emergency stop (``_emergency_stop``)."""
+    proposal drives into a vehicle, an emergency stop in the ego's lane."""
     speeds_for = speeds_for or target_speeds
     ego = env.physics.ego()
     net = env.scenario.network
@@ -255,25 +255,17 @@ def proposals(env, speeds_for=None, hurry: bool = True, emergency: bool = True
     _score(env, out, traffic, times, half)
     if (emergency and ctl.emergency_jerk > ctl.max_jerk
             and all(p.score == 0.0 and p.contact_time < math.inf for p in out)):
-        out.append(_emergency_stop(env, ego, own, own_lane, traffic, times, out[0].limit))
+        # A stop in the ego's lane whose braking builds up at the emergency jerk limit: the
+        # comfort limit's slow build-up of braking can be what makes the contact.
+        lane_first = out[0]  # the ego's lane, its fastest target: its path, goals and limit
+        m = lane_first.motion
+        motion = forecast(lane_first.lane, in_lane_frame(traffic, lane_first.lane, times),
+                          times, float(m.s[0]), float(m.d[0]), speed_ref, 0.0, lane_first.path,
+                          half, bounds, accel, ctl.max_jerk, emergency_jerk=ctl.emergency_jerk)
+        out.append(dataclasses.replace(lane_first, target=0.0, motion=motion,
+                                       free_accel=IDM_ACCEL, emergency=True))
         _score(env, out, traffic, times, half)  # the others' scores stay as they were
     return out
-
-
-def _emergency_stop(env, ego, own: int, own_lane: Polyline, traffic, times: np.ndarray,
-                    limit: float) -> Proposal:
-    """A stop in the ego's lane whose braking builds up at the config's emergency jerk limit,
-    not at the comfort one: where every proposal is forecast to drive into a vehicle, the
-    comfort limit's slow build-up of braking can be what makes the contact."""
-    ctl = env.config.control
-    s0, d0 = own_lane.project(ego.x, ego.y)
-    path = _path(env, 0, own, s0, d0)
-    motion = forecast(own_lane, in_lane_frame(traffic, own_lane, times), times, s0, d0,
-                      float(env.tracker.speed_ref.value), 0.0, path, env.physics.ego_half_extents,
-                      (ctl.max_accel, ctl.max_decel), float(env.tracker.speed_ref.accel),
-                      ctl.max_jerk, emergency_jerk=ctl.emergency_jerk)
-    return Proposal(0, own, 0.0, path, motion, own_lane, goal_targets(env, own_lane,
-                    env.time_step()), limit, emergency=True)
 
 
 def own_lanelet(env, ego) -> tuple[int, Polyline]:

@@ -170,8 +170,7 @@ def test_sideslip_estimate_settles_on_the_velocitys_angle_and_ignores_a_crawl():
     for _ in range(20):  # ten time constants
         value = estimate(5.0, 0.5)
     assert value == pytest.approx(math.atan2(0.5, 5.0), rel=1e-6)
-    estimate.reset()
-    assert estimate(0.3, 0.3) == 0.0
+    assert SideslipEstimate(0.05)(0.3, 0.3) == 0.0
 
 
 def test_an_emergency_stop_builds_up_its_braking_at_the_emergency_jerk():
