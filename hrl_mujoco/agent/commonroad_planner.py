@@ -2,11 +2,12 @@
 (hrl_mujoco/envs/commonroad/env.py), method ``pdm-planner``.
 
 Every REPLAN_PERIOD a handful of proposals, each a lane (the ego's, at a fork the branch to
-the goal, or the one beside it where the route allows) and a target speed (fractions of the cruise speed, and the speed the goal's
-time window asks for), is forecast HORIZON seconds on a kinematic point model along its lane
-against the recorded vehicles (planner_forecast.py), with the car-following law of
-planner_speed.py (IDM towards the target behind the leader, capped by the bends), and scored
-with the closed-loop score's terms (eval/planner_score.py): multipliers for a forecast
+the goal, or the one beside it where the route allows), in the ego's lane a lateral offset
+(its centre line or LATERAL_OFFSETS to either side) and a target speed (fractions of the
+cruise speed, and the speed the goal's time window asks for), is forecast HORIZON seconds on
+a kinematic point model along its lane against the recorded vehicles (planner_forecast.py),
+with the car-following law of planner_speed.py (IDM towards the target behind the leader,
+capped by the bends), and scored with the closed-loop score's terms (eval/planner_score.py): multipliers for a forecast
 collision and for leaving the road, times a weighted mean of progress, time to collision,
 speed limit, comfort, the route's lane changes and the goal (arrival inside its time window
 and its velocity interval, planner_goal.py). The best proposal is the env's next step
@@ -49,7 +50,12 @@ from hrl_mujoco.envs.commonroad.planning import (
     MAX_SPEED,
     PlannedStep,
 )
-from hrl_mujoco.eval.planner_score import COMFORT_BOUNDS, LEAST_MIN_TTC_S, MAX_OVERSPEED
+from hrl_mujoco.eval.planner_score import (
+    COMFORT_BOUNDS,
+    LEAST_MIN_TTC_S,
+    MAX_OVERSPEED,
+    STANDING_SPEED,
+)
 
 METHOD = "pdm-planner"
 REPLAN_PERIOD = 0.5  # s, how long a chosen proposal is driven before the next decision
@@ -60,6 +66,10 @@ SPEED_FRACTIONS = (1.25, 1.0, 0.75, 0.5, 0.25, 0.0)
 CHANGE_TIME, CHANGE_MIN = CHANGE_CHOICES[1]  # s, m: a lane change's length (the env's normal)
 FOLLOW_BLEND_TIME = 2.0  # s: lane following returns to the centre over this (at least FOLLOW_MIN)
 OPTIONS = ("follow", "change left", "change right")
+# Lateral offsets [m] from the ego lane's centre line, each to the left and to the right
+# (PDM-Closed's centre-line offsets): a tight junction turn can sweep the body's corners out of
+# a narrow lane on its centre line, and a path a little to one side keeps them on the road.
+LATERAL_OFFSETS = (0.5,)
 # Multipliers (nuPlan's: an at-fault collision or leaving the drivable area zeroes the score).
 AT_FAULT_MULTIPLIER = 0.0  # a forecast contact the ego drives into
 STRUCK_MULTIPLIER = 0.3  # a forecast contact from behind: not the ego's fault, still an end
@@ -204,10 +214,11 @@ def _needed_speed(g: GoalTarget, s0: float) -> float:
     return max(g.s_range[0] - s0, 0.0) / max(middle, 1e-3)
 
 
-def proposals(env, speeds_for=None, hurry: bool = True, emergency: bool = True
-              ) -> list[Proposal]:
-    """Every proposal, forecast and scored: the ego's lane first, then left, right; the
-    target speeds fastest first. ``speeds_for(env, goals, s0, flow)`` gives a lane's target
+def proposals(env, speeds_for=None, hurry: bool = True, emergency: bool = True,
+              offsets: tuple[float, ...] = LATERAL_OFFSETS) -> list[Proposal]:
+    """Every proposal, forecast and scored: the ego's lane first (its centre line, then each
+    of ``offsets`` to the left and to the right of it), then left, right; the target speeds
+    fastest first. ``speeds_for(env, goals, s0, flow)`` gives a lane's target
     speeds (default ``target_speeds``); ``hurry`` adds, to a lane late for the goal's window,
     its fastest target at the tracker's acceleration bound; ``emergency``, where every
     proposal drives into a vehicle, an emergency stop in the ego's lane."""
@@ -219,6 +230,7 @@ def proposals(env, speeds_for=None, hurry: bool = True, emergency: bool = True
     times = forecast_times()
     traffic = recorded_traffic(env, ego, times)
     half = env.physics.ego_half_extents
+    rear_axle = env.vehicle.b  # the footprint's centre ahead of the rear axle (forecast)
     ctl = env.config.control
     bounds = (ctl.max_accel, ctl.max_decel)
     speed_ref = float(env.tracker.speed_ref.value)
@@ -237,21 +249,27 @@ def proposals(env, speeds_for=None, hurry: bool = True, emergency: bool = True
         cars = in_lane_frame(traffic, lane, times)
         s0, d0 = lane.project(ego.x, ego.y)
         goals = goal_targets(env, lane, now)
-        path = _path(env, option, k, s0, d0)
+        paths = [_path(env, option, k, s0, d0)]
+        if option == 0:
+            paths += [_path(env, option, k, s0, d0, side * offset)
+                      for offset in offsets for side in (1.0, -1.0) if offset > 0.0]
         speeds = speeds_for(env, goals, s0, flow_speed(cars, s0))
-        for target in speeds:
-            motion = forecast(lane, cars, times, s0, d0, speed_ref, target, path, half, bounds,
-                              accel, ctl.max_jerk)
-            out.append(Proposal(option, k, target, path, motion, lane, goals, speeds[0]))
-        fastest = out[-len(speeds)].motion
-        if hurry and bounds[0] > IDM_ACCEL and any(arrives_late(fastest.s, fastest.speed, times, g)
-                                         for g in goals):
-            # Late for the goal's window: the fastest target again, accelerating as hard as
-            # the tracker's bound allows.
-            motion = forecast(lane, cars, times, s0, d0, speed_ref, speeds[0], path, half,
-                              bounds, accel, ctl.max_jerk, free_accel=bounds[0])
-            out.append(Proposal(option, k, speeds[0], path, motion, lane, goals, speeds[0],
-                                free_accel=bounds[0]))
+        for path in paths:
+            first = len(out)
+            for target in speeds:
+                motion = forecast(lane, cars, times, s0, d0, speed_ref, target, path, half,
+                                  bounds, accel, ctl.max_jerk, rear_axle=rear_axle)
+                out.append(Proposal(option, k, target, path, motion, lane, goals, speeds[0]))
+            fastest = out[first].motion
+            if hurry and bounds[0] > IDM_ACCEL and any(
+                    arrives_late(fastest.s, fastest.speed, times, g) for g in goals):
+                # Late for the goal's window: the fastest target again, accelerating as hard
+                # as the tracker's bound allows.
+                motion = forecast(lane, cars, times, s0, d0, speed_ref, speeds[0], path, half,
+                                  bounds, accel, ctl.max_jerk, free_accel=bounds[0],
+                                  rear_axle=rear_axle)
+                out.append(Proposal(option, k, speeds[0], path, motion, lane, goals, speeds[0],
+                                    free_accel=bounds[0]))
     _score(env, out, traffic, times, half)
     if (emergency and ctl.emergency_jerk > ctl.max_jerk
             and all(p.score == 0.0 and p.contact_time < math.inf for p in out)):
@@ -261,7 +279,8 @@ def proposals(env, speeds_for=None, hurry: bool = True, emergency: bool = True
         m = lane_first.motion
         motion = forecast(lane_first.lane, in_lane_frame(traffic, lane_first.lane, times),
                           times, float(m.s[0]), float(m.d[0]), speed_ref, 0.0, lane_first.path,
-                          half, bounds, accel, ctl.max_jerk, emergency_jerk=ctl.emergency_jerk)
+                          half, bounds, accel, ctl.max_jerk, emergency_jerk=ctl.emergency_jerk,
+                          rear_axle=rear_axle)
         out.append(dataclasses.replace(lane_first, target=0.0, motion=motion,
                                        free_accel=IDM_ACCEL, emergency=True))
         _score(env, out, traffic, times, half)  # the others' scores stay as they were
@@ -287,19 +306,22 @@ def own_lanelet(env, ego) -> tuple[int, Polyline]:
     return env.lanelet, env.lane
 
 
-def _path(env, option: int, lanelet: int, s0: float, d0: float) -> LanePath:
-    """The path of a proposal on ``lanelet``'s lane: the one being driven where it goes on
-    (a lane change or a return to the centre keeps its shape through the decisions), else a
-    new one from the ego's offset to the centre line, over a lane change's length or, in
-    lane following, FOLLOW_BLEND_TIME at the ego's speed."""
+def _path(env, option: int, lanelet: int, s0: float, d0: float, offset: float = 0.0
+          ) -> LanePath:
+    """The path of a proposal on ``lanelet``'s lane to the offset ``offset`` from its centre
+    line: the one being driven where it goes on (a lane change, a return to the centre or to
+    an offset keeps its shape through the decisions), else a new one from the ego's offset,
+    over a lane change's length or, in lane following, FOLLOW_BLEND_TIME at the ego's
+    speed."""
     plan = getattr(env, "plan", None)
     if (plan is not None and plan.lanelet == lanelet and plan.path.x_end > s0
-            and plan.path.x_start <= s0 and plan.lane.lanelet == lanelet):
+            and plan.path.x_start <= s0 and plan.lane.lanelet == lanelet
+            and abs(plan.path.y_end - offset) < 1e-9):
         return plan.path
     speed = env.physics.ego().speed
     blend = (max(CHANGE_MIN, CHANGE_TIME * max(speed, 1.0)) if option
              else max(FOLLOW_MIN, FOLLOW_BLEND_TIME * speed))
-    return LanePath(s0, d0, s0 + blend, 0.0)
+    return LanePath(s0, d0, s0 + blend, offset)
 
 
 def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
@@ -342,13 +364,22 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
         contact = first_contact(m, cut, (half[0] + CONTACT_MARGIN[0], half[1] + CONTACT_MARGIN[1]))
         p.contact_time = math.inf if contact is None else float(times[contact[0]])
         if contact is not None:
-            multiplier *= (STRUCK_MULTIPLIER if rear_struck(m, cut, contact, half[0])
-                           else AT_FAULT_MULTIPLIER)
+            multiplier *= contact_multiplier(m, cut, contact, half[0])
         if _leaves_road(sc.road, m, half):
             multiplier *= OFF_ROAD_MULTIPLIER
         mean = sum(WEIGHTS[k] * v for k, v in terms.items()) / sum(WEIGHTS.values())
         p.terms = {**terms, "multiplier": multiplier}
         p.score = multiplier * mean
+
+
+def contact_multiplier(m: Motion, traffic: Traffic, contact: tuple[int, int], hx: float
+                       ) -> float:
+    """The multiplier of a forecast contact (sample, vehicle): STRUCK_MULTIPLIER where the
+    score's rule (eval/planner_score.py collision_kind) would not find the ego at fault, the
+    ego standing (at most STANDING_SPEED) or struck from behind; else AT_FAULT_MULTIPLIER."""
+    if m.speed[contact[0]] <= STANDING_SPEED or rear_struck(m, traffic, contact, hx):
+        return STRUCK_MULTIPLIER
+    return AT_FAULT_MULTIPLIER
 
 
 def _comfort(lane, m: Motion) -> float:

@@ -50,13 +50,16 @@ def forecast(lane: Polyline, cars: LaneTraffic, times: np.ndarray, s0: float, d0
              speed: float, target: float, path: LanePath,
              half_extents: tuple[float, float], accel_bounds: tuple[float, float],
              accel: float = 0.0, max_jerk: float = math.inf,
-             free_accel: float = IDM_ACCEL, emergency_jerk: float | None = None) -> Motion:
+             free_accel: float = IDM_ACCEL, emergency_jerk: float | None = None,
+             rear_axle: float = 0.0) -> Motion:
     """The ego's forecast on ``lane`` from (s0, d0) with the speed reference at ``speed`` and
     ``accel``, by the car-following law towards ``target`` [m/s], its acceleration changing
     by at most ``max_jerk`` [m/s^3] (the speed reference's jerk limit; into harder braking
     ``emergency_jerk`` where given: an emergency stop's), IDM's free-road
     acceleration ``free_accel``, its offset on ``path`` (the lane's frame) after the first
-    sample."""
+    sample. The footprint's heading is the path's less the sideslip of a car rolling without
+    sliding, atan(``rear_axle`` kappa) at the footprint's centre ``rear_axle`` m ahead of the
+    rear axle: in a tight bend the body points out of it (its front corners swing out)."""
     hx, hy = half_extents
     n = len(times)
     s, d, v = np.zeros(n), np.zeros(n), np.zeros(n)
@@ -91,8 +94,15 @@ def forecast(lane: Polyline, cars: LaneTraffic, times: np.ndarray, s0: float, d0
     ds, dd = np.diff(s), np.diff(d)
     slope = np.divide(dd, ds, out=np.zeros_like(dd), where=ds > 1e-6)
     slope = np.concatenate([slope, slope[-1:]]) if n > 1 else np.zeros(n)
+    yaw = heading + np.arctan(slope)
+    if rear_axle > 0.0:
+        # The centre line's curvature over the footprint's centre +- rear_axle (a map's
+        # vertex curvature spikes at kinks), then the path's at the offset d from it.
+        turn = lane.headings(s + rear_axle) - lane.headings(s - rear_axle)
+        kappa = np.angle(np.exp(1j * turn)) / (2.0 * rear_axle)
+        yaw -= np.arctan(rear_axle * kappa / np.maximum(1.0 - d * kappa, 0.1))
     stops = gap is None or gap + (lead_speed ** 2 - v[-1] ** 2) / (2.0 * IDM_DECEL) > 0.0
-    return Motion(s, d, v, pos[:, 0], pos[:, 1], heading + np.arctan(slope), min_ttc, stops)
+    return Motion(s, d, v, pos[:, 0], pos[:, 1], yaw, min_ttc, stops)
 
 
 def first_contact(motion: Motion, traffic: Traffic, half_extents: tuple[float, float]

@@ -76,11 +76,11 @@ def proposal_step(env, option: int, choice: int) -> PlannedStep:
 
 def planner_action(env) -> tuple[int, int]:
     """The planner's choice among the nine proposals: every lane it allows (the route's),
-    each at the three levels' speeds under the law's own free-road acceleration (not the
-    planner's hurried proposal, which no action drives), forecast and scored as the planner
-    does; the best as (option, choice)."""
+    each at the three levels' speeds under the law's own free-road acceleration, on the
+    lane's centre line (not the planner's hurried proposal nor its lateral offsets, which no
+    action drives), forecast and scored as the planner does; the best as (option, choice)."""
     env = getattr(env, "unwrapped", env)
-    scored = proposals(env, speeds_for=level_speeds, hurry=False, emergency=False)
+    scored = proposals(env, speeds_for=level_speeds, hurry=False, emergency=False, offsets=())
     top = best(scored)
     return next(a for p, a in zip(scored, level_actions(scored)) if p is top)
 

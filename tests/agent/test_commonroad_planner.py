@@ -305,3 +305,84 @@ def test_where_every_proposal_meets_a_vehicle_an_emergency_stop_brakes_in_time()
     env.reset(seed=0)
     assert not any(p.emergency for p in proposals(env))
     assert run_episode(env, 0, PdmPlanner())["termination"] == "collision"
+
+
+def _circle_forecast(rear_axle: float, offset: float = 0.0) -> Motion:
+    """A forecast at a steady 3 m/s along a left turn of radius 5 m, on the path ``offset`` m
+    left of its centre line."""
+    from hrl_mujoco.agent.planner_forecast import forecast, forecast_times
+    from hrl_mujoco.agent.planner_traffic import in_lane_frame
+    from hrl_mujoco.controllers.tracking import LanePath
+    from hrl_mujoco.envs.commonroad.lanes import Polyline
+
+    theta = np.linspace(0.0, 3.0, 601)
+    lane = Polyline(np.stack([5.0 * np.cos(theta), 5.0 * np.sin(theta)], axis=1))
+    times = forecast_times()
+    empty = np.zeros((len(times), 0))
+    cars = in_lane_frame(Traffic(empty, empty, empty, empty.astype(bool), np.zeros(0),
+                                 np.zeros(0)), lane, times)
+    return forecast(lane, cars, times, 1.0, offset, 3.0, 3.0, LanePath(1.0, offset, 1.0, offset),
+                    (2.25, 0.9), (2.5, 6.0), rear_axle=rear_axle)
+
+
+def test_the_forecast_footprint_points_out_of_a_tight_bend_by_the_rolling_sideslip():
+    # A car rolling without sliding on a circle of radius R: its velocity at the footprint's
+    # centre, b ahead of the rear axle, points atan(b / R) inside its heading.
+    plain, rolling = _circle_forecast(0.0), _circle_forecast(1.35)
+    np.testing.assert_allclose(plain.x, rolling.x)
+    inside = np.angle(np.exp(1j * (plain.yaw - rolling.yaw)))
+    np.testing.assert_allclose(inside[2:-2], math.atan(1.35 / 5.0), atol=0.02)
+    # On a path 0.5 m to the left (inside the turn) the radius is 4.5 m.
+    inner = _circle_forecast(1.35, offset=0.5)
+    inside = np.angle(np.exp(1j * (_circle_forecast(0.0, offset=0.5).yaw - inner.yaw)))
+    np.testing.assert_allclose(inside[2:-2], math.atan(1.35 / 4.5), atol=0.02)
+
+
+def test_a_contact_while_the_ego_stands_is_not_its_fault():
+    from hrl_mujoco.agent.commonroad_planner import (
+        AT_FAULT_MULTIPLIER,
+        STRUCK_MULTIPLIER,
+        contact_multiplier,
+    )
+
+    # A vehicle meets the ego's front at sample 3: at fault while the ego moves, not while it
+    # stands (the score's rule: ego_standing comes first).
+    n = 6
+    ahead = Traffic(np.full((n, 1), 4.0), np.zeros((n, 1)), np.full((n, 1), math.pi),
+                    np.ones((n, 1), bool), np.array([4.5]), np.array([1.8]))
+
+    def motion(speed: float) -> Motion:
+        zero = np.zeros(n)
+        return Motion(zero, zero, np.full(n, speed), zero, zero, zero, math.inf, True)
+
+    assert contact_multiplier(motion(2.0), ahead, (3, 0), 2.25) == AT_FAULT_MULTIPLIER
+    assert contact_multiplier(motion(0.0), ahead, (3, 0), 2.25) == STRUCK_MULTIPLIER
+
+
+def test_where_the_centre_line_sweeps_off_a_narrow_turn_a_lateral_offset_keeps_on_the_road():
+    from hrl_mujoco.agent.commonroad_planner import LATERAL_OFFSETS, planner_config, step_for
+
+    # CHN_Sha-7_1: a junction turn in 2.5 m lanes, where the body's corners leave the road on
+    # the centre line (the old planner's ending: off the road at 2 s, MuJoCo).
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        env = CommonRoadEnv(scenario=REAL / "CHN_Sha-7_1_T-1.xml.gz",
+                            config=planner_config(ScenarioConfig()))
+    env.reset(seed=0)
+    offsets = {0.0} | {side * o for o in LATERAL_OFFSETS for side in (1.0, -1.0)}
+    kept_by_an_offset = 0
+    while True:
+        scored = proposals(env)
+        own = [p for p in scored if p.option == 0 and not p.emergency]
+        assert {round(p.path.y_end, 6) for p in own} == offsets
+        centre = [p for p in own if p.path.y_end == 0.0]
+        top = best(scored)
+        if (all(p.terms["multiplier"] == 0.0 and math.isinf(p.contact_time) for p in centre)
+                and top.score > 0.0):
+            assert top.path.y_end != 0.0
+            kept_by_an_offset += 1
+        _, _, terminated, truncated, info = env.drive(step_for(env, top))
+        if terminated or truncated:
+            break
+    assert kept_by_an_offset > 0
+    assert info["termination"] == "goal"

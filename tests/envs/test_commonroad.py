@@ -243,3 +243,15 @@ def test_the_tracked_car_holds_a_junction_turns_line(monkeypatch, sideslip):
     cut = float(np.sum(error * k) / np.sum(k * k))  # m^2: the offset per unit curvature
     assert len(k) > 40
     assert (abs(cut) < 0.8) if sideslip else (cut > 1.5)  # measured: 0.46 and 2.01
+
+
+def test_a_lane_reaches_past_the_end_of_a_lanelet_longer_than_its_reach():
+    from hrl_mujoco.envs.commonroad.reader import read_scenario
+
+    # CHN_Sha-12_1: lanelet 11 is 230 m long; its route goes on through 15 (10 m, a junction
+    # turn) into 10. An ego near 11's end forecasts through the turn.
+    real = Path(__file__).resolve().parents[2] / "results" / "commonroad" / "benchmark" / "set"
+    network = read_scenario(real / "real" / "CHN_Sha-12_1_T-1.xml.gz").network
+    assert network.length[11] > 200.0
+    lane = network.lane_polyline(11)
+    assert lane.length >= network.length[11] + network.length[15] + network.length[10] - 1.0

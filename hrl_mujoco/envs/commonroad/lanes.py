@@ -197,7 +197,8 @@ class LaneNetwork:
 
     def lane_polyline(self, k: int, ahead: float = 200.0, behind: float = 60.0) -> Polyline:
         """The centre line of lanelet ``k`` with its predecessors (up to ``behind`` m) and its
-        route successors (up to ``ahead`` m past the lanelet's start): a new Polyline each call
+        route successors (up to ``ahead`` m past the lanelet's end: a lanelet can be longer
+        than a forecast's reach, and one near its end looks past it): a new Polyline each call
         (its projection starts its search afresh), built once per (k, ahead, behind) and copied;
         with the default reach its ``lanelet`` is ``k``."""
         key = (k, ahead, behind)
@@ -210,7 +211,7 @@ class LaneNetwork:
 
     def _lane_polyline(self, k: int, ahead: float, behind: float) -> Polyline:
         parts = [self.lanelets[k].center]
-        total, cur, seen = self.length[k], k, {k}
+        total, cur, seen = 0.0, k, {k}
         while total < ahead:
             nxt = self.next_lanelet(cur)
             if nxt is None or nxt in seen:
