@@ -7,13 +7,13 @@ the goal, or the one beside it where the route allows), in the ego's lane a late
 cruise speed, and the speed the goal's time window asks for), is forecast HORIZON seconds on
 a kinematic point model along its lane against the recorded vehicles (planner_forecast.py),
 with the car-following law of planner_speed.py (IDM towards the target behind the leader,
-capped by the bends), and scored with the closed-loop score's terms (eval/planner_score.py): multipliers for a forecast
-collision and for leaving the road, times a weighted mean of progress, time to collision,
-speed limit, comfort, the route's lane changes and the goal (arrival inside its time window
-and its velocity interval, planner_goal.py). The best proposal is the env's next step
-(CommonRoadEnv.drive): its lane, tracked by the PID pair (or the MPC) at the law's speed.
-docs/planner.md has the terms. It keeps the paper's shape: an option (which lane) and a
-choice (which speed) per decision.
+capped by the bends), and scored with the closed-loop score's terms (eval/planner_score.py):
+multipliers for a forecast collision and for leaving the road, times a weighted mean of
+progress, time to collision, speed limit, comfort, the route's lane changes and the goal
+(arrival inside its time window and its velocity interval, planner_goal.py). The best
+proposal is the env's next step (CommonRoadEnv.drive): its lane, tracked by the PID pair (or
+the MPC) at the law's speed. docs/planner.md has the terms. It keeps the paper's shape: an
+option (which lane) and a choice (which speed) per decision.
 """
 
 from __future__ import annotations
@@ -218,8 +218,8 @@ def proposals(env, speeds_for=None, hurry: bool = True, emergency: bool = True,
               offsets: tuple[float, ...] = LATERAL_OFFSETS) -> list[Proposal]:
     """Every proposal, forecast and scored: the ego's lane first (its centre line, then each
     of ``offsets`` to the left and to the right of it), then left, right; the target speeds
-    fastest first. ``speeds_for(env, goals, s0, flow)`` gives a lane's target
-    speeds (default ``target_speeds``); ``hurry`` adds, to a lane late for the goal's window,
+    fastest first. ``speeds_for(env, goals, s0, flow)`` gives a lane's target speeds
+    (default ``target_speeds``); ``hurry`` adds, to a lane late for the goal's window,
     its fastest target at the tracker's acceleration bound; ``emergency``, where every
     proposal drives into a vehicle, an emergency stop in the ego's lane."""
     speeds_for = speeds_for or target_speeds
