@@ -2,17 +2,17 @@
 (hrl_mujoco/envs/commonroad/env.py), method ``pdm-planner``.
 
 Every REPLAN_PERIOD a handful of proposals, each a lane (the ego's, at a fork the branch to
-the goal, or the one beside it where the route allows), in the ego's lane a line (its centre
-line, LATERAL_OFFSETS to either side of it, or it smoothed by SMOOTHINGS) and a target speed
-(fractions of the cruise speed, and the speed the goal's time window asks for), is forecast
-HORIZON seconds on a kinematic point model along its line against the recorded vehicles
-(planner_forecast.py), with the car-following law of planner_speed.py (IDM towards the
-target behind the leader, capped by the bends), and scored with the closed-loop score's terms
-(eval/planner_score.py): multipliers for a forecast collision and for leaving the road, times
-a weighted mean of progress, time to collision, speed limit, comfort, the route's lane changes
-and the goal (arrival inside its time window and its velocity interval, planner_goal.py). The
-best proposal is the env's next step (CommonRoadEnv.drive): its line, tracked by the PID pair
-(or the MPC) at the law's speed. docs/planner.md has the terms. It keeps the paper's shape: an
+the goal, or the one beside it where the route allows), in the ego's lane a lateral offset
+(its centre line or LATERAL_OFFSETS to either side) and a target speed (fractions of the
+cruise speed, and the speed the goal's time window asks for), is forecast HORIZON seconds on
+a kinematic point model along its lane against the recorded vehicles (planner_forecast.py),
+with the car-following law of planner_speed.py (IDM towards the target behind the leader,
+capped by the bends), and scored with the closed-loop score's terms (eval/planner_score.py):
+multipliers for a forecast collision and for leaving the road, times a weighted mean of
+progress, time to collision, speed limit, comfort, the route's lane changes and the goal
+(arrival inside its time window and its velocity interval, planner_goal.py). The best
+proposal is the env's next step (CommonRoadEnv.drive): its lane, tracked by the PID pair (or
+the MPC) at the law's speed. docs/planner.md has the terms. It keeps the paper's shape: an
 option (which lane) and a choice (which speed) per decision.
 """
 
@@ -70,23 +70,10 @@ OPTIONS = ("follow", "change left", "change right")
 # (PDM-Closed's centre-line offsets): a tight junction turn can sweep the body's corners out of
 # a narrow lane on its centre line, and a path a little to one side keeps them on the road.
 LATERAL_OFFSETS = (0.5,)
-# Half windows [m] of the moving average that smooths the ego lane's centre line into a line of
-# its own (LaneNetwork.smoothed_lane), proposed beside the centre line: in a junction turn
-# tighter than the footprint can follow inside its lanelet, the smoothed line swings wide,
-# cuts the apex and rounds the coarse polyline's kinks. Measured in the forecast at the
-# tight turns of CHN_Sha-12_1_T-1 (13.6 s, reactive) and DEU_Muc-28_1_T-1 (5.4 s, replay),
-# where the centre line leaves the road by 0.27 and 0.36 m and every offset up to 0.5 m by
-# more: +-3.5 m keeps the footprint on it in both, +-3 m leaves it by 0.03 m at the second,
-# +-6 m by 0.37 and 0.49 m (the turns' outer edges).
-SMOOTHINGS = (3.5,)
 # Multipliers (nuPlan's: an at-fault collision or leaving the drivable area zeroes the score).
 AT_FAULT_MULTIPLIER = 0.0  # a forecast contact the ego drives into
 STRUCK_MULTIPLIER = 0.3  # a forecast contact from behind: not the ego's fault, still an end
 OFF_ROAD_MULTIPLIER = 0.0  # a footprint corner off the road in the forecast
-# The forecast's footprint grown by this on every side in the road test: a line the footprint
-# fits by centimetres in the forecast is left by the tracked car (measured with SMOOTHINGS on
-# the real part, MuJoCo: 13 off-road endings per traffic mode without it, 6 with it).
-ROAD_MARGIN = 0.1  # m
 # The weighted mean's terms (progress, ttc and comfort nuPlan's weights; the goal's and the
 # route's weigh more, so that reaching the goal decides where it can).
 WEIGHTS = {
@@ -164,15 +151,14 @@ def step_for(env, top: Proposal) -> PlannedStep:
     """The env's next step driving proposal ``top`` (its lane, path and speed law), with the
     env's decision (option, speed change) set for the record."""
     ctl = env.config.control
-    smoothed = top.lane.smoothing > 0.0  # the step runs on the proposal's own line
-    law = FollowLaw(top.lane if smoothed else env.lane if top.lanelet == env.lanelet else
+    law = FollowLaw(env.lane if top.lanelet == env.lanelet else
                     env.scenario.network.lane_polyline(top.lanelet), top.target,
                     (ctl.max_accel, ctl.max_decel), top.free_accel)
     speed = env.physics.ego().speed
     env.decision = (top.option, 0 if top.target > speed + 0.5 else
                     2 if top.target < speed - 0.5 else 1)
     return env.plan_step(top.lanelet, top.target, REPLAN_PERIOD, top.path, law,
-                         emergency=top.emergency, lane=top.lane if smoothed else None)
+                         emergency=top.emergency)
 
 
 def best(scored: list[Proposal]) -> Proposal:
@@ -229,15 +215,13 @@ def _needed_speed(g: GoalTarget, s0: float) -> float:
 
 
 def proposals(env, speeds_for=None, hurry: bool = True, emergency: bool = True,
-              offsets: tuple[float, ...] = LATERAL_OFFSETS,
-              smoothings: tuple[float, ...] = SMOOTHINGS) -> list[Proposal]:
+              offsets: tuple[float, ...] = LATERAL_OFFSETS) -> list[Proposal]:
     """Every proposal, forecast and scored: the ego's lane first (its centre line, then each
-    of ``offsets`` to the left and to the right of it, then its centre line smoothed by each
-    half window of ``smoothings``), then left, right; the target speeds fastest first.
-    ``speeds_for(env, goals, s0, flow)`` gives a lane's target speeds (default
-    ``target_speeds``); ``hurry`` adds, to a lane late for the goal's window, its fastest
-    target at the tracker's acceleration bound; ``emergency``, where every proposal drives
-    into a vehicle, an emergency stop in the ego's lane."""
+    of ``offsets`` to the left and to the right of it), then left, right; the target speeds
+    fastest first. ``speeds_for(env, goals, s0, flow)`` gives a lane's target speeds
+    (default ``target_speeds``); ``hurry`` adds, to a lane late for the goal's window,
+    its fastest target at the tracker's acceleration bound; ``emergency``, where every
+    proposal drives into a vehicle, an emergency stop in the ego's lane."""
     speeds_for = speeds_for or target_speeds
     ego = env.physics.ego()
     net = env.scenario.network
@@ -252,19 +236,23 @@ def proposals(env, speeds_for=None, hurry: bool = True, emergency: bool = True,
     speed_ref = float(env.tracker.speed_ref.value)
     accel = float(env.tracker.speed_ref.accel)
     now = env.time_step()
-    ll = net.lanelets[own]
-    sides = [(option, ll.left_same if option == 1 else ll.right_same) for option in (1, 2)]
-    lanes = [(0, own, own_lane, (0.0, *(side * offset for offset in offsets
-                                        for side in (1.0, -1.0) if offset > 0.0))),
-             *((0, own, net.smoothed_lane(own, w), (0.0,)) for w in smoothings),
-             *((option, k, net.lane_polyline(k), (0.0,)) for option, k in sides
-               if k is not None and k in net.lanelets and net.lane_changes_to_goal(k) <= here)]
     out = []
-    for option, k, lane, lane_offsets in lanes:  # a lane, and its paths' offsets
+    for option in range(3):
+        if option == 0:
+            k, lane = own, own_lane
+        else:
+            ll = net.lanelets[own]
+            k = ll.left_same if option == 1 else ll.right_same
+            if k is None or k not in net.lanelets or net.lane_changes_to_goal(k) > here:
+                continue
+            lane = net.lane_polyline(k)
         cars = in_lane_frame(traffic, lane, times)
         s0, d0 = lane.project(ego.x, ego.y)
         goals = goal_targets(env, lane, now)
-        paths = [_path(env, option, k, lane, s0, d0, offset) for offset in lane_offsets]
+        paths = [_path(env, option, k, s0, d0)]
+        if option == 0:
+            paths += [_path(env, option, k, s0, d0, side * offset)
+                      for offset in offsets for side in (1.0, -1.0) if offset > 0.0]
         speeds = speeds_for(env, goals, s0, flow_speed(cars, s0))
         for path in paths:
             first = len(out)
@@ -313,23 +301,22 @@ def own_lanelet(env, ego) -> tuple[int, Polyline]:
                     if net.lane_changes_to_goal(s) < here)
     for _, k in better:
         if env.lanelet_at(ego.x, ego.y, ego.yaw, prefer=k) == k:
-            plan = getattr(env, "plan", None)
-            return k, (plan.lane if plan is not None and plan.lanelet == k
-                       and not plan.lane.smoothing else net.lane_polyline(k))
+            return k, (env.plan.lane if getattr(env, "plan", None) is not None
+                       and env.plan.lanelet == k else net.lane_polyline(k))
     return env.lanelet, env.lane
 
 
-def _path(env, option: int, lanelet: int, lane: Polyline, s0: float, d0: float,
-          offset: float = 0.0) -> LanePath:
-    """The path of a proposal on ``lanelet``'s ``lane`` (its lane_polyline, or that smoothed)
-    to the offset ``offset`` from that line: the one being driven where it goes on (a lane
-    change, a return to the centre or to an offset keeps its shape through the decisions),
-    else a new one from the ego's offset, over a lane change's length or, in lane following,
-    FOLLOW_BLEND_TIME at the ego's speed."""
+def _path(env, option: int, lanelet: int, s0: float, d0: float, offset: float = 0.0
+          ) -> LanePath:
+    """The path of a proposal on ``lanelet``'s lane to the offset ``offset`` from its centre
+    line: the one being driven where it goes on (a lane change, a return to the centre or to
+    an offset keeps its shape through the decisions), else a new one from the ego's offset,
+    over a lane change's length or, in lane following, FOLLOW_BLEND_TIME at the ego's
+    speed."""
     plan = getattr(env, "plan", None)
     if (plan is not None and plan.lanelet == lanelet and plan.path.x_end > s0
             and plan.path.x_start <= s0 and plan.lane.lanelet == lanelet
-            and plan.lane.smoothing == lane.smoothing and abs(plan.path.y_end - offset) < 1e-9):
+            and abs(plan.path.y_end - offset) < 1e-9):
         return plan.path
     speed = env.physics.ego().speed
     blend = (max(CHANGE_MIN, CHANGE_TIME * max(speed, 1.0)) if option
@@ -378,7 +365,7 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
         p.contact_time = math.inf if contact is None else float(times[contact[0]])
         if contact is not None:
             multiplier *= contact_multiplier(m, cut, contact, half[0])
-        if _leaves_road(sc.road, m, (half[0] + ROAD_MARGIN, half[1] + ROAD_MARGIN)):
+        if _leaves_road(sc.road, m, half):
             multiplier *= OFF_ROAD_MULTIPLIER
         mean = sum(WEIGHTS[k] * v for k, v in terms.items()) / sum(WEIGHTS.values())
         p.terms = {**terms, "multiplier": multiplier}

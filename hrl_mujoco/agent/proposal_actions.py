@@ -70,7 +70,7 @@ def proposal_step(env, option: int, choice: int) -> PlannedStep:
     ctl = env.config.control
     law = FollowLaw(lane, target, (ctl.max_accel, ctl.max_decel))
     env.decision = (option, int(choice))
-    return env.plan_step(k, target, REPLAN_PERIOD, _path(env, option, k, lane, s0, d0), law,
+    return env.plan_step(k, target, REPLAN_PERIOD, _path(env, option, k, s0, d0), law,
                          f"{LANES[option]} / {CHOICES[int(choice)]} ({target:.1f} m/s)")
 
 
@@ -80,8 +80,7 @@ def planner_action(env) -> tuple[int, int]:
     lane's centre line (not the planner's hurried proposal nor its lateral offsets, which no
     action drives), forecast and scored as the planner does; the best as (option, choice)."""
     env = getattr(env, "unwrapped", env)
-    scored = proposals(env, speeds_for=level_speeds, hurry=False, emergency=False, offsets=(),
-                          smoothings=())
+    scored = proposals(env, speeds_for=level_speeds, hurry=False, emergency=False, offsets=())
     top = best(scored)
     return next(a for p, a in zip(scored, level_actions(scored)) if p is top)
 

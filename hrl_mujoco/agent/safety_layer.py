@@ -38,8 +38,7 @@ class SafeProposalPolicy(ProposalPolicy):
 
 def safe_actions(env) -> set[tuple[int, int]]:
     """The (option, choice) pairs whose proposal the planner's forecast finds safe now."""
-    scored = proposals(env, speeds_for=level_speeds, hurry=False, emergency=False, offsets=(),
-                          smoothings=())
+    scored = proposals(env, speeds_for=level_speeds, hurry=False, emergency=False, offsets=())
     return {a for p, a in zip(scored, level_actions(scored))
             if p.terms is not None and p.terms["multiplier"] > 0.0}
 

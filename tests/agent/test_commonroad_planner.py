@@ -375,42 +375,14 @@ def test_where_the_centre_line_sweeps_off_a_narrow_turn_a_lateral_offset_keeps_o
         scored = proposals(env)
         own = [p for p in scored if p.option == 0 and not p.emergency]
         assert {round(p.path.y_end, 6) for p in own} == offsets
-        centre = [p for p in own if p.path.y_end == 0.0 and not p.lane.smoothing]
+        centre = [p for p in own if p.path.y_end == 0.0]
         top = best(scored)
         if (all(p.terms["multiplier"] == 0.0 and math.isinf(p.contact_time) for p in centre)
                 and top.score > 0.0):
-            assert top.path.y_end != 0.0 or top.lane.smoothing
+            assert top.path.y_end != 0.0
             kept_by_an_offset += 1
         _, _, terminated, truncated, info = env.drive(step_for(env, top))
         if terminated or truncated:
             break
     assert kept_by_an_offset > 0
     assert info["termination"] == "goal"
-
-
-def test_where_every_path_on_the_centre_line_leaves_a_tight_turn_the_smoothed_line_keeps_on():
-    from hrl_mujoco.agent.commonroad_planner import SMOOTHINGS, planner_config, step_for
-
-    # DEU_Muc-28_1: a junction turn of 5.6 m radius where the footprint leaves the road on the
-    # centre line and on every offset (by 0.36 m and more in the forecast at 5.4 s).
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        env = CommonRoadEnv(scenario=REAL / "DEU_Muc-28_1_T-1.xml.gz",
-                            config=planner_config(ScenarioConfig()))
-    env.reset(seed=0)
-    kept_by_the_smoothed_line = 0
-    while env.physics.time < 6.0:
-        scored = proposals(env)
-        own = [p for p in scored if p.option == 0 and not p.emergency]
-        assert {p.lane.smoothing for p in own} == {0.0, *SMOOTHINGS}
-        fastest = max(p.target for p in own)
-        unsmoothed = [p for p in own if p.target == fastest and not p.lane.smoothing]
-        top = best(scored)
-        if (all(p.terms["multiplier"] == 0.0 and math.isinf(p.contact_time) for p in unsmoothed)
-                and top.lane.smoothing and top.terms["multiplier"] > 0.0):
-            kept_by_the_smoothed_line += 1
-        step = step_for(env, top)
-        assert step.lane.smoothing == top.lane.smoothing  # driven on the line it was forecast on
-        _, _, terminated, truncated, _ = env.drive(step)
-        assert not (terminated or truncated)
-    assert kept_by_the_smoothed_line > 0

@@ -245,27 +245,6 @@ def test_the_tracked_car_holds_a_junction_turns_line(monkeypatch, sideslip):
     assert (abs(cut) < 0.8) if sideslip else (cut > 1.5)  # measured: 0.46 and 2.01
 
 
-def test_a_smoothed_line_rounds_a_corner_and_keeps_a_straight_line():
-    from hrl_mujoco.envs.commonroad.lanes import Polyline, smoothed
-
-    straight = Polyline(np.array([[0.0, 0.0], [7.0, 0.0], [30.0, 0.0]]))
-    straight.lanelet = 4
-    line = smoothed(straight, 3.5)
-    assert (line.lanelet, line.smoothing) == (4, 3.5)
-    assert np.allclose(line.points[:, 1], 0.0, atol=1e-9)
-    assert line.points[0, 0] == pytest.approx(0.0) and line.length == pytest.approx(30.0)
-    # A right-angle kink (a coarse junction polyline's vertex): the smoothed line turns as
-    # far, over a bend of finite radius that passes inside the kink's corner.
-    corner = Polyline(np.array([[0.0, 0.0], [20.0, 0.0], [20.0, 20.0]]))
-    line = smoothed(corner, 3.5)
-    turn = np.angle(np.exp(1j * (line.heading_seg[-1] - line.heading_seg[0])))
-    assert turn == pytest.approx(math.pi / 2.0, abs=1e-6)
-    step_turns = np.abs(np.angle(np.exp(1j * np.diff(line.heading_seg))))
-    assert step_turns.max() < math.radians(10.0)  # no kink: at most 10 degrees per 0.5 m
-    apex = np.min(np.hypot(line.points[:, 0] - 20.0, line.points[:, 1]))
-    assert 0.5 < apex < 3.5  # cut inside the corner, within the half window
-
-
 def test_a_lane_reaches_past_the_end_of_a_lanelet_longer_than_its_reach():
     from hrl_mujoco.envs.commonroad.reader import read_scenario
 

@@ -42,7 +42,6 @@ class Polyline:
         self._heading = self.heading_seg.tolist()
         self._hint: int | None = None  # the last projection's segment (None: search them all)
         self.lanelet: int | None = None  # the lanelet whose lane_polyline this is (default reach)
-        self.smoothing = 0.0  # m: the half window of the moving average it was smoothed by
 
     @property
     def length(self) -> float:
@@ -232,15 +231,6 @@ class LaneNetwork:
             seen.add(cur)
         return Polyline(np.concatenate(parts))
 
-    def smoothed_lane(self, k: int, half_window: float) -> Polyline:
-        """``lane_polyline(k)`` smoothed: its points every SMOOTH_STEP m averaged over
-        +-``half_window`` m (``smoothed``); built once per (k, half_window) and copied."""
-        key = (k, "smoothed", half_window)
-        line = self._lanes.get(key)
-        if line is None:
-            line = self._lanes[key] = smoothed(self.lane_polyline(k), half_window)
-        return copy.copy(line)
-
     def outermost(self, k: int, side: str) -> int:
         """The last same-direction lanelet to the left or right of ``k``."""
         seen = {k}
@@ -251,28 +241,3 @@ class LaneNetwork:
                 return k
             seen.add(nxt)
             k = nxt
-
-
-SMOOTH_STEP = 0.5  # m, the spacing of a smoothed line's points
-
-
-def smoothed(line: Polyline, half_window: float) -> Polyline:
-    """``line`` resampled every SMOOTH_STEP m and each point replaced by the mean of the points
-    within +-``half_window`` m along it (the line extended straight beyond its ends): its
-    bends get a larger radius and its vertices' kinks (coarse junction polylines turn by 10
-    degrees and more at a vertex) are rounded. It keeps the line's ``lanelet``."""
-    s = np.arange(0.0, line.length + 1e-9, SMOOTH_STEP)
-    if s[-1] < line.length - 1e-9:
-        s = np.append(s, line.length)
-    pts = np.stack([np.interp(s, line.s, line.points[:, 0]),
-                    np.interp(s, line.s, line.points[:, 1])], axis=1)
-    k = max(1, round(half_window / SMOOTH_STEP))
-    reach = np.arange(1, k + 1) * SMOOTH_STEP
-    before = pts[0] - reach[::-1, None] * line.seg_dir[0]
-    after = pts[-1] + reach[:, None] * line.seg_dir[-1]
-    extended = np.concatenate([before, pts, after])
-    kernel = np.ones(2 * k + 1) / (2 * k + 1)
-    out = Polyline(np.stack([np.convolve(extended[:, 0], kernel, "valid"),
-                             np.convolve(extended[:, 1], kernel, "valid")], axis=1))
-    out.lanelet, out.smoothing = line.lanelet, float(half_window)
-    return out

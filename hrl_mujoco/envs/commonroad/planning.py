@@ -86,16 +86,13 @@ class LanePlanning:
 
     def plan_step(self, lanelet: int, target_speed: float, duration: float, path: LanePath,
                   speed_law: Callable[[Any, EgoState], float] | None = None,
-                  label: str | None = None, emergency: bool = False,
-                  lane: Polyline | None = None) -> PlannedStep:
+                  label: str | None = None, emergency: bool = False) -> PlannedStep:
         """A planner's step (CommonRoadEnv.drive): ``path`` in the frame of ``lanelet``'s lane
-        (the ego's or one beside it: LaneNetwork.lane_polyline; or ``lane``, a line of its own
-        such as LaneNetwork.smoothed_lane) for ``duration`` seconds, at ``target_speed`` or,
-        with ``speed_law``, at that law's target speed; ``label`` names the decision in
-        rendered frames; ``emergency``: an emergency stop's braking."""
-        if lane is None:
-            lane = (self.lane if lanelet == self.lanelet
-                    else self.scenario.network.lane_polyline(lanelet))
+        (the ego's or one beside it: LaneNetwork.lane_polyline) for ``duration`` seconds, at
+        ``target_speed`` or, with ``speed_law``, at that law's target speed; ``label`` names
+        the decision in rendered frames; ``emergency``: an emergency stop's braking."""
+        lane = (self.lane if lanelet == self.lanelet
+                else self.scenario.network.lane_polyline(lanelet))
         speed = min(max(target_speed, 0.0), MAX_SPEED)
         return PlannedStep(lane, lanelet, path, math.inf, duration, speed, speed_law, label,
                            emergency)
