@@ -137,13 +137,21 @@ def _off_road_at(road, p, half: tuple[float, float]) -> float | None:
 
 
 def _reason(env, p) -> str:
-    """What cut proposal ``p``'s score by a multiplier: 'contact', 'bend off road' (leaving
-    the road before its lane's goal stretch) or 'road end' (past it)."""
-    if math.isfinite(p.contact_time):
+    """What cut proposal ``p``'s score by a multiplier: 'bend off road' (leaving the road
+    before its lane's goal stretch) or 'road end' (past it) where its score is 0 and it
+    leaves the road (a zero whatever its contacts: a contact from behind or while standing
+    only scales the score), else 'contact'."""
+    if not _zeroed_by_the_road(env, p):
         return "contact"
     at = _off_road_at(env.scenario.road, p, env.physics.ego_half_extents)
     ends = [g.s_range[1] for g in p.goals if g.s_range is not None]
-    return "road end" if at is not None and ends and at > min(ends) else "bend off road"
+    return "road end" if ends and at > min(ends) else "bend off road"
+
+
+def _zeroed_by_the_road(env, p) -> bool:
+    """Whether proposal ``p``'s multiplier is 0 and its forecast leaves the road."""
+    return (p.terms["multiplier"] == 0.0
+            and _off_road_at(env.scenario.road, p, env.physics.ego_half_extents) is not None)
 
 
 def _held_back(env, top, faster) -> str | None:
@@ -158,12 +166,12 @@ def _held_back(env, top, faster) -> str | None:
     return None
 
 
-def _lost_on(chosen, other) -> str:
+def _lost_on(env, chosen, other) -> str:
     """The terms (weighted differences) and multipliers on which ``other`` scored below
     ``chosen``."""
     parts = []
     if other.terms["multiplier"] < chosen.terms["multiplier"]:
-        why = "contact" if math.isfinite(other.contact_time) else "off road"
+        why = "off road" if _zeroed_by_the_road(env, other) else "contact"
         parts.append(f"x{other.terms['multiplier']:.1f} {why}")
     for k, w in WEIGHTS.items():
         diff = w * (chosen.terms[k] - other.terms[k])
@@ -187,9 +195,9 @@ def _decision(env, scored, top, cruise_of) -> dict:
             "held back": _held_back(env, top, faster),
             "goal_time": top.terms["goal_time"],
             "faster": None if rival is None else
-            f"{_label(rival, cruise)}: {_lost_on(top, rival)}",
+            f"{_label(rival, cruise)}: {_lost_on(env, top, rival)}",
             "other lane": None if lane_rival is None else
-            f"{_label(lane_rival, cruise)}: {_lost_on(top, lane_rival)}"}
+            f"{_label(lane_rival, cruise)}: {_lost_on(env, top, lane_rival)}"}
 
 
 def diagnose(job: tuple[str, str, str, dict]) -> dict:

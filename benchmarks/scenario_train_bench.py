@@ -12,9 +12,11 @@ warmup_episodes=100``). Prints, and writes with ``--json`` beside the provenance
 - ``setup_seconds``: building the trainer: reading every train file and building its scene
   once (the env checks them all), the networks;
 - ``loop_seconds``: the training loop, of which ``update_seconds`` in the gradient updates
-  after the episodes, ``pretrain_seconds`` in the DQfD pre-training's, and ``env_seconds``
-  the rest (the episodes: physics, tracker, traffic, observation, the policy's forward
-  passes, the warm start's planner, logging and checkpoints);
+  after the episodes, ``pretrain_seconds`` in the DQfD pre-training's,
+  ``workers_start_seconds`` in starting the rollout workers (``num_envs`` > 1: each worker
+  builds its own env, every train file's scene, as the setup does), and ``env_seconds`` the
+  rest (the episodes: physics, tracker, traffic, observation, the policy's forward passes,
+  the warm start's planner, logging and checkpoints);
 - the episodes, env steps and updates, the peak RSS, and the target: the run within
   TARGET_SECONDS (2 h on the 2-core machine).
 
@@ -78,6 +80,7 @@ def main() -> int:
     trainer = ScenarioTrainer(args, files, split=split.record(ns.split))
     setup = time.perf_counter() - t0
     pretrain = _timed(trainer, "_pretrain")
+    workers_start = _timed(trainer, "_start_workers")
     summary = trainer.run()
     rows = read_progress(out)
     loop = summary["wall_seconds"]
@@ -86,7 +89,8 @@ def main() -> int:
         "wall_seconds": round(time.perf_counter() - t0, 1), "setup_seconds": round(setup, 1),
         "loop_seconds": round(loop, 1), "update_seconds": round(summary["update_seconds"], 1),
         "pretrain_seconds": round(pretrain[0], 1),
-        "env_seconds": round(loop - summary["update_seconds"] - pretrain[0], 1),
+        "workers_start_seconds": round(workers_start[0], 1),
+        "env_seconds": round(loop - summary["update_seconds"] - pretrain[0] - workers_start[0], 1),
         "updates": summary["updates"], "env_steps": sum(int(r["steps"]) for r in rows),
         "sim_seconds": round(sum(float(r["sim_seconds"]) for r in rows), 1),
         "peak_rss_mib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1),
