@@ -141,17 +141,18 @@ def _reason(env, p) -> str:
     before its lane's goal stretch) or 'road end' (past it) where its score is 0 and it
     leaves the road (a zero whatever its contacts: a contact from behind or while standing
     only scales the score), else 'contact'."""
-    if not _zeroed_by_the_road(env, p):
+    at = _zeroed_off_road_at(env, p)
+    if at is None:
         return "contact"
-    at = _off_road_at(env.scenario.road, p, env.physics.ego_half_extents)
     ends = [g.s_range[1] for g in p.goals if g.s_range is not None]
     return "road end" if ends and at > min(ends) else "bend off road"
 
 
-def _zeroed_by_the_road(env, p) -> bool:
-    """Whether proposal ``p``'s multiplier is 0 and its forecast leaves the road."""
-    return (p.terms["multiplier"] == 0.0
-            and _off_road_at(env.scenario.road, p, env.physics.ego_half_extents) is not None)
+def _zeroed_off_road_at(env, p) -> float | None:
+    """``_off_road_at`` of proposal ``p`` where its multiplier is 0, else None."""
+    if p.terms["multiplier"] != 0.0:
+        return None
+    return _off_road_at(env.scenario.road, p, env.physics.ego_half_extents)
 
 
 def _held_back(env, top, faster) -> str | None:
@@ -171,7 +172,7 @@ def _lost_on(env, chosen, other) -> str:
     ``chosen``."""
     parts = []
     if other.terms["multiplier"] < chosen.terms["multiplier"]:
-        why = "off road" if _zeroed_by_the_road(env, other) else "contact"
+        why = "off road" if _zeroed_off_road_at(env, other) is not None else "contact"
         parts.append(f"x{other.terms['multiplier']:.1f} {why}")
     for k, w in WEIGHTS.items():
         diff = w * (chosen.terms[k] - other.terms[k])
