@@ -179,13 +179,22 @@ class SideslipEstimate:
 
 
 class WaypointTracker:
-    """Longitudinal PID (speed -> pedal) and lateral PID (heading to look-ahead point -> steer)."""
+    """Longitudinal PID (speed -> pedal) and lateral PID (heading to look-ahead point -> steer).
+
+    Above ``heading_gain_speed`` [m/s] (0: never) the heading loop's error is scaled by
+    heading_gain_speed / speed: the car's yaw rate per steering angle grows with its speed
+    (v / L), so gains designed at low speeds close a loop that many times faster at highway
+    speeds, and a small heading error turns the car at a lateral acceleration past the
+    comfort bounds. Scaled, the loop's yaw response time L / (v kp) stays at its value at
+    heading_gain_speed (a gain schedule on speed).
+    """
 
     def __init__(self, gains: ControllerGains, dt: float, max_accel: float, max_decel: float,
                  lookahead_time: float, lookahead_min: float, max_jerk: float = math.inf,
-                 emergency_jerk: float | None = None):
+                 emergency_jerk: float | None = None, heading_gain_speed: float = 0.0):
         self.speed_pid = PID(gains.longitudinal, dt)
         self.heading_pid = PID(gains.lateral, dt)
+        self.heading_gain_speed = heading_gain_speed
         self.speed_ref = SpeedReference(max_accel, max_decel, dt, max_jerk, emergency_jerk)
         self.lookahead_time = lookahead_time
         self.lookahead_min = lookahead_min
@@ -196,6 +205,12 @@ class WaypointTracker:
         self.speed_pid.reset()
         self.heading_pid.reset(output=steer)
         self.speed_ref.reset(speed)
+
+    def heading_gain(self, speed: float) -> float:
+        """The heading loop's gain factor at ``speed`` (class docstring): 1 up to
+        heading_gain_speed, heading_gain_speed / speed above it."""
+        limit = self.heading_gain_speed
+        return limit / speed if 0.0 < limit < speed else 1.0
 
     def set_target(self, path: LanePath, target_speed: float) -> None:
         self.path = path
@@ -215,7 +230,8 @@ class WaypointTracker:
         lookahead = max(self.lookahead_min, self.lookahead_time * speed)
         path_heading = math.atan(self.path.slope_at(x + PREVIEW_TIME * speed))
         heading_ref = path_heading + math.atan2(self.path.y_at(x) - y, lookahead)
-        steer = self.heading_pid(heading_ref, yaw)
+        scale = self.heading_gain(speed)
+        steer = self.heading_pid(scale * heading_ref, scale * yaw)
         if pedal >= 0.0:
             return steer, pedal, 0.0
         return steer, 0.0, -pedal

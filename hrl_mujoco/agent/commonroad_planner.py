@@ -102,12 +102,18 @@ FLOW_RANGE = 60.0  # m: the same-direction vehicles this near set the traffic's 
 # at their defaults (1.5 and 3 m/s^2, the lane-change task's comfort bounds): real traffic
 # accelerates and brakes harder (planner_config).
 # The MPC's hard limits stay 0.5 m/s^2 above them, as its defaults are above the defaults.
+# The PID pair's heading loop is scheduled on speed above 4.5 m/s, the fastest speed its
+# committed gains were designed at (4.52 m/s: the gains files' operating_speeds_m_s): the
+# files are driven at up to 33 m/s, where the unscheduled loop snaps the car to its path:
+# DEU_A99-1_1_T-1 starts at 28 m/s 1.6 degrees off its lane's heading, and the unscheduled
+# loop turns it at up to 10.9 m/s^2 of lateral acceleration (nuPlan's comfort bound: 4.89).
 # An emergency stop's braking builds up at 20 m/s^3 (6 m/s^2 in 0.3 s, an emergency brake's;
 # a choice) instead of the comfort jerk limit's 2.5, which takes 2.4 s to reach 6 m/s^2:
 # from 17 m/s, 9 m behind a car at 10 m/s (DEU_Gar-1_1_T-1), that is too late.
 PLANNER_CONTROL = {"max_accel": 2.5, "max_decel": 6.0,  # m/s^2
                    "mpc_accel_max": 3.0, "mpc_decel_max": 6.5,  # m/s^2
-                   "emergency_jerk": 20.0}  # m/s^3
+                   "emergency_jerk": 20.0,  # m/s^3
+                   "heading_gain_speed": 4.5}  # m/s
 
 
 @dataclass

@@ -154,6 +154,9 @@ class ControlConfig:
     lookahead_time: float = setting(0.8, "s", 0.0, 5.0)  # look-ahead point distance per m/s
     #     of speed (lateral tracking)
     lookahead_min: float = setting(4.0, "m", 0.5, 50.0)  # shortest look-ahead distance
+    heading_gain_speed: float = setting(0.0, "m/s", 0.0, 60.0)  # above this speed the PID
+    #     pair's heading loop is scaled by it / speed, holding its yaw response time at its
+    #     value there (controllers/tracking.py WaypointTracker); 0: never
     waypoint_tolerance: float = setting(1.0, "m", 0.0, 5.0)  # a waypoint counts as reached
     #     this far before its x
     speed_limit: float = setting(17.0 / 3.6, "m/s", 1.0, 40.0)  # the fastest choice's target

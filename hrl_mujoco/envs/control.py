@@ -55,8 +55,10 @@ class WaypointControl:
 
     def _tracker(self, cfg: ScenarioConfig, gains: ControllerGains
                  ) -> WaypointTracker | MPCTracker:
-        return WaypointTracker(gains, cfg.control.control_period, cfg.control.max_accel, cfg.control.max_decel,
-                               cfg.control.lookahead_time, cfg.control.lookahead_min, cfg.control.max_jerk)
+        ctl = cfg.control
+        return WaypointTracker(gains, ctl.control_period, ctl.max_accel, ctl.max_decel,
+                               ctl.lookahead_time, ctl.lookahead_min, ctl.max_jerk,
+                               heading_gain_speed=ctl.heading_gain_speed)
 
     def reset(self, speed: float) -> None:
         self.tracker.reset(speed)

@@ -164,6 +164,28 @@ def test_tracker_follows_the_lane_change_path_heading_ahead():
     assert steer < 0.0  # past the middle the path straightens out: steer back right
 
 
+def test_the_heading_loop_scheduled_on_speed_keeps_its_yaw_response_time():
+    from hrl_mujoco.controllers.tracking import WaypointTracker
+
+    gains = load_gains()
+
+    def first_steer(speed, schedule):
+        t = WaypointTracker(gains, 0.05, 1.5, 3.0, 0.8, 4.0, 2.5, heading_gain_speed=schedule)
+        t.reset(speed=speed)
+        t.set_target(LanePath(0.0, 0.0, 0.0, 0.0), speed)
+        return t(10.0, 0.0, 0.01, speed)[0]  # 0.01 rad off the lane's heading, on its centre
+
+    # Up to the schedule's speed the loop is the unscheduled one.
+    assert first_steer(4.0, 4.5) == first_steer(4.0, 0.0)
+    assert first_steer(4.5, 4.5) == first_steer(4.5, 0.0)
+    # Above it the steering answer falls as 1 / speed, so the yaw rate it makes (v / L times
+    # the steering) is the one at 4.5 m/s: at 27 m/s a sixth of the unscheduled steering.
+    assert first_steer(27.0, 4.5) == pytest.approx(first_steer(27.0, 0.0) * 4.5 / 27.0, rel=1e-9)
+    assert first_steer(27.0, 4.5) * 27.0 == pytest.approx(first_steer(4.5, 0.0) * 4.5, rel=1e-9)
+    # Off by default (the lane-change task's gains run at their design speeds).
+    assert WaypointTracker(gains, 0.05, 1.5, 3.0, 0.8, 4.0).heading_gain(30.0) == 1.0
+
+
 
 def test_sideslip_estimate_settles_on_the_velocitys_angle_and_ignores_a_crawl():
     estimate = SideslipEstimate(0.05)
