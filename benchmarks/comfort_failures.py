@@ -35,6 +35,7 @@ def drive(job: tuple[str, str, str, float | None]) -> dict:
     from hrl_mujoco.envs.commonroad.reader import ScenarioFileError
     from hrl_mujoco.envs.config import ScenarioConfig
     from hrl_mujoco.eval.planner_score import COMFORT_BOUNDS, comfort_signals
+    from hrl_mujoco.studies.commonroad_study import run_episode
 
     file, dynamics, traffic, gain_speed = job
     config = planner_config(ScenarioConfig.from_overrides(dynamics=dynamics, traffic=traffic))
@@ -46,13 +47,9 @@ def drive(job: tuple[str, str, str, float | None]) -> dict:
             env = CommonRoadEnv(scenario=file, config=config)
     except ScenarioFileError as exc:
         return {"file": Path(file).name, "error": str(exc)}
-    env.reset(seed=0)
-    planner = PdmPlanner()
-    while True:
-        _, _, terminated, truncated, _ = env.drive(planner(env))
-        if terminated or truncated:
-            break
+    record = run_episode(env, 0, PdmPlanner())
     trace = env.ego_trace()
+    env.close()
     signals = comfort_signals(trace)
     broken = {}
     for name, (low, high) in COMFORT_BOUNDS.items():
@@ -62,9 +59,8 @@ def drive(job: tuple[str, str, str, float | None]) -> dict:
             peak = int(np.argmax(np.abs(values)))
             broken[name] = {"first_s": float(trace.t[np.flatnonzero(out)[0]]),
                             "samples": int(out.sum()), "peak": float(values[peak])}
-    env.close()
-    return {"file": Path(file).name, "scenario_id": env.scenario.scenario_id,
-            "termination": env.termination, "time_s": float(env.physics.time),
+    return {"file": Path(file).name, "scenario_id": record["scenario_id"],
+            "termination": record["termination"], "time_s": float(record["time_s"]),
             "broken": broken}
 
 
@@ -78,12 +74,14 @@ def summary(found: list[dict]) -> list[str]:
     at_start = Counter(name for d in only for name in d["broken"])
     return [f"- episodes driven: {len(driven)} (files refused: {len(found) - len(driven)})",
             f"- comfortable: {len(driven) - len(bad)}; uncomfortable: {len(bad)}",
-            f"- uncomfortable with a violation within the first {START_WINDOW} s: {len(start)}, "
-            f"only there: {len(only)}",
-            "- signals out of bounds (episodes): "
-            + ", ".join(f"{k} {v}" for k, v in signals.most_common()),
-            "- in the episodes uncomfortable only at the start: "
-            + (", ".join(f"{k} {v}" for k, v in at_start.most_common()) or "none")]
+            (f"- uncomfortable with a violation within the first {START_WINDOW} s: "
+             f"{len(start)}, only there: {len(only)}"),
+            f"- signals out of bounds (episodes): {_counts(signals)}",
+            f"- in the episodes uncomfortable only at the start: {_counts(at_start) or 'none'}"]
+
+
+def _counts(counter: Counter) -> str:
+    return ", ".join(f"{k} {v}" for k, v in counter.most_common())
 
 
 def main() -> int:
@@ -105,8 +103,8 @@ def main() -> int:
         found = pool.map(drive, jobs)
     gain = ("the planner's" if a.heading_gain_speed is None
             else f"heading_gain_speed={a.heading_gain_speed:g}")
-    out = [f"# Comfort bound violations ({Path(a.folder).name}, {a.dynamics}, {a.traffic} "
-           f"traffic, {gain} heading-loop schedule)\n",
+    out = [(f"# Comfort bound violations ({Path(a.folder).name}, {a.dynamics}, {a.traffic} "
+            f"traffic, {gain} heading-loop schedule)\n"),
            "From `benchmarks/comfort_failures.py` (its docstring says how).\n", *summary(found),
            "", "| file | ending | signal: first [s], samples, peak |", "| --- | --- | --- |"]
     for d in found:
