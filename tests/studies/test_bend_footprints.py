@@ -1,0 +1,52 @@
+"""benchmarks/bend_footprints.py on a committed junction file: the recorded cars' boxes stay on
+the road through the tight right turn, a rolling car's body on the same tracks leaves it."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+# The ego's route turns right into a lane 2.6 m wide on a radius of about 4 m.
+FILE = ROOT / "results/commonroad/benchmark/set/real/CHN_Sha-1_1_T-1.xml.gz"
+
+
+def script():
+    spec = importlib.util.spec_from_file_location(
+        "bend_footprints", ROOT / "benchmarks" / "bend_footprints.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_recorded_boxes_stay_on_the_road_where_a_rolling_body_on_their_tracks_leaves_it():
+    bf = script()
+    found = bf.file_bends(str(FILE))
+    assert found["route_bend"]
+    cars = found["cars"]
+    on_route = [c for c in cars if c["on_route"]]
+    assert len(cars) == 6 and len(on_route) == 2
+    assert all(c["off"]["recorded"] is None for c in cars)
+    assert all(c["off"]["ego rolling"] is not None and c["off"]["ego rolling"] > 0.2
+               for c in cars)
+    # The recorded orientation is the track's direction; the rolling body's is 10 deg or more
+    # out of the bend.
+    assert all(abs(c["orientation_out_deg"]) < 3.0 and c["rolling_out_deg"] > 10.0
+               for c in cars)
+    lines = bf.summary([found], {found["scenario_id"]: "collision"})
+    assert "- on the ego's route, a corner off the road in the bend, recorded: 0 of 2" in lines
+    assert lines[-1].startswith("- the planner (MuJoCo, replay) without the goal: 1 of the 1 ")
+
+
+def test_a_car_without_a_bend_is_left_out():
+    import numpy as np
+    import shapely
+
+    from hrl_mujoco.envs.commonroad.reader import RecordedObstacle
+
+    bf = script()
+    t = np.arange(0.0, 5.0, 0.1)
+    straight = RecordedObstacle(1, "car", 4.5, 1.8, False, t, 10.0 * t, 0.0 * t, 0.0 * t,
+                                10.0 + 0.0 * t)
+    road = shapely.box(-10.0, -5.0, 100.0, 5.0)
+    assert bf.car_in_bends(straight, road, (2.25, 0.9), 1.35) is None
