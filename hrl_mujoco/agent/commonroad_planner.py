@@ -27,10 +27,10 @@ import shapely
 
 from hrl_mujoco.agent.planner_forecast import (
     Motion,
+    contact_geometry,
     first_contact,
     forecast,
     forecast_times,
-    rear_struck,
 )
 from hrl_mujoco.agent.planner_goal import (
     GoalTarget,
@@ -54,7 +54,7 @@ from hrl_mujoco.eval.planner_score import (
     COMFORT_BOUNDS,
     LEAST_MIN_TTC_S,
     MAX_OVERSPEED,
-    STANDING_SPEED,
+    at_fault,
 )
 
 METHOD = "pdm-planner"
@@ -370,7 +370,7 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
         contact = first_contact(m, cut, (half[0] + CONTACT_MARGIN[0], half[1] + CONTACT_MARGIN[1]))
         p.contact_time = math.inf if contact is None else float(times[contact[0]])
         if contact is not None:
-            multiplier *= contact_multiplier(m, cut, contact, half[0])
+            multiplier *= contact_multiplier(m, cut, contact, times, half)
         if _leaves_road(sc.road, m, half):
             multiplier *= OFF_ROAD_MULTIPLIER
         mean = sum(WEIGHTS[k] * v for k, v in terms.items()) / sum(WEIGHTS.values())
@@ -378,14 +378,15 @@ def _score(env, scored: list[Proposal], traffic, times: np.ndarray,
         p.score = multiplier * mean
 
 
-def contact_multiplier(m: Motion, traffic: Traffic, contact: tuple[int, int], hx: float
-                       ) -> float:
+def contact_multiplier(m: Motion, traffic: Traffic, contact: tuple[int, int],
+                       times: np.ndarray, half: tuple[float, float]) -> float:
     """The multiplier of a forecast contact (sample, vehicle): STRUCK_MULTIPLIER where the
-    score's rule (eval/planner_score.py collision_kind) would not find the ego at fault, the
-    ego standing (at most STANDING_SPEED) or struck from behind; else AT_FAULT_MULTIPLIER."""
-    if m.speed[contact[0]] <= STANDING_SPEED or rear_struck(m, traffic, contact, hx):
-        return STRUCK_MULTIPLIER
-    return AT_FAULT_MULTIPLIER
+    score's rule (eval/planner_score.py ``at_fault``, on the forecast's poses there:
+    ``contact_geometry``) would not find the ego at fault, the ego standing or struck from
+    behind; else AT_FAULT_MULTIPLIER."""
+    if at_fault(contact_geometry(m, traffic, contact, times, half)):
+        return AT_FAULT_MULTIPLIER
+    return STRUCK_MULTIPLIER
 
 
 def _comfort(lane, m: Motion) -> float:

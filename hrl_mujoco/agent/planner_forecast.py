@@ -20,6 +20,7 @@ from hrl_mujoco.agent.planner_traffic import LaneTraffic, Traffic, leader
 from hrl_mujoco.controllers.tracking import LanePath, jerk_limited
 from hrl_mujoco.envs.commonroad.lanes import Polyline
 from hrl_mujoco.envs.commonroad.planning import MAX_SPEED
+from hrl_mujoco.eval.planner_score import CollisionGeometry
 
 HORIZON = 4.0  # s, the forecast's length (PDM-Closed's)
 FORECAST_DT = 0.2  # s, its step
@@ -133,11 +134,21 @@ def first_contact(motion: Motion, traffic: Traffic, half_extents: tuple[float, f
     return int(i), int(j)
 
 
-def rear_struck(motion: Motion, traffic: Traffic, contact: tuple[int, int], hx: float) -> bool:
-    """Whether the contact's vehicle comes from behind: its centre behind the ego's rear edge
-    in the ego's frame (nuPlan counts such a contact as not the ego's fault)."""
+def contact_geometry(motion: Motion, traffic: Traffic, contact: tuple[int, int],
+                     times: np.ndarray, half_extents: tuple[float, float]) -> CollisionGeometry:
+    """The forecast's contact (sample, vehicle) as the score's collision geometry
+    (eval/planner_score.py): both poses and speeds at that sample, the vehicle's speed from its
+    forecast positions. The ego counts as off its lane (the forecast does not test the lane's
+    polygons), so the score's rule finds any side contact the ego's fault."""
     i, j = contact
-    dx, dy = traffic.x[i, j] - motion.x[i], traffic.y[i, j] - motion.y[i]
-    along = dx * math.cos(motion.yaw[i]) + dy * math.sin(motion.yaw[i])
-    return along < -hx
+    k = max(i, 1)
+    other_speed = (math.hypot(traffic.x[k, j] - traffic.x[k - 1, j],
+                              traffic.y[k, j] - traffic.y[k - 1, j])
+                   / max(float(times[k] - times[k - 1]), 1e-9)) if len(times) > 1 else 0.0
+    hx, hy = half_extents
+    return CollisionGeometry(
+        float(motion.x[i]), float(motion.y[i]), float(motion.yaw[i]), float(motion.speed[i]),
+        2.0 * hx, 2.0 * hy, float(traffic.x[i, j]), float(traffic.y[i, j]),
+        float(traffic.yaw[i, j]), other_speed, float(traffic.length[j]),
+        float(traffic.width[j]), False, False)
 

@@ -355,8 +355,34 @@ def test_a_contact_while_the_ego_stands_is_not_its_fault():
         zero = np.zeros(n)
         return Motion(zero, zero, np.full(n, speed), zero, zero, zero, math.inf, True)
 
-    assert contact_multiplier(motion(2.0), ahead, (3, 0), 2.25) == AT_FAULT_MULTIPLIER
-    assert contact_multiplier(motion(0.0), ahead, (3, 0), 2.25) == STRUCK_MULTIPLIER
+    times, half = np.arange(n) * 0.2, (2.25, 0.9)
+    assert contact_multiplier(motion(2.0), ahead, (3, 0), times, half) == AT_FAULT_MULTIPLIER
+    assert contact_multiplier(motion(0.0), ahead, (3, 0), times, half) == STRUCK_MULTIPLIER
+
+
+def test_a_contact_from_behind_is_struck_only_inside_the_scores_rear_cone():
+    from hrl_mujoco.agent.commonroad_planner import (
+        AT_FAULT_MULTIPLIER,
+        STRUCK_MULTIPLIER,
+        contact_multiplier,
+    )
+
+    # A faster car 2.2 m to the left meets the ego's rear corner (USA_US101-1_1 with a lane
+    # change): its centre 3.8 m behind the ego's is behind the ego's rear edge, but 137 deg
+    # from the ego's heading seen from the rear axle, inside the score's 150 deg: a side
+    # contact, the ego's fault while it changes lanes. Straight behind it is a rear strike.
+    n = 6
+    times, half = np.arange(n) * 0.2, (2.25, 0.9)
+
+    def follower(across: float) -> Traffic:
+        x = (-3.8 + 16.0 * times)[:, None]
+        return Traffic(x, np.full((n, 1), across), np.zeros((n, 1)), np.ones((n, 1), bool),
+                       np.array([5.5]), np.array([1.8]))
+
+    zero = np.zeros(n)
+    ego = Motion(zero, zero, np.full(n, 8.0), 16.0 * times, zero, zero, math.inf, True)
+    assert contact_multiplier(ego, follower(2.2), (0, 0), times, half) == AT_FAULT_MULTIPLIER
+    assert contact_multiplier(ego, follower(0.0), (0, 0), times, half) == STRUCK_MULTIPLIER
 
 
 def test_where_the_centre_line_sweeps_off_a_narrow_turn_a_lateral_offset_keeps_on_the_road():
