@@ -188,10 +188,12 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--out", required=True)
     a = parser.parse_args()
-    files = sorted(str(p) for p in Path(a.folder).iterdir()
-                   if p.name.endswith((".xml", ".xml.gz")))
-    if not files:
-        parser.error(f"{a.folder}: no CommonRoad files (.xml, .xml.gz) in it")
+    from hrl_mujoco.envs.commonroad.reader import ScenarioFileError, scenario_files
+
+    try:
+        files = [str(p) for p in scenario_files(a.folder)]
+    except ScenarioFileError as exc:
+        parser.error(str(exc))
     if a.records is not None and not Path(a.records).is_file():
         parser.error(f"--records {a.records}: no such file (give a benchmark's records.csv)")
     with Pool(a.workers) as pool:
