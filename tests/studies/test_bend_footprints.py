@@ -1,5 +1,6 @@
-"""benchmarks/bend_footprints.py on a committed junction file: the recorded cars' boxes stay on
-the road through the tight right turn, a rolling car's body on the same tracks leaves it."""
+"""benchmarks/bend_footprints.py on a committed junction file: through the tight right turn the
+recorded cars' corners stay on the road (their boxes do not: the road's inner corner reaches
+into them), and a rolling car's body on the same tracks puts its corners off it."""
 
 from __future__ import annotations
 
@@ -27,6 +28,10 @@ def test_recorded_boxes_stay_on_the_road_where_a_rolling_body_on_their_tracks_le
     on_route = [c for c in cars if c["on_route"]]
     assert len(cars) == 6 and len(on_route) == 2
     assert all(c["off"]["recorded"] is None for c in cars)
+    # ... yet the road's inner corner reaches into every recorded box between its corners
+    # (CommonRoad's checker tests the whole box).
+    assert all(c["area_off"]["recorded"] is not None and c["area_off"]["recorded"] > 0.3
+               for c in cars)
     assert all(c["off"]["ego rolling"] is not None and c["off"]["ego rolling"] > 0.2
                for c in cars)
     # The recorded orientation is the track's direction; the rolling body's is 10 deg or more
@@ -34,7 +39,9 @@ def test_recorded_boxes_stay_on_the_road_where_a_rolling_body_on_their_tracks_le
     assert all(abs(c["orientation_out_deg"]) < 3.0 and c["rolling_out_deg"] > 10.0
                for c in cars)
     lines = bf.summary([found], {found["scenario_id"]: "collision"})
-    assert "- on the ego's route, a corner off the road in the bend, recorded: 0 of 2" in lines
+    route_line = ("- on the ego's route, recorded: a corner off the road in the bend 0 of 2; "
+                  "the box not within the road 2")
+    assert any(line.startswith(route_line) for line in lines)
     assert lines[-1].startswith("- the planner (MuJoCo, replay) without the goal: 1 of the 1 ")
 
 
