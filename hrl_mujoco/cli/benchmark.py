@@ -59,6 +59,7 @@ def _choices(flag: str, value: str, allowed: tuple[str, ...]) -> tuple[str, ...]
 
 
 def cmd_benchmark(a: BenchmarkArgs) -> int:
+    from hrl_mujoco.base.provenance import code_version
     from hrl_mujoco.cli.scenario_files import is_scenario_file, scenario_paths
     from hrl_mujoco.envs.commonroad.reader import ScenarioFileError, scenario_files
     from hrl_mujoco.envs.config import DYNAMICS, ScenarioConfig
@@ -69,6 +70,7 @@ def cmd_benchmark(a: BenchmarkArgs) -> int:
         BenchmarkSettings,
         check_files,
         check_folder,
+        earlier_code_version,
         run_benchmark,
     )
     from hrl_mujoco.studies.benchmark_unit import LEVELS_METHOD, PLANNER_METHOD
@@ -114,6 +116,11 @@ def cmd_benchmark(a: BenchmarkArgs) -> int:
                                  str(Path(a.checkpoint).resolve()) if a.checkpoint else None,
                                  method, a.safety_layer)
     check_folder(out, settings)
+    earlier = earlier_code_version(out)
+    if earlier is not None and earlier != code_version():
+        print(f"benchmark: --out {out} holds units made at {earlier}, and this code is "
+              f"{code_version()}: they are kept as they are and only the missing units run "
+              f"(use another --out to run every unit again)", file=sys.stderr)
     if a.strict:
         check_files(files)
     summary = run_benchmark(files, out, settings, a.runner, a.workers or os.cpu_count() or 1,

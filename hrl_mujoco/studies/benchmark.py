@@ -17,7 +17,9 @@ the file and builds its scene itself (the env reads the file it is given), keeps
 - ``summary.json``: all of it as numbers, the settings, and the provenance record (the
   command, the wall time, ``resumed`` where earlier units were found);
 - ``settings.json``: what every unit in ``DIR`` was run with; a later run into ``DIR`` with
-  other settings is refused (models, traffic modes and files may differ).
+  other settings is refused (models, traffic modes and files may differ). It also records the
+  code version of the first run into ``DIR``: a later run keeps the units already there, and
+  where the code has changed since, the CLI says that they are stale.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from typing import Any
 
 from hrl_mujoco.base.errors import UserError
 from hrl_mujoco.base.files import json_safe, read_json, write_json, write_text
-from hrl_mujoco.base.provenance import provenance
+from hrl_mujoco.base.provenance import code_version, provenance
 from hrl_mujoco.eval.benchmark_report import (
     DEVIATION_M,
     SCORE_GAP,
@@ -123,11 +125,24 @@ def check_folder(out: Path, settings: BenchmarkSettings) -> None:
     kept = out / "settings.json"
     if kept.exists():
         earlier = read_json(kept, "benchmark settings", "remove it or use another --out")
+        earlier.pop("code_version", None)  # recorded, not required to match (below)
         now = json.loads(json.dumps(settings.kept()))
         if earlier != now:
             moved = [k for k in now if earlier.get(k) != now[k]]
             raise UserError(f"--out {out} holds a benchmark run with other {', '.join(moved)} "
                             f"(settings.json): use another --out")
+
+
+def earlier_code_version(out: Path) -> str | None:
+    """The code version (provenance's ``code_version``) that made the units already kept in
+    ``out``, from its settings.json; None where there are none or it was not recorded. A run
+    into ``out`` keeps those units as they are: where the code has changed since, they are
+    stale (the CLI says so)."""
+    kept = out / "settings.json"
+    if not kept.exists() or not any((out / "units").glob("*/*.json")):
+        return None
+    return read_json(kept, "benchmark settings", "remove it or use another --out").get(
+        "code_version")
 
 
 def csv_text(records: list[dict[str, Any]]) -> str:
@@ -176,7 +191,9 @@ def run_benchmark(files: list[str], out: str | Path, settings: BenchmarkSettings
     (``resumed``: the run continued)."""
     out = Path(out)
     check_folder(out, settings)
-    write_json(out / "settings.json", settings.kept())
+    earlier = earlier_code_version(out)
+    write_json(out / "settings.json", {**settings.kept(),
+                                       "code_version": earlier or code_version()})
     units = plan_units(files, out, settings)
     resumed = any(u.done.exists() for u in units)
     records = run_units(units, run_unit, runner, workers, address, progress,

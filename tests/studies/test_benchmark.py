@@ -121,3 +121,35 @@ def test_kept_units_follow_the_file_content_not_its_folder(first, tmp_path):
     records = [json.loads(line) for line in (copy / "records.jsonl").read_text().splitlines()]
     assert {Path(r["file"]).parent for r in records} == {moved}
     assert again["by_model"] == summary["by_model"]
+
+
+def test_the_first_runs_code_version_is_kept_and_a_changed_one_is_named(first, tmp_path):
+    from hrl_mujoco.base.provenance import code_version
+    from hrl_mujoco.studies.benchmark import earlier_code_version
+
+    files, out, _ = first
+    assert earlier_code_version(out) == code_version()
+    copy = tmp_path / "out"
+    shutil.copytree(out, copy)
+    kept = json.loads((copy / "settings.json").read_text())
+    (copy / "settings.json").write_text(json.dumps({**kept, "code_version": "git 0123abcd"}))
+    # another code version is no other setting: the run goes on, keeping the units and the
+    # version that made them
+    run_benchmark(files, copy, _settings(), workers=1, progress=False)
+    assert earlier_code_version(copy) == "git 0123abcd"
+    assert earlier_code_version(tmp_path / "absent") is None
+
+
+def test_the_cli_says_when_the_kept_units_were_made_by_other_code(first, tmp_path, capsys):
+    from hrl_mujoco.cli.main import main
+
+    files, out, _ = first
+    copy = tmp_path / "out"
+    shutil.copytree(out, copy)
+    kept = json.loads((copy / "settings.json").read_text())
+    (copy / "settings.json").write_text(json.dumps({**kept, "code_version": "git 0123abcd"}))
+    good = [f for f in files if not f.endswith("broken.xml")]
+    assert main(["benchmark", "--scenario", ",".join(good), "--dynamics", ",".join(MODELS),
+                 "--traffic", "replay", "--method", "commonroad-rule", "--workers", "1",
+                 "--out", str(copy), "--quiet"]) == 0
+    assert "holds units made at git 0123abcd" in capsys.readouterr().err
