@@ -6,8 +6,9 @@ take (planner_action's set: each lane the planner allows at the three speed leve
 against the other vehicles and scored as the planner does, commonroad_planner.py). The agent's
 actions are ranked by its networks (``ranked``: the greedy action first); the first whose
 proposal the forecast finds safe is driven. Safe: the forecast neither drives into a vehicle
-nor leaves the road (its score's multiplier is above 0; a contact from behind keeps the
-planner's reduced multiplier and counts as safe). An action whose lane the planner does not
+nor leaves the road (its score's multiplier is above 0; a contact the score's rule would not
+count as the ego's fault, struck from behind or standing, keeps the planner's reduced
+multiplier and counts as safe). An action whose lane the planner does not
 propose is not checked and is passed over; where no action is safe, the greedy one is driven.
 
 This is the layer of safe reinforcement learning for lane changes, which verifies an agent's
