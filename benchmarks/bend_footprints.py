@@ -8,8 +8,10 @@
 For every recorded car (CommonRoad's obstacle type ``car``) of every file of the folder, the
 samples of its track where it moves faster than MIN_SPEED through a bend tighter than
 BEND_CURVATURE (the track's heading turn over +- b along it, over 2 b: the planner's forecast
-measures a bend so) are its bend. Four footprints are placed on that track and tested against
-the file's drivable area as the env tests the ego (every corner inside the lanelets' union):
+measures a bend so; where the car stands its last direction is kept) are its bend. Four
+footprints are placed on that track and tested against the file's drivable area, the env's
+(the lanelets' union, each polygon grown by 5 cm: reader.py ``drivable_area``), as the env
+tests the ego (every corner inside it) and as whole boxes:
 
 - ``recorded``: the car's own box along its recorded orientation (the file as it stands);
 - ``ego along motion``: the ego's box (the default vehicle) along the track's direction;
@@ -19,7 +21,8 @@ the file's drivable area as the env tests the ego (every corner inside the lanel
 - ``ego rear axle``: the ego's rear axle on the track, its body along the track's direction.
 
 A car counts for a footprint when a corner of it leaves the road somewhere in the car's bend.
-It also gives the recorded orientation against the track's direction (median over the bend,
+Counts are per file: some files of one recording hold the same cars (CHN_Sha-1_1 and -13_x,
+for one). It also gives the recorded orientation against the track's direction (median over the bend,
 degrees, + where the body points out of the bend), and, with ``--records`` (a benchmark's
 records.csv), the planner's ending on the file with replay traffic on MuJoCo. With
 ``--dc-python`` (the drivability checker's venv, benchmarks/offroad_crosscheck.py) the cars
@@ -38,6 +41,7 @@ import numpy as np
 
 BEND_CURVATURE = 0.12  # 1/m, radius 8.3 m: the junction turns, not the roads' bends
 MIN_SPEED = 2.0  # m/s: a standing car's heading from its positions is noise
+STANDING_STEP = 0.01  # m per sample: a car moving less stands (its direction is kept)
 ROUTE_NEAR = 1.5  # m: a track's bend this near the route's tight bend takes that bend
 FOOTPRINTS = ("recorded", "ego along motion", "ego rolling", "ego rear axle")
 AREA_TOLERANCE = 0.01  # m^2: less of a box outside the road is the polygons' rounding
@@ -80,6 +84,21 @@ def _area_off(road, x, y, yaw, half: tuple[float, float], where: np.ndarray) -> 
     return worst
 
 
+def _moving_direction(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The track's direction [rad] at each sample from its positions (numpy's gradient); where
+    the car stands (it moves less than STANDING_STEP between samples) the last direction it
+    moved in, else (standing from the start) the first: a standing car's position gradient is
+    0, whose angle would make a stop look like a bend."""
+    dx, dy = np.gradient(x), np.gradient(y)
+    moving = np.hypot(dx, dy) > STANDING_STEP
+    direction = np.arctan2(dy, dx)
+    if not moving.any():
+        return np.zeros_like(x)
+    last = np.maximum.accumulate(np.where(moving, np.arange(len(x)), -1))
+    last[last < 0] = np.flatnonzero(moving)[0]
+    return direction[last]
+
+
 def car_in_bends(o, road, ego_half: tuple[float, float], b: float) -> dict | None:
     """One recorded car's bend and its footprints' largest distance off the road (None: on
     it); None where the car has no bend."""
@@ -90,7 +109,7 @@ def car_in_bends(o, road, ego_half: tuple[float, float], b: float) -> dict | Non
     s = np.concatenate([[0.0], np.cumsum(step)])
     dt = np.diff(np.asarray(o.times, float))
     speed = np.concatenate([[0.0], step / np.maximum(dt, 1e-9)])
-    direction = np.unwrap(np.arctan2(np.gradient(y), np.gradient(x)))
+    direction = np.unwrap(_moving_direction(x, y))
     kappa = (np.interp(s + b, s, direction) - np.interp(s - b, s, direction)) / (2.0 * b)
     bend = (np.abs(kappa) > BEND_CURVATURE) & (speed > MIN_SPEED)
     if bend.sum() < 3:

@@ -46,6 +46,8 @@ def test_recorded_boxes_stay_on_the_road_where_a_rolling_body_on_their_tracks_le
 
 
 def test_a_car_without_a_bend_is_left_out():
+    import math
+
     import numpy as np
     import shapely
 
@@ -57,3 +59,10 @@ def test_a_car_without_a_bend_is_left_out():
                                 10.0 + 0.0 * t)
     road = shapely.box(-10.0, -5.0, 100.0, 5.0)
     assert bf.car_in_bends(straight, road, (2.25, 0.9), 1.35) is None
+    # A car that brakes to a stop heading north-east: standing, its positions' gradient is 0,
+    # and its direction stays the one it moved in (no bend at the stop).
+    along = np.where(t < 1.25, 10.0 * t - 4.0 * t * t, 6.25)  # braking at 8 m/s^2
+    stopping = RecordedObstacle(2, "car", 4.5, 1.8, False, t, along * 0.6, along * 0.8,
+                                np.full_like(t, math.atan2(0.8, 0.6)), np.gradient(along, t))
+    assert bf.car_in_bends(stopping, shapely.box(-10.0, -10.0, 100.0, 100.0), (2.25, 0.9),
+                           1.35) is None
