@@ -8,7 +8,12 @@ subprocesses, long trainings, wheels, Ray) are left out by ``python -m pytest -m
 the full run (the README's test command, .ci/run) runs everything.
 """
 
+import importlib.util
+from pathlib import Path
+
 import pytest
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
 @pytest.fixture(scope="module")
@@ -20,3 +25,16 @@ def backend():
         return select_backend()
     except RenderError as exc:
         pytest.skip(f"no OpenGL backend on this machine: {exc}")
+
+
+@pytest.fixture(scope="session")
+def benchmark_script():
+    """A loader of a script of benchmarks/ by its name (scripts, not a package)."""
+
+    def load(name: str):
+        spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return module
+
+    return load

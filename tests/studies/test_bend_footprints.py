@@ -4,7 +4,6 @@ into them), and a rolling car's body on the same tracks puts its corners off it.
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -12,16 +11,9 @@ ROOT = Path(__file__).resolve().parents[2]
 FILE = ROOT / "results/commonroad/benchmark/set/real/CHN_Sha-1_1_T-1.xml.gz"
 
 
-def script():
-    spec = importlib.util.spec_from_file_location(
-        "bend_footprints", ROOT / "benchmarks" / "bend_footprints.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_recorded_boxes_stay_on_the_road_where_a_rolling_body_on_their_tracks_leaves_it():
-    bf = script()
+def test_recorded_boxes_stay_on_the_road_where_a_rolling_body_on_their_tracks_leaves_it(
+        benchmark_script):
+    bf = benchmark_script("bend_footprints")
     found = bf.file_bends(str(FILE))
     assert found["route_bend"]
     cars = found["cars"]
@@ -45,7 +37,7 @@ def test_recorded_boxes_stay_on_the_road_where_a_rolling_body_on_their_tracks_le
     assert lines[-1].startswith("- the planner (MuJoCo, replay) without the goal: 1 of the 1 ")
 
 
-def test_a_car_without_a_bend_is_left_out():
+def test_a_car_without_a_bend_is_left_out(benchmark_script):
     import math
 
     import numpy as np
@@ -53,7 +45,7 @@ def test_a_car_without_a_bend_is_left_out():
 
     from hrl_mujoco.envs.commonroad.reader import RecordedObstacle
 
-    bf = script()
+    bf = benchmark_script("bend_footprints")
     t = np.arange(0.0, 5.0, 0.1)
     straight = RecordedObstacle(1, "car", 4.5, 1.8, False, t, 10.0 * t, 0.0 * t, 0.0 * t,
                                 10.0 + 0.0 * t)

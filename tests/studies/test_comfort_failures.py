@@ -3,7 +3,6 @@ the start transient that broke nuPlan's comfort bounds."""
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -11,16 +10,9 @@ ROOT = Path(__file__).resolve().parents[2]
 FILE = ROOT / "results/commonroad/benchmark/set/real/DEU_A99-1_1_T-1.xml.gz"
 
 
-def script():
-    spec = importlib.util.spec_from_file_location(
-        "comfort_failures", ROOT / "benchmarks" / "comfort_failures.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_the_unscheduled_heading_loop_breaks_the_bounds_at_the_start_and_the_schedule_does_not():
-    cf = script()
+def test_the_unscheduled_heading_loop_breaks_the_bounds_at_the_start_and_the_schedule_does_not(
+        benchmark_script):
+    cf = benchmark_script("comfort_failures")
     unscheduled = cf.drive((str(FILE), "mujoco", "replay", 0.0))
     scheduled = cf.drive((str(FILE), "mujoco", "replay", None))  # the planner's own, 4.5 m/s
     assert unscheduled["termination"] == scheduled["termination"] == "goal"
