@@ -139,10 +139,15 @@ def earlier_code_version(out: Path) -> str | None:
     into ``out`` keeps those units as they are: where the code has changed since, they are
     stale (the CLI says so)."""
     kept = out / "settings.json"
-    if not kept.exists() or not any((out / "units").glob("*/*.json")):
+    if not kept.exists() or not units_kept(out):
         return None
     return read_json(kept, "benchmark settings", "remove it or use another --out").get(
         "code_version")
+
+
+def units_kept(out: Path) -> bool:
+    """Whether ``out`` holds units of an earlier run."""
+    return any((out / "units").glob("*/*.json"))
 
 
 def csv_text(records: list[dict[str, Any]]) -> str:
@@ -191,9 +196,11 @@ def run_benchmark(files: list[str], out: str | Path, settings: BenchmarkSettings
     (``resumed``: the run continued)."""
     out = Path(out)
     check_folder(out, settings)
-    earlier = earlier_code_version(out)
+    # The version that made the units: this code's for a new folder; for kept units the one
+    # recorded with them, or none where an earlier run recorded none.
+    made_by = earlier_code_version(out) if units_kept(out) else code_version()
     write_json(out / "settings.json", {**settings.kept(),
-                                       "code_version": earlier or code_version()})
+                                       **({"code_version": made_by} if made_by else {})})
     units = plan_units(files, out, settings)
     resumed = any(u.done.exists() for u in units)
     records = run_units(units, run_unit, runner, workers, address, progress,

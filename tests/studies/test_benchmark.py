@@ -138,6 +138,11 @@ def test_the_first_runs_code_version_is_kept_and_a_changed_one_is_named(first, t
     run_benchmark(files, copy, _settings(), workers=1, progress=False)
     assert earlier_code_version(copy) == "git 0123abcd"
     assert earlier_code_version(tmp_path / "absent") is None
+    # units kept from a run that recorded no version are not claimed for this code
+    unrecorded = {k: v for k, v in kept.items() if k != "code_version"}
+    (copy / "settings.json").write_text(json.dumps(unrecorded))
+    run_benchmark(files, copy, _settings(), workers=1, progress=False)
+    assert earlier_code_version(copy) is None
 
 
 def test_the_cli_says_when_the_kept_units_were_made_by_other_code(first, tmp_path, capsys):
