@@ -39,7 +39,8 @@ from pathlib import Path
 
 import numpy as np
 
-BEND_CURVATURE = 0.12  # 1/m, radius 8.3 m: the junction turns, not the roads' bends
+from hrl_mujoco.agent.bend_lattice import BEND_CURVATURE  # 1/m: the junction turns
+
 MIN_SPEED = 2.0  # m/s: a standing car's heading from its positions is noise
 STANDING_STEP = 0.01  # m per sample: a car moving less stands (its direction is kept)
 ROUTE_NEAR = 1.5  # m: a track's bend this near the route's tight bend takes that bend
