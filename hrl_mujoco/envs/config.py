@@ -286,6 +286,10 @@ class TaskConfig:
     #     values. Our bound: at 0.5, T 0.75-2.25 s, s0 0.5-1.5 m, a 0.5-1.5, b 1-3 m/s^2
     traffic: str = setting("replay", "", choices=("replay", "reactive"))  # CommonRoad files
     #     only: the recorded vehicles replay their trajectories, or react to the ego
+    scenario_rewards: str = setting("terms", "", choices=("terms", "score"))  # CommonRoad
+    #     training only: the reward weights (hrl_mujoco/envs/commonroad/task.py REWARD_SETS):
+    #     'terms' (a goal bonus, every collision penalised) or 'score' (the planning score's
+    #     points at the episode's end, only at-fault collisions penalised)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -21,10 +21,12 @@ from hrl_mujoco.envs.commonroad.observation import OBS_SIZE
 from hrl_mujoco.envs.commonroad.task import (
     OBS_SCALE,
     PLANNER_TERMS,
+    REWARD_SETS,
     ScenarioRewards,
     ScenarioTaskEnv,
     step_rewards,
 )
+from hrl_mujoco.envs.config import ScenarioConfig
 
 SET = Path(__file__).resolve().parents[2] / "mjcf_scenes" / "commonroad"
 TUTORIAL = SET / "ZAM_Tutorial-1_1_T-1.xml"
@@ -58,8 +60,8 @@ def run(tmp_path_factory):
 def test_reward_terms_known_answers():
     w = ScenarioRewards()
     option, planner = step_rewards(w, "goal", 10.0, 1.0, 0.0, 2.0, 100.0)
-    assert option == {"progress": 50.0, "route": 50.0, "goal": 1000.0, "collision": 0.0,
-                      "off_road": 0.0, "loss_of_control": 0.0}
+    assert option == {"progress": 50.0, "route": 50.0, "goal": 1000.0, "score": 0.0,
+                      "collision": 0.0, "off_road": 0.0, "loss_of_control": 0.0}
     assert planner == {"time": -2.0, "comfort": -2.0, "collision": 0.0, "off_road": 0.0,
                        "loss_of_control": 0.0}
     option, planner = step_rewards(w, "physics", -1.0, math.inf, math.inf, 0.5, 1e6)
@@ -69,6 +71,39 @@ def test_reward_terms_known_answers():
     option, planner = step_rewards(w, "collision", 0.0, 0.0, 1.0, 1.0, 0.0)
     assert option["route"] == -50.0 and option["collision"] == planner["collision"] == -200.0
     assert tuple(planner) == PLANNER_TERMS
+
+
+def test_score_rewards_pay_the_score_and_penalise_only_at_fault_collisions():
+    w = REWARD_SETS["score"]
+    option, _ = step_rewards(w, "goal", 10.0, 0.0, 0.0, 1.0, 0.0, score=92.5, at_fault=None)
+    assert option["goal"] == 0.0 and option["score"] == 925.0
+    # Struck from behind by a replayed car: the score's partial progress, no penalty.
+    option, planner = step_rewards(w, "collision", 0.0, 0.0, 0.0, 1.0, 0.0, score=40.0,
+                                   at_fault=False)
+    assert option["score"] == 400.0 and option["collision"] == planner["collision"] == 0.0
+    option, planner = step_rewards(w, "collision", 0.0, 0.0, 0.0, 1.0, 0.0, score=0.0,
+                                   at_fault=True)
+    assert option["collision"] == planner["collision"] == -200.0
+    # The default set penalises every collision and pays no score.
+    option, _ = step_rewards(REWARD_SETS["terms"], "collision", 0.0, 0.0, 0.0, 1.0, 0.0,
+                             score=40.0, at_fault=False)
+    assert option["collision"] == -200.0 and option["score"] == 0.0
+
+
+def test_score_rewards_end_the_episode_with_its_score():
+    """A timeout on the tutorial file: the last step's score term is 10 times the record's."""
+    config = ScenarioConfig.from_overrides(dynamics="kinematic", scenario_rewards="score")
+    env = ScenarioTaskEnv(scenario=str(TUTORIAL), config=config)
+    env.reset(seed=0)
+    done, info = False, {}
+    while not done:
+        _, _, terminated, truncated, info = env.step((0, 2))  # keep the lane, slower
+        done = terminated or truncated
+        if not done:
+            assert info["reward_terms"]["option"]["score"] == 0.0
+    assert info["reward_terms"]["option"]["score"] == pytest.approx(
+        10.0 * env._score_record()["score"])
+    assert info["reward_terms"]["option"]["goal"] == 0.0
 
 
 def test_agents_take_the_option_count():

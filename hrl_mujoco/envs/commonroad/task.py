@@ -13,14 +13,24 @@ option terms
     ``route``      per lane change fewer still needed to reach the goal's lanelets (negative
                    for one more; 0 where the goal has no position)
     ``goal``       on reaching the goal region
+    ``score``      per point of the episode's closed-loop score (eval/planner_score.py, 0-100)
+                   at its end, whatever the end (a timeout too)
     ``collision``, ``off_road``, ``loss_of_control`` on that end (a MuJoCo fault, ``physics``,
-                   counts as a loss of control)
+                   counts as a loss of control); with ``at_fault_only`` a collision counts
+                   only where the score finds the ego at fault
 planner terms
     ``time``       per s of simulated time
     ``comfort``    per (m/s^3)^2 s: the integral of the squared longitudinal jerk over the step
                    (jerk from the speed at the control rate), at most ``comfort_bound`` in size
                    per step (a MuJoCo fault's jerk would otherwise outweigh every other term)
     ``collision``, ``off_road``, ``loss_of_control`` as above
+
+Two sets of weights (``REWARD_SETS``, the config's ``task.scenario_rewards``): ``terms``, the
+lane-change task's kind (a goal bonus, every collision penalised), and ``score``, the planning
+score's own: no goal bonus but 10 per point of the episode's score at its end (a goal reached
+with a clean drive scores 100 points, the goal bonus's 1000), and a collision penalised only
+where the score finds the ego at fault (a replayed car that drives into the ego from behind
+ends the episode with the score's partial progress, as the score counts it).
 """
 
 from __future__ import annotations
@@ -33,7 +43,8 @@ import numpy as np
 
 from hrl_mujoco.envs.commonroad.env import OBS_SIZE, CommonRoadEnv
 
-OPTION_TERMS = ("progress", "route", "goal", "collision", "off_road", "loss_of_control")
+OPTION_TERMS = ("progress", "route", "goal", "score", "collision", "off_road",
+                "loss_of_control")
 PLANNER_TERMS = ("time", "comfort", "collision", "off_road", "loss_of_control")
 
 # Scale of each observation value for the networks' input (the observation divided by it):
@@ -53,24 +64,35 @@ class ScenarioRewards:
     progress: float = 5.0  # per m along the lane (the lane-change task's progress weight)
     route: float = 50.0  # per lane change fewer to the goal
     goal: float = 1000.0  # on reaching the goal (the lane-change task's success)
+    score: float = 0.0  # per point (0-100) of the episode's closed-loop score, at its end
     collision: float = -200.0  # on a collision, at each level
     off_road: float = -200.0  # on leaving the road, at each level
     loss_of_control: float = -200.0  # on a loss of control or a physics fault, at each level
     time: float = -1.0  # per s of simulated time
     comfort: float = -0.02  # per (m/s^3)^2 s of squared longitudinal jerk
     comfort_bound: float = 100.0  # the comfort term's largest size in one step
+    at_fault_only: bool = False  # a collision penalised only where the score finds the ego at fault
+
+
+# The config's ``task.scenario_rewards`` names one (module docstring).
+REWARD_SETS = {"terms": ScenarioRewards(),
+               "score": ScenarioRewards(goal=0.0, score=10.0, at_fault_only=True)}
 
 
 def step_rewards(w: ScenarioRewards, termination: str | None, progress: float,
                  changes_before: float, changes_after: float, duration: float,
-                 jerk_sq_integral: float) -> tuple[dict[str, float], dict[str, float]]:
-    """The option and planner terms of one step."""
-    ended = {"collision": termination == "collision", "off_road": termination == "off_road",
+                 jerk_sq_integral: float, score: float | None = None,
+                 at_fault: bool | None = None) -> tuple[dict[str, float], dict[str, float]]:
+    """The option and planner terms of one step; ``score`` (0-100) and ``at_fault`` (the
+    collision's, by the score's rule) where the step ends the episode."""
+    collided = termination == "collision" and (not w.at_fault_only or bool(at_fault))
+    ended = {"collision": collided, "off_road": termination == "off_road",
              "loss_of_control": termination in ("loss_of_control", "physics")}
     fewer = (changes_before - changes_after
              if math.isfinite(changes_before) and math.isfinite(changes_after) else 0.0)
     option = {"progress": w.progress * progress, "route": w.route * fewer,
               "goal": w.goal * (termination == "goal"),
+              "score": w.score * (score or 0.0),
               **{k: getattr(w, k) * v for k, v in ended.items()}}
     comfort = w.comfort * jerk_sq_integral
     planner = {"time": w.time * duration,
@@ -88,7 +110,7 @@ class ScenarioTaskEnv(CommonRoadEnv):
 
     def __init__(self, *args: Any, rewards: ScenarioRewards | None = None, **kwargs: Any):
         super().__init__(*args, **kwargs)
-        self.rewards = rewards or ScenarioRewards()
+        self.rewards = rewards or REWARD_SETS[self.config.task.scenario_rewards]
         self.obs_size = OBS_SIZE
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -108,10 +130,14 @@ class ScenarioTaskEnv(CommonRoadEnv):
         ego = self.physics.ego()
         s_after, _ = lane.project(ego.x, ego.y)
         duration = self.physics.time - t_before
+        score = at_fault = None
+        if (terminated or truncated) and (self.rewards.score or self.rewards.at_fault_only):
+            figures = self._score_record()  # the episode's score (records.py)
+            score, at_fault = figures["score"], figures["at_fault"]
         option, planner = step_rewards(
             self.rewards, self.termination, s_after - s_before, changes_before,
             net.lane_changes_to_goal(self.lanelet), duration,
-            (self.jerk_sq - jerk_before) * self.config.control.control_period)
+            (self.jerk_sq - jerk_before) * self.config.control.control_period, score, at_fault)
         info = self._task_info(info, option, planner, duration)
         return obs, info["reward_option"] + info["reward_planner"], terminated, truncated, info
 
