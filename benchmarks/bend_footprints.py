@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hrl_mujoco.agent.bend_lattice import BEND_CURVATURE  # 1/m: the junction turns
+from hrl_mujoco.agent.bend_lattice import BEND_CURVATURE, centre_curvature
 
 MIN_SPEED = 2.0  # m/s: a standing car's heading from its positions is noise
 STANDING_STEP = 0.01  # m per sample: a car moving less stands (its direction is kept)
@@ -100,9 +100,11 @@ def _moving_direction(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return direction[last]
 
 
-def car_in_bends(o, road, ego_half: tuple[float, float], b: float) -> dict | None:
-    """One recorded car's bend and its footprints' largest distance off the road (None: on
-    it); None where the car has no bend."""
+def track_bend(o, b: float) -> dict | None:
+    """A recorded track's positions ``x``, ``y``, its ``speed``, ``direction`` (unwrapped)
+    and curvature ``kappa`` (its direction's turn over +- ``b`` along it, over 2 b) per
+    sample, and its ``bend`` (the samples tighter than BEND_CURVATURE, faster than
+    MIN_SPEED); None where it has no bend (fewer than 3 such samples)."""
     x, y = np.asarray(o.x, float), np.asarray(o.y, float)
     if len(x) < 3:
         return None
@@ -115,6 +117,17 @@ def car_in_bends(o, road, ego_half: tuple[float, float], b: float) -> dict | Non
     bend = (np.abs(kappa) > BEND_CURVATURE) & (speed > MIN_SPEED)
     if bend.sum() < 3:
         return None
+    return {"x": x, "y": y, "speed": speed, "direction": direction, "kappa": kappa,
+            "bend": bend}
+
+
+def car_in_bends(o, road, ego_half: tuple[float, float], b: float) -> dict | None:
+    """One recorded car's bend and its footprints' largest distance off the road (None: on
+    it); None where the car has no bend."""
+    t = track_bend(o, b)
+    if t is None:
+        return None
+    x, y, direction, kappa, bend = t["x"], t["y"], t["direction"], t["kappa"], t["bend"]
     yaw = np.asarray(o.yaw, float)
     rolling = direction - np.arctan(b * kappa)
     rear_x, rear_y = x + b * np.cos(direction), y + b * np.sin(direction)
@@ -142,8 +155,7 @@ def route_bend(lane, b: float) -> np.ndarray:
     """The points (N x 2) of the ego's lane (its route's centre line) in bends tighter than
     BEND_CURVATURE, the curvature measured as for the tracks."""
     s = np.arange(0.0, lane.length, 0.5)
-    kappa = np.angle(np.exp(1j * (lane.headings(s + b) - lane.headings(s - b)))) / (2.0 * b)
-    tight = np.abs(kappa) > BEND_CURVATURE
+    tight = np.abs(centre_curvature(lane, s, b)) > BEND_CURVATURE
     return np.stack([np.interp(s[tight], lane.s, lane.points[:, 0]),
                      np.interp(s[tight], lane.s, lane.points[:, 1])], axis=1)
 

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import importlib.util
 from multiprocessing import Pool
 from pathlib import Path
@@ -47,6 +48,7 @@ LIMIT_SHARE, LIMIT_KAPPA_STEP = 1.0, 0.25
 COMFORT_LATERAL = 4.89  # m/s^2, nuPlan's comfort bound on lateral acceleration (docs/scoring.md)
 
 
+@functools.cache
 def _footprints():
     """benchmarks/bend_footprints.py (a script beside this one): its track measures."""
     spec = importlib.util.spec_from_file_location(
@@ -63,18 +65,11 @@ def offset_passes(lane, road, car, lo: float, hi: float, offset: float) -> bool:
         BEND_LEAD,
         BEND_TAIL,
         LATTICE_STEP,
-        centre_curvature,
-        corners_inside,
+        body_leaves_road,
     )
 
     s = np.arange(max(lo - BEND_LEAD, 0.0), min(hi + BEND_TAIL, lane.length), LATTICE_STEP)
-    kappa = centre_curvature(lane, s, car.b)
-    heading = lane.headings(s)
-    yaw = heading - np.arctan(car.b * kappa / np.maximum(1.0 - offset * kappa, 0.1))
-    x = np.interp(s, lane.s, lane.points[:, 0]) - offset * np.sin(heading)
-    y = np.interp(s, lane.s, lane.points[:, 1]) + offset * np.cos(heading)
-    return bool(corners_inside(road, x - car.b * np.cos(yaw), y - car.b * np.sin(yaw), yaw,
-                               car).all())
+    return not body_leaves_road(lane, road, s, car, offset)
 
 
 def bend_speed(line_points: np.ndarray) -> float:
@@ -100,17 +95,13 @@ def recorded_in_bend(sc, bend_xy: np.ndarray, b: float) -> list[tuple[float, flo
     bf = _footprints()
     out = []
     for o in sc.obstacles:
-        if o.static or o.kind != "car" or len(o.x) < 3:
+        if o.static or o.kind != "car":
             continue
-        x, y = np.asarray(o.x, float), np.asarray(o.y, float)
-        step = np.hypot(np.diff(x), np.diff(y))
-        s = np.concatenate([[0.0], np.cumsum(step)])
-        dt = np.diff(np.asarray(o.times, float))
-        speed = np.concatenate([[0.0], step / np.maximum(dt, 1e-9)])
-        direction = np.unwrap(bf._moving_direction(x, y))
-        kappa = (np.interp(s + b, s, direction) - np.interp(s - b, s, direction)) / (2.0 * b)
-        bend = (np.abs(kappa) > bf.BEND_CURVATURE) & (speed > bf.MIN_SPEED)
-        if bend.sum() < 3 or not bf._near(np.stack([x[bend], y[bend]], axis=1), bend_xy):
+        t = bf.track_bend(o, b)
+        if t is None:
+            continue
+        bend, speed, kappa = t["bend"], t["speed"], t["kappa"]
+        if not bf._near(np.stack([t["x"][bend], t["y"][bend]], axis=1), bend_xy):
             continue
         out.append((float(np.median(speed[bend])),
                     float(np.median(speed[bend] ** 2 * np.abs(kappa[bend])))))
@@ -249,10 +240,11 @@ def main() -> int:
     with Pool(a.workers) as pool:
         found = pool.map(file_bends, files)
     ended = endings(a.records)
+    lines = summary(found, ended)
     out = [(f"# The route's tight bends: the planner's paths, a rigid car's own line and the "
            f"files' drivers ({Path(a.folder).name})\n"),
            "From `benchmarks/bend_lines.py` (its docstring says how).\n",
-           *summary(found, ended), "",
+           *lines, "",
            ("| file | planner (MuJoCo, replay) | bend [m along the route] | centre line's "
            "curvature [1/m] | planner's offsets on the road [m] | a line's margin [m] "
            "| its tightest curvature [1/m] | a line at the car's limit "
@@ -276,7 +268,7 @@ def main() -> int:
                        f"| {_median([c[0] for c in b['recorded']])} "
                        f"| {_median([c[1] for c in b['recorded']])} |")
     Path(a.out).write_text("\n".join(out) + "\n")
-    print("\n".join(out[2:2 + len(summary(found, ended))]))
+    print("\n".join(lines))
     return 0
 
 

@@ -73,12 +73,18 @@ def corners_inside(road, x, y, heading, car: Vehicle) -> np.ndarray:
     return inside
 
 
-def centre_leaves_road(lane: Polyline, road, s: np.ndarray, car: Vehicle) -> bool:
-    """Whether the rolling body on the centre line puts a corner off ``road`` at ``s``."""
+def body_leaves_road(lane: Polyline, road, s: np.ndarray, car: Vehicle, offset: float = 0.0
+                     ) -> bool:
+    """Whether the rolling body, its centre on the centre line (or ``offset`` m to its left),
+    puts a corner off ``road`` at ``s``: turned out of the bend by atan(b kappa), kappa the
+    centre line's taken to the offset (the planner forecast's footprint)."""
     kappa = centre_curvature(lane, s, car.b)
-    heading = lane.headings(s) - np.arctan(car.b * kappa)
-    x = np.interp(s, lane.s, lane.points[:, 0]) - car.b * np.cos(heading)
-    y = np.interp(s, lane.s, lane.points[:, 1]) - car.b * np.sin(heading)
+    lane_heading = lane.headings(s)
+    heading = lane_heading - np.arctan(car.b * kappa / np.maximum(1.0 - offset * kappa, 0.1))
+    x = (np.interp(s, lane.s, lane.points[:, 0]) - offset * np.sin(lane_heading)
+         - car.b * np.cos(heading))
+    y = (np.interp(s, lane.s, lane.points[:, 1]) + offset * np.cos(lane_heading)
+         - car.b * np.sin(heading))
     return not bool(corners_inside(road, x, y, heading, car).all())
 
 
@@ -98,7 +104,7 @@ def tight_bends(lane: Polyline, road, car: Vehicle, s_from: float, s_to: float
     out = []
     for g in groups:
         lo, hi = float(s[g[0]]), float(s[g[-1]])
-        if centre_leaves_road(lane, road, np.arange(lo, hi + 1e-9, LATTICE_STEP), car):
+        if body_leaves_road(lane, road, np.arange(lo, hi + 1e-9, LATTICE_STEP), car):
             out.append((lo, hi))
     return out
 

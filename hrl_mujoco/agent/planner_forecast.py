@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hrl_mujoco.agent.bend_lattice import centre_curvature
 from hrl_mujoco.agent.planner_speed import IDM_ACCEL, IDM_DECEL, follow_accel
 from hrl_mujoco.agent.planner_traffic import LaneTraffic, Traffic, leader
 from hrl_mujoco.controllers.tracking import LanePath, jerk_limited
@@ -97,10 +98,9 @@ def forecast(lane: Polyline, cars: LaneTraffic, times: np.ndarray, s0: float, d0
     slope = np.concatenate([slope, slope[-1:]]) if n > 1 else np.zeros(n)
     yaw = heading + np.arctan(slope)
     if rear_axle > 0.0:
-        # The centre line's curvature over the footprint's centre +- rear_axle (a map's
-        # vertex curvature spikes at kinks), then the path's at the offset d from it.
-        turn = lane.headings(s + rear_axle) - lane.headings(s - rear_axle)
-        kappa = np.angle(np.exp(1j * turn)) / (2.0 * rear_axle)
+        # The centre line's curvature over the footprint's centre +- rear_axle, then the
+        # path's at the offset d from it.
+        kappa = centre_curvature(lane, s, rear_axle)
         yaw -= np.arctan(rear_axle * kappa / np.maximum(1.0 - d * kappa, 0.1))
     stops = gap is None or gap + (lead_speed ** 2 - v[-1] ** 2) / (2.0 * IDM_DECEL) > 0.0
     return Motion(s, d, v, pos[:, 0], pos[:, 1], yaw, min_ttc, stops)
