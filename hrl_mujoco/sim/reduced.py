@@ -271,13 +271,18 @@ class ReducedPhysics:
                 self._road_mu(mu)
         p = self.params
         speed = self._x[3]
-        if self.kinematic or speed < ST_LOW_SPEED:
+        accel = self._longitudinal(speed)  # the pedals, held over the control period
+        # The step's speeds run from here to about speed + accel * seconds; ST is stiffest at
+        # the slowest of them above ST_LOW_SPEED (hard braking halves the speed within a
+        # control period, and a start from standstill passes ST_LOW_SPEED within one).
+        end = speed + accel * seconds
+        if self.kinematic or max(speed, end) < ST_LOW_SPEED:
             n = math.ceil(seconds / MAX_SUBSTEP - 1e-9)
         else:
-            n = math.ceil(seconds / min(MAX_SUBSTEP, STIFF_MARGIN * speed / self._stiffness)
+            slowest = max(min(speed, end), ST_LOW_SPEED)
+            n = math.ceil(seconds / min(MAX_SUBSTEP, STIFF_MARGIN * slowest / self._stiffness)
                           - 1e-9)
         dt = seconds / n
-        accel = self._longitudinal(speed)  # the pedals, held over the control period
 
         if self.kinematic:
             def f(x):

@@ -153,6 +153,21 @@ def test_single_track_brakes_at_the_friction_limit_and_kinematic_ignores_it():
     assert distance == pytest.approx(15.0 ** 2 / (2.0 * decel), rel=0.05)
 
 
+def test_single_track_stops_from_a_crawl_on_hard_braking_without_turning():
+    # Full brake from 0.5-2 m/s, the wheel turned a little: the speed falls by up to half within
+    # a control period, where ST's yaw-and-sideslip mode is stiffest; an RK4 step sized for the
+    # period's first speed diverged there (a yaw of 1.1 rad within 0.15 s in a scenario file).
+    for v0 in (0.5, 1.0, 2.0):
+        for steer in (0.05, -0.1):
+            phys = _reduced("single_track")
+            trace = _drive(phys, v0, 1.0, steer=steer, brake=1.0)
+            assert trace[-1][1] == 0.0
+            ego = phys.ego()
+            # At most the kinematic turn over the stopping distance (v0^2 / 2 mu g < 0.21 m).
+            assert abs(ego.yaw) <= 0.21 * abs(math.tan(steer)) / phys.wheelbase + 1e-3
+            assert all(math.isfinite(x) for x in phys._x)
+
+
 def test_footprint_overlap_by_separating_axes():
     # Axis-aligned neighbours: touching at 4.5 m centre distance for 4.5 m long cars.
     assert footprints_overlap(0, 0, 0, 2.25, 0.9, 4.4, 0, 2.25, 0.9)

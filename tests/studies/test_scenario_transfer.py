@@ -138,8 +138,10 @@ def test_units_are_planned_per_training_model_and_the_rule_once():
 
 
 def test_the_lane_change_matrix_gives_the_figures_main_gave(tmp_path, in_process):
-    """slot-pid on the paper preset, 3 episodes per model: transfer.csv's row as the code before
-    the scenario-file matrix wrote it (the same command, byte for byte)."""
+    """slot-pid on the paper preset, 3 episodes per model: transfer.csv's rows as the code before
+    the scenario-file matrix wrote them (the same command, byte for byte); the single-track row
+    as the model integrates since its substep is sized for a control period's slowest speed
+    (hrl_mujoco/sim/reduced.py: its jerk figures moved in the third decimal)."""
     out = tmp_path / "t"
     assert main(["transfer", "--methods", "slot-pid", "--dynamics", "kinematic",
                  "--evaluate-on", "kinematic,single_track", "--scenarios", "paper", "--seeds",
@@ -148,8 +150,8 @@ def test_the_lane_change_matrix_gives_the_figures_main_gave(tmp_path, in_process
     assert (out / "transfer.csv").read_text().splitlines()[1:] == [
         ("slot-pid,paper,-,kinematic,1,100,100,100,0,0,0,0,0,0,0.953067,0.953067,0.953067,"
         "0.798786,0.798786,0.798786"),
-        ("slot-pid,paper,-,single_track,1,100,100,100,0,0,0,0,0,0,0.949758,0.949758,0.949758,"
-        "0.798554,0.798554,0.798554")]
+        ("slot-pid,paper,-,single_track,1,100,100,100,0,0,0,0,0,0,0.94729,0.94729,0.94729,"
+        "0.798539,0.798539,0.798539")]
 
 
 @pytest.mark.slow
