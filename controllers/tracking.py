@@ -114,15 +114,17 @@ class SpeedReference:
     [-max_decel, max_accel], and changes by at most max_jerk per second: an S-curve, so a new
     target speed never asks the car for a step in acceleration. While ``emergency`` is set
     (a planner's emergency stop), braking builds up at ``emergency_jerk`` instead (at least
-    max_jerk; None: max_jerk).
+    max_jerk; None: max_jerk) up to ``emergency_decel`` (at least max_decel; None: max_decel).
     """
 
     SETTLE_TIME = 0.7  # s, time constant of the final approach to the target speed
 
     def __init__(self, max_accel: float, max_decel: float, dt: float,
-                 max_jerk: float = math.inf, emergency_jerk: float | None = None):
+                 max_jerk: float = math.inf, emergency_jerk: float | None = None,
+                 emergency_decel: float | None = None):
         self.max_accel = max_accel
         self.max_decel = max_decel
+        self.emergency_decel = max(max_decel, emergency_decel or 0.0)
         self.jerk_step = max_jerk * dt
         self.emergency_step = max(max_jerk, emergency_jerk or 0.0) * dt
         self.emergency = False
@@ -136,7 +138,8 @@ class SpeedReference:
 
     def __call__(self, target: float) -> float:
         error = target - self.value
-        wanted = min(max(error / self.SETTLE_TIME, -self.max_decel), self.max_accel)
+        decel = self.emergency_decel if self.emergency else self.max_decel
+        wanted = min(max(error / self.SETTLE_TIME, -decel), self.max_accel)
         a = self.accel
         a = jerk_limited(wanted, a, self.jerk_step,
                          self.emergency_step if self.emergency else self.jerk_step)
@@ -191,11 +194,13 @@ class WaypointTracker:
 
     def __init__(self, gains: ControllerGains, dt: float, max_accel: float, max_decel: float,
                  lookahead_time: float, lookahead_min: float, max_jerk: float = math.inf,
-                 emergency_jerk: float | None = None, heading_gain_speed: float = 0.0):
+                 emergency_jerk: float | None = None, heading_gain_speed: float = 0.0,
+                 emergency_decel: float | None = None):
         self.speed_pid = PID(gains.longitudinal, dt)
         self.heading_pid = PID(gains.lateral, dt)
         self.heading_gain_speed = heading_gain_speed
-        self.speed_ref = SpeedReference(max_accel, max_decel, dt, max_jerk, emergency_jerk)
+        self.speed_ref = SpeedReference(max_accel, max_decel, dt, max_jerk, emergency_jerk,
+                                        emergency_decel)
         self.lookahead_time = lookahead_time
         self.lookahead_min = lookahead_min
         self.path = LanePath(0.0, 0.0, 0.0, 0.0)

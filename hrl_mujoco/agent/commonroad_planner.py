@@ -110,9 +110,15 @@ FLOW_RANGE = 60.0  # m: the same-direction vehicles this near set the traffic's 
 # An emergency stop's braking builds up at 20 m/s^3 (6 m/s^2 in 0.3 s, an emergency brake's;
 # a choice) instead of the comfort jerk limit's 2.5, which takes 2.4 s to reach 6 m/s^2:
 # from 17 m/s, 9 m behind a car at 10 m/s (DEU_Gar-1_1_T-1), that is too late.
+# It brakes up to 9 m/s^2 (a choice: 0.92 g, below the car's dry-road stop at 1.05 g,
+# DESIGN's brake measurements, so the speed loop keeps some pedal to track it; the speed
+# stays within 0.4 m/s of the reference): from 17 m/s a stop at 6 m/s^2 takes 26.6 m, at 9
+# 19.8 m (with the 20 m/s^3 build-up), and C-DEU_B471-1_3_T-1 leaves 21 m before a standing
+# truck.
 PLANNER_CONTROL = {"max_accel": 2.5, "max_decel": 6.0,  # m/s^2
                    "mpc_accel_max": 3.0, "mpc_decel_max": 6.5,  # m/s^2
                    "emergency_jerk": 20.0,  # m/s^3
+                   "emergency_decel": 9.0,  # m/s^2
                    "heading_gain_speed": 4.5}  # m/s
 
 
@@ -131,6 +137,7 @@ class Proposal:
     contact_time: float = math.inf  # s, the forecast's first contact with a vehicle
     free_accel: float = IDM_ACCEL  # m/s^2, its speed law's free-road acceleration
     emergency: bool = False  # the emergency stop: braking at the config's emergency_jerk
+    #     up to its emergency_decel
 
 
 class PdmPlanner:
@@ -156,15 +163,20 @@ def pdm_planner(env) -> PlannedStep:
 def step_for(env, top: Proposal) -> PlannedStep:
     """The env's next step driving proposal ``top`` (its lane, path and speed law), with the
     env's decision (option, speed change) set for the record."""
-    ctl = env.config.control
     law = FollowLaw(env.lane if top.lanelet == env.lanelet else
                     env.scenario.network.lane_polyline(top.lanelet), top.target,
-                    (ctl.max_accel, ctl.max_decel), top.free_accel)
+                    accel_bounds(env.config.control, top.emergency), top.free_accel)
     speed = env.physics.ego().speed
     env.decision = (top.option, 0 if top.target > speed + 0.5 else
                     2 if top.target < speed - 0.5 else 1)
     return env.plan_step(top.lanelet, top.target, REPLAN_PERIOD, top.path, law,
                          emergency=top.emergency)
+
+
+def accel_bounds(ctl, emergency: bool = False) -> tuple[float, float]:
+    """The tracker's (max_accel, max_decel) of the control config ``ctl``; an emergency
+    stop's braking bound is its emergency_decel (at least max_decel)."""
+    return ctl.max_accel, max(ctl.max_decel, ctl.emergency_decel) if emergency else ctl.max_decel
 
 
 def best(scored: list[Proposal]) -> Proposal:
@@ -238,7 +250,7 @@ def proposals(env, speeds_for=None, hurry: bool = True, emergency: bool = True,
     half = env.physics.ego_half_extents
     rear_axle = env.vehicle.b  # the footprint's centre ahead of the rear axle (forecast)
     ctl = env.config.control
-    bounds = (ctl.max_accel, ctl.max_decel)
+    bounds = accel_bounds(ctl)
     speed_ref = float(env.tracker.speed_ref.value)
     accel = float(env.tracker.speed_ref.accel)
     now = env.time_step()
@@ -277,15 +289,17 @@ def proposals(env, speeds_for=None, hurry: bool = True, emergency: bool = True,
                 out.append(Proposal(option, k, speeds[0], path, motion, lane, goals, speeds[0],
                                     free_accel=bounds[0]))
     _score(env, out, traffic, times, half)
-    if (emergency and ctl.emergency_jerk > ctl.max_jerk
+    if (emergency and (ctl.emergency_jerk > ctl.max_jerk or ctl.emergency_decel > ctl.max_decel)
             and all(p.score == 0.0 and p.contact_time < math.inf for p in out)):
-        # A stop in the ego's lane whose braking builds up at the emergency jerk limit: the
-        # comfort limit's slow build-up of braking can be what makes the contact.
+        # A stop in the ego's lane whose braking builds up at the emergency jerk limit up to
+        # the emergency braking bound: the comfort limit's slow build-up of braking, or its
+        # bound, can be what makes the contact.
         lane_first = out[0]  # the ego's lane, its fastest target: its path, goals and limit
         m = lane_first.motion
         motion = forecast(lane_first.lane, in_lane_frame(traffic, lane_first.lane, times),
                           times, float(m.s[0]), float(m.d[0]), speed_ref, 0.0, lane_first.path,
-                          half, bounds, accel, ctl.max_jerk, emergency_jerk=ctl.emergency_jerk,
+                          half, accel_bounds(ctl, emergency=True), accel, ctl.max_jerk,
+                          emergency_jerk=ctl.emergency_jerk,
                           rear_axle=rear_axle)
         out.append(dataclasses.replace(lane_first, target=0.0, motion=motion,
                                        free_accel=IDM_ACCEL, emergency=True))

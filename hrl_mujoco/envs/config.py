@@ -151,6 +151,8 @@ class ControlConfig:
     emergency_jerk: float = setting(2.5, "m/s^3", 0.0, 100.0, low_open=True)  # the speed
     #     reference's jerk limit into braking on a planner's emergency stop (PlannedStep's
     #     ``emergency``), at least max_jerk
+    emergency_decel: float = setting(3.0, "m/s^2", 0.0, 10.0, low_open=True)  # the speed
+    #     reference's braking bound on a planner's emergency stop, at least max_decel
     lookahead_time: float = setting(0.8, "s", 0.0, 5.0)  # look-ahead point distance per m/s
     #     of speed (lateral tracking)
     lookahead_min: float = setting(4.0, "m", 0.5, 50.0)  # shortest look-ahead distance

@@ -300,11 +300,36 @@ def test_where_every_proposal_meets_a_vehicle_an_emergency_stop_brakes_in_time()
     assert scored[-1].emergency and scored[-1].target == 0.0
     assert best(scored) is scored[-1] and math.isinf(scored[-1].contact_time)
     assert run_episode(env, 0, PdmPlanner())["termination"] != "collision"
-    # An emergency jerk limit no higher than the comfort one: no emergency stop, the contact.
-    env = env_with(emergency_jerk=2.0)
+    # Emergency limits no higher than the comfort ones: no emergency stop, the contact.
+    env = env_with(emergency_jerk=2.0, emergency_decel=6.0)
     env.reset(seed=0)
     assert not any(p.emergency for p in proposals(env))
     assert run_episode(env, 0, PdmPlanner())["termination"] == "collision"
+
+
+def test_the_emergency_stop_brakes_up_to_the_emergency_decel():
+    # RUS_Bicycle-4_1_T-1: a cyclist crosses the ego's lane 8 m ahead of its front at 10 m/s;
+    # at the comfort bound's 6 m/s^2 every proposal meets it, the emergency stop at 9 m/s^2
+    # does not in the forecast, and on MuJoCo the cyclist strikes the braking ego's side.
+    from hrl_mujoco.agent.commonroad_planner import planner_config
+
+    def env_with(**fields):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return CommonRoadEnv(scenario=REAL / "RUS_Bicycle-4_1_T-1.xml.gz",
+                                 config=planner_config(ScenarioConfig.from_overrides(**fields)))
+
+    env = env_with()
+    env.reset(seed=0)
+    scored = proposals(env)
+    stop = scored[-1]
+    assert stop.emergency and math.isinf(stop.contact_time) and best(scored) is stop
+    assert float(np.min(np.diff(stop.motion.speed))) == pytest.approx(-9.0 * 0.2, abs=1e-6)
+    record = run_episode(env, 0, PdmPlanner())
+    assert record["termination"] == "collision" and record["at_fault"] is False
+    env = env_with(emergency_decel=6.0)  # the comfort bound's braking only: the ego's fault
+    record = run_episode(env, 0, PdmPlanner())
+    assert record["termination"] == "collision" and record["at_fault"] is True
 
 
 def _circle_forecast(rear_axle: float, offset: float = 0.0) -> Motion:

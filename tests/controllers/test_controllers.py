@@ -195,15 +195,23 @@ def test_sideslip_estimate_settles_on_the_velocitys_angle_and_ignores_a_crawl():
     assert SideslipEstimate(0.05)(0.3, 0.3) == 0.0
 
 
-def test_an_emergency_stop_builds_up_its_braking_at_the_emergency_jerk():
-    dt = 0.05
-    refs = [SpeedReference(2.5, 6.0, dt, max_jerk=2.5, emergency_jerk=20.0) for _ in range(2)]
+def _towards_a_stop(steps: int, dt: float, **limits) -> list[SpeedReference]:
+    """Two speed references (6 m/s^2, comfort jerk 2.5 m/s^3, emergency jerk 20 m/s^3 and
+    ``limits``), the second in an emergency, ``steps`` periods from 17 m/s towards 0."""
+    refs = [SpeedReference(2.5, 6.0, dt, max_jerk=2.5, emergency_jerk=20.0, **limits)
+            for _ in range(2)]
     refs[1].emergency = True
     for ref in refs:
         ref.reset(17.0)
-    for _ in range(6):  # 0.3 s towards a stop
+    for _ in range(steps):
         for ref in refs:
             ref(0.0)
+    return refs
+
+
+def test_an_emergency_stop_builds_up_its_braking_at_the_emergency_jerk():
+    dt = 0.05
+    refs = _towards_a_stop(6, dt)  # 0.3 s
     assert refs[0].accel == pytest.approx(-6 * 2.5 * dt)  # the comfort jerk limit
     assert refs[1].accel == pytest.approx(-6.0)
     for _ in range(4):  # towards a higher target: the release keeps the comfort limit
@@ -212,3 +220,16 @@ def test_an_emergency_stop_builds_up_its_braking_at_the_emergency_jerk():
     # The emergency limit is at least the comfort one.
     assert SpeedReference(2.5, 6.0, dt, max_jerk=5.0, emergency_jerk=2.0).emergency_step \
         == pytest.approx(5.0 * dt)
+
+
+def test_an_emergency_stop_brakes_up_to_the_emergency_decel_and_no_further():
+    dt = 0.05
+    refs = _towards_a_stop(20, dt, emergency_decel=9.0)  # 1 s
+    assert refs[0].accel == pytest.approx(-20 * 2.5 * dt)  # comfort jerk, below max_decel
+    assert refs[1].accel == pytest.approx(-9.0)
+    for _ in range(40):
+        refs[1](0.0)
+    assert refs[1].value == 0.0 and refs[1].accel == 0.0  # stopped: settled
+    # The emergency bound is at least max_decel; without one, max_decel.
+    assert SpeedReference(2.5, 6.0, dt, emergency_decel=3.0).emergency_decel == 6.0
+    assert SpeedReference(2.5, 6.0, dt).emergency_decel == 6.0

@@ -235,7 +235,8 @@ class CommonRoadEnv(EpisodeEndings, EpisodeRecord, LanePlanning, Neighbours, Obs
         self.tracker: WaypointTracker | MPCTracker = self._mpc or WaypointTracker(
             self.gains, cfg.control.control_period, cfg.control.max_accel,
             cfg.control.max_decel, cfg.control.lookahead_time, cfg.control.lookahead_min,
-            cfg.control.max_jerk, cfg.control.emergency_jerk, cfg.control.heading_gain_speed)
+            cfg.control.max_jerk, cfg.control.emergency_jerk, cfg.control.heading_gain_speed,
+            cfg.control.emergency_decel)
         self.tracker.reset(start_speed)
         self._sideslip = SideslipEstimate(cfg.control.control_period)
         self._tracking = TrackingFigures()

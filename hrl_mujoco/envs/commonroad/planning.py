@@ -42,8 +42,8 @@ class PlannedStep:
     # planner's car-following law); None holds target_speed for the whole step.
     speed_law: Callable[[Any, EgoState], float] | None = None
     label: str | None = None  # the decision as a rendered frame names it (None: the action's)
-    # An emergency stop: the speed reference brakes at the config's emergency_jerk, not at
-    # its comfort jerk limit.
+    # An emergency stop: the speed reference brakes at the config's emergency_jerk and up to
+    # its emergency_decel, not at its comfort jerk limit and max_decel.
     emergency: bool = False
 
 
