@@ -278,15 +278,22 @@ def load_external_policy(spec: str) -> ExternalPolicy:
     return ExternalPolicy(act, spec)
 
 
+# A run's training fields that the evaluation chooses, not the run: the observation noise and
+# the vehicle model. Kept, a run's own ``dynamics`` would win over a config asking for
+# MuJoCo, which is the default and so never among the config's overrides.
+CALLERS_FIELDS = ("noise_std", "dynamics")
+
+
 def load_policy(spec: str, config: ScenarioConfig | None = None, scenario_files: bool = False,
                 safety_layer: bool = False) -> tuple[str, Any, ScenarioConfig]:
     """A rule method's name, a trained run folder or an outside policy -> (label, policy, the
     scenario it runs in).
 
-    That scenario is the fields the method or run needs (control, gains; a run's noise is left
-    out: the caller chooses the noise) with ``config``'s own fields (those apart from the
-    defaults) on top. A rule is made for that scenario (its distances, vehicle). A bad or
-    missing checkpoint is a UserError, and so is a run trained on CommonRoad scenario files
+    That scenario is the fields the method or run needs (control, gains; a run's noise and
+    vehicle model are left out: the caller chooses them, so a run trained on a reduced model
+    runs on MuJoCo unless ``config`` names another model) with ``config``'s own fields (those
+    apart from the defaults) on top. A rule is made for that scenario (its distances,
+    vehicle). A bad or missing checkpoint is a UserError, and so is a run trained on CommonRoad scenario files
     where ``scenario_files`` is False, or one trained in the lane-change env where it is True.
     ``safety_layer``: a run trained with ``--actions proposals`` drives through the planner's
     safety check (agent/safety_layer.py); any other policy is a UserError.
@@ -315,7 +322,7 @@ def load_policy(spec: str, config: ScenarioConfig | None = None, scenario_files:
                         f"--scenario FILE.xml|FOLDER")
     if scenario_files and not trained_on_files:
         raise UserError(f"{spec} was trained in the lane-change env, not on scenario files")
-    own = {k: v for k, v in policy.env_overrides.items() if k != "noise_std"}
+    own = {k: v for k, v in policy.env_overrides.items() if k not in CALLERS_FIELDS}
     label = policy_label(policy)
     if policy.meta.get("args", {}).get("actions") == "proposals":
         from hrl_mujoco.agent.proposal_actions import ProposalPolicy

@@ -3,6 +3,7 @@ comes from the env, resume and evaluation of the run, the reward terms, and bad 
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 from pathlib import Path
@@ -216,3 +217,25 @@ def test_evaluate_a_run_on_files_and_refuse_it_elsewhere(run, tmp_path, capsys):
     code = main(["evaluate", "--checkpoint", str(run), "--episodes", "1", "--quiet"])
     err = capsys.readouterr().err.strip()
     assert code == 2 and "trained on CommonRoad scenario files" in err
+
+
+def test_a_run_trained_on_a_reduced_model_runs_on_the_model_asked_for(tmp_path):
+    # The vehicle model is the evaluation's choice, MuJoCo (the default) included: a transfer
+    # matrix's MuJoCo cells of a kinematic run are MuJoCo episodes.
+    from hrl_mujoco.agent.policies import load_policy
+
+    out = tmp_path / "kinematic_run"
+    train_scenarios(small(out, episodes=2, warmup_episodes=1),
+                    FILES, ScenarioConfig.from_overrides(dynamics="kinematic"))
+    for asked in ("mujoco", "single_track", "kinematic"):
+        config = ScenarioConfig.from_overrides(dynamics=asked)
+        run_config = load_policy(str(out), config, scenario_files=True)[2]
+        assert run_config.vehicle.dynamics == asked
+        assert run_config.control.max_accel == config.control.max_accel  # its other fields
+    records = tmp_path / "bench"
+    assert main(["benchmark", "--scenario", str(US101), "--checkpoint", str(out), "--dynamics",
+                 "mujoco,kinematic", "--traffic", "replay", "--workers", "1", "--out",
+                 str(records), "--quiet"]) == 0
+    with (records / "records.csv").open() as f:
+        rows = [{k: v for k, v in r.items() if k != "dynamics"} for r in csv.DictReader(f)]
+    assert len(rows) == 2 and rows[0] != rows[1]  # two models' episodes, not one model's twice
