@@ -36,11 +36,13 @@ def cells(folders: list[str]) -> dict[str, dict[str, float]]:
             rows = [r for r in csv.DictReader(f) if r["termination"] and r["traffic"] == "replay"]
         for model in MODELS:
             mine = [r for r in rows if r["dynamics"] == model]
+            if not mine:  # a cell not measured (the folder holds no episode on that model)
+                continue
             per[model]["score"].append(float(np.mean([float(r["score"]) for r in mine])))
             per[model]["goal"].append(sum(r["termination"] == "goal" for r in mine))
             per[model]["at_fault"].append(sum(r["at_fault"] == "True" for r in mine))
             per[model]["files"].append(len(mine))
-    return {m: {k: float(np.mean(v)) for k, v in d.items()} | {"seeds": len(folders)}
+    return {m: {k: float(np.mean(v)) for k, v in d.items()} | {"seeds": len(d["score"])}
             for m, d in per.items()}
 
 
@@ -58,19 +60,23 @@ def main() -> int:
     trained = [m for m in MODELS if m in matrix]
     fig, axes = plt.subplots(1, 2, figsize=(12.0, 3.8), dpi=120)
     for ax, key, title in ((axes[0], "score", "mean score"), (axes[1], "goal", "goals")):
-        grid = np.array([[matrix[t][e][key] for e in MODELS] for t in trained])
+        grid = np.array([[matrix[t][e][key] if e in matrix[t] else np.nan for e in MODELS]
+                         for t in trained])
         image = ax.imshow(grid, cmap="viridis")
         for i in range(len(trained)):
             for j in range(len(MODELS)):
-                ax.text(j, i, f"{grid[i, j]:.1f}", ha="center", va="center", color="w")
+                missing = bool(np.isnan(grid[i, j]))
+                ax.text(j, i, "not\nmeasured" if missing else f"{grid[i, j]:.1f}",
+                        ha="center", va="center", color="k" if missing else "w",
+                        fontsize=8 if missing else None)
         ax.set_xticks(range(len(MODELS)), MODELS)
-        seeds = [int(matrix[t]["mujoco"]["seeds"]) for t in trained]
+        seeds = [max(int(c["seeds"]) for c in matrix[t].values()) for t in trained]
         ax.set_yticks(range(len(trained)), [f"{t} ({n} seed{'s' if n > 1 else ''})"
                                             for t, n in zip(trained, seeds, strict=True)])
         ax.set_xlabel("evaluated on")
         if ax is axes[0]:
             ax.set_ylabel("trained on")
-        files = int(matrix[trained[0]]["mujoco"]["files"])
+        files = int(next(iter(matrix[trained[0]].values()))["files"])
         ax.set_title(f"{title}, {files} test files, replay")
         fig.colorbar(image, ax=ax, fraction=0.046)
     fig.tight_layout()
@@ -79,7 +85,10 @@ def main() -> int:
              "| --- | --- | --- | --- | --- | --- |"]
     for t in trained:
         for e in MODELS:
-            c = matrix[t][e]
+            c = matrix[t].get(e)
+            if c is None:
+                lines.append(f"| {t} | {e} | - | not measured | - | - |")
+                continue
             lines.append(f"| {t} | {e} | {c['seeds']} | {c['goal']:.1f} of {c['files']:.0f} | "
                          f"{c['at_fault']:.1f} | {c['score']:.1f} |")
     (out / "transfer_matrix.md").write_text("\n".join(lines) + "\n")
