@@ -33,6 +33,16 @@ def _env(path: Path) -> CommonRoadEnv:
             dynamics="kinematic"))
 
 
+def _planner_env(path: Path, **fields) -> CommonRoadEnv:
+    """The env of ``path`` with the planner's control fields and ``fields``."""
+    from hrl_mujoco.agent.commonroad_planner import planner_config
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return CommonRoadEnv(scenario=path, config=planner_config(
+            ScenarioConfig.from_overrides(**fields)))
+
+
 @pytest.mark.parametrize("path", [TUTORIAL, MERGE], ids=lambda p: p.stem)
 def test_reaches_the_goal_on_the_kinematic_model(path):
     record = run_episode(_env(path), 0, PdmPlanner())
@@ -282,16 +292,11 @@ def test_a_vehicle_held_behind_its_recording_is_forecast_from_where_it_is():
 
 
 def test_where_every_proposal_meets_a_vehicle_an_emergency_stop_brakes_in_time():
-    from hrl_mujoco.agent.commonroad_planner import planner_config
-
     # DEU_Gar-1_1: the ego starts at 17 m/s 9 m behind a car at 10 m/s. Braking that builds
     # up at the comfort jerk limit (2.5 m/s^3) meets it in every proposal; an emergency
     # stop's (20 m/s^3) does not.
     def env_with(**fields):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            return CommonRoadEnv(scenario=REAL / "DEU_Gar-1_1_T-1.xml.gz", config=planner_config(
-                ScenarioConfig.from_overrides(dynamics="kinematic", **fields)))
+        return _planner_env(REAL / "DEU_Gar-1_1_T-1.xml.gz", dynamics="kinematic", **fields)
 
     env = env_with()
     env.reset(seed=0)
@@ -311,13 +316,8 @@ def test_the_emergency_stop_brakes_up_to_the_emergency_decel():
     # RUS_Bicycle-4_1_T-1: a cyclist crosses the ego's lane 8 m ahead of its front at 10 m/s;
     # at the comfort bound's 6 m/s^2 every proposal meets it, the emergency stop at 9 m/s^2
     # does not in the forecast, and on MuJoCo the cyclist strikes the braking ego's side.
-    from hrl_mujoco.agent.commonroad_planner import planner_config
-
     def env_with(**fields):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            return CommonRoadEnv(scenario=REAL / "RUS_Bicycle-4_1_T-1.xml.gz",
-                                 config=planner_config(ScenarioConfig.from_overrides(**fields)))
+        return _planner_env(REAL / "RUS_Bicycle-4_1_T-1.xml.gz", **fields)
 
     env = env_with()
     env.reset(seed=0)
