@@ -12,7 +12,9 @@ the mean over seeds with a 95% bootstrap interval over the seeds (eval/statistic
 bootstrap_ci, as Table I's). ``comparison.md``: each agent's mean score against the
 planner's, by both of Table I's tests (eval/statistics.py's judge: the bootstrap interval of the difference and
 Welch's t-test on the seeds' means; the planner is deterministic on these files, so its value
-stands for every seed).
+stands for every seed). ``--versus "A|B"`` (repeatable) adds agent A against agent B to
+comparison.md by the same two tests, each side's seeds resampled within themselves (the
+paper's question of one method against another, Table I's second test).
 """
 
 from __future__ import annotations
@@ -86,6 +88,22 @@ def _comparison(groups: dict[str, dict], agents: list[str]) -> dict[str, dict]:
     return out
 
 
+def _versus(groups: dict[str, dict], pairs: list[tuple[str, str]]) -> dict[str, dict]:
+    """Agent A's mean score against agent B's, per model and traffic mode both were run on."""
+    out: dict[str, dict] = {}
+    for a, b in pairs:
+        for k, entry in groups[a].items():
+            other = groups[b].get(k)
+            if other is None:
+                continue
+            mine = [f["mean_score"] for f in entry["per_seed"]]
+            theirs = [f["mean_score"] for f in other["per_seed"]]
+            j = judge(mine, theirs)
+            out.setdefault(f"{a}|{b}", {})[k] = {"difference": list(j.difference),
+                                                 "welch_p": j.welch_p, "verdict": j.verdict}
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--agent", action="append", required=True,
@@ -93,6 +111,8 @@ def main() -> int:
                              "training seed (repeatable)")
     parser.add_argument("--planner", required=True)
     parser.add_argument("--rule", required=True)
+    parser.add_argument("--versus", action="append", default=[],
+                        help='"A|B": agent A against agent B by the same tests (repeatable)')
     parser.add_argument("--out", required=True)
     a = parser.parse_args()
     begin(" ".join(["python", *sys.argv]))
@@ -111,11 +131,19 @@ def main() -> int:
     for label, seeds in agents.items():
         groups[label] = _agent_figures(seeds)
     comparison = _comparison(groups, list(agents))
+    pairs = []
+    for spec in a.versus:
+        first, _, second = spec.partition("|")
+        missing = [x for x in (first, second) if x not in agents]
+        if missing:
+            parser.error(f"--versus {spec!r}: no --agent labelled {missing[0]!r}")
+        pairs.append((first, second))
+    versus = _versus(groups, pairs)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps(
         {"test_files": sorted(test), "methods": groups, "against_planner": comparison,
-         "provenance": provenance()},
+         "versus": versus, "provenance": provenance()},
         indent=2) + "\n")
     rows = [("| agent | model, traffic | agent - planner, mean score [95% interval] | "
             "Welch's p | the agent scores higher | within 5 points or above |"),
@@ -125,6 +153,15 @@ def main() -> int:
             rows.append(f"| {label} | {k.replace('/', ', ')} | "
                         f"{format_interval(tuple(c['difference']), 1)} | {c['welch_p']:.3g} | "
                         f"{c['verdict']} | {c['within_target_gap']} |")
+    if versus:
+        rows += ["", ("| agent A | agent B | model, traffic | A - B, mean score [95% interval] | "
+                      "Welch's p | A scores higher |"), "| --- | --- | --- | --- | --- | --- |"]
+        for pair, by in versus.items():
+            first, _, second = pair.partition("|")
+            for k, c in by.items():
+                rows.append(f"| {first} | {second} | {k.replace('/', ', ')} | "
+                            f"{format_interval(tuple(c['difference']), 1)} | "
+                            f"{c['welch_p']:.3g} | {c['verdict']} |")
     (out / "comparison.md").write_text("\n".join(rows) + "\n")
     lines = ["| method | model, traffic | files | goal | at-fault collisions | mean score |",
              "| --- | --- | --- | --- | --- | --- |"]
