@@ -24,7 +24,8 @@ def _with_interval(entry: dict, name: str) -> str:
 def learning_headline(src: Sources) -> str:
     """README.md: on the test files, MuJoCo, per traffic mode: each trained agent (the mean
     over its training seeds with the 95% bootstrap interval over them), the planner and the
-    rule; then each agent's mean score against the planner's by both of Table I's tests."""
+    rule; then each agent's mean score against the planner's, and one agent's against
+    another's where the table pairs them, by both of Table I's tests."""
     summary = src.json(TEST_TABLE)
     rows = []
     for traffic in ("replay", "reactive"):
@@ -52,6 +53,14 @@ def learning_headline(src: Sources) -> str:
                             f"[{lo:+.1f}, {hi:+.1f}] points against the planner (Welch's p "
                             f"{c['welch_p']:.3g}); within 5 points or above: "
                             f"{c['within_target_gap']}.")
+    for pair, by in summary.get("versus", {}).items():
+        first, _, second = pair.partition("|")
+        for key, c in by.items():
+            mean, lo, hi = c["difference"]
+            if math.isfinite(lo) and math.isfinite(hi):
+                verdicts.append(f"{first} against {second} on {key.replace('/', ', ')}: "
+                                f"{mean:+.1f} [{lo:+.1f}, {hi:+.1f}] (Welch's p "
+                                f"{c['welch_p']:.3g}); the first scores higher: {c['verdict']}.")
     return (markdown_table(["method", "model, traffic", "test files", "goal",
                             "at-fault collisions", "mean score"], rows)
             + "\n\n" + wrap(" ".join(verdicts)) + "\n\n" + made_by(src, TEST_TABLE))
