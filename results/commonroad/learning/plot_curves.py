@@ -4,7 +4,12 @@ run folder holds validation.csv (``train --validate-every K``), its validation g
 the same axes (dotted, the seed's colour) and a second panel gives its mean planning score,
 both against the episodes trained.
 
-    python results/commonroad/learning/plot_curves.py results/commonroad/learning
+    python results/commonroad/learning/plot_curves.py results/commonroad/learning [PREFIX]
+
+The runs are the folder's ``PREFIX*`` folders (default ``seed_``); with another prefix the
+figure is ``learning_curves_PREFIX.png`` (``single_track_seed_`` gives
+``learning_curves_single_track_seed.png``). The title names the runs' method and vehicle model
+(their config.json).
 """
 
 from __future__ import annotations
@@ -46,9 +51,18 @@ def _validation(seed_dir: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray] | N
             np.array([float(r["mean_score"]) for r in rows]))
 
 
-def main(folder: str) -> int:
+MODEL_NAMES = {"mujoco": "MuJoCo", "single_track": "single-track", "kinematic": "kinematic"}
+
+
+def main(folder: str, prefix: str = "seed_") -> int:
     out = Path(folder)
-    seed_dirs = sorted(out.glob("seed_*"))
+    seed_dirs = sorted(out.glob(f"{prefix}*"))
+    if not seed_dirs:
+        print(f"plot_curves: no {prefix}* folder in {folder}: give a folder of training runs",
+              file=sys.stderr)
+        return 2
+    first = json.loads((seed_dirs[0] / "config.json").read_text())
+    model = first["env_overrides"].get("dynamics", "mujoco")
     validations = {d: _validation(d) for d in seed_dirs}
     validated = any(v is not None for v in validations.values())
     if validated:
@@ -72,12 +86,14 @@ def main(folder: str) -> int:
         config = json.loads((seed_dir / "config.json").read_text())
         train = {scenario_name(n) for n in config["split"]["files"]["train"]}
     for label, path in BASELINES.items():
+        where = "" if model == "mujoco" else " on MuJoCo"
         ax.axhline(_train_rate(path, train), ls="--", color="k" if label == "pdm-planner"
-                   else "grey", label=f"{label}, each train file once")
+                   else "grey", label=f"{label}, each train file once{where}")
     ax.set_xlabel("training episode")
     ax.set_ylabel(f"goal rate [%] (training: last {WINDOW} episodes)" if validated
                   else f"goal rate over the last {WINDOW} episodes [%]")
-    ax.set_title("hddqn-pid-lstm on the train part (MuJoCo, replay traffic)")
+    ax.set_title(f"{first['method']['name']} on the train part ({MODEL_NAMES[model]}, replay "
+                 "traffic)")
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.grid(alpha=0.3)
     if validated:
@@ -87,10 +103,11 @@ def main(folder: str) -> int:
         ax_score.legend(fontsize=8)
         ax_score.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(out / "learning_curves.png")
-    print(f"wrote {out / 'learning_curves.png'}")
+    name = "learning_curves.png" if prefix == "seed_" else f"learning_curves_{prefix.rstrip('_')}.png"
+    fig.savefig(out / name)
+    print(f"wrote {out / name}")
     return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main(sys.argv[1]))
+    raise SystemExit(main(*sys.argv[1:3]))
