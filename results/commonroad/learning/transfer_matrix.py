@@ -42,11 +42,16 @@ MODELS = ("mujoco", "single_track", "kinematic")
 FIGURES = ("score", "goal", "at_fault", "comfortable")
 
 
+def replay_rows(folder: str) -> list[dict[str, str]]:
+    """A benchmark output's finished episodes with replay traffic."""
+    with (Path(folder) / "records.csv").open() as f:
+        return [r for r in csv.DictReader(f) if r["termination"] and r["traffic"] == "replay"]
+
+
 def endings(folder: str) -> dict[str, dict[str, str]]:
     """Per evaluation model, each test file's ending (replay traffic), collisions with their
     kind and an at-fault mark."""
-    with (Path(folder) / "records.csv").open() as f:
-        rows = [r for r in csv.DictReader(f) if r["termination"] and r["traffic"] == "replay"]
+    rows = replay_rows(folder)
     out: dict[str, dict[str, str]] = defaultdict(dict)
     for r in rows:
         text = r["termination"]
@@ -81,8 +86,7 @@ def seed_figures(folder: str) -> dict[str, dict[str, float]]:
     """Per evaluation model, one seed's figures on the test files with replay traffic: the mean
     score, the goal count, the at-fault count, the comfortable count (nuPlan's comfort term)
     and the file count. A model the folder holds no episode of is left out (not measured)."""
-    with (Path(folder) / "records.csv").open() as f:
-        rows = [r for r in csv.DictReader(f) if r["termination"] and r["traffic"] == "replay"]
+    rows = replay_rows(folder)
     figures = {}
     for model in MODELS:
         mine = [r for r in rows if r["dynamics"] == model]
